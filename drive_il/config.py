@@ -1,0 +1,331 @@
+"""Typed, frozen scenario configuration, validated on construction.
+
+A scenario file (``scenarios/*.yaml``) describes one experiment world. It is
+parsed with ``yaml.safe_load`` into the pydantic models below: unknown keys
+are errors (with a "did you mean"), choices are enums, and cross-field rules
+(disjoint seed ranges, frequencies that divide, an action range that is not
+empty) are checked at construction, so nothing downstream re-validates or
+reads untyped dicts.
+
+Errors never escape as tracebacks: :func:`load_scenario` raises
+:class:`~drive_il.errors.ConfigError` carrying one
+``FILE: path.to.field: what is wrong`` line per problem.
+"""
+
+from __future__ import annotations
+
+import difflib
+import enum
+import hashlib
+import json
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from drive_il.errors import ConfigError, Problem
+from drive_il.sim.actions import ActionSpace
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+"""Where the shipped scenarios live (a source checkout's ``scenarios/``)."""
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
+
+
+class BackendKind(str, enum.Enum):
+    HIGHWAY = "highway"
+
+
+class SensorKind(str, enum.Enum):
+    KINEMATICS = "kinematics"
+    LIDAR = "lidar"
+    OCCUPANCY_GRID = "occupancy_grid"
+
+
+class RoadConfig(_Frozen):
+    """Road and traffic for the highway-env backend.
+
+    Overrides left out keep the environment's own defaults; an override the
+    chosen environment does not have is an error (checked by the backend).
+    """
+
+    env_id: str = Field(description="highway-env environment id, e.g. highway-fast-v0")
+    lanes: int | None = Field(default=None, ge=1, le=10, description="number of lanes")
+    vehicles: int | None = Field(default=None, ge=0, le=500, description="other vehicles")
+    density: float | None = Field(default=None, gt=0, le=10, description="traffic density factor")
+    duration_s: float = Field(gt=0, le=3600, description="episode length [s]")
+    simulation_hz: int = Field(gt=0, le=100, description="physics steps per second [Hz]")
+    decision_hz: int = Field(gt=0, le=100, description="policy decisions per second [Hz]")
+
+    @model_validator(mode="after")
+    def _frequencies_divide(self) -> RoadConfig:
+        if self.simulation_hz % self.decision_hz:
+            raise ValueError(
+                f"simulation_hz ({self.simulation_hz}) must be a multiple of decision_hz ({self.decision_hz})"
+            )
+        return self
+
+    @property
+    def decisions_per_episode(self) -> int:
+        return int(round(self.duration_s * self.decision_hz))
+
+
+class ActionConfig(_Frozen):
+    """The ego's action space.
+
+    ``discrete_meta``: LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER, with the
+    target speeds that FASTER/SLOWER step through. ``continuous``: acceleration
+    and steering within the given ranges.
+    """
+
+    space: ActionSpace
+    target_speeds_mps: tuple[float, ...] | None = Field(
+        default=None, description="discrete_meta only; None keeps the environment's"
+    )
+    acceleration_range_mps2: tuple[float, float] = (-5.0, 5.0)
+    steering_range_rad: tuple[float, float] = (-0.7853981633974483, 0.7853981633974483)
+
+    @model_validator(mode="after")
+    def _check(self) -> ActionConfig:
+        if self.target_speeds_mps is not None:
+            if self.space is not ActionSpace.DISCRETE_META:
+                raise ValueError("target_speeds_mps applies only to space: discrete_meta")
+            speeds = self.target_speeds_mps
+            if len(speeds) < 2 or any(b <= a for a, b in zip(speeds, speeds[1:])):
+                raise ValueError("target_speeds_mps must hold at least two strictly increasing speeds")
+        for name in ("acceleration_range_mps2", "steering_range_rad"):
+            low, high = getattr(self, name)
+            if not low < 0 < high:
+                raise ValueError(f"{name} must satisfy low < 0 < high, got [{low}, {high}]")
+        return self
+
+
+class _SensorBase(_Frozen):
+    """Common settings of the cheap student sensors."""
+
+    range_m: float = Field(default=60.0, gt=0, le=500, description="detection range [m]")
+
+
+class KinematicsSensorConfig(_SensorBase):
+    """The K nearest vehicles within range, ego-relative, noisy, with dropout and latency."""
+
+    type: Literal[SensorKind.KINEMATICS] = SensorKind.KINEMATICS
+    vehicles: int = Field(default=5, ge=1, le=64, description="K, the vehicles reported")
+    position_noise_m: float = Field(default=0.5, ge=0, description="Gaussian sigma on relative position [m]")
+    velocity_noise_mps: float = Field(default=0.3, ge=0, description="Gaussian sigma on relative velocity [m/s]")
+    dropout: float = Field(default=0.05, ge=0, lt=1, description="probability a vehicle is missed each step")
+    latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
+
+
+class LidarSensorConfig(_SensorBase):
+    """N beams around the ego; each returns the distance to the first vehicle hit."""
+
+    type: Literal[SensorKind.LIDAR] = SensorKind.LIDAR
+    beams: int = Field(default=32, ge=4, le=1024)
+    range_noise_m: float = Field(default=0.3, ge=0, description="Gaussian sigma on each range [m]")
+
+
+class OccupancyGridSensorConfig(_Frozen):
+    """An ego-centred grid of cells marking occupancy and relative velocity."""
+
+    type: Literal[SensorKind.OCCUPANCY_GRID] = SensorKind.OCCUPANCY_GRID
+    cells: tuple[int, int] = Field(default=(12, 5), description="(longitudinal, lateral) cell counts")
+    extent_m: tuple[float, float] = Field(
+        default=(60.0, 15.0), description="(longitudinal, lateral) half-extent around the ego [m]"
+    )
+
+    @field_validator("cells")
+    @classmethod
+    def _cells_positive(cls, v: tuple[int, int]) -> tuple[int, int]:
+        if min(v) < 1 or max(v) > 128:
+            raise ValueError("cells must be between 1 and 128 in each direction")
+        return v
+
+    @field_validator("extent_m")
+    @classmethod
+    def _extent_positive(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if min(v) <= 0:
+            raise ValueError("extent_m must be positive in each direction")
+        return v
+
+
+SensorConfig = Annotated[
+    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig,
+    Field(discriminator="type"),
+]
+
+
+class ExpertConfig(_Frozen):
+    """Settings of the privileged planner expert (filled in by the expert issue)."""
+
+
+class SeedRange(_Frozen):
+    """Seeds ``start, start+1, ..., start+count-1``."""
+
+    start: int = Field(ge=0)
+    count: int = Field(ge=1)
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.count
+
+    def seeds(self, n: int | None = None) -> list[int]:
+        """The first ``n`` seeds of the range (all of them when ``n`` is None)."""
+        if n is not None and n > self.count:
+            raise ConfigError([Problem("<seeds>", "", f"asked for {n} seeds, the range holds {self.count}")])
+        return list(range(self.start, self.start + (self.count if n is None else n)))
+
+    def overlaps(self, other: SeedRange) -> bool:
+        return self.start < other.stop and other.start < self.stop
+
+
+class Seeds(_Frozen):
+    """Disjoint seed ranges: training never sees an evaluation world."""
+
+    train: SeedRange
+    eval: SeedRange
+
+    @model_validator(mode="after")
+    def _disjoint(self) -> Seeds:
+        if self.train.overlaps(self.eval):
+            raise ValueError(
+                f"train seeds [{self.train.start}, {self.train.stop}) overlap eval seeds "
+                f"[{self.eval.start}, {self.eval.stop})"
+            )
+        return self
+
+
+class Scenario(_Frozen):
+    """One experiment world: simulator, traffic, action space, student sensor, expert, seeds."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = Field(min_length=1)
+    backend: BackendKind
+    road: RoadConfig
+    action: ActionConfig
+    sensor: SensorConfig = Field(default_factory=KinematicsSensorConfig)
+    expert: ExpertConfig = Field(default_factory=ExpertConfig)
+    seeds: Seeds
+
+    def content_hash(self) -> str:
+        """sha256 of the resolved configuration: equal hashes, equal worlds."""
+        canonical = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Shipped scenario names to their files."""
+    if not SCENARIO_DIR.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.yaml"))}
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A path to an existing file, or the name of a shipped scenario."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = shipped_scenarios()
+    if name_or_path in shipped:
+        return shipped[name_or_path]
+    hint = _did_you_mean(name_or_path, list(shipped))
+    raise ConfigError(
+        [Problem(name_or_path, "", f"no such file or shipped scenario{hint} (shipped: {', '.join(shipped)})")]
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read, parse and fully validate a scenario, including the backend's own checks."""
+    path = resolve_scenario_path(str(name_or_path))
+    scenario = parse_scenario(path.read_text(encoding="utf-8", errors="replace"), source=str(path))
+    from drive_il.sim.factory import check_scenario  # backends import config, not the reverse
+
+    problems = [Problem(str(path), f, m) for f, m in check_scenario(scenario)]
+    if problems:
+        raise ConfigError(problems)
+    return scenario
+
+
+def parse_scenario(text: str, *, source: str) -> Scenario:
+    """Parse YAML text into a :class:`Scenario`; ``source`` names the file in errors."""
+    try:
+        document = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        raise ConfigError([Problem(source, "", f"invalid YAML: {where}{exc.problem or exc}")]) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError([Problem(source, "", f"invalid YAML: {exc}")]) from None
+    if document is None:
+        raise ConfigError([Problem(source, "", "file is empty")])
+    if not isinstance(document, dict):
+        raise ConfigError(
+            [Problem(source, "", f"expected a mapping of scenario fields, got a {type(document).__name__}")]
+        )
+    try:
+        return Scenario.model_validate(document)
+    except ValidationError as exc:
+        raise ConfigError(_problems_from(exc, source, document)) from None
+
+
+def _did_you_mean(word: str, choices: list[str]) -> str:
+    close = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _model_at(loc: tuple[Any, ...], document: Any) -> type[BaseModel] | None:
+    """The pydantic model whose field set applies at ``loc`` (used for "did you mean")."""
+    model: type[BaseModel] = Scenario
+    node = document
+    for part in loc:
+        if not isinstance(part, str) or part not in model.model_fields:
+            return None
+        node = node.get(part) if isinstance(node, dict) else None
+        annotation = model.model_fields[part].annotation
+        if part == "sensor":
+            kind = node.get("type", SensorKind.KINEMATICS.value) if isinstance(node, dict) else None
+            model = {
+                SensorKind.KINEMATICS.value: KinematicsSensorConfig,
+                SensorKind.LIDAR.value: LidarSensorConfig,
+                SensorKind.OCCUPANCY_GRID.value: OccupancyGridSensorConfig,
+            }.get(kind, KinematicsSensorConfig)
+        elif isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
+        else:
+            return None
+    return model
+
+
+def _problems_from(exc: ValidationError, source: str, document: dict) -> list[Problem]:
+    problems = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        # Discriminated unions insert the tag into the path (sensor.lidar.beams); drop it.
+        loc = tuple(p for i, p in enumerate(loc) if not (i > 0 and loc[i - 1] == "sensor" and p in _SENSOR_TAGS))
+        field = ".".join(str(p) for p in loc)
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            model = _model_at(loc[:-1], document)
+            hint = _did_you_mean(str(loc[-1]), list(model.model_fields)) if model else ""
+            message = f"unknown key{hint}"
+        elif kind == "missing":
+            message = "required field is missing"
+        elif kind == "union_tag_not_found":
+            message = f"missing 'type'; expected one of: {', '.join(_SENSOR_TAGS)}"
+        elif kind == "union_tag_invalid":
+            message = f"unknown sensor type {err['input'].get('type')!r}; expected one of: {', '.join(_SENSOR_TAGS)}"
+        elif kind == "enum":
+            message = f"{err['input']!r} is not one of: {err['ctx']['expected']}"
+        else:
+            message = err["msg"].removeprefix("Value error, ")
+        problems.append(Problem(source, field, message))
+    return problems
+
+
+_SENSOR_TAGS = tuple(k.value for k in SensorKind)

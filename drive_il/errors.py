@@ -1,0 +1,52 @@
+"""One exception family for everything drive-il raises on purpose.
+
+User errors (a bad scenario file, an unknown policy name) are ``DriveILError``
+subclasses; the CLI prints them as one line and exits with code 2. Anything
+else escaping is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class DriveILError(Exception):
+    """Base class of every error drive-il raises deliberately."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with one field of one file.
+
+    ``field`` is a dotted path into the document (``road.duration_s``), or
+    ``""`` when the problem concerns the whole file.
+    """
+
+    file: str
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        where = f"{self.file}: {self.field}" if self.field else self.file
+        return f"{where}: {self.message}"
+
+
+class ConfigError(DriveILError):
+    """A configuration file is missing, malformed or inconsistent.
+
+    Carries every problem found, so a user fixes them all in one pass.
+    """
+
+    def __init__(self, problems: list[Problem]) -> None:
+        if not problems:
+            raise ValueError("ConfigError needs at least one problem")
+        self.problems = tuple(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class BackendError(DriveILError):
+    """The simulator refused an operation or failed in a way the user can act on."""
+
+
+class PolicyError(DriveILError):
+    """A policy cannot be built or does not fit the scenario it is asked to drive."""

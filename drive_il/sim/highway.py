@@ -1,0 +1,330 @@
+"""The highway-env backend: the real highway-env environments behind the :class:`Backend` interface.
+
+This module and its SUMO sibling are the only places that import a simulator.
+It drives highway-env's *unwrapped* environment (no gymnasium wrappers, whose
+checks cost time and break deep copies) and converts highway-env's vehicle
+objects into :class:`~drive_il.sim.world.World` arrays once per decision.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from importlib.metadata import version as _pkg_version
+
+import numpy as np
+
+from drive_il.config import ActionConfig, RoadConfig, Scenario
+from drive_il.errors import BackendError
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
+from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
+from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # offscreen rendering on a machine without a screen
+
+import gymnasium as gym  # noqa: E402
+import highway_env  # noqa: E402,F401  (registers the environments)
+from gymnasium.envs.registration import load_env_creator  # noqa: E402
+from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
+from highway_env.vehicle.controller import ControlledVehicle  # noqa: E402
+
+_ID_ATTR = "_drive_il_id"
+_NEXT_ID_ATTR = "_drive_il_next_id"
+_CENTERLINE_STEP_M = 2.0
+
+# Scenario override -> highway-env config key. An override is allowed only if the env has the key.
+_OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
+
+
+def highway_env_ids() -> list[str]:
+    """Single-ego highway-env environment ids."""
+    return sorted(
+        env_id
+        for env_id, spec in gym.envs.registry.items()
+        if isinstance(spec.entry_point, str)
+        and spec.entry_point.startswith("highway_env.")
+        and "multi-agent" not in env_id
+    )
+
+
+def check_road(road: RoadConfig) -> list[tuple[str, str]]:
+    """Problems (field, message) with a road section that only highway-env can judge."""
+    ids = highway_env_ids()
+    if road.env_id not in ids:
+        import difflib
+
+        close = difflib.get_close_matches(road.env_id, ids, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        return [("road.env_id", f"unknown highway-env environment {road.env_id!r}{hint}")]
+    defaults = load_env_creator(gym.spec(road.env_id).entry_point).default_config()
+    return [
+        (f"road.{name}", f"{road.env_id} has no {key!r} setting; remove this override")
+        for name, key in _OVERRIDES.items()
+        if getattr(road, name) is not None and key not in defaults
+    ]
+
+
+def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
+    config: dict = {
+        "simulation_frequency": road.simulation_hz,
+        "policy_frequency": road.decision_hz,
+        "duration": road.duration_s,
+        # The env's own observation is unused (sensors read the World); keep it the cheapest there is.
+        "observation": {"type": "Kinematics", "vehicles_count": 1},
+        "offscreen_rendering": True,
+    }
+    for name, key in _OVERRIDES.items():
+        if getattr(road, name) is not None:
+            config[key] = getattr(road, name)
+    if action.space is ActionSpace.DISCRETE_META:
+        config["action"] = {"type": "DiscreteMetaAction"}
+        if action.target_speeds_mps is not None:
+            config["action"]["target_speeds"] = list(action.target_speeds_mps)
+    else:
+        config["action"] = {
+            "type": "ContinuousAction",
+            "acceleration_range": list(action.acceleration_range_mps2),
+            "steering_range": list(action.steering_range_rad),
+        }
+    return config
+
+
+def _to_unit(value: float, low: float, high: float) -> float:
+    return float(np.clip(2.0 * (value - low) / (high - low) - 1.0, -1.0, 1.0))
+
+
+def _from_unit(value: float, low: float, high: float) -> float:
+    return low + (value + 1.0) * 0.5 * (high - low)
+
+
+class HighwayBackend(Backend):
+    """highway-env, with the ego driven by a policy (either action space) or by IDM/MOBIL."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        problems = check_road(scenario.road)
+        if problems:
+            raise BackendError("; ".join(f"{f}: {m}" for f, m in problems))
+        self._scenario = scenario
+        try:
+            self._env = gym.make(
+                scenario.road.env_id,
+                config=_env_config(scenario.road, scenario.action),
+                render_mode="rgb_array",
+            ).unwrapped
+        except Exception as exc:  # highway-env raises bare exceptions on bad configs
+            raise BackendError(f"highway-env could not build {scenario.road.env_id}: {exc}") from exc
+        self._driver = EgoDriver.EXTERNAL
+        self._step = 0
+        self._lanes: tuple[Lane, ...] = ()
+        self._lane_ids: dict[tuple, int] = {}
+        self._started = False
+
+    # ------------------------------------------------------------------ interface
+
+    @property
+    def action_space(self) -> ActionSpace:
+        return self._scenario.action.space
+
+    @property
+    def decision_dt_s(self) -> float:
+        return 1.0 / self._scenario.road.decision_hz
+
+    @property
+    def version(self) -> str:
+        return f"highway-env {_pkg_version('highway-env')}"
+
+    def reset(self, seed: int, *, ego_driver: EgoDriver = EgoDriver.EXTERNAL) -> World:
+        self._env.reset(seed=int(seed))
+        env = self._env
+        setattr(env, _NEXT_ID_ATTR, 0)
+        if ego_driver is EgoDriver.NATIVE:
+            self._make_ego_native()
+        self._driver = ego_driver
+        self._tag(env.vehicle)
+        for vehicle in env.road.vehicles:
+            self._tag(vehicle)
+        self._build_lanes()
+        self._step = 0
+        self._started = True
+        return self.world()
+
+    def step(self, action: Action | None) -> StepResult:
+        if not self._started:
+            raise RuntimeError("step() before reset()")
+        check_action(self.action_space, action, self._driver)
+        if self._driver is EgoDriver.NATIVE:
+            gym_action = None
+        elif isinstance(action, MetaAction):
+            gym_action = int(action)
+        else:
+            a = self._scenario.action
+            gym_action = np.array(
+                [
+                    _to_unit(action.acceleration_mps2, *a.acceleration_range_mps2),
+                    _to_unit(action.steering_rad, *a.steering_range_rad),
+                ],
+                dtype=np.float64,
+            )
+        _, reward, terminated, truncated, _ = self._env.step(gym_action)
+        self._step += 1
+        world = self.world()
+        events = self._events(terminated)
+        done = terminated or truncated or any(e.kind is EventKind.TIME_LIMIT for e in events)
+        if done:
+            self._started = False
+        return StepResult(world, float(reward), events, done, self._executed(action, gym_action))
+
+    def world(self) -> World:
+        env = self._env
+        ego = env.vehicle
+        vehicles = [ego] + [v for v in env.road.vehicles if v is not ego]
+        for v in vehicles:
+            self._tag(v)
+        return World(
+            time_s=float(env.time),
+            step=self._step,
+            vehicles=self._vehicle_states(vehicles),
+            lanes=self._lanes,
+        )
+
+    def clone(self) -> HighwayBackend:
+        twin = copy.copy(self)
+        twin._env = copy.deepcopy(self._env)  # highway-env's __deepcopy__ skips the viewer
+        return twin
+
+    def render(self) -> np.ndarray:
+        frame = self._env.render()
+        if frame is None:
+            raise BackendError("highway-env returned no frame")
+        return np.asarray(frame, dtype=np.uint8)
+
+    def close(self) -> None:
+        self._env.close()
+
+    # ------------------------------------------------------------------ helpers
+
+    def _tag(self, vehicle: object) -> None:
+        if not hasattr(vehicle, _ID_ATTR):
+            next_id = getattr(self._env, _NEXT_ID_ATTR)
+            setattr(vehicle, _ID_ATTR, next_id)
+            setattr(self._env, _NEXT_ID_ATTR, next_id + 1)
+
+    def _make_ego_native(self) -> None:
+        """Swap the ego for an IDM/MOBIL vehicle in the same state (highway-env's traffic model)."""
+        env = self._env
+        ego = env.vehicle
+        native = IDMVehicle(
+            env.road,
+            ego.position,
+            heading=ego.heading,
+            speed=ego.speed,
+            target_lane_index=getattr(ego, "target_lane_index", ego.lane_index),
+            target_speed=getattr(ego, "target_speed", ego.speed),
+            route=getattr(ego, "route", None),
+        )
+        env.road.vehicles[env.road.vehicles.index(ego)] = native
+        env.controlled_vehicles = [native]
+        env.action_type.controlled_vehicle = native
+
+    def _build_lanes(self) -> None:
+        graph = self._env.road.network.graph
+        lanes, ids = [], {}
+        for start in graph:
+            for end in graph[start]:
+                for i, lane in enumerate(graph[start][end]):
+                    ids[(start, end, i)] = len(lanes)
+                    lanes.append(_lane(len(lanes), start, end, i, lane))
+        self._lanes, self._lane_ids = tuple(lanes), ids
+
+    def _vehicle_states(self, vehicles: list) -> VehicleStates:
+        n = len(vehicles)
+        nan = np.full(n, np.nan)
+        idm = {k: nan.copy() for k in IDMParameters.__dataclass_fields__}
+        lane_id = np.empty(n, np.int32)
+        target_lane = np.full(n, -1, np.int32)
+        target_speed = nan.copy()
+        s_along = np.empty(n)
+        lateral = np.empty(n)
+        lane_heading = np.empty(n)
+        for i, v in enumerate(vehicles):
+            lane_id[i] = self._lane_ids.get(tuple(v.lane_index), -1)
+            s, r = v.lane.local_coordinates(v.position)
+            s_along[i], lateral[i] = s, r
+            lane_heading[i] = v.lane.heading_at(s)
+            if isinstance(v, ControlledVehicle):
+                target_lane[i] = self._lane_ids.get(tuple(v.target_lane_index), -1)
+                target_speed[i] = v.target_speed
+            if isinstance(v, IDMVehicle):
+                idm["desired_speed_mps"][i] = v.target_speed
+                idm["time_headway_s"][i] = v.TIME_WANTED
+                idm["min_gap_m"][i] = v.DISTANCE_WANTED
+                idm["max_accel_mps2"][i] = v.ACC_MAX
+                idm["comfort_decel_mps2"][i] = -v.COMFORT_ACC_MIN
+                idm["delta"][i] = v.DELTA
+                idm["politeness"][i] = v.POLITENESS
+                idm["lane_change_min_gain_mps2"][i] = v.LANE_CHANGE_MIN_ACC_GAIN
+        return VehicleStates(
+            id=np.array([getattr(v, _ID_ATTR) for v in vehicles], np.int64),
+            position_m=np.array([v.position for v in vehicles], np.float64).reshape(n, 2),
+            heading_rad=np.array([v.heading for v in vehicles], np.float64),
+            speed_mps=np.array([v.speed for v in vehicles], np.float64),
+            length_m=np.array([v.LENGTH for v in vehicles], np.float64),
+            width_m=np.array([v.WIDTH for v in vehicles], np.float64),
+            lane_id=lane_id,
+            lane_longitudinal_m=s_along,
+            lateral_offset_m=lateral,
+            lane_heading_rad=lane_heading,
+            target_lane_id=target_lane,
+            target_speed_mps=target_speed,
+            crashed=np.array([v.crashed for v in vehicles], bool),
+            on_road=np.array([v.on_road for v in vehicles], bool),
+            idm=IDMParameters(**idm),
+        )
+
+    def _events(self, terminated: bool) -> tuple[Event, ...]:
+        env = self._env
+        ego = env.vehicle
+        t = float(env.time)
+        events = []
+        if ego.crashed:
+            events.append(Event(EventKind.COLLISION, t))
+        if not ego.on_road:
+            events.append(Event(EventKind.OFFROAD, t))
+        if terminated and not ego.crashed:
+            events.append(Event(EventKind.TASK_END, t))
+        if t >= self._scenario.road.duration_s - 1e-9 and not terminated:
+            events.append(Event(EventKind.TIME_LIMIT, t))
+        return tuple(events)
+
+    def _executed(self, action: Action | None, gym_action: np.ndarray | int | None) -> Action:
+        if isinstance(action, MetaAction):
+            return action
+        if action is None:  # native driver: what its model applied in the last simulation frame
+            applied = self._env.vehicle.action
+            return ContinuousAction(float(applied["acceleration"]), float(applied["steering"]))
+        a = self._scenario.action
+        return ContinuousAction(
+            _from_unit(float(gym_action[0]), *a.acceleration_range_mps2),
+            _from_unit(float(gym_action[1]), *a.steering_range_rad),
+        )
+
+
+def _lane(lane_id: int, start: str, end: str, index: int, lane: object) -> Lane:
+    length = float(lane.length)
+    if type(lane).__name__ == "StraightLane" or not math.isfinite(length):
+        s = np.array([0.0, length if math.isfinite(length) else 1e4])
+    else:
+        s = np.linspace(0.0, length, max(2, int(math.ceil(length / _CENTERLINE_STEP_M)) + 1))
+    centre = np.array([lane.position(float(si), 0.0) for si in s], np.float64)
+    limit = getattr(lane, "speed_limit", None)
+    return Lane(
+        id=lane_id,
+        key=f"{start}->{end}:{index}",
+        segment=f"{start}->{end}",
+        index_in_segment=index,
+        centerline_m=centre,
+        width_m=float(lane.width_at(0.0)),
+        speed_limit_mps=float(limit) if limit is not None else math.nan,
+        length_m=length,
+    )

@@ -1,0 +1,27 @@
+# A dense 4-lane highway like highway-v0: 50 vehicles for 40 s, 15 Hz physics.
+name: highway-dense
+description: Dense traffic - 4-lane highway, 50 vehicles, 40 s, 15 Hz physics
+backend: highway
+road:
+  env_id: highway-v0
+  lanes: 4
+  vehicles: 50
+  density: 1.0
+  duration_s: 40
+  simulation_hz: 15
+  decision_hz: 1
+action:
+  space: discrete_meta
+  target_speeds_mps: [20, 25, 30]
+sensor:
+  type: kinematics
+  vehicles: 5
+  range_m: 60
+  position_noise_m: 0.5
+  velocity_noise_mps: 0.3
+  dropout: 0.05
+  latency_steps: 0
+expert: {}
+seeds:
+  train: {start: 0, count: 10000}
+  eval: {start: 100000, count: 1000}

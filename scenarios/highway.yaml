@@ -1,0 +1,28 @@
+# The quick default world: a 3-lane highway with about 20 vehicles for 30 s.
+# Copy this file and change any value; `drive-il scenarios check FILE` tells you what is wrong.
+name: highway
+description: Quick default - 3-lane highway, 20 vehicles, 30 s, 1 decision per second
+backend: highway
+road:
+  env_id: highway-fast-v0   # any single-ego highway-env id
+  lanes: 3
+  vehicles: 20              # other vehicles
+  density: 1.0              # traffic density factor (higher = closer spacing)
+  duration_s: 30            # episode length [s]
+  simulation_hz: 5          # physics steps per second [Hz]
+  decision_hz: 1            # policy decisions per second [Hz]
+action:
+  space: discrete_meta      # discrete_meta | continuous
+  target_speeds_mps: [20, 25, 30]
+sensor:                     # what the student sees; the expert always sees the privileged world
+  type: kinematics          # kinematics | lidar | occupancy_grid
+  vehicles: 5               # K nearest vehicles reported
+  range_m: 60               # detection range [m]
+  position_noise_m: 0.5     # Gaussian sigma [m]
+  velocity_noise_mps: 0.3   # Gaussian sigma [m/s]
+  dropout: 0.05             # probability a vehicle is missed in a step
+  latency_steps: 0          # decision steps of delay
+expert: {}                  # planner settings (reserved for the expert)
+seeds:                      # disjoint: training never sees an evaluation world
+  train: {start: 0, count: 10000}
+  eval: {start: 100000, count: 1000}

@@ -1,0 +1,24 @@
+# A highway with an on-ramp: vehicles merge in from the right; the episode ends past the ramp.
+name: merge
+description: On-ramp merge - 2-lane highway, traffic merging from a ramp
+backend: highway
+road:
+  env_id: merge-v1
+  duration_s: 20
+  simulation_hz: 15
+  decision_hz: 1
+action:
+  space: discrete_meta
+  target_speeds_mps: [20, 25, 30]
+sensor:
+  type: kinematics
+  vehicles: 5
+  range_m: 60
+  position_noise_m: 0.5
+  velocity_noise_mps: 0.3
+  dropout: 0.05
+  latency_steps: 0
+expert: {}
+seeds:
+  train: {start: 0, count: 10000}
+  eval: {start: 100000, count: 1000}

@@ -1,0 +1,24 @@
+# A two-lane roundabout: enter, yield to circulating traffic, leave by the assigned exit.
+name: roundabout
+description: Roundabout - enter, give way, exit; slow speeds (0/8/16 m/s targets)
+backend: highway
+road:
+  env_id: roundabout-v1
+  duration_s: 11
+  simulation_hz: 15
+  decision_hz: 1
+action:
+  space: discrete_meta
+  target_speeds_mps: [0, 8, 16]
+sensor:
+  type: kinematics
+  vehicles: 5
+  range_m: 40
+  position_noise_m: 0.3
+  velocity_noise_mps: 0.2
+  dropout: 0.05
+  latency_steps: 0
+expert: {}
+seeds:
+  train: {start: 0, count: 10000}
+  eval: {start: 100000, count: 1000}
