@@ -1,0 +1,141 @@
+"""Driving metrics as small pure functions: per-episode arrays in, numbers out.
+
+Per-episode functions take plain arrays so they can be tested on synthetic
+data; :func:`summarize` aggregates a list of :class:`EpisodeRecord` into the
+:class:`Summary` that tables and JSON reports print.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from drive_il.evaluation.records import EpisodeRecord, Outcome
+
+
+def path_length_m(position_m: np.ndarray) -> float:
+    """Distance driven along the path ``(T+1, 2)`` positions describe [m]."""
+    if len(position_m) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(position_m, axis=0), axis=1).sum())
+
+
+def mean_abs_jerk_mps3(speed_mps: np.ndarray, dt_s: float) -> float:
+    """Mean absolute longitudinal jerk from speeds sampled every ``dt_s`` [m/s^3].
+
+    Sampled at the decision rate, so it measures jerk between decisions; NaN for
+    fewer than three samples.
+    """
+    if len(speed_mps) < 3:
+        return math.nan
+    return float(np.abs(np.diff(speed_mps, n=2)).mean() / dt_s**2)
+
+
+def lane_changes(lane_segment: np.ndarray, lane_index: np.ndarray) -> int:
+    """Changes of lateral lane index within one road segment.
+
+    Moving from one segment to the next (a ramp joining, a roundabout arc ending)
+    is not a lane change, so transitions across segments are not counted.
+    """
+    same_segment = (lane_segment[1:] == lane_segment[:-1]) & (lane_segment[1:] >= 0)
+    return int(np.count_nonzero(same_segment & (lane_index[1:] != lane_index[:-1])))
+
+
+def lane_changes_per_min(lane_segment: np.ndarray, lane_index: np.ndarray, duration_s: float) -> float:
+    if duration_s <= 0:
+        return 0.0
+    return lane_changes(lane_segment, lane_index) / (duration_s / 60.0)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion; sensible at 0/n unlike the normal one."""
+    if trials == 0:
+        return (math.nan, math.nan)
+    p = successes / trials
+    denom = 1 + z**2 / trials
+    centre = (p + z**2 / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% normal confidence interval."""
+    x = np.asarray(values, np.float64)
+    if x.size == 0:
+        return (math.nan, math.nan)
+    half = 1.96 * x.std(ddof=1) / math.sqrt(x.size) if x.size > 1 else math.nan
+    return (float(x.mean()), float(half))
+
+
+def _nan_stat(values: np.ndarray, fn) -> float:
+    finite = values[np.isfinite(values)]
+    return float(fn(finite)) if finite.size else math.nan
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Aggregate metrics of a set of episodes; the JSON keys of ``drive-il eval --json``.
+
+    Speeds and progress are means over episodes of per-episode values; decision
+    times are over every decision step of every episode. ``min_ttc_s`` is the
+    median over episodes of each episode's minimum time-to-collision (capped).
+    """
+
+    scenario: str
+    policy: str
+    episodes: int
+    steps: int
+    collision_rate: float
+    collision_rate_ci95: tuple[float, float]
+    offroad_rate: float
+    error_rate: float
+    mean_speed_mps: float
+    mean_speed_ci95_mps: float
+    progress_m: float
+    mean_return: float
+    min_ttc_s: float
+    jerk_mps3: float
+    lane_changes_per_min: float
+    decision_ms_mean: float
+    decision_ms_p95: float
+
+    def to_json(self) -> dict:
+        out = asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+
+
+def summarize(records: Sequence[EpisodeRecord]) -> Summary:
+    if not records:
+        raise ValueError("summarize() needs at least one episode")
+    n = len(records)
+    collisions = sum(r.outcome is Outcome.COLLISION for r in records)
+    speeds = [float(r.speed_mps.mean()) for r in records]
+    mean_speed, speed_half = mean_ci95(speeds)
+    durations = [float(r.time_s[-1] - r.time_s[0]) for r in records]
+    decision_ms = np.concatenate([r.decision_ms for r in records])
+    return Summary(
+        scenario=records[0].scenario,
+        policy=records[0].policy,
+        episodes=n,
+        steps=int(sum(r.steps for r in records)),
+        collision_rate=collisions / n,
+        collision_rate_ci95=wilson_interval(collisions, n),
+        offroad_rate=sum(bool(r.offroad.any()) for r in records) / n,
+        error_rate=sum(r.outcome is Outcome.ERROR for r in records) / n,
+        mean_speed_mps=mean_speed,
+        mean_speed_ci95_mps=speed_half,
+        progress_m=float(np.mean([path_length_m(r.position_m) for r in records])),
+        mean_return=float(np.mean([r.reward.sum() for r in records])),
+        min_ttc_s=float(np.median([r.ttc_s.min() for r in records])),
+        jerk_mps3=_nan_stat(np.array([mean_abs_jerk_mps3(r.speed_mps, r.decision_dt_s) for r in records]), np.mean),
+        lane_changes_per_min=float(
+            np.mean(
+                [lane_changes_per_min(r.lane_segment, r.lane_index, d) for r, d in zip(records, durations)]
+            )
+        ),
+        decision_ms_mean=_nan_stat(decision_ms, np.mean),
+        decision_ms_p95=_nan_stat(decision_ms, lambda x: np.percentile(x, 95)),
+    )

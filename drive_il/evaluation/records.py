@@ -1,0 +1,91 @@
+"""What one driven episode leaves behind for metrics: compact per-step arrays about the ego."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from drive_il.sim.backend import Event, EventKind
+
+
+class Outcome(str, enum.Enum):
+    """How an episode ended."""
+
+    COLLISION = "collision"
+    TIME_LIMIT = "time_limit"
+    TASK_END = "task_end"
+    ERROR = "error"
+    """The simulator failed; the episode is kept with the reason so a run is never lost to one crash."""
+
+
+def outcome_of(events: tuple[Event, ...]) -> Outcome:
+    """The outcome implied by the last step's events (collision wins over anything else)."""
+    kinds = {e.kind for e in events}
+    if EventKind.COLLISION in kinds:
+        return Outcome.COLLISION
+    if EventKind.TASK_END in kinds:
+        return Outcome.TASK_END
+    return Outcome.TIME_LIMIT
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeRecord:
+    """One episode of T decision steps, seen from the ego.
+
+    Arrays indexed by decision step hold T+1 rows (the initial world, then one per
+    step); per-action arrays hold T rows.
+
+    Attributes:
+        scenario, policy: names.
+        seed: the episode's seed.
+        decision_dt_s: simulated time between decisions [s].
+        outcome: how it ended.
+        time_s: ``(T+1,)`` simulation time [s].
+        position_m: ``(T+1, 2)`` ego position [m].
+        speed_mps: ``(T+1,)`` ego speed [m/s].
+        lane_segment: ``(T+1,)`` int, road segment id of the ego's lane (lanes side by side share one).
+        lane_index: ``(T+1,)`` int, ego's lateral lane position within the segment.
+        ttc_s: ``(T+1,)`` time-to-collision to the vehicle ahead, capped [s].
+        offroad: ``(T+1,)`` bool.
+        reward: ``(T,)`` the backend's reward (reference only).
+        decision_ms: ``(T,)`` wall time the policy took to decide [ms]; NaN when the simulator decided.
+        events: every event of the episode.
+        error: the failure message when ``outcome`` is ERROR.
+    """
+
+    scenario: str
+    policy: str
+    seed: int
+    decision_dt_s: float
+    outcome: Outcome
+    time_s: np.ndarray
+    position_m: np.ndarray
+    speed_mps: np.ndarray
+    lane_segment: np.ndarray
+    lane_index: np.ndarray
+    ttc_s: np.ndarray
+    offroad: np.ndarray
+    reward: np.ndarray
+    decision_ms: np.ndarray
+    events: tuple[Event, ...] = ()
+    error: str = ""
+
+    def __post_init__(self) -> None:
+        steps = self.reward.shape[0]
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, np.ndarray):
+                continue
+            expected = steps if f.name in ("reward", "decision_ms") else steps + 1
+            if value.shape[0] != expected:
+                raise ValueError(f"EpisodeRecord.{f.name}: expected {expected} rows, got {value.shape[0]}")
+
+    @property
+    def steps(self) -> int:
+        return int(self.reward.shape[0])
+
+    @property
+    def collided(self) -> bool:
+        return self.outcome is Outcome.COLLISION

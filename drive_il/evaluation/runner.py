@@ -1,0 +1,132 @@
+"""The one roll-out loop: scenario + policy factory + seeds in, episode records out.
+
+No hidden state: everything an episode depends on is an argument, RNGs are
+derived from the episode seed, and :func:`run_episodes` builds its own backend.
+That is what lets a process pool (and later Ray) call it per seed chunk and get
+the same records as a serial run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from drive_il.config import Scenario
+from drive_il.evaluation.records import EpisodeRecord, Outcome, outcome_of
+from drive_il.policies.base import Observes, Policy
+from drive_il.policies.registry import PolicyFactory
+from drive_il.sensors import make_sensor
+from drive_il.sim.backend import Backend, StepResult
+from drive_il.sim.factory import make_backend
+from drive_il.sim.safety import time_to_collision_s
+from drive_il.sim.world import EGO_INDEX, World
+
+SENSOR_STREAM = 1
+"""Index of the sensor's RNG stream in the episode seed's :class:`numpy.random.SeedSequence`."""
+
+
+def sensor_rng(seed: int) -> np.random.Generator:
+    """The sensor's RNG for an episode: independent of the simulator's, reproducible from the seed."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), SENSOR_STREAM]))
+
+
+@dataclass
+class _Trace:
+    """Per-step ego quantities accumulated while driving."""
+
+    time_s: list[float]
+    position_m: list[np.ndarray]
+    speed_mps: list[float]
+    lane_segment: list[int]
+    lane_index: list[int]
+    ttc_s: list[float]
+    offroad: list[bool]
+
+    @classmethod
+    def start(cls) -> _Trace:
+        return cls([], [], [], [], [], [], [])
+
+    def add(self, world: World, segment_ids: dict[str, int]) -> None:
+        v = world.vehicles
+        lane = world.lanes[v.lane_id[EGO_INDEX]] if v.lane_id[EGO_INDEX] >= 0 else None
+        self.time_s.append(world.time_s)
+        self.position_m.append(v.position_m[EGO_INDEX].copy())
+        self.speed_mps.append(float(v.speed_mps[EGO_INDEX]))
+        self.lane_segment.append(segment_ids.setdefault(lane.segment, len(segment_ids)) if lane else -1)
+        self.lane_index.append(lane.index_in_segment if lane else -1)
+        self.ttc_s.append(time_to_collision_s(world))
+        self.offroad.append(not bool(v.on_road[EGO_INDEX]))
+
+
+def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int) -> EpisodeRecord:
+    """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``."""
+    sensor = make_sensor(scenario.sensor) if policy.observes is Observes.SENSOR else None
+    if sensor is not None:
+        sensor.reset(sensor_rng(seed))
+    policy.reset(seed=seed)
+    world = backend.reset(seed, ego_driver=policy.driver)
+    trace, segments = _Trace.start(), {}
+    trace.add(world, segments)
+    rewards, decision_ms, events = [], [], []
+    outcome, error = Outcome.TIME_LIMIT, ""
+    while True:
+        if policy.observes is Observes.NOTHING:
+            action, elapsed_ms = None, float("nan")
+        else:
+            observation = sensor.observe(world) if sensor is not None else world
+            start = time.perf_counter()
+            action = policy.act(observation)
+            elapsed_ms = (time.perf_counter() - start) * 1e3
+        try:
+            result: StepResult = backend.step(action)
+        except Exception as exc:  # a simulator failure ends this episode, not the run
+            outcome, error = Outcome.ERROR, f"{type(exc).__name__}: {exc}"
+            break
+        world = result.world
+        trace.add(world, segments)
+        rewards.append(result.reward)
+        decision_ms.append(elapsed_ms)
+        events.extend(result.events)
+        if result.done:
+            outcome = outcome_of(result.events)
+            break
+    return EpisodeRecord(
+        scenario=scenario.name,
+        policy=policy.name,
+        seed=int(seed),
+        decision_dt_s=backend.decision_dt_s,
+        outcome=outcome,
+        time_s=np.asarray(trace.time_s, np.float64),
+        position_m=np.asarray(trace.position_m, np.float64).reshape(-1, 2),
+        speed_mps=np.asarray(trace.speed_mps, np.float64),
+        lane_segment=np.asarray(trace.lane_segment, np.int32),
+        lane_index=np.asarray(trace.lane_index, np.int32),
+        ttc_s=np.asarray(trace.ttc_s, np.float64),
+        offroad=np.asarray(trace.offroad, bool),
+        reward=np.asarray(rewards, np.float64),
+        decision_ms=np.asarray(decision_ms, np.float64),
+        events=tuple(events),
+        error=error,
+    )
+
+
+def run_episodes(
+    scenario: Scenario,
+    policy_factory: PolicyFactory,
+    seeds: Sequence[int] | Iterable[int],
+    *,
+    on_episode: Callable[[EpisodeRecord], None] | None = None,
+) -> list[EpisodeRecord]:
+    """Drive one episode per seed, in order, with a fresh policy and one backend for all of them."""
+    policy = policy_factory(scenario)
+    records = []
+    with make_backend(scenario) as backend:
+        for seed in seeds:
+            record = run_episode(backend, scenario, policy, int(seed))
+            records.append(record)
+            if on_episode is not None:
+                on_episode(record)
+    return records

@@ -1,0 +1,39 @@
+"""What a policy is to the runner: something that maps an observation to an action."""
+
+from __future__ import annotations
+
+import abc
+import enum
+from typing import Any
+
+from drive_il.sim.actions import Action
+from drive_il.sim.backend import EgoDriver
+
+
+class Observes(enum.Enum):
+    """Which view of the world the runner hands to :meth:`Policy.act`."""
+
+    SENSOR = "sensor"
+    """The scenario's cheap student sensor: a float32 array (students)."""
+    WORLD = "world"
+    """The privileged :class:`~drive_il.sim.world.World` (the expert)."""
+    NOTHING = "nothing"
+    """The simulator drives the ego itself; ``act`` is never called (the autopilot)."""
+
+
+class Policy(abc.ABC):
+    """A driver for the ego. Stateless across episodes except through :meth:`reset`."""
+
+    name: str
+    observes: Observes = Observes.SENSOR
+
+    @property
+    def driver(self) -> EgoDriver:
+        return EgoDriver.NATIVE if self.observes is Observes.NOTHING else EgoDriver.EXTERNAL
+
+    def reset(self, *, seed: int) -> None:  # noqa: B027  (optional hook, most policies keep no state)
+        """Start of an episode; ``seed`` seeds any randomness the policy uses."""
+
+    @abc.abstractmethod
+    def act(self, observation: Any) -> Action:
+        """The action for this decision step."""

@@ -1,0 +1,110 @@
+"""The CLI as a user meets it: real processes, exit codes, one-line errors, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def drive_il(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "drive_il.cli.main", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
+
+
+def test_scenarios_list_shows_every_shipped_scenario():
+    result = drive_il("scenarios", "list")
+    assert result.returncode == 0, result.stderr
+    for name in ("highway", "highway-dense", "merge", "roundabout"):
+        assert any(line.split()[0] == name for line in result.stdout.splitlines())
+
+
+def test_scenarios_check_accepts_every_shipped_file():
+    result = drive_il("scenarios", "check", *map(str, sorted(SCENARIOS.glob("*.yaml"))))
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.count(": ok") == len(list(SCENARIOS.glob("*.yaml")))
+
+
+def _broken(tmp_path: Path) -> dict[str, tuple[str, str]]:
+    """file name -> (content, expected stderr line)."""
+    good = yaml.safe_load((SCENARIOS / "highway.yaml").read_text())
+
+    def dump(**changes) -> str:
+        doc = yaml.safe_load(yaml.safe_dump(good))
+        for dotted, value in changes.items():
+            *path, last = dotted.split("__")
+            node = doc
+            for part in path:
+                node = node[part]
+            node[last] = value
+        return yaml.safe_dump(doc)
+
+    return {
+        "empty.yaml": ("", "file is empty"),
+        "not-yaml.yaml": ("road: [1, 2\nname: x\n", "invalid YAML: line 2"),
+        "backend.yaml": (dump(backend="carla"), "backend: 'carla' is not one of: 'highway'"),
+        "unknown-key.yaml": (dump(road__lane=3), "road.lane: unknown key (did you mean 'lanes'?)"),
+        "wrong-type.yaml": (dump(road__vehicles="many"), "road.vehicles: Input should be a valid integer"),
+        "negative.yaml": (dump(road__duration_s=-1), "road.duration_s: Input should be greater than 0"),
+        "overlap.yaml": (dump(seeds__eval={"start": 0, "count": 5}), "seeds: train seeds [0, 10000) overlap"),
+    }
+
+
+def test_each_broken_file_gets_its_one_line_and_exit_2(tmp_path: Path):
+    for name, (content, expected) in _broken(tmp_path).items():
+        path = tmp_path / name
+        path.write_text(content)
+        result = drive_il("scenarios", "check", str(path))
+        assert result.returncode == 2, (name, result.stdout, result.stderr)
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1, (name, result.stderr)
+        assert lines[0].startswith(f"{path}: ") and expected in lines[0], (name, lines[0])
+        assert "Traceback" not in result.stderr
+
+
+def test_missing_file_path(tmp_path: Path):
+    missing = tmp_path / "nope.yaml"
+    result = drive_il("scenarios", "check", str(missing))
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"{missing}: no such file"
+    result = drive_il("eval", str(missing), "--policy", "autopilot", "--episodes", "1")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().startswith(f"{missing}: no such file or shipped scenario")
+
+
+def test_unknown_policy_is_a_user_error():
+    result = drive_il("eval", "highway", "--policy", "autopilt", "--episodes", "1")
+    assert result.returncode == 2
+    assert result.stderr.strip() == (
+        "--policy: unknown policy 'autopilt' (did you mean 'autopilot'?); available: autopilot"
+    )
+
+
+def test_eval_autopilot_writes_json(tmp_path: Path):
+    out = tmp_path / "out" / "metrics.json"
+    result = drive_il("eval", "highway", "--policy", "autopilot", "--episodes", "2", "--seed", "7",
+                      "--json", str(out))  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "autopilot" in result.stdout
+    report = json.loads(out.read_text())
+    for key in ("scenario", "policy", "episodes", "collision_rate", "offroad_rate", "mean_speed_mps",
+                "progress_m", "mean_return", "decision_ms_mean", "decision_ms_p95"):  # fmt: skip
+        assert key in report
+    assert report["scenario"] == "highway" and report["policy"] == "autopilot" and report["episodes"] == 2
+    assert report["seeds"] == [7, 8]
+    assert 5.0 < report["mean_speed_mps"] < 40.0
+    assert report["progress_m"] > 50.0
+
+
+@pytest.mark.parametrize("episodes", ["0", "-3"])
+def test_bad_episode_count(episodes: str):
+    result = drive_il("eval", "highway", "--policy", "autopilot", "--episodes", episodes)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "--episodes" in result.stderr

@@ -1,0 +1,194 @@
+"""Scenario parsing and validation: every shipped file is valid, every broken one names its problem."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from drive_il.config import (
+    KinematicsSensorConfig,
+    LidarSensorConfig,
+    Scenario,
+    load_scenario,
+    parse_scenario,
+    resolve_scenario_path,
+    shipped_scenarios,
+)
+from drive_il.errors import ConfigError
+from drive_il.sim.actions import ActionSpace
+
+REQUIRED = {"highway", "highway-dense", "merge", "roundabout"}
+
+
+def _base() -> dict:
+    return yaml.safe_load((Path(__file__).parent.parent / "scenarios" / "highway.yaml").read_text())
+
+
+def _problems(document: dict | str) -> list[str]:
+    text = document if isinstance(document, str) else yaml.safe_dump(document)
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(text, source="s.yaml")
+    return [str(p) for p in info.value.problems]
+
+
+def test_required_scenarios_ship_and_load():
+    assert REQUIRED <= set(shipped_scenarios())
+    for name in shipped_scenarios():
+        scenario = load_scenario(name)
+        assert scenario.name == name, "a shipped file's name field matches its file name"
+
+
+def test_default_scenario_matches_its_promise():
+    s = load_scenario("highway")
+    assert (s.road.lanes, s.road.vehicles, s.road.duration_s) == (3, 20, 30)
+    assert s.action.space is ActionSpace.DISCRETE_META
+    assert isinstance(s.sensor, KinematicsSensorConfig) and s.sensor.vehicles == 5 and s.sensor.range_m == 60
+    dense = load_scenario("highway-dense")
+    assert (dense.road.lanes, dense.road.vehicles, dense.road.duration_s) == (4, 50, 40)
+
+
+def test_path_or_name():
+    path = resolve_scenario_path("highway")
+    assert load_scenario(str(path)).content_hash() == load_scenario("highway").content_hash()
+
+
+def test_models_are_frozen():
+    s = load_scenario("highway")
+    with pytest.raises(Exception):  # noqa: B017  (pydantic raises its own ValidationError)
+        s.road.lanes = 5  # type: ignore[misc]
+
+
+def test_content_hash_changes_with_content():
+    doc = _base()
+    a = parse_scenario(yaml.safe_dump(doc), source="a")
+    doc["road"]["vehicles"] = 21
+    b = parse_scenario(yaml.safe_dump(doc), source="b")
+    assert a.content_hash() != b.content_hash()
+
+
+def test_unknown_key_did_you_mean():
+    doc = _base()
+    doc["road"]["lanez"] = doc["road"].pop("lanes")
+    assert _problems(doc) == ["s.yaml: road.lanez: unknown key (did you mean 'lanes'?)"]
+
+
+def test_unknown_top_level_key():
+    doc = _base() | {"sensr": {}}
+    assert _problems(doc) == ["s.yaml: sensr: unknown key (did you mean 'sensor'?)"]
+
+
+def test_unknown_sensor_field_is_checked_against_its_sensor_type():
+    doc = _base()
+    doc["sensor"] = {"type": "lidar", "beam": 8}
+    assert _problems(doc) == ["s.yaml: sensor.beam: unknown key (did you mean 'beams'?)"]
+
+
+def test_sensor_types_parse():
+    doc = _base()
+    doc["sensor"] = {"type": "lidar", "beams": 16}
+    s = parse_scenario(yaml.safe_dump(doc), source="s")
+    assert isinstance(s.sensor, LidarSensorConfig) and s.sensor.beams == 16
+
+
+def test_unknown_sensor_type():
+    doc = _base()
+    doc["sensor"] = {"type": "radar"}
+    (problem,) = _problems(doc)
+    assert problem.startswith("s.yaml: sensor: unknown sensor type 'radar'")
+
+
+def test_unknown_backend():
+    (problem,) = _problems(_base() | {"backend": "carla"})
+    assert problem == "s.yaml: backend: 'carla' is not one of: 'highway'"
+
+
+def test_wrong_type():
+    doc = _base()
+    doc["road"]["lanes"] = "three"
+    (problem,) = _problems(doc)
+    assert problem.startswith("s.yaml: road.lanes: ") and "integer" in problem
+
+
+def test_negative_duration():
+    doc = _base()
+    doc["road"]["duration_s"] = -5
+    assert _problems(doc) == ["s.yaml: road.duration_s: Input should be greater than 0"]
+
+
+def test_overlapping_seeds():
+    doc = _base()
+    doc["seeds"]["eval"] = {"start": 5, "count": 10}
+    (problem,) = _problems(doc)
+    assert problem == "s.yaml: seeds: train seeds [0, 10000) overlap eval seeds [5, 15)"
+
+
+def test_frequencies_must_divide():
+    doc = _base()
+    doc["road"]["decision_hz"] = 2
+    (problem,) = _problems(doc)
+    assert "must be a multiple of decision_hz" in problem
+
+
+def test_target_speeds_only_for_discrete():
+    doc = _base()
+    doc["action"] = {"space": "continuous", "target_speeds_mps": [20, 30]}
+    (problem,) = _problems(doc)
+    assert "applies only to space: discrete_meta" in problem
+
+
+def test_missing_field():
+    doc = _base()
+    del doc["seeds"]
+    assert _problems(doc) == ["s.yaml: seeds: required field is missing"]
+
+
+def test_several_problems_are_all_reported():
+    doc = _base()
+    doc["road"]["lanez"] = 3
+    doc["backend"] = "carla"
+    assert len(_problems(doc)) == 2
+
+
+def test_empty_and_not_yaml_and_not_a_mapping():
+    assert _problems("") == ["s.yaml: file is empty"]
+    (problem,) = _problems("a: [1, 2\nb: 3\n")
+    assert problem.startswith("s.yaml: invalid YAML: line 2")
+    assert _problems("- 1\n- 2\n") == ["s.yaml: expected a mapping of scenario fields, got a list"]
+
+
+def test_yaml_is_loaded_safely():
+    (problem,) = _problems("!!python/object/apply:os.system ['echo pwned']\n")
+    assert "invalid YAML" in problem
+
+
+def test_backend_checks_env_id_and_overrides(tmp_path: Path):
+    doc = _base()
+    doc["road"]["env_id"] = "highway-fats-v0"
+    (tmp_path / "a.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(tmp_path / "a.yaml")
+    assert str(info.value).endswith("road.env_id: unknown highway-env environment 'highway-fats-v0' "
+                                    "(did you mean 'highway-fast-v0'?)")
+    doc = _base()
+    doc["road"]["env_id"] = "roundabout-v1"
+    (tmp_path / "b.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(tmp_path / "b.yaml")
+    assert "road.lanes: roundabout-v1 has no 'lanes_count' setting" in str(info.value)
+
+
+def test_missing_scenario_names_the_path():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("no/such/file.yaml")
+    assert str(info.value).startswith("no/such/file.yaml: no such file or shipped scenario")
+    with pytest.raises(ConfigError) as info:
+        load_scenario("highwya")
+    assert "did you mean 'highway'" in str(info.value)
+
+
+def test_seed_ranges():
+    s: Scenario = load_scenario("highway")
+    assert s.seeds.eval.seeds(3) == [100000, 100001, 100002]
+    assert not set(s.seeds.train.seeds()) & set(s.seeds.eval.seeds())
