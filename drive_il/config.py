@@ -17,6 +17,7 @@ from __future__ import annotations
 import difflib
 import enum
 import hashlib
+import itertools
 import json
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -35,11 +36,11 @@ class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
 
 
-class BackendKind(str, enum.Enum):
+class BackendKind(enum.StrEnum):
     HIGHWAY = "highway"
 
 
-class SensorKind(str, enum.Enum):
+class SensorKind(enum.StrEnum):
     KINEMATICS = "kinematics"
     LIDAR = "lidar"
     OCCUPANCY_GRID = "occupancy_grid"
@@ -70,7 +71,7 @@ class RoadConfig(_Frozen):
 
     @property
     def decisions_per_episode(self) -> int:
-        return int(round(self.duration_s * self.decision_hz))
+        return round(self.duration_s * self.decision_hz)
 
 
 class ActionConfig(_Frozen):
@@ -94,7 +95,7 @@ class ActionConfig(_Frozen):
             if self.space is not ActionSpace.DISCRETE_META:
                 raise ValueError("target_speeds_mps applies only to space: discrete_meta")
             speeds = self.target_speeds_mps
-            if len(speeds) < 2 or any(b <= a for a, b in zip(speeds, speeds[1:])):
+            if len(speeds) < 2 or any(b <= a for a, b in itertools.pairwise(speeds)):
                 raise ValueError("target_speeds_mps must hold at least two strictly increasing speeds")
         for name in ("acceleration_range_mps2", "steering_range_rad"):
             low, high = getattr(self, name)
@@ -115,7 +116,9 @@ class KinematicsSensorConfig(_SensorBase):
     type: Literal[SensorKind.KINEMATICS] = SensorKind.KINEMATICS
     vehicles: int = Field(default=5, ge=1, le=64, description="K, the vehicles reported")
     position_noise_m: float = Field(default=0.5, ge=0, description="Gaussian sigma on relative position [m]")
-    velocity_noise_mps: float = Field(default=0.3, ge=0, description="Gaussian sigma on relative velocity [m/s]")
+    velocity_noise_mps: float = Field(
+        default=0.3, ge=0, description="Gaussian sigma on relative velocity [m/s]"
+    )
     dropout: float = Field(default=0.05, ge=0, lt=1, description="probability a vehicle is missed each step")
     latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
 
@@ -307,7 +310,9 @@ def _problems_from(exc: ValidationError, source: str, document: dict) -> list[Pr
     for err in exc.errors():
         loc = tuple(err["loc"])
         # Discriminated unions insert the tag into the path (sensor.lidar.beams); drop it.
-        loc = tuple(p for i, p in enumerate(loc) if not (i > 0 and loc[i - 1] == "sensor" and p in _SENSOR_TAGS))
+        loc = tuple(
+            p for i, p in enumerate(loc) if not (i > 0 and loc[i - 1] == "sensor" and p in _SENSOR_TAGS)
+        )
         field = ".".join(str(p) for p in loc)
         kind = err["type"]
         if kind == "extra_forbidden":

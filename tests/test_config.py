@@ -34,7 +34,7 @@ def _problems(document: dict | str) -> list[str]:
 
 
 def test_required_scenarios_ship_and_load():
-    assert REQUIRED <= set(shipped_scenarios())
+    assert set(shipped_scenarios()) >= REQUIRED
     for name in shipped_scenarios():
         scenario = load_scenario(name)
         assert scenario.name == name, "a shipped file's name field matches its file name"
@@ -169,8 +169,9 @@ def test_backend_checks_env_id_and_overrides(tmp_path: Path):
     (tmp_path / "a.yaml").write_text(yaml.safe_dump(doc))
     with pytest.raises(ConfigError) as info:
         load_scenario(tmp_path / "a.yaml")
-    assert str(info.value).endswith("road.env_id: unknown highway-env environment 'highway-fats-v0' "
-                                    "(did you mean 'highway-fast-v0'?)")
+    assert str(info.value).endswith(
+        "road.env_id: unknown highway-env environment 'highway-fats-v0' (did you mean 'highway-fast-v0'?)"
+    )
     doc = _base()
     doc["road"]["env_id"] = "roundabout-v1"
     (tmp_path / "b.yaml").write_text(yaml.safe_dump(doc))

@@ -121,7 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser("eval", help="drive a policy on a scenario and print its metrics")
     evaluate.add_argument("scenario", metavar="SCENARIO", help="a scenario file or a shipped name")
-    evaluate.add_argument("--policy", required=True, help="autopilot (more arrive with the expert and learners)")
+    evaluate.add_argument(
+        "--policy", required=True, help="autopilot (more arrive with the expert and learners)"
+    )
     evaluate.add_argument("--episodes", type=int, default=20, help="episodes to run (default 20)")
     evaluate.add_argument(
         "--seed", type=int, default=None, help="first seed; default: the scenario's evaluation seeds"

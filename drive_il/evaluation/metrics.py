@@ -130,10 +130,15 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
         progress_m=float(np.mean([path_length_m(r.position_m) for r in records])),
         mean_return=float(np.mean([r.reward.sum() for r in records])),
         min_ttc_s=float(np.median([r.ttc_s.min() for r in records])),
-        jerk_mps3=_nan_stat(np.array([mean_abs_jerk_mps3(r.speed_mps, r.decision_dt_s) for r in records]), np.mean),
+        jerk_mps3=_nan_stat(
+            np.array([mean_abs_jerk_mps3(r.speed_mps, r.decision_dt_s) for r in records]), np.mean
+        ),
         lane_changes_per_min=float(
             np.mean(
-                [lane_changes_per_min(r.lane_segment, r.lane_index, d) for r, d in zip(records, durations)]
+                [
+                    lane_changes_per_min(r.lane_segment, r.lane_index, d)
+                    for r, d in zip(records, durations, strict=True)
+                ]
             )
         ),
         decision_ms_mean=_nan_stat(decision_ms, np.mean),

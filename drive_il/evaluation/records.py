@@ -10,7 +10,7 @@ import numpy as np
 from drive_il.sim.backend import Event, EventKind
 
 
-class Outcome(str, enum.Enum):
+class Outcome(enum.StrEnum):
     """How an episode ended."""
 
     COLLISION = "collision"

@@ -31,5 +31,7 @@ def policy_factory(name: str) -> PolicyFactory:
     if name not in _BUILTIN:
         close = difflib.get_close_matches(name, list(_BUILTIN), n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise PolicyError(f"--policy: unknown policy {name!r}{hint}; available: {', '.join(builtin_policies())}")
+        raise PolicyError(
+            f"--policy: unknown policy {name!r}{hint}; available: {', '.join(builtin_policies())}"
+        )
     return partial(_build, name)

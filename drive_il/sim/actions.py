@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 
 
-class ActionSpace(str, enum.Enum):
+class ActionSpace(enum.StrEnum):
     """Which kind of action the ego takes."""
 
     DISCRETE_META = "discrete_meta"

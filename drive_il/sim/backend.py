@@ -26,7 +26,7 @@ class EgoDriver(enum.Enum):
     """The simulator's own driver model drives the ego (IDM/MOBIL in highway-env); ``step(None)``."""
 
 
-class EventKind(str, enum.Enum):
+class EventKind(enum.StrEnum):
     """Something that happened to the ego during a step."""
 
     COLLISION = "collision"

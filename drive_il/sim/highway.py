@@ -23,11 +23,11 @@ from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # offscreen rendering on a machine without a screen
 
-import gymnasium as gym  # noqa: E402
-import highway_env  # noqa: E402,F401  (registers the environments)
-from gymnasium.envs.registration import load_env_creator  # noqa: E402
-from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
-from highway_env.vehicle.controller import ControlledVehicle  # noqa: E402
+import gymnasium as gym
+import highway_env  # noqa: F401  (registers the environments)
+from gymnasium.envs.registration import load_env_creator
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
 
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
@@ -315,7 +315,7 @@ def _lane(lane_id: int, start: str, end: str, index: int, lane: object) -> Lane:
     if type(lane).__name__ == "StraightLane" or not math.isfinite(length):
         s = np.array([0.0, length if math.isfinite(length) else 1e4])
     else:
-        s = np.linspace(0.0, length, max(2, int(math.ceil(length / _CENTERLINE_STEP_M)) + 1))
+        s = np.linspace(0.0, length, max(2, math.ceil(length / _CENTERLINE_STEP_M) + 1))
     centre = np.array([lane.position(float(si), 0.0) for si in s], np.float64)
     limit = getattr(lane, "speed_limit", None)
     return Lane(

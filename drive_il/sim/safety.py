@@ -8,26 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from drive_il.sim.geometry import relative_to_ego
 from drive_il.sim.world import EGO_INDEX, World
 
 TTC_CAP_S = 10.0
 """Times-to-collision above this [s] (or no closing vehicle at all) count as this value."""
-
-
-def ego_frame(world: World) -> tuple[np.ndarray, np.ndarray]:
-    """Other vehicles' positions and velocities relative to the ego, rotated into its heading.
-
-    Returns ``(rel_pos_m, rel_vel_mps)``, each ``(N, 2)``: x forward, y towards the ego's +y side.
-    Row :data:`EGO_INDEX` is zero.
-    """
-    v = world.vehicles
-    heading = v.heading_rad[EGO_INDEX]
-    c, s = np.cos(heading), np.sin(heading)
-    rotation = np.array([[c, s], [-s, c]])
-    rel_pos = (v.position_m - v.position_m[EGO_INDEX]) @ rotation.T
-    velocity = v.velocity_mps
-    rel_vel = (velocity - velocity[EGO_INDEX]) @ rotation.T
-    return rel_pos, rel_vel
 
 
 def time_to_collision_s(world: World, *, cap_s: float = TTC_CAP_S) -> float:
@@ -38,7 +23,7 @@ def time_to_collision_s(world: World, *, cap_s: float = TTC_CAP_S) -> float:
     vehicles give 0; no closing vehicle gives ``cap_s``.
     """
     v = world.vehicles
-    rel_pos, rel_vel = ego_frame(world)
+    rel_pos, rel_vel = relative_to_ego(world)
     others = np.arange(len(v)) != EGO_INDEX
     half_width = 0.5 * (v.width_m + v.width_m[EGO_INDEX])
     half_length = 0.5 * (v.length_m + v.length_m[EGO_INDEX])

@@ -146,7 +146,9 @@ class Lane:
 
     def __post_init__(self) -> None:
         if self.centerline_m.ndim != 2 or self.centerline_m.shape[1] != 2 or self.centerline_m.shape[0] < 2:
-            raise ValueError(f"lane {self.key}: centerline_m must be (M>=2, 2), got {self.centerline_m.shape}")
+            raise ValueError(
+                f"lane {self.key}: centerline_m must be (M>=2, 2), got {self.centerline_m.shape}"
+            )
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,7 +15,11 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 def drive_il(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "drive_il.cli.main", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+        [sys.executable, "-m", "drive_il.cli.main", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
     )
 
 

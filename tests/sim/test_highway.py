@@ -50,7 +50,7 @@ def test_same_seed_same_worlds_bit_for_bit(highway):
     first = _drive(highway, 11, ACTIONS)
     second = _drive(make_backend(load_scenario("highway")), 11, ACTIONS)
     assert len(first) == len(second) > 5
-    for a, b in zip(first, second):
+    for a, b in zip(first, second, strict=True):
         equal, field = a.same_as(b)
         assert equal, field
 
