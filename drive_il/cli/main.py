@@ -81,7 +81,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         )
     with _progress() as progress:
         task = progress.add_task(f"{scenario.name} / {args.policy}", total=len(seeds))
-        records = run_episodes(scenario, factory, seeds, on_episode=lambda r: progress.advance(task))
+        records = run_episodes(
+            scenario, factory, seeds, workers=args.workers, on_episode=lambda r: progress.advance(task)
+        )
     summary = summarize(records)
     _out.print(summary_table([summary]))
     if args.json:
@@ -128,6 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--seed", type=int, default=None, help="first seed; default: the scenario's evaluation seeds"
     )
+    evaluate.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     evaluate.add_argument("--json", metavar="OUT", help="also write the metrics as JSON")
     evaluate.set_defaults(run=_cmd_eval)
     return parser

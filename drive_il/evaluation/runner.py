@@ -8,8 +8,10 @@ the same records as a serial run.
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +84,8 @@ def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int)
             elapsed_ms = (time.perf_counter() - start) * 1e3
         try:
             result: StepResult = backend.step(action)
+        except TypeError:  # a policy returned the wrong kind of action: a bug, not a simulator failure
+            raise
         except Exception as exc:  # a simulator failure ends this episode, not the run
             outcome, error = Outcome.ERROR, f"{type(exc).__name__}: {exc}"
             break
@@ -118,14 +122,41 @@ def run_episodes(
     policy_factory: PolicyFactory,
     seeds: Sequence[int] | Iterable[int],
     *,
+    workers: int = 1,
     on_episode: Callable[[EpisodeRecord], None] | None = None,
 ) -> list[EpisodeRecord]:
-    """Drive one episode per seed, in order, with a fresh policy and one backend for all of them."""
+    """Drive one episode per seed and return the records in seed order.
+
+    With ``workers > 1`` the seeds are spread over a process pool (one simulator per
+    process, as libsumo requires); every episode depends only on its seed, so the
+    records equal a serial run's. ``policy_factory`` must then be picklable.
+    """
+    seeds = [int(s) for s in seeds]
+    if workers <= 1 or len(seeds) <= 1:
+        return _run_serial(scenario, policy_factory, seeds, on_episode)
+    context = multiprocessing.get_context("spawn")  # no fork: torch and simulators hold threads
+    with ProcessPoolExecutor(max_workers=min(workers, len(seeds)), mp_context=context) as pool:
+        futures = {pool.submit(_run_serial, scenario, policy_factory, [seed], None): seed for seed in seeds}
+        by_seed: dict[int, EpisodeRecord] = {}
+        for future in as_completed(futures):
+            (record,) = future.result()
+            by_seed[futures[future]] = record
+            if on_episode is not None:
+                on_episode(record)
+    return [by_seed[seed] for seed in seeds]
+
+
+def _run_serial(
+    scenario: Scenario,
+    policy_factory: PolicyFactory,
+    seeds: list[int],
+    on_episode: Callable[[EpisodeRecord], None] | None,
+) -> list[EpisodeRecord]:
     policy = policy_factory(scenario)
     records = []
     with make_backend(scenario) as backend:
         for seed in seeds:
-            record = run_episode(backend, scenario, policy, int(seed))
+            record = run_episode(backend, scenario, policy, seed)
             records.append(record)
             if on_episode is not None:
                 on_episode(record)

@@ -1,4 +1,4 @@
-"""Hand-built worlds for the sensor tests: no simulator, every array filled, one straight lane."""
+"""Shared test helpers: hand-built worlds (no simulator, every array filled, one straight lane)."""
 
 from __future__ import annotations
 
