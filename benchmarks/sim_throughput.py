@@ -48,7 +48,7 @@ def _wrapped(backend, seed: int, actions: list) -> int:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--episodes", type=int, default=4)
     parser.add_argument("--scenarios", default=",".join(shipped_scenarios()))
     args = parser.parse_args()
     print(f"{'scenario':<20} {'raw steps/s':>12} {'drive-il steps/s':>17} {'overhead':>9}")
@@ -62,12 +62,15 @@ def main() -> None:
         for k in range(args.episodes):
             seed = scenario.seeds.eval.start + k
             actions = _actions(scenario.action.space, scenario.road.decisions_per_episode, rng)
-            t0 = time.perf_counter()
-            raw_n += _raw(env, seed, actions)
-            t1 = time.perf_counter()
-            wrap_n += _wrapped(backend, seed, actions)
-            t2 = time.perf_counter()
-            raw_t, wrap_t = raw_t + t1 - t0, wrap_t + t2 - t1
+            # Alternate which goes first so cache warmth and drift favour neither side.
+            for side in (("raw", "wrapped") if k % 2 == 0 else ("wrapped", "raw")):
+                start = time.perf_counter()
+                if side == "raw":
+                    raw_n += _raw(env, seed, actions)
+                    raw_t += time.perf_counter() - start
+                else:
+                    wrap_n += _wrapped(backend, seed, actions)
+                    wrap_t += time.perf_counter() - start
         raw_rate, wrap_rate = raw_n / raw_t, wrap_n / wrap_t
         print(f"{name:<20} {raw_rate:>12.1f} {wrap_rate:>17.1f} {raw_rate / wrap_rate - 1:>8.1%}")
         backend.close()

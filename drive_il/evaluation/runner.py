@@ -59,7 +59,7 @@ class _Trace:
         self.speed_mps.append(float(v.speed_mps[EGO_INDEX]))
         self.lane_segment.append(segment_ids.setdefault(lane.segment, len(segment_ids)) if lane else -1)
         self.lane_index.append(lane.index_in_segment if lane else -1)
-        self.ttc_s.append(time_to_collision_s(world))
+        self.ttc_s.append(0.0 if v.crashed[EGO_INDEX] else time_to_collision_s(world))
         self.offroad.append(not bool(v.on_road[EGO_INDEX]))
 
 
