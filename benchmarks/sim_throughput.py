@@ -63,7 +63,7 @@ def main() -> None:
             seed = scenario.seeds.eval.start + k
             actions = _actions(scenario.action.space, scenario.road.decisions_per_episode, rng)
             # Alternate which goes first so cache warmth and drift favour neither side.
-            for side in (("raw", "wrapped") if k % 2 == 0 else ("wrapped", "raw")):
+            for side in ("raw", "wrapped") if k % 2 == 0 else ("wrapped", "raw"):
                 start = time.perf_counter()
                 if side == "raw":
                     raw_n += _raw(env, seed, actions)

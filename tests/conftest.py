@@ -46,6 +46,7 @@ def build_world(
     nan = np.full(n, np.nan)
     idm = IDMParameters(
         desired_speed_mps=nan.copy(),
+        comfort_accel_mps2=nan.copy(),
         time_headway_s=nan.copy(),
         min_gap_m=nan.copy(),
         max_accel_mps2=nan.copy(),

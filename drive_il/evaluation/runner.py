@@ -63,6 +63,14 @@ class _Trace:
         self.offroad.append(not bool(v.on_road[EGO_INDEX]))
 
 
+def _observation(observes: Observes, sensor, world: World, backend: Backend):
+    if observes is Observes.SENSOR:
+        return sensor.observe(world)
+    if observes is Observes.SIMULATOR:
+        return backend
+    return world
+
+
 def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int) -> EpisodeRecord:
     """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``."""
     sensor = make_sensor(scenario.sensor) if policy.observes is Observes.SENSOR else None
@@ -78,7 +86,7 @@ def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int)
         if policy.observes is Observes.NOTHING:
             action, elapsed_ms = None, float("nan")
         else:
-            observation = sensor.observe(world) if sensor is not None else world
+            observation = _observation(policy.observes, sensor, world, backend)
             start = time.perf_counter()
             action = policy.act(observation)
             elapsed_ms = (time.perf_counter() - start) * 1e3

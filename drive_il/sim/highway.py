@@ -257,6 +257,7 @@ class HighwayBackend(Backend):
                 target_speed[i] = v.target_speed
             if isinstance(v, IDMVehicle):
                 idm["desired_speed_mps"][i] = v.target_speed
+                idm["comfort_accel_mps2"][i] = v.COMFORT_ACC_MAX
                 idm["time_headway_s"][i] = v.TIME_WANTED
                 idm["min_gap_m"][i] = v.DISTANCE_WANTED
                 idm["max_accel_mps2"][i] = v.ACC_MAX

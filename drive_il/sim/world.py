@@ -30,11 +30,17 @@ def _check_rows(name: str, array: np.ndarray, n: int, trailing: tuple[int, ...] 
 class IDMParameters:
     """Car-following (IDM) and lane-changing (MOBIL) parameters per vehicle, shape ``(N,)`` each.
 
+    IDM: ``a = comfort_accel * (1 - (v / desired_speed)**delta - (gap* / gap)**2)`` with
+    ``gap* = min_gap + v * time_headway + v * dv / (2 sqrt(comfort_accel * comfort_decel))``,
+    clipped to ``[-max_accel, max_accel]``; highway-env measures ``gap`` centre to centre,
+    so its ``min_gap`` includes a vehicle length.
+
     NaN where the simulator does not model the vehicle with IDM/MOBIL (the ego
     driven by a policy, for example).
     """
 
     desired_speed_mps: np.ndarray
+    comfort_accel_mps2: np.ndarray
     time_headway_s: np.ndarray
     min_gap_m: np.ndarray
     max_accel_mps2: np.ndarray
