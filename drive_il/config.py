@@ -161,8 +161,70 @@ SensorConfig = Annotated[
 ]
 
 
+class PlannerBudget(_Frozen):
+    """How much computation the expert spends per decision: the cost/quality knob.
+
+    Discrete actions: every sequence of ``depth`` meta-actions (5**depth candidates), each
+    held for one decision interval, then IDLE to the horizon. Continuous actions: every
+    (target lane, target speed) pair, ``speed_samples`` speeds per lane.
+    """
+
+    horizon_s: float = Field(default=8.0, gt=0, le=30, description="look-ahead [s]")
+    step_s: float = Field(default=0.25, gt=0, le=2, description="prediction resolution [s]")
+    depth: int = Field(default=3, ge=1, le=4, description="meta-actions planned ahead (discrete)")
+    speed_samples: int = Field(default=9, ge=2, le=64, description="target speeds per lane (continuous)")
+
+    @model_validator(mode="after")
+    def _resolution(self) -> PlannerBudget:
+        if self.step_s > self.horizon_s:
+            raise ValueError(f"step_s ({self.step_s}) must not exceed horizon_s ({self.horizon_s})")
+        return self
+
+    @property
+    def steps(self) -> int:
+        return max(1, round(self.horizon_s / self.step_s))
+
+
+class CostWeights(_Frozen):
+    """Weights of the planner's cost terms (each term is normalised to about [0, 1])."""
+
+    collision: float = Field(default=1000.0, ge=0, description="predicted overlap with any vehicle")
+    headway: float = Field(default=4.0, ge=0, description="time-headway shortfall to the vehicle ahead")
+    rear_headway: float = Field(
+        default=2.0, ge=0, description="headway shortfall imposed on a faster follower"
+    )
+    speed: float = Field(default=5.0, ge=0, description="shortfall from the desired speed")
+    right_lane: float = Field(default=0.05, ge=0, description="distance from the rightmost lane")
+    lane_change: float = Field(default=0.05, ge=0, description="per lane change started")
+    comfort: float = Field(default=0.05, ge=0, description="mean squared acceleration / (3 m/s^2)^2")
+    lane_end: float = Field(default=200.0, ge=0, description="being in a lane that ends before the others")
+
+
 class ExpertConfig(_Frozen):
-    """Settings of the privileged planner expert (filled in by the expert issue)."""
+    """The privileged planner expert: compute budget, cost weights, safety margins, ego model."""
+
+    budget: PlannerBudget = Field(default_factory=PlannerBudget)
+    weights: CostWeights = Field(default_factory=CostWeights)
+    desired_speed_mps: float | None = Field(
+        default=None, gt=0, le=60, description="None: the top target speed (discrete) or the lane limit"
+    )
+    safe_time_headway_s: float = Field(default=1.0, ge=0, le=5, description="headway kept to the leader [s]")
+    min_gap_m: float = Field(default=3.0, ge=0, le=50, description="bumper-to-bumper gap at standstill [m]")
+    collision_margin_m: tuple[float, float] = Field(
+        default=(1.0, 0.3), description="(longitudinal, lateral) margin added to boxes in the check [m]"
+    )
+    margin_growth_mps: tuple[float, float] = Field(
+        default=(1.0, 0.1),
+        description="growth of that margin per second of prediction [m/s]: predictions drift",
+    )
+    lane_band_margin_m: float = Field(
+        default=1.0,
+        ge=0,
+        le=3,
+        description="how far beyond half a lane width a vehicle still counts as in it [m]",
+    )
+    speed_tau_s: float = Field(default=0.6, gt=0, le=5, description="ego speed response time constant [s]")
+    lateral_tau_s: float = Field(default=0.8, gt=0, le=5, description="lateral response time constant [s]")
 
 
 class SeedRange(_Frozen):

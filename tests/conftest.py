@@ -54,6 +54,7 @@ def build_world(
         delta=nan.copy(),
         politeness=nan.copy(),
         lane_change_min_gain_mps2=nan.copy(),
+        lane_change_max_braking_mps2=nan.copy(),
     )
     vehicles = VehicleStates(
         id=np.arange(n, dtype=np.int64),

@@ -32,6 +32,7 @@ from highway_env.vehicle.controller import ControlledVehicle
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
 _CENTERLINE_STEP_M = 2.0
+_CONTINUITY_M = 1.0
 
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
@@ -229,12 +230,23 @@ class HighwayBackend(Backend):
 
     def _build_lanes(self) -> None:
         graph = self._env.road.network.graph
-        lanes, ids = [], {}
-        for start in graph:
-            for end in graph[start]:
-                for i, lane in enumerate(graph[start][end]):
-                    ids[(start, end, i)] = len(lanes)
-                    lanes.append(_lane(len(lanes), start, end, i, lane))
+        keyed = [
+            ((start, end, i), lane)
+            for start in graph
+            for end in graph[start]
+            for i, lane in enumerate(graph[start][end])
+        ]
+        ids = {key: n for n, (key, _) in enumerate(keyed)}
+        lanes = []
+        for n, ((start, end, i), lane) in enumerate(keyed):
+            tail = lane.position(lane.length, 0.0)
+            successors = tuple(
+                ids[(end, after, j)]
+                for after in graph.get(end, {})
+                for j, nxt in enumerate(graph[end][after])
+                if np.linalg.norm(nxt.position(0.0, 0.0) - tail) < _CONTINUITY_M
+            )
+            lanes.append(_lane(n, start, end, i, lane, successors))
         self._lanes, self._lane_ids = tuple(lanes), ids
 
     def _vehicle_states(self, vehicles: list) -> VehicleStates:
@@ -265,6 +277,7 @@ class HighwayBackend(Backend):
                 idm["delta"][i] = v.DELTA
                 idm["politeness"][i] = v.POLITENESS
                 idm["lane_change_min_gain_mps2"][i] = v.LANE_CHANGE_MIN_ACC_GAIN
+                idm["lane_change_max_braking_mps2"][i] = v.LANE_CHANGE_MAX_BRAKING_IMPOSED
         return VehicleStates(
             id=np.array([getattr(v, _ID_ATTR) for v in vehicles], np.int64),
             position_m=np.array([v.position for v in vehicles], np.float64).reshape(n, 2),
@@ -311,7 +324,7 @@ class HighwayBackend(Backend):
         )
 
 
-def _lane(lane_id: int, start: str, end: str, index: int, lane: object) -> Lane:
+def _lane(lane_id: int, start: str, end: str, index: int, lane: object, successors: tuple[int, ...]) -> Lane:
     length = float(lane.length)
     if type(lane).__name__ == "StraightLane" or not math.isfinite(length):
         s = np.array([0.0, length if math.isfinite(length) else 1e4])
@@ -328,4 +341,5 @@ def _lane(lane_id: int, start: str, end: str, index: int, lane: object) -> Lane:
         width_m=float(lane.width_at(0.0)),
         speed_limit_mps=float(limit) if limit is not None else math.nan,
         length_m=length,
+        successor_ids=successors,
     )

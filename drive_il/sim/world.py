@@ -33,7 +33,9 @@ class IDMParameters:
     IDM: ``a = comfort_accel * (1 - (v / desired_speed)**delta - (gap* / gap)**2)`` with
     ``gap* = min_gap + v * time_headway + v * dv / (2 sqrt(comfort_accel * comfort_decel))``,
     clipped to ``[-max_accel, max_accel]``; highway-env measures ``gap`` centre to centre,
-    so its ``min_gap`` includes a vehicle length.
+    so its ``min_gap`` includes a vehicle length. MOBIL: change lane when the own gain plus
+    ``politeness`` times the followers' gain exceeds ``lane_change_min_gain`` and the new
+    follower brakes no harder than ``lane_change_max_braking``.
 
     NaN where the simulator does not model the vehicle with IDM/MOBIL (the ego
     driven by a policy, for example).
@@ -48,11 +50,16 @@ class IDMParameters:
     delta: np.ndarray
     politeness: np.ndarray
     lane_change_min_gain_mps2: np.ndarray
+    lane_change_max_braking_mps2: np.ndarray
 
     def __post_init__(self) -> None:
         n = self.desired_speed_mps.shape[0]
         for f in fields(self):
             _check_rows(f"idm.{f.name}", getattr(self, f.name), n)
+
+    def take(self, rows: np.ndarray) -> IDMParameters:
+        """The parameters of the vehicles at ``rows`` (an index array), in that order."""
+        return IDMParameters(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +146,8 @@ class Lane:
         width_m: lane width [m].
         speed_limit_mps: legal speed [m/s], NaN when the simulator sets none.
         length_m: arc length [m] (``inf`` for an unbounded lane).
+        successor_ids: lanes that continue this one where it ends (start within 1 m of its end);
+            empty when the lane ends, as a merge lane does.
     """
 
     id: int
@@ -149,6 +158,7 @@ class Lane:
     width_m: float
     speed_limit_mps: float
     length_m: float
+    successor_ids: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if self.centerline_m.ndim != 2 or self.centerline_m.shape[1] != 2 or self.centerline_m.shape[0] < 2:

@@ -1,0 +1,243 @@
+"""How good is the expert? It and reference policies on the same evaluation seeds, against the quality bar.
+
+Every policy drives the same evaluation seeds of each scenario in one run, so
+the rows of a table differ only by who drives:
+
+- ``expert``: the privileged planner under test (sees the World, not the simulator);
+- ``autopilot``: highway-env's own IDM/MOBIL driving the ego, i.e. how the
+  surrounding traffic itself would do in its seat;
+- ``lookahead``: a brute-force search on clones of the simulator, a perfect
+  model the expert may not use; it shows what a short-horizon search can reach
+  and what it costs per decision. It is slow, so it drives only the first
+  ``--lookahead-episodes`` of the same seeds, and it has no continuous version.
+
+A policy a scenario cannot run (lookahead on a continuous scenario, a name not
+registered) is reported as skipped. After the tables come the quality bars
+(:data:`BARS`), one PASS/FAIL line each (SKIP where the expert did not run,
+INFO where a number is reported only); the exit status is 1 if any bar fails.
+
+    python benchmarks/expert_quality.py --episodes 20
+    python benchmarks/expert_quality.py --scenarios highway --policies expert,autopilot --json logs/q.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import operator
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from drive_il.config import Scenario, load_scenario
+from drive_il.errors import DriveILError, PolicyError
+from drive_il.evaluation.metrics import Summary, summarize
+from drive_il.evaluation.runner import run_episodes
+from drive_il.policies.registry import policy_factory
+
+EVERY_SCENARIO = "*"
+
+
+@dataclass(frozen=True)
+class Bar:
+    """One requirement on the expert's summary in one scenario (or in every scenario).
+
+    ``op`` None means the number is reported only. With ``relative_to`` the
+    threshold is an offset from that policy's value in the same scenario.
+    """
+
+    scenario: str
+    metric: str
+    op: str | None
+    threshold: float = math.nan
+    relative_to: str | None = None
+
+
+BARS: list[Bar] = [
+    Bar("highway", "collision_rate", "<=", 0.01),
+    Bar("highway", "mean_speed_mps", ">=", 25.0),
+    Bar("highway-dense", "collision_rate", "<=", 0.01),
+    Bar("highway-dense", "mean_speed_mps", ">=", 3.0, relative_to="autopilot"),
+    Bar("merge", "collision_rate", "<=", 0.02),
+    Bar("roundabout", "collision_rate", None),
+    Bar("roundabout", "mean_speed_mps", None),
+    Bar("highway-continuous", "collision_rate", "<=", 0.02),
+    Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
+]
+"""The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
+
+SUBJECT = "expert"
+_OPS: dict[str, Callable[[float, float], bool]] = {"<=": operator.le, ">=": operator.ge}
+
+
+def _num(value: float, digits: int = 2) -> str:
+    return "-" if not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _collisions(s: Summary) -> str:
+    low, high = s.collision_rate_ci95
+    count = round(s.collision_rate * s.episodes)
+    return f"{count}/{s.episodes} {100 * s.collision_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
+def _limit(metric: str, value: float) -> str:
+    return f"{100 * value:g}%" if metric == "collision_rate" else f"{value:.4g}"
+
+
+def _metric(s: Summary, metric: str) -> str:
+    if metric == "collision_rate":
+        return _collisions(s)
+    return f"{_num(getattr(s, metric))} {'m/s' if metric.endswith('mps') else 'ms'}"
+
+
+_COLUMNS = (
+    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
+    ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
+)  # fmt: skip
+
+
+def _line(cells: tuple[str, ...]) -> str:
+    """The first column left-aligned, the numbers right-aligned."""
+    return "  ".join(
+        c.ljust(w) if i == 0 else c.rjust(w)
+        for i, (c, (_, w)) in enumerate(zip(cells, _COLUMNS, strict=True))
+    )
+
+
+def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None:
+    print(f"\n{name}")
+    print(_line(tuple(h for h, _ in _COLUMNS)))
+    for s in rows:
+        print(
+            _line(
+                (
+                    s.policy,
+                    str(s.episodes),
+                    _collisions(s),
+                    f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
+                    _num(s.decision_ms_mean, 1),
+                    _num(s.decision_ms_p95, 1),
+                )
+            )
+        )
+    for policy, reason in skipped.items():
+        print(f"{policy.ljust(_COLUMNS[0][1])}  skipped: {reason}")
+    for s in rows:
+        if s.error_rate > 0:
+            print(f"warning: {s.policy}: {100 * s.error_rate:.1f}% of episodes ended in a simulator error")
+
+
+def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: dict[str, str]) -> dict:
+    """The bar's verdict in ``scenario``: PASS, FAIL, INFO (reported only) or SKIP (a policy did not run)."""
+    what = f"{scenario}: {SUBJECT} {bar.metric}"
+    missing = [p for p in (SUBJECT, bar.relative_to) if p is not None and p not in by_policy]
+    if missing:
+        reasons = "; ".join(f"{p} skipped ({skipped.get(p, 'not in --policies')})" for p in missing)
+        return {"bar": what, "verdict": "SKIP", "detail": reasons}
+    subject = by_policy[SUBJECT]
+    measured = getattr(subject, bar.metric)
+    detail = _metric(subject, bar.metric)
+    if bar.op is None:
+        return {"bar": what, "verdict": "INFO", "measured": measured, "detail": detail}
+    threshold = bar.threshold
+    if bar.relative_to is not None:
+        base = getattr(by_policy[bar.relative_to], bar.metric)
+        threshold += base
+        detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
+    ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
+    return {
+        "bar": what,
+        "verdict": "PASS" if ok else "FAIL",
+        "measured": measured,
+        "threshold": threshold,
+        "detail": f"{detail} (need {bar.op} {_limit(bar.metric, threshold)})",
+    }
+
+
+def evaluate(
+    scenario: Scenario, policies: list[str], args: argparse.Namespace
+) -> tuple[list[Summary], dict[str, str]]:
+    """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
+    seeds = scenario.seeds.eval.seeds(args.episodes)
+    rows, skipped = [], {}
+    for name in policies:
+        try:
+            factory = policy_factory(name)
+            factory(scenario)
+        except PolicyError as exc:
+            skipped[name] = str(exc)
+            continue
+        run_seeds = seeds[: args.lookahead_episodes] if name == "lookahead" else seeds
+        start = time.perf_counter()
+        records = run_episodes(scenario, factory, run_seeds, workers=args.workers)
+        print(
+            f"  {scenario.name}: {name} drove {len(records)} episodes in {time.perf_counter() - start:.1f} s",
+            file=sys.stderr,
+        )
+        rows.append(summarize(records))
+    return rows, skipped
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
+    parser.add_argument("--policies", default="expert,autopilot,lookahead")
+    parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
+    parser.add_argument("--workers", type=int, default=2, help="processes per run_episodes call")
+    parser.add_argument(
+        "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
+    )
+    parser.add_argument("--json", type=Path, metavar="OUT", help="write every summary and verdict here")
+    args = parser.parse_args()
+    policies = args.policies.split(",")
+    try:
+        scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
+        for scenario in scenarios:
+            scenario.seeds.eval.seeds(args.episodes)
+    except DriveILError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+    results = []
+    for scenario in scenarios:
+        rows, skipped = evaluate(scenario, policies, args)
+        print_table(scenario.name, rows, skipped)
+        results.append((scenario.name, rows, skipped))
+
+    print("\nquality bar")
+    verdicts = []
+    for name, rows, skipped in results:
+        by_policy = {s.policy: s for s in rows}
+        for bar in BARS:
+            if bar.scenario in (name, EVERY_SCENARIO):
+                verdict = check_bar(bar, name, by_policy, skipped)
+                print(f"  {verdict['verdict']:<4}  {verdict['bar']}: {verdict['detail']}")
+                verdicts.append(verdict)
+
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        document = {
+            "episodes": args.episodes,
+            "lookahead_episodes": args.lookahead_episodes,
+            "summaries": [s.to_json() for _, rows, _ in results for s in rows],
+            "skipped": [
+                {"scenario": n, "policy": p, "reason": r} for n, _, sk in results for p, r in sk.items()
+            ],
+            "bars": [
+                {
+                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in verdict.items()
+                }
+                for verdict in verdicts
+            ],
+        }
+        args.json.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+    return 1 if any(v["verdict"] == "FAIL" for v in verdicts) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,112 @@
+"""The privileged planner expert as a policy: it reads the World, plans, and acts.
+
+It never sees the student's observation: :attr:`observes` is ``WORLD``. It
+returns actions in the scenario's action space: the first meta-action of the
+best plan, or, for continuous control, the acceleration and steering that
+track the best plan's target lane and speed. :attr:`last_plan` keeps the
+chosen plan (predicted ego path, cost breakdown) so logs and reports can show
+why it acted.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drive_il.config import ActionConfig, ExpertConfig, Scenario
+from drive_il.experts.planner import Plan, Planner
+from drive_il.policies.base import Observes, Policy
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
+from drive_il.sim.geometry import wrap_angle
+from drive_il.sim.world import EGO_INDEX, World
+
+DEFAULT_TARGET_SPEEDS_MPS = (20.0, 25.0, 30.0)
+"""highway-env's own default when a scenario leaves ``target_speeds_mps`` out."""
+
+KP_LATERAL = 1.0 / 0.6
+"""Lateral position gain [1/s] of the continuous tracking controller."""
+KP_HEADING = 1.0 / 0.2
+"""Heading gain [1/s]."""
+LOOKAHEAD_TIME_S = 0.1
+"""How far ahead along the lane the heading reference is taken [s]."""
+
+
+def tracking_control(
+    world: World, plan: Plan, *, action: ActionConfig, lane_width_m: float
+) -> ContinuousAction:
+    """Acceleration and steering that make the ego follow the plan's target lane and speed.
+
+    Longitudinal: the plan's first acceleration (its cruise model reacting to the leader). Lateral: a cascade (lateral offset to lateral
+    speed, to heading, to yaw rate, to a kinematic-bicycle steering angle), the structure
+    highway-env's own lane-keeping controller uses, written against the World only.
+    """
+    v = world.vehicles
+    speed = max(float(v.speed_mps[EGO_INDEX]), 0.1)
+    length = float(v.length_m[EGO_INDEX])
+    accel = plan.first_accel_mps2
+
+    ego_lane = world.lanes[v.lane_id[EGO_INDEX]].index_in_segment
+    offset_to_target = float(v.lateral_offset_m[EGO_INDEX]) - (plan.target_lane - ego_lane) * lane_width_m
+    lateral_speed = -KP_LATERAL * offset_to_target
+    heading_ref = float(v.lane_heading_rad[EGO_INDEX]) + float(
+        np.clip(math.asin(float(np.clip(lateral_speed / speed, -1, 1))), -math.pi / 4, math.pi / 4)
+    )
+    yaw_rate = KP_HEADING * float(wrap_angle(heading_ref - float(v.heading_rad[EGO_INDEX])))
+    slip = math.asin(float(np.clip(length / 2 / speed * yaw_rate, -1, 1)))
+    steering = math.atan(2 * math.tan(slip))
+
+    return ContinuousAction(
+        acceleration_mps2=float(np.clip(accel, *action.acceleration_range_mps2)),
+        steering_rad=float(np.clip(steering, *action.steering_range_rad)),
+    )
+
+
+class Expert(Policy):
+    """Receding-horizon planner with privileged sensors (see :mod:`drive_il.experts.planner`)."""
+
+    name = "expert"
+    observes = Observes.WORLD
+
+    def __init__(self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float) -> None:
+        self.action_config = action
+        self.config = config
+        self.planner = Planner(config=config, decision_dt_s=decision_dt_s)
+        speeds = action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS
+        self.target_speeds = np.asarray(speeds, dtype=float)
+        self.last_plan: Plan | None = None
+        self._committed_lane: int | None = None
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario) -> Expert:
+        return cls(
+            action=scenario.action,
+            config=scenario.expert,
+            decision_dt_s=1.0 / scenario.road.decision_hz,
+        )
+
+    def reset(self, *, seed: int) -> None:
+        self.last_plan = None
+        self._committed_lane = None
+
+    def act(self, observation: World) -> Action:
+        if not isinstance(observation, World):
+            raise TypeError(f"the expert reads the privileged World, got {type(observation).__name__}")
+        world = observation
+        if self.action_config.space is ActionSpace.DISCRETE_META:
+            plan = self.planner.plan_meta(world, target_speeds=self.target_speeds)
+            self.last_plan = plan
+            return plan.sequence[0]
+        plan = self.planner.plan_targets(
+            world,
+            speed_range_mps=(0.0, float(self.target_speeds[-1])),
+            accel_range_mps2=self.action_config.acceleration_range_mps2,
+            committed_lane=self._committed_lane,
+        )
+        self.last_plan = plan
+        self._committed_lane = plan.target_lane
+        lane = world.lanes[world.vehicles.lane_id[EGO_INDEX]]
+        return tracking_control(world, plan, action=self.action_config, lane_width_m=lane.width_m)
+
+
+__all__ = ["Expert", "MetaAction", "tracking_control"]

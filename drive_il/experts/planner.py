@@ -1,0 +1,407 @@
+"""A receding-horizon planner over the privileged world.
+
+Each decision, top to bottom:
+
+1. project the :class:`~drive_il.sim.world.World` into the ego's lane frame (:mod:`.frame`);
+2. generate candidate ego motions: every sequence of ``depth`` meta-actions (discrete), or every
+   (target lane, target speed) pair (continuous), rolled out with a first-order model of how
+   the ego's controllers respond (:func:`meta_action_rollouts`, :func:`target_rollouts`);
+3. predict the traffic around every candidate at once with IDM (:mod:`.prediction`);
+4. score each candidate with normalised cost terms (:func:`cost_terms`) and their weights;
+5. return the cheapest candidate's first action, its predicted path and the cost breakdown.
+
+Only the first action is executed; the next decision plans again from the new world.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from drive_il.config import CostWeights, ExpertConfig
+from drive_il.experts.frame import LaneFrame, lane_frame
+from drive_il.experts.prediction import (
+    EgoTrajectories,
+    Traffic,
+    mobil_targets,
+    simulate,
+    with_lane_change_hypotheses,
+)
+from drive_il.sim.actions import MetaAction
+from drive_il.sim.world import EGO_INDEX, World
+
+ACCEL_LIMIT_MPS2 = 10.0
+"""Bound on the modelled ego acceleration response [m/s^2]."""
+EGO_COMFORT_ACCEL_MPS2 = 3.0
+EGO_COMFORT_DECEL_MPS2 = 5.0
+"""IDM comfort parameters of the continuous-control ego's cruise model [m/s^2]."""
+
+_PREFERENCE = (
+    MetaAction.IDLE,
+    MetaAction.FASTER,
+    MetaAction.SLOWER,
+    MetaAction.LANE_LEFT,
+    MetaAction.LANE_RIGHT,
+)
+"""Candidate order: among equal costs the earliest wins, so keeping the lane is preferred."""
+
+
+@dataclass(frozen=True, eq=False)
+class CostTerms:
+    """Normalised cost terms of C candidates, ``(C,)`` each; names match :class:`CostWeights`."""
+
+    collision: np.ndarray
+    headway: np.ndarray
+    rear_headway: np.ndarray
+    speed: np.ndarray
+    right_lane: np.ndarray
+    lane_change: np.ndarray
+    comfort: np.ndarray
+    lane_end: np.ndarray
+
+    def weighted(self, weights: CostWeights) -> dict[str, np.ndarray]:
+        return {f.name: getattr(weights, f.name) * getattr(self, f.name) for f in fields(self)}
+
+    def total(self, weights: CostWeights) -> np.ndarray:
+        return sum(self.weighted(weights).values())
+
+
+@dataclass(frozen=True)
+class CostBreakdown:
+    """The chosen candidate's weighted cost terms and their sum (what the expert paid to avoid)."""
+
+    terms: tuple[tuple[str, float], ...]
+    total: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.terms)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """What the planner decided and why.
+
+    Attributes:
+        times_s: ``(T+1,)`` prediction times from now [s].
+        path_m: ``(T+1, 2)`` the chosen candidate's predicted ego positions, world frame [m].
+        speed_mps: ``(T+1,)`` its predicted speeds [m/s].
+        target_lane: lane index in the ego's segment the plan steers to first.
+        target_speed_mps: speed the plan tracks first [m/s].
+        first_accel_mps2: the plan's acceleration now [m/s^2] (what a continuous controller applies).
+        sequence: the meta-actions of the chosen candidate (discrete), else empty.
+        costs: the chosen candidate's cost breakdown.
+        candidates: how many candidates were scored.
+        predicted_collision: whether even the best candidate is predicted to collide.
+    """
+
+    times_s: np.ndarray
+    path_m: np.ndarray
+    speed_mps: np.ndarray
+    target_lane: int
+    target_speed_mps: float
+    first_accel_mps2: float
+    sequence: tuple[MetaAction, ...]
+    costs: CostBreakdown
+    candidates: int
+    predicted_collision: bool
+
+
+# --------------------------------------------------------------------------- candidates
+
+
+def speed_index(v_mps: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+    """highway-env's ``speed_to_index``: the nearest target speed on a uniform grid."""
+    x = (v_mps - speeds[0]) / (speeds[-1] - speeds[0])
+    return np.clip(np.round(x * (len(speeds) - 1)), 0, len(speeds) - 1).astype(int)
+
+
+def meta_action_sequences(depth: int) -> np.ndarray:
+    """Every sequence of ``depth`` meta-actions, ``(5**depth, depth)`` int, in preference order."""
+    return np.array(list(itertools.product([int(a) for a in _PREFERENCE], repeat=depth)), dtype=int)
+
+
+class MetaActionController:
+    """Candidate egos driven the way highway-env's ``MDPVehicle`` executes meta-actions.
+
+    At each decision boundary a candidate applies the next action of its sequence; past the
+    sequence it follows a reactive tail (SLOWER when its headway is short, back to its cruise
+    speed when the road clears), a stand-in for the replanning that will really happen.
+    Between boundaries the speed tracks the target with a first-order lag, ignoring leaders,
+    exactly as the simulated vehicle does.
+    """
+
+    def __init__(
+        self,
+        frame: LaneFrame,
+        sequences: np.ndarray,
+        *,
+        target_speeds: np.ndarray,
+        current_target_speed: float,
+        boundary_every: int,
+        config: ExpertConfig,
+    ) -> None:
+        c = sequences.shape[0]
+        self.sequences = sequences
+        self.speeds = target_speeds
+        self.v_target = np.full(c, current_target_speed, dtype=float)
+        self.cruise = self.v_target.copy()
+        self.lane = np.full(c, frame.ego_target_lane, dtype=int)
+        self.lanes = frame.lanes
+        self.every = max(1, boundary_every)
+        self.config = config
+
+    def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
+        if k % self.every == 0:
+            j = k // self.every
+            if j < self.sequences.shape[1]:
+                self._apply(self.sequences[:, j], v)
+                self.cruise = self.v_target.copy()
+            else:
+                self._tail(v, gap_m)
+        return np.clip((self.v_target - v) / self.config.speed_tau_s, -ACCEL_LIMIT_MPS2, ACCEL_LIMIT_MPS2)
+
+    def _apply(self, act: np.ndarray, v: np.ndarray) -> None:
+        idx = speed_index(v, self.speeds)
+        top = len(self.speeds) - 1
+        self.v_target = np.where(
+            act == MetaAction.FASTER, self.speeds[np.minimum(idx + 1, top)], self.v_target
+        )
+        self.v_target = np.where(act == MetaAction.SLOWER, self.speeds[np.maximum(idx - 1, 0)], self.v_target)
+        self.lane = np.where(act == MetaAction.LANE_LEFT, np.maximum(self.lane - 1, 0), self.lane)
+        self.lane = np.where(
+            act == MetaAction.LANE_RIGHT, np.minimum(self.lane + 1, self.lanes - 1), self.lane
+        )
+
+    def _tail(self, v: np.ndarray, gap_m: np.ndarray) -> None:
+        headway = self.config.min_gap_m + v * self.config.safe_time_headway_s
+        slower = gap_m < 1.5 * headway
+        faster = (gap_m > 3.0 * headway) & (self.v_target < self.cruise)
+        act = np.where(
+            slower, int(MetaAction.SLOWER), np.where(faster, int(MetaAction.FASTER), int(MetaAction.IDLE))
+        )
+        self._apply(act, v)
+
+
+class TargetController:
+    """Candidate egos holding a target lane and cruising at a target speed behind their leader (IDM).
+
+    This is what the continuous tracking controller executes: the plan's first acceleration.
+    """
+
+    def __init__(
+        self, targets: np.ndarray, *, accel_range_mps2: tuple[float, float], config: ExpertConfig
+    ) -> None:
+        self.lane = targets[:, 0].astype(int)
+        self.v_desired = np.maximum(targets[:, 1], 0.1)
+        self.low, self.high = accel_range_mps2
+        self.config = config
+
+    def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
+        a, b = EGO_COMFORT_ACCEL_MPS2, EGO_COMFORT_DECEL_MPS2
+        desired = (
+            self.config.min_gap_m
+            + v * self.config.safe_time_headway_s
+            + v * (v - v_lead) / (2 * math.sqrt(a * b))
+        )
+        with np.errstate(invalid="ignore"):
+            interaction = np.where(
+                np.isfinite(gap_m), (np.maximum(desired, 0) / np.maximum(gap_m, 0.1)) ** 2, 0.0
+            )
+        accel = a * (1 - (np.maximum(v, 0) / self.v_desired) ** 4 - interaction)
+        return np.clip(accel, self.low, self.high)
+
+
+# --------------------------------------------------------------------------- costs
+
+
+def cost_terms(
+    frame: LaneFrame,
+    ego: EgoTrajectories,
+    traffic: Traffic,
+    *,
+    desired_speed_mps: float,
+    config: ExpertConfig,
+    lane_changes: np.ndarray,
+) -> CostTerms:
+    """Score every candidate; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
+    c, steps = ego.shape
+    others = slice(1, None)
+    ex, ey, ev = ego.x_m[:, :, None], ego.y_m[:, :, None], ego.v_mps[:, :, None]
+    dx = traffic.x_m[:, :, others] - ex
+    dy = traffic.y_m[:, :, others] - ey
+    length, width = frame.length_m[others], frame.width_m[others]
+    ego_length, ego_width = frame.length_m[EGO_INDEX], frame.width_m[EGO_INDEX]
+
+    # Collision: inflated boxes overlap; the ego's footprint widens with its heading while changing lanes.
+    vy = np.gradient(ego.y_m, config.budget.step_s, axis=1) if steps > 1 else np.zeros_like(ego.y_m)
+    theta = np.arctan2(np.abs(vy), np.maximum(ego.v_mps, 1.0))[:, :, None]
+    half_w = 0.5 * (ego_width * np.cos(theta) + ego_length * np.sin(theta) + width)
+    half_l = 0.5 * (ego_length + length)
+    t = (np.arange(steps) * config.budget.step_s)[None, :, None]
+    margin_long = config.collision_margin_m[0] + config.margin_growth_mps[0] * t
+    margin_lat = config.collision_margin_m[1] + config.margin_growth_mps[1] * t
+    overlap = (np.abs(dx) < half_l + margin_long) & (np.abs(dy) < half_w + margin_lat)
+    hit = overlap.any(axis=2)
+    first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)
+    collision = np.where(first < steps, 1.0 + (steps - first) / steps, 0.0)
+
+    # Headway: bumper gap to vehicles ahead in the ego's band against min_gap + v * headway.
+    band = 0.5 * frame.lane_width_m
+    in_band = np.abs(dy) < band
+    gap = np.abs(dx) - half_l
+    ahead = in_band & (dx > 0)
+    required = config.min_gap_m + ev * config.safe_time_headway_s
+    shortfall = np.where(ahead, np.clip((required - gap) / np.maximum(required, 1e-6), 0.0, 1.0), 0.0)
+    headway = (shortfall.max(axis=2) ** 2).mean(axis=1)
+
+    # Rear headway: faster followers the ego's presence forces to close in.
+    behind = in_band & (dx < 0)
+    vf = traffic.v_mps[:, :, others]
+    required_rear = config.min_gap_m + np.maximum(vf - ev, 0.0) * 2.0 * config.safe_time_headway_s
+    rear_short = np.where(
+        behind, np.clip((required_rear - gap) / np.maximum(required_rear, 1e-6), 0.0, 1.0), 0.0
+    )
+    rear_headway = (rear_short.max(axis=2) ** 2).mean(axis=1)
+
+    speed = (np.maximum(desired_speed_mps - ego.v_mps, 0.0) / desired_speed_mps).mean(axis=1)
+
+    centres = frame.lane_centres_m
+    span = centres.max() - centres.min()
+    right_lane = ((centres.max() - ego.y_m) / span).clip(0, 1).mean(axis=1) if span > 0 else np.zeros(c)
+
+    comfort = (ego.accel_mps2**2).mean(axis=1) / 9.0
+
+    # Lane end: time spent in a lane that stops before the segment's longest one.
+    ends = frame.lane_ends_m
+    longest = ends.max()
+    nearest = np.abs(ego.y_m[:, :, None] - centres[None, None, :]).argmin(axis=2)
+    lane_ends_here = ends[nearest]
+    early = (lane_ends_here < longest) & (ego.x_m > lane_ends_here - 2.0 * frame.length_m[EGO_INDEX])
+    lane_end = early.mean(axis=1)
+
+    return CostTerms(
+        collision=collision,
+        headway=headway,
+        rear_headway=rear_headway,
+        speed=speed,
+        right_lane=right_lane,
+        lane_change=lane_changes.astype(float),
+        comfort=comfort,
+        lane_end=lane_end,
+    )
+
+
+# --------------------------------------------------------------------------- the planner
+
+
+@dataclass(frozen=True, eq=False)
+class _Scored:
+    ego: EgoTrajectories
+    totals: np.ndarray
+    terms: CostTerms
+    best: int
+
+
+class Planner:
+    """Scores candidates in one vectorised pass; stateless, so equal worlds give equal plans."""
+
+    def __init__(self, *, config: ExpertConfig, decision_dt_s: float) -> None:
+        self.config = config
+        self.decision_dt_s = decision_dt_s
+        self._sequences = meta_action_sequences(config.budget.depth)
+
+    def _score(
+        self, world: World, frame: LaneFrame, controller, candidates: int, v_des: float, changes_from: int
+    ) -> _Scored:
+        budget = self.config.budget
+        band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
+        targets = mobil_targets(frame, world.vehicles.idm, band_m=band)
+        frame, idm, _ = with_lane_change_hypotheses(frame, world.vehicles.idm, targets)
+        ego, traffic = simulate(
+            frame,
+            idm,
+            controller,
+            target_centre_m=frame.target_centre_m,
+            band_m=band,
+            steps=budget.steps,
+            dt_s=budget.step_s,
+            lateral_tau_s=self.config.lateral_tau_s,
+            candidates=candidates,
+        )
+        starts = np.concatenate([np.full((candidates, 1), changes_from), ego.lane], axis=1)
+        changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
+        terms = cost_terms(
+            frame, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
+        )
+        totals = terms.total(self.config.weights)
+        return _Scored(ego=ego, totals=totals, terms=terms, best=int(np.argmin(totals)))
+
+    def _frame(self, world: World) -> LaneFrame:
+        horizon_m = (float(world.vehicles.speed_mps[EGO_INDEX]) + 15.0) * self.config.budget.horizon_s
+        return lane_frame(world, horizon_m=horizon_m)
+
+    def plan_meta(self, world: World, *, target_speeds: np.ndarray) -> Plan:
+        """The best meta-action sequence; its first action is the decision."""
+        frame = self._frame(world)
+        current = float(world.vehicles.target_speed_mps[EGO_INDEX])
+        if not math.isfinite(current):
+            current = float(target_speeds[speed_index(np.array(frame.vx_mps[EGO_INDEX]), target_speeds)])
+        controller = MetaActionController(
+            frame,
+            self._sequences,
+            target_speeds=target_speeds,
+            current_target_speed=current,
+            boundary_every=round(self.decision_dt_s / self.config.budget.step_s),
+            config=self.config,
+        )
+        v_des = self.config.desired_speed_mps or float(target_speeds[-1])
+        scored = self._score(world, frame, controller, len(self._sequences), v_des, frame.ego_target_lane)
+        sequence = tuple(MetaAction(int(a)) for a in self._sequences[scored.best])
+        return self._plan(frame, scored, sequence, float(controller_target(scored, 0)))
+
+    def plan_targets(
+        self,
+        world: World,
+        *,
+        speed_range_mps: tuple[float, float],
+        accel_range_mps2: tuple[float, float],
+        committed_lane: int | None,
+    ) -> Plan:
+        """The best (target lane, target speed) pair for a continuous-control ego."""
+        frame = self._frame(world)
+        speeds = np.linspace(*speed_range_mps, self.config.budget.speed_samples)
+        targets = np.array([(k, s) for k in range(frame.lanes) for s in speeds], dtype=float)
+        controller = TargetController(targets, accel_range_mps2=accel_range_mps2, config=self.config)
+        v_des = self.config.desired_speed_mps or speed_range_mps[1]
+        reference = frame.ego_lane if committed_lane is None else committed_lane
+        scored = self._score(world, frame, controller, len(targets), v_des, reference)
+        return self._plan(frame, scored, (), float(targets[scored.best, 1]))
+
+    def _plan(
+        self, frame: LaneFrame, scored: _Scored, sequence: tuple[MetaAction, ...], target_speed: float
+    ) -> Plan:
+        b, ego = scored.best, scored.ego
+        weighted = scored.terms.weighted(self.config.weights)
+        return Plan(
+            times_s=np.arange(ego.shape[1]) * self.config.budget.step_s,
+            path_m=frame.to_world(ego.x_m[b], ego.y_m[b]),
+            speed_mps=ego.v_mps[b].copy(),
+            target_lane=int(ego.lane[b, 0]),
+            target_speed_mps=target_speed,
+            first_accel_mps2=float(ego.accel_mps2[b, 0]),
+            sequence=sequence,
+            costs=CostBreakdown(
+                terms=tuple((name, float(value[b])) for name, value in weighted.items()),
+                total=float(scored.totals[b]),
+            ),
+            candidates=int(scored.totals.shape[0]),
+            predicted_collision=bool(scored.terms.collision[b] > 0),
+        )
+
+
+def controller_target(scored: _Scored, k: int) -> float:
+    """The chosen candidate's speed target implied at step ``k`` (speed plus lagged acceleration)."""
+    return scored.ego.v_mps[scored.best, k] + scored.ego.accel_mps2[scored.best, k] * 0.6

@@ -1,0 +1,252 @@
+"""Roll the traffic forward around many candidate ego trajectories at once.
+
+Every other vehicle follows the Intelligent Driver Model with its *privileged*
+parameters (desired speed, headway, gaps, delta), reacting to whatever is
+ahead of it in its lane band, the candidate ego included, so a candidate that
+cuts in sees its new follower brake. Vehicles whose parameters the simulator
+does not expose keep their speed (constant-velocity fallback). Lateral motion
+converges to the lane each vehicle is steering to.
+
+All arrays carry a leading candidate axis ``C``; one numpy pass per time step
+serves every candidate, so the planner's cost grows with candidates and
+horizon, not with Python loops.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import numpy as np
+
+from drive_il.experts.frame import LaneFrame
+from drive_il.sim.world import EGO_INDEX, IDMParameters
+
+
+@dataclass(frozen=True, eq=False)
+class EgoTrajectories:
+    """Candidate ego motions in the lane frame, ``(C, T+1)`` each, step ``dt_s``.
+
+    ``lane`` is the lane index each candidate steers to at each step.
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    v_mps: np.ndarray
+    accel_mps2: np.ndarray
+    lane: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.x_m.shape  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class Traffic:
+    """Predicted traffic, ego included as column 0.
+
+    Attributes:
+        x_m, v_mps: ``(C, T+1, N)`` longitudinal position [m] and speed [m/s].
+        y_m: ``(C, T+1, N)`` lateral position [m].
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    v_mps: np.ndarray
+
+
+def idm_acceleration(
+    v: np.ndarray,
+    gap_m: np.ndarray,
+    v_lead: np.ndarray,
+    p: IDMParameters,
+    speed_limit_mps: float,
+    desired_speed_mps: np.ndarray | None = None,
+) -> np.ndarray:
+    """IDM acceleration [m/s^2] for speeds ``v`` (any shape broadcasting with ``(N,)`` parameters).
+
+    ``gap_m`` is the centre-to-centre distance to the leader (``inf`` when there is none);
+    NaN parameters give 0 (constant velocity). ``desired_speed_mps`` overrides the parameters'
+    own (MOBIL applies one driver's model to another driver's speed).
+    """
+    v0 = p.desired_speed_mps if desired_speed_mps is None else desired_speed_mps
+    if np.isfinite(speed_limit_mps):
+        v0 = np.minimum(v0, speed_limit_mps)
+    a = p.comfort_accel_mps2
+    free = a * (1.0 - np.power(np.maximum(v, 0.0) / np.maximum(np.abs(v0), 1e-3), p.delta))
+    sqrt_ab = 2.0 * np.sqrt(a * p.comfort_decel_mps2)
+    desired = p.min_gap_m + v * p.time_headway_s + v * (v - v_lead) / sqrt_ab
+    with np.errstate(divide="ignore", invalid="ignore"):
+        interaction = np.where(np.isfinite(gap_m), a * (desired / np.maximum(gap_m, 1e-3)) ** 2, 0.0)
+    accel = np.clip(free - interaction, -p.max_accel_mps2, p.max_accel_mps2)
+    return np.where(np.isfinite(accel), accel, 0.0)
+
+
+class EgoController(Protocol):
+    """How each candidate ego chooses its targets and acceleration during a roll-out (vectorised over C)."""
+
+    lane: np.ndarray
+    """``(C,)`` int, lane index each candidate steers to now."""
+
+    def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
+        """Acceleration ``(C,)`` [m/s^2] at step ``k`` given the ego's speed and bumper gap to its leader."""
+        ...
+
+
+def _neighbours(x: np.ndarray, y: np.ndarray, centre: np.ndarray, band_m: float):
+    """For each vehicle j, the nearest vehicles ahead and behind in the lane centred at ``centre[j]``.
+
+    Returns ``(front, front_gap, rear, rear_gap)``: indices ``(N,)`` and centre distances [m],
+    ``inf`` gaps where there is no such vehicle (highway-env's ``neighbour_vehicles``).
+    """
+    n = x.shape[0]
+    in_lane = (np.abs(y[None, :] - centre[:, None]) < band_m) & ~np.eye(n, dtype=bool)
+    dx = x[None, :] - x[:, None]
+    ahead = np.where(in_lane & (dx >= 0), dx, np.inf)
+    behind = np.where(in_lane & (dx < 0), -dx, np.inf)
+    front, rear = ahead.argmin(axis=1), behind.argmin(axis=1)
+    rows = np.arange(n)
+    return front, ahead[rows, front], rear, behind[rows, rear]
+
+
+def mobil_targets(frame: LaneFrame, idm: IDMParameters, *, band_m: float) -> np.ndarray:
+    """Lateral centres ``(N,)`` the traffic heads to, adding the lane changes MOBIL would start now.
+
+    Uses each driver's privileged MOBIL parameters (politeness, minimum gain, braking it may
+    impose) exactly as highway-env's ``IDMVehicle.mobil`` does, left side first, so that a
+    vehicle about to cut in front of the ego is predicted before it moves.
+    """
+    target = frame.target_centre_m.copy()
+    n, lanes = frame.x_m.shape[0], frame.lanes
+    if lanes < 2 or n < 2:
+        return target
+    x, y, v = frame.x_m, frame.y_m, np.maximum(frame.vx_mps, 0.0)
+    own_lane = np.clip(frame.lane_index, 0, lanes - 1)
+    own_centre = frame.lane_centres_m[own_lane]
+    v0 = np.where(np.isfinite(idm.desired_speed_mps), idm.desired_speed_mps, v)
+    deciding = (
+        (np.arange(n) != EGO_INDEX)
+        & (frame.lane_index >= 0)
+        & np.isfinite(idm.delta)
+        & (np.abs(target - own_centre) < 0.1)
+        & (v >= 1.0)
+    )
+    if not deciding.any():
+        return target
+    limit = frame.speed_limit_mps
+
+    def accel(follower: np.ndarray, gap: np.ndarray, leader_v: np.ndarray, exists: np.ndarray) -> np.ndarray:
+        a = idm_acceleration(v[follower], gap, leader_v, idm, limit, desired_speed_mps=v0[follower])
+        return np.where(exists, a, 0.0)
+
+    old_front, old_front_gap, old_rear, old_rear_gap = _neighbours(x, y, own_centre, band_m)
+    has_old_rear = np.isfinite(old_rear_gap)
+    self_a = accel(np.arange(n), old_front_gap, v[old_front], np.ones(n, bool))
+    old_following_a = accel(old_rear, old_rear_gap, v, has_old_rear)
+    old_following_pred_a = accel(old_rear, old_rear_gap + old_front_gap, v[old_front], has_old_rear)
+    for side in (-1, 1):  # highway-env's side_lanes order: the right lane wins when both qualify
+        new_lane = frame.lane_index + side
+        valid = deciding & (new_lane >= 0) & (new_lane < lanes)
+        new_centre = frame.lane_centres_m[np.clip(new_lane, 0, lanes - 1)]
+        front, front_gap, rear, rear_gap = _neighbours(x, y, new_centre, band_m)
+        has_rear = np.isfinite(rear_gap)
+        new_following_a = accel(rear, rear_gap + front_gap, v[front], has_rear)
+        new_following_pred_a = accel(rear, rear_gap, v, has_rear)
+        self_pred_a = accel(np.arange(n), front_gap, v[front], np.ones(n, bool))
+        unsafe = new_following_pred_a < -idm.lane_change_max_braking_mps2
+        gain = (
+            self_pred_a
+            - self_a
+            + idm.politeness
+            * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+        )
+        change = valid & ~unsafe & (gain >= idm.lane_change_min_gain_mps2)
+        target = np.where(change, new_centre, target)
+    return target
+
+
+def with_lane_change_hypotheses(
+    frame: LaneFrame, idm: IDMParameters, targets_m: np.ndarray
+) -> tuple[LaneFrame, IDMParameters, np.ndarray]:
+    """Add a second copy of every vehicle MOBIL expects to change lane, heading to its new lane.
+
+    The original keeps its lane: the planner must be safe whether or not the change happens,
+    so neither hypothesis can lure it into a gap that is not there. Returns the extended
+    frame, parameters and ``owner`` ``(N + G,)``: the real vehicle each row stands for.
+    """
+    n = frame.x_m.shape[0]
+    movers = np.flatnonzero(np.abs(targets_m - frame.target_centre_m) > 0.1)
+    owner = np.concatenate([np.arange(n), movers])
+    if movers.size == 0:
+        return frame, idm, owner
+    extended = {
+        name: getattr(frame, name)[owner]
+        for name in ("x_m", "y_m", "vx_mps", "vy_mps", "length_m", "width_m", "lane_index")
+    }
+    extended["target_centre_m"] = np.concatenate([frame.target_centre_m, targets_m[movers]])
+    return replace(frame, **extended), idm.take(owner), owner
+
+
+def simulate(
+    frame: LaneFrame,
+    idm: IDMParameters,
+    controller: EgoController,
+    *,
+    target_centre_m: np.ndarray,
+    band_m: float,
+    steps: int,
+    dt_s: float,
+    lateral_tau_s: float,
+    candidates: int,
+) -> tuple[EgoTrajectories, Traffic]:
+    """Roll ego candidates and traffic forward together for ``steps`` steps of ``dt_s``.
+
+    The ego reacts to its predicted leader through ``controller``; every other vehicle follows
+    IDM behind whatever leads it in its lane band, the candidate ego included.
+    """
+    c, n, t_len = candidates, frame.x_m.shape[0], steps + 1
+    decay = np.exp(-np.arange(t_len) * dt_s / lateral_tau_s)[:, None]
+    y_others = target_centre_m + (frame.y_m - target_centre_m) * decay  # (T+1, N)
+    x, y, v = (
+        np.empty((c, t_len, n)),
+        np.broadcast_to(y_others, (c, t_len, n)).copy(),
+        np.empty((c, t_len, n)),
+    )
+    x[:, 0, :] = frame.x_m
+    v[:, 0, :] = np.maximum(frame.vx_mps, 0.0)
+    lane = np.empty((c, t_len), dtype=int)
+    accel_ego = np.zeros((c, t_len))
+    alpha = 1.0 - math.exp(-dt_s / lateral_tau_s)
+    half_lengths = 0.5 * (frame.length_m[EGO_INDEX] + frame.length_m)
+    band = band_m
+    not_self = ~np.eye(n, dtype=bool)
+    rows = np.arange(c)[:, None]
+    for k in range(t_len):
+        xk, vk, yk = x[:, k, :], v[:, k, :], y[:, k, :]
+        dx = xk[:, None, :] - xk[:, :, None]  # (C, i, j): j ahead of i when > 0
+        same_band = np.abs(yk[:, None, :] - yk[:, :, None]) < band
+        ahead = np.where((dx > 0) & same_band & not_self, dx, np.inf)
+        leader = np.argmin(ahead, axis=2)
+        gap = np.take_along_axis(ahead, leader[:, :, None], axis=2)[:, :, 0]
+        v_lead = vk[rows, leader]
+        ego_gap = gap[:, EGO_INDEX] - half_lengths[leader[:, EGO_INDEX]]
+        accel_ego[:, k] = controller.accelerate(k, vk[:, EGO_INDEX], ego_gap, v_lead[:, EGO_INDEX])
+        lane[:, k] = controller.lane
+        if k == t_len - 1:
+            break
+        accel = idm_acceleration(vk, gap, v_lead, idm, frame.speed_limit_mps)
+        accel[:, EGO_INDEX] = accel_ego[:, k]
+        x[:, k + 1] = xk + vk * dt_s
+        v[:, k + 1] = np.maximum(vk + accel * dt_s, 0.0)
+        y[:, k + 1, EGO_INDEX] = yk[:, EGO_INDEX] + alpha * (
+            frame.lane_centres_m[controller.lane] - yk[:, EGO_INDEX]
+        )
+    ego = EgoTrajectories(
+        x_m=x[:, :, EGO_INDEX].copy(),
+        y_m=y[:, :, EGO_INDEX].copy(),
+        v_mps=v[:, :, EGO_INDEX].copy(),
+        accel_mps2=accel_ego,
+        lane=lane,
+    )
+    return ego, Traffic(x_m=x, y_m=y, v_mps=v)
