@@ -164,15 +164,14 @@ SensorConfig = Annotated[
 class PlannerBudget(_Frozen):
     """How much computation the expert spends per decision: the cost/quality knob.
 
-    Discrete actions: every sequence of ``depth`` meta-actions (5**depth candidates), each
-    held for one decision interval, then IDLE to the horizon. Continuous actions: every
-    (target lane, target speed) pair, ``speed_samples`` speeds per lane.
+    Every sequence of ``depth`` meta-actions (5**depth candidates), each held for one
+    decision interval (at least 1 s), then a reactive tail to the horizon. Continuous control
+    plans the same manoeuvres over a 5 m/s speed grid and tracks the chosen one.
     """
 
     horizon_s: float = Field(default=8.0, gt=0, le=30, description="look-ahead [s]")
     step_s: float = Field(default=0.25, gt=0, le=2, description="prediction resolution [s]")
     depth: int = Field(default=3, ge=1, le=4, description="meta-actions planned ahead (discrete)")
-    speed_samples: int = Field(default=9, ge=2, le=64, description="target speeds per lane (continuous)")
 
     @model_validator(mode="after")
     def _resolution(self) -> PlannerBudget:

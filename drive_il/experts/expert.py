@@ -17,7 +17,7 @@ import numpy as np
 from drive_il.config import ActionConfig, ExpertConfig, Scenario
 from drive_il.experts.planner import Plan, Planner
 from drive_il.policies.base import Observes, Policy
-from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
 from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, World
 
@@ -28,23 +28,21 @@ KP_LATERAL = 1.0 / 0.6
 """Lateral position gain [1/s] of the continuous tracking controller."""
 KP_HEADING = 1.0 / 0.2
 """Heading gain [1/s]."""
-LOOKAHEAD_TIME_S = 0.1
-"""How far ahead along the lane the heading reference is taken [s]."""
 
 
 def tracking_control(
-    world: World, plan: Plan, *, action: ActionConfig, lane_width_m: float
+    world: World, plan: Plan, *, action: ActionConfig, lane_width_m: float, speed_tau_s: float
 ) -> ContinuousAction:
     """Acceleration and steering that make the ego follow the plan's target lane and speed.
 
-    Longitudinal: the plan's first acceleration (its cruise model reacting to the leader). Lateral: a cascade (lateral offset to lateral
+    Longitudinal: first-order tracking of the target speed, the response the planner modelled. Lateral: a cascade (lateral offset to lateral
     speed, to heading, to yaw rate, to a kinematic-bicycle steering angle), the structure
     highway-env's own lane-keeping controller uses, written against the World only.
     """
     v = world.vehicles
     speed = max(float(v.speed_mps[EGO_INDEX]), 0.1)
     length = float(v.length_m[EGO_INDEX])
-    accel = plan.first_accel_mps2
+    accel = (plan.target_speed_mps - speed) / speed_tau_s
 
     ego_lane = world.lanes[v.lane_id[EGO_INDEX]].index_in_segment
     offset_to_target = float(v.lateral_offset_m[EGO_INDEX]) - (plan.target_lane - ego_lane) * lane_width_m
@@ -74,8 +72,12 @@ class Expert(Policy):
         self.planner = Planner(config=config, decision_dt_s=decision_dt_s)
         speeds = action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS
         self.target_speeds = np.asarray(speeds, dtype=float)
+        # Continuous control plans the same manoeuvres over the same target speeds and keeps the
+        # targets an MDPVehicle would hold itself (see act()).
+        self.speed_grid = self.target_speeds
         self.last_plan: Plan | None = None
-        self._committed_lane: int | None = None
+        self._replan_every = max(1, round(self.planner.manoeuvre_s / decision_dt_s))
+        self._since_plan = 0
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> Expert:
@@ -87,26 +89,34 @@ class Expert(Policy):
 
     def reset(self, *, seed: int) -> None:
         self.last_plan = None
-        self._committed_lane = None
+        self._since_plan = 0
 
     def act(self, observation: World) -> Action:
         if not isinstance(observation, World):
             raise TypeError(f"the expert reads the privileged World, got {type(observation).__name__}")
         world = observation
         if self.action_config.space is ActionSpace.DISCRETE_META:
-            plan = self.planner.plan_meta(world, target_speeds=self.target_speeds)
+            plan = self.planner.plan(world, target_speeds=self.target_speeds)
             self.last_plan = plan
             return plan.sequence[0]
-        plan = self.planner.plan_targets(
-            world,
-            speed_range_mps=(0.0, float(self.target_speeds[-1])),
-            accel_range_mps2=self.action_config.acceleration_range_mps2,
-            committed_lane=self._committed_lane,
-        )
-        self.last_plan = plan
-        self._committed_lane = plan.target_lane
+        # Plan at the manoeuvre rate and track the held targets in between, as highway-env's
+        # MDPVehicle does: replanning every 0.2 s control step would chatter between targets.
+        if self.last_plan is None or self._since_plan >= self._replan_every:
+            low, high = self.action_config.acceleration_range_mps2
+            self.last_plan = self.planner.plan(
+                world,
+                target_speeds=self.speed_grid,
+                current_target_speed_mps=None if self.last_plan is None else self.last_plan.target_speed_mps,
+                current_target_lane=None if self.last_plan is None else self.last_plan.target_lane,
+                accel_limit_mps2=min(-low, high),
+            )
+            self._since_plan = 0
+        self._since_plan += 1
         lane = world.lanes[world.vehicles.lane_id[EGO_INDEX]]
-        return tracking_control(world, plan, action=self.action_config, lane_width_m=lane.width_m)
-
-
-__all__ = ["Expert", "MetaAction", "tracking_control"]
+        return tracking_control(
+            world,
+            self.last_plan,
+            action=self.action_config,
+            lane_width_m=lane.width_m,
+            speed_tau_s=self.config.speed_tau_s,
+        )

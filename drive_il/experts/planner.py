@@ -3,10 +3,10 @@
 Each decision, top to bottom:
 
 1. project the :class:`~drive_il.sim.world.World` into the ego's lane frame (:mod:`.frame`);
-2. generate candidate ego motions: every sequence of ``depth`` meta-actions (discrete), or every
-   (target lane, target speed) pair (continuous), rolled out with a first-order model of how
-   the ego's controllers respond (:func:`meta_action_rollouts`, :func:`target_rollouts`);
-3. predict the traffic around every candidate at once with IDM (:mod:`.prediction`);
+2. generate candidate ego motions: every sequence of ``depth`` meta-actions, driven by a model
+   of how the ego's controllers execute them (:class:`MetaActionController`);
+3. predict the traffic around every candidate at once with IDM, plus a second hypothesis for
+   every vehicle MOBIL expects to change lane (:mod:`.prediction`);
 4. score each candidate with normalised cost terms (:func:`cost_terms`) and their weights;
 5. return the cheapest candidate's first action, its predicted path and the cost breakdown.
 
@@ -35,9 +35,9 @@ from drive_il.sim.world import EGO_INDEX, World
 
 ACCEL_LIMIT_MPS2 = 10.0
 """Bound on the modelled ego acceleration response [m/s^2]."""
-EGO_COMFORT_ACCEL_MPS2 = 3.0
-EGO_COMFORT_DECEL_MPS2 = 5.0
-"""IDM comfort parameters of the continuous-control ego's cruise model [m/s^2]."""
+MIN_MANOEUVRE_S = 1.0
+"""Shortest time a planned meta-action is held [s]: at a 5 Hz control rate three 0.2 s
+manoeuvres would not look far enough ahead, so each spans at least a second."""
 
 _PREFERENCE = (
     MetaAction.IDLE,
@@ -126,7 +126,7 @@ def meta_action_sequences(depth: int) -> np.ndarray:
 class MetaActionController:
     """Candidate egos driven the way highway-env's ``MDPVehicle`` executes meta-actions.
 
-    At each decision boundary a candidate applies the next action of its sequence; past the
+    At each manoeuvre boundary a candidate applies the next action of its sequence; past the
     sequence it follows a reactive tail (SLOWER when its headway is short, back to its cruise
     speed when the road clears), a stand-in for the replanning that will really happen.
     Between boundaries the speed tracks the target with a first-order lag, ignoring leaders,
@@ -140,7 +140,9 @@ class MetaActionController:
         *,
         target_speeds: np.ndarray,
         current_target_speed: float,
+        current_target_lane: int,
         boundary_every: int,
+        accel_limit_mps2: float,
         config: ExpertConfig,
     ) -> None:
         c = sequences.shape[0]
@@ -148,9 +150,10 @@ class MetaActionController:
         self.speeds = target_speeds
         self.v_target = np.full(c, current_target_speed, dtype=float)
         self.cruise = self.v_target.copy()
-        self.lane = np.full(c, frame.ego_target_lane, dtype=int)
+        self.lane = np.full(c, current_target_lane, dtype=int)
         self.lanes = frame.lanes
         self.every = max(1, boundary_every)
+        self.accel_limit = accel_limit_mps2
         self.config = config
 
     def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
@@ -161,15 +164,14 @@ class MetaActionController:
                 self.cruise = self.v_target.copy()
             else:
                 self._tail(v, gap_m)
-        return np.clip((self.v_target - v) / self.config.speed_tau_s, -ACCEL_LIMIT_MPS2, ACCEL_LIMIT_MPS2)
+        return np.clip((self.v_target - v) / self.config.speed_tau_s, -self.accel_limit, self.accel_limit)
 
     def _apply(self, act: np.ndarray, v: np.ndarray) -> None:
         idx = speed_index(v, self.speeds)
         top = len(self.speeds) - 1
-        self.v_target = np.where(
-            act == MetaAction.FASTER, self.speeds[np.minimum(idx + 1, top)], self.v_target
-        )
-        self.v_target = np.where(act == MetaAction.SLOWER, self.speeds[np.maximum(idx - 1, 0)], self.v_target)
+        faster, slower = self.speeds[np.minimum(idx + 1, top)], self.speeds[np.maximum(idx - 1, 0)]
+        self.v_target = np.where(act == MetaAction.FASTER, faster, self.v_target)
+        self.v_target = np.where(act == MetaAction.SLOWER, slower, self.v_target)
         self.lane = np.where(act == MetaAction.LANE_LEFT, np.maximum(self.lane - 1, 0), self.lane)
         self.lane = np.where(
             act == MetaAction.LANE_RIGHT, np.minimum(self.lane + 1, self.lanes - 1), self.lane
@@ -179,39 +181,9 @@ class MetaActionController:
         headway = self.config.min_gap_m + v * self.config.safe_time_headway_s
         slower = gap_m < 1.5 * headway
         faster = (gap_m > 3.0 * headway) & (self.v_target < self.cruise)
-        act = np.where(
-            slower, int(MetaAction.SLOWER), np.where(faster, int(MetaAction.FASTER), int(MetaAction.IDLE))
-        )
+        idle = int(MetaAction.IDLE)
+        act = np.where(slower, int(MetaAction.SLOWER), np.where(faster, int(MetaAction.FASTER), idle))
         self._apply(act, v)
-
-
-class TargetController:
-    """Candidate egos holding a target lane and cruising at a target speed behind their leader (IDM).
-
-    This is what the continuous tracking controller executes: the plan's first acceleration.
-    """
-
-    def __init__(
-        self, targets: np.ndarray, *, accel_range_mps2: tuple[float, float], config: ExpertConfig
-    ) -> None:
-        self.lane = targets[:, 0].astype(int)
-        self.v_desired = np.maximum(targets[:, 1], 0.1)
-        self.low, self.high = accel_range_mps2
-        self.config = config
-
-    def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
-        a, b = EGO_COMFORT_ACCEL_MPS2, EGO_COMFORT_DECEL_MPS2
-        desired = (
-            self.config.min_gap_m
-            + v * self.config.safe_time_headway_s
-            + v * (v - v_lead) / (2 * math.sqrt(a * b))
-        )
-        with np.errstate(invalid="ignore"):
-            interaction = np.where(
-                np.isfinite(gap_m), (np.maximum(desired, 0) / np.maximum(gap_m, 0.1)) ** 2, 0.0
-            )
-        accel = a * (1 - (np.maximum(v, 0) / self.v_desired) ** 4 - interaction)
-        return np.clip(accel, self.low, self.high)
 
 
 # --------------------------------------------------------------------------- costs
@@ -297,26 +269,51 @@ def cost_terms(
 # --------------------------------------------------------------------------- the planner
 
 
-@dataclass(frozen=True, eq=False)
-class _Scored:
-    ego: EgoTrajectories
-    totals: np.ndarray
-    terms: CostTerms
-    best: int
-
-
 class Planner:
-    """Scores candidates in one vectorised pass; stateless, so equal worlds give equal plans."""
+    """Scores candidates in one vectorised pass; stateless, so equal inputs give equal plans."""
 
     def __init__(self, *, config: ExpertConfig, decision_dt_s: float) -> None:
         self.config = config
-        self.decision_dt_s = decision_dt_s
+        self.manoeuvre_s = max(decision_dt_s, MIN_MANOEUVRE_S)
         self._sequences = meta_action_sequences(config.budget.depth)
 
-    def _score(
-        self, world: World, frame: LaneFrame, controller, candidates: int, v_des: float, changes_from: int
-    ) -> _Scored:
+    @property
+    def candidates(self) -> int:
+        return int(self._sequences.shape[0])
+
+    def plan(
+        self,
+        world: World,
+        *,
+        target_speeds: np.ndarray,
+        current_target_speed_mps: float | None = None,
+        current_target_lane: int | None = None,
+        accel_limit_mps2: float = ACCEL_LIMIT_MPS2,
+    ) -> Plan:
+        """The best meta-action sequence; its first action is the decision.
+
+        The ego's current targets come from the world (highway-env's ``MDPVehicle`` exposes
+        them) unless given, as a continuous-control expert that keeps its own must do.
+        """
         budget = self.config.budget
+        frame = lane_frame(world, horizon_m=(frame_speed(world) + 15.0) * budget.horizon_s)
+        current = current_target_speed_mps
+        if current is None:
+            current = float(world.vehicles.target_speed_mps[EGO_INDEX])
+        if not math.isfinite(current):
+            current = float(target_speeds[speed_index(np.array(frame.vx_mps[EGO_INDEX]), target_speeds)])
+        lane = frame.ego_target_lane if current_target_lane is None else current_target_lane
+        lane = int(np.clip(lane, 0, frame.lanes - 1))
+        controller = MetaActionController(
+            frame,
+            self._sequences,
+            target_speeds=target_speeds,
+            current_target_speed=current,
+            current_target_lane=lane,
+            boundary_every=round(self.manoeuvre_s / budget.step_s),
+            accel_limit_mps2=accel_limit_mps2,
+            config=self.config,
+        )
         band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
         targets = mobil_targets(frame, world.vehicles.idm, band_m=band)
         frame, idm, _ = with_lane_change_hypotheses(frame, world.vehicles.idm, targets)
@@ -329,79 +326,33 @@ class Planner:
             steps=budget.steps,
             dt_s=budget.step_s,
             lateral_tau_s=self.config.lateral_tau_s,
-            candidates=candidates,
+            candidates=self.candidates,
         )
-        starts = np.concatenate([np.full((candidates, 1), changes_from), ego.lane], axis=1)
+        starts = np.concatenate([np.full((self.candidates, 1), lane), ego.lane], axis=1)
         changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
+        v_des = self.config.desired_speed_mps or float(target_speeds[-1])
         terms = cost_terms(
             frame, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
         )
         totals = terms.total(self.config.weights)
-        return _Scored(ego=ego, totals=totals, terms=terms, best=int(np.argmin(totals)))
-
-    def _frame(self, world: World) -> LaneFrame:
-        horizon_m = (float(world.vehicles.speed_mps[EGO_INDEX]) + 15.0) * self.config.budget.horizon_s
-        return lane_frame(world, horizon_m=horizon_m)
-
-    def plan_meta(self, world: World, *, target_speeds: np.ndarray) -> Plan:
-        """The best meta-action sequence; its first action is the decision."""
-        frame = self._frame(world)
-        current = float(world.vehicles.target_speed_mps[EGO_INDEX])
-        if not math.isfinite(current):
-            current = float(target_speeds[speed_index(np.array(frame.vx_mps[EGO_INDEX]), target_speeds)])
-        controller = MetaActionController(
-            frame,
-            self._sequences,
-            target_speeds=target_speeds,
-            current_target_speed=current,
-            boundary_every=round(self.decision_dt_s / self.config.budget.step_s),
-            config=self.config,
-        )
-        v_des = self.config.desired_speed_mps or float(target_speeds[-1])
-        scored = self._score(world, frame, controller, len(self._sequences), v_des, frame.ego_target_lane)
-        sequence = tuple(MetaAction(int(a)) for a in self._sequences[scored.best])
-        return self._plan(frame, scored, sequence, float(controller_target(scored, 0)))
-
-    def plan_targets(
-        self,
-        world: World,
-        *,
-        speed_range_mps: tuple[float, float],
-        accel_range_mps2: tuple[float, float],
-        committed_lane: int | None,
-    ) -> Plan:
-        """The best (target lane, target speed) pair for a continuous-control ego."""
-        frame = self._frame(world)
-        speeds = np.linspace(*speed_range_mps, self.config.budget.speed_samples)
-        targets = np.array([(k, s) for k in range(frame.lanes) for s in speeds], dtype=float)
-        controller = TargetController(targets, accel_range_mps2=accel_range_mps2, config=self.config)
-        v_des = self.config.desired_speed_mps or speed_range_mps[1]
-        reference = frame.ego_lane if committed_lane is None else committed_lane
-        scored = self._score(world, frame, controller, len(targets), v_des, reference)
-        return self._plan(frame, scored, (), float(targets[scored.best, 1]))
-
-    def _plan(
-        self, frame: LaneFrame, scored: _Scored, sequence: tuple[MetaAction, ...], target_speed: float
-    ) -> Plan:
-        b, ego = scored.best, scored.ego
-        weighted = scored.terms.weighted(self.config.weights)
+        b = int(np.argmin(totals))
+        weighted = terms.weighted(self.config.weights)
         return Plan(
-            times_s=np.arange(ego.shape[1]) * self.config.budget.step_s,
+            times_s=np.arange(ego.shape[1]) * budget.step_s,
             path_m=frame.to_world(ego.x_m[b], ego.y_m[b]),
             speed_mps=ego.v_mps[b].copy(),
             target_lane=int(ego.lane[b, 0]),
-            target_speed_mps=target_speed,
+            target_speed_mps=float(ego.v_target_mps[b, 0]),
             first_accel_mps2=float(ego.accel_mps2[b, 0]),
-            sequence=sequence,
+            sequence=tuple(MetaAction(int(a)) for a in self._sequences[b]),
             costs=CostBreakdown(
                 terms=tuple((name, float(value[b])) for name, value in weighted.items()),
-                total=float(scored.totals[b]),
+                total=float(totals[b]),
             ),
-            candidates=int(scored.totals.shape[0]),
-            predicted_collision=bool(scored.terms.collision[b] > 0),
+            candidates=self.candidates,
+            predicted_collision=bool(terms.collision[b] > 0),
         )
 
 
-def controller_target(scored: _Scored, k: int) -> float:
-    """The chosen candidate's speed target implied at step ``k`` (speed plus lagged acceleration)."""
-    return scored.ego.v_mps[scored.best, k] + scored.ego.accel_mps2[scored.best, k] * 0.6
+def frame_speed(world: World) -> float:
+    return float(world.vehicles.speed_mps[EGO_INDEX])

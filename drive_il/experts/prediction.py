@@ -28,7 +28,7 @@ from drive_il.sim.world import EGO_INDEX, IDMParameters
 class EgoTrajectories:
     """Candidate ego motions in the lane frame, ``(C, T+1)`` each, step ``dt_s``.
 
-    ``lane`` is the lane index each candidate steers to at each step.
+    ``lane`` and ``v_target_mps`` are the lane index and speed each candidate aims for at each step.
     """
 
     x_m: np.ndarray
@@ -36,6 +36,7 @@ class EgoTrajectories:
     v_mps: np.ndarray
     accel_mps2: np.ndarray
     lane: np.ndarray
+    v_target_mps: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -88,6 +89,8 @@ class EgoController(Protocol):
 
     lane: np.ndarray
     """``(C,)`` int, lane index each candidate steers to now."""
+    v_target: np.ndarray
+    """``(C,)`` speed each candidate tracks now [m/s]."""
 
     def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
         """Acceleration ``(C,)`` [m/s^2] at step ``k`` given the ego's speed and bumper gap to its leader."""
@@ -216,6 +219,7 @@ def simulate(
     x[:, 0, :] = frame.x_m
     v[:, 0, :] = np.maximum(frame.vx_mps, 0.0)
     lane = np.empty((c, t_len), dtype=int)
+    v_target = np.empty((c, t_len))
     accel_ego = np.zeros((c, t_len))
     alpha = 1.0 - math.exp(-dt_s / lateral_tau_s)
     half_lengths = 0.5 * (frame.length_m[EGO_INDEX] + frame.length_m)
@@ -233,6 +237,7 @@ def simulate(
         ego_gap = gap[:, EGO_INDEX] - half_lengths[leader[:, EGO_INDEX]]
         accel_ego[:, k] = controller.accelerate(k, vk[:, EGO_INDEX], ego_gap, v_lead[:, EGO_INDEX])
         lane[:, k] = controller.lane
+        v_target[:, k] = controller.v_target
         if k == t_len - 1:
             break
         accel = idm_acceleration(vk, gap, v_lead, idm, frame.speed_limit_mps)
@@ -248,5 +253,6 @@ def simulate(
         v_mps=v[:, :, EGO_INDEX].copy(),
         accel_mps2=accel_ego,
         lane=lane,
+        v_target_mps=v_target,
     )
     return ego, Traffic(x_m=x, y_m=y, v_mps=v)
