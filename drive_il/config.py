@@ -212,9 +212,9 @@ class ExpertConfig(_Frozen):
     collision_margin_m: tuple[float, float] = Field(
         default=(1.0, 0.3), description="(longitudinal, lateral) margin added to boxes in the check [m]"
     )
-    margin_growth_mps: tuple[float, float] = Field(
-        default=(1.0, 0.1),
-        description="growth of that margin per second of prediction [m/s]: predictions drift",
+    margin_growth: tuple[float, float] = Field(
+        default=(0.04, 0.004),
+        description="margin growth per metre the other vehicle is predicted to travel (longitudinal, lateral)",
     )
     lane_band_margin_m: float = Field(
         default=1.0,

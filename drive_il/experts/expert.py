@@ -22,6 +22,8 @@ from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, World
 
 DEFAULT_TARGET_SPEEDS_MPS = (20.0, 25.0, 30.0)
+CONTINUOUS_LOW_SPEED_STEP_MPS = 5.0
+"""Spacing of the speeds below the cruise range that a continuous-control expert may pick [m/s]."""
 """highway-env's own default when a scenario leaves ``target_speeds_mps`` out."""
 
 KP_LATERAL = 1.0 / 0.6
@@ -72,9 +74,10 @@ class Expert(Policy):
         self.planner = Planner(config=config, decision_dt_s=decision_dt_s)
         speeds = action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS
         self.target_speeds = np.asarray(speeds, dtype=float)
-        # Continuous control plans the same manoeuvres over the same target speeds and keeps the
-        # targets an MDPVehicle would hold itself (see act()).
-        self.speed_grid = self.target_speeds
+        # Continuous control plans the same manoeuvres, keeps the targets an MDPVehicle would hold
+        # itself (see act()), and may also slow below the lowest cruise speed, down to a stop.
+        low_speeds = np.arange(0.0, self.target_speeds[0] - 1e-9, CONTINUOUS_LOW_SPEED_STEP_MPS)
+        self.speed_grid = np.concatenate([low_speeds, self.target_speeds])
         self.last_plan: Plan | None = None
         self._replan_every = max(1, round(self.planner.manoeuvre_s / decision_dt_s))
         self._since_plan = 0
@@ -109,6 +112,7 @@ class Expert(Policy):
                 current_target_speed_mps=None if self.last_plan is None else self.last_plan.target_speed_mps,
                 current_target_lane=None if self.last_plan is None else self.last_plan.target_lane,
                 accel_limit_mps2=min(-low, high),
+                tail_floor_mps=float(self.target_speeds[0]),
             )
             self._since_plan = 0
         self._since_plan += 1

@@ -113,9 +113,8 @@ class Plan:
 
 
 def speed_index(v_mps: np.ndarray, speeds: np.ndarray) -> np.ndarray:
-    """highway-env's ``speed_to_index``: the nearest target speed on a uniform grid."""
-    x = (v_mps - speeds[0]) / (speeds[-1] - speeds[0])
-    return np.clip(np.round(x * (len(speeds) - 1)), 0, len(speeds) - 1).astype(int)
+    """Index of the nearest target speed: highway-env's ``speed_to_index`` on its uniform grids."""
+    return np.abs(np.asarray(v_mps, float)[..., None] - speeds).argmin(axis=-1)
 
 
 def meta_action_sequences(depth: int) -> np.ndarray:
@@ -143,9 +142,11 @@ class MetaActionController:
         current_target_lane: int,
         boundary_every: int,
         accel_limit_mps2: float,
+        tail_floor_mps: float,
         config: ExpertConfig,
     ) -> None:
         c = sequences.shape[0]
+        self.tail_floor = tail_floor_mps
         self.sequences = sequences
         self.speeds = target_speeds
         self.v_target = np.full(c, current_target_speed, dtype=float)
@@ -179,7 +180,9 @@ class MetaActionController:
 
     def _tail(self, v: np.ndarray, gap_m: np.ndarray) -> None:
         headway = self.config.min_gap_m + v * self.config.safe_time_headway_s
-        slower = gap_m < 1.5 * headway
+        # Below the floor (the lowest cruise speed) the tail only brakes in an emergency: a
+        # replanner would change lanes first, and a pessimistic tail would undervalue every plan.
+        slower = (gap_m < 1.5 * headway) & ((self.v_target > self.tail_floor) | (gap_m < 0.5 * headway))
         faster = (gap_m > 3.0 * headway) & (self.v_target < self.cruise)
         idle = int(MetaAction.IDLE)
         act = np.where(slower, int(MetaAction.SLOWER), np.where(faster, int(MetaAction.FASTER), idle))
@@ -212,9 +215,10 @@ def cost_terms(
     theta = np.arctan2(np.abs(vy), np.maximum(ego.v_mps, 1.0))[:, :, None]
     half_w = 0.5 * (ego_width * np.cos(theta) + ego_length * np.sin(theta) + width)
     half_l = 0.5 * (ego_length + length)
-    t = (np.arange(steps) * config.budget.step_s)[None, :, None]
-    margin_long = config.collision_margin_m[0] + config.margin_growth_mps[0] * t
-    margin_lat = config.collision_margin_m[1] + config.margin_growth_mps[1] * t
+    # Predictions drift in proportion to how far a vehicle is predicted to travel; a stopped one does not.
+    travelled = np.abs(traffic.x_m[:, :, others] - traffic.x_m[:, :1, others])
+    margin_long = config.collision_margin_m[0] + config.margin_growth[0] * travelled
+    margin_lat = config.collision_margin_m[1] + config.margin_growth[1] * travelled
     overlap = (np.abs(dx) < half_l + margin_long) & (np.abs(dy) < half_w + margin_lat)
     hit = overlap.any(axis=2)
     first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)
@@ -227,7 +231,7 @@ def cost_terms(
     ahead = in_band & (dx > 0)
     required = config.min_gap_m + ev * config.safe_time_headway_s
     shortfall = np.where(ahead, np.clip((required - gap) / np.maximum(required, 1e-6), 0.0, 1.0), 0.0)
-    headway = (shortfall.max(axis=2) ** 2).mean(axis=1)
+    headway = (shortfall.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
     # Rear headway: faster followers the ego's presence forces to close in.
     behind = in_band & (dx < 0)
@@ -236,7 +240,7 @@ def cost_terms(
     rear_short = np.where(
         behind, np.clip((required_rear - gap) / np.maximum(required_rear, 1e-6), 0.0, 1.0), 0.0
     )
-    rear_headway = (rear_short.max(axis=2) ** 2).mean(axis=1)
+    rear_headway = (rear_short.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
     speed = (np.maximum(desired_speed_mps - ego.v_mps, 0.0) / desired_speed_mps).mean(axis=1)
 
@@ -289,6 +293,7 @@ class Planner:
         current_target_speed_mps: float | None = None,
         current_target_lane: int | None = None,
         accel_limit_mps2: float = ACCEL_LIMIT_MPS2,
+        tail_floor_mps: float | None = None,
     ) -> Plan:
         """The best meta-action sequence; its first action is the decision.
 
@@ -312,6 +317,7 @@ class Planner:
             current_target_lane=lane,
             boundary_every=round(self.manoeuvre_s / budget.step_s),
             accel_limit_mps2=accel_limit_mps2,
+            tail_floor_mps=float(target_speeds[0]) if tail_floor_mps is None else tail_floor_mps,
             config=self.config,
         )
         band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
