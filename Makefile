@@ -28,6 +28,8 @@ lint: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/sim_throughput.py
+	$(PY) benchmarks/expert_quality.py --scenarios highway,merge,roundabout,highway-continuous --episodes 20 --lookahead-episodes 5
+	$(PY) benchmarks/expert_budget.py --episodes 10
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -22,7 +22,11 @@ sensor:
   velocity_noise_mps: 0.3
   dropout: 0.05
   latency_steps: 0
-expert: {}
+expert:                     # the privileged planner (sees every vehicle and its intentions)
+  budget:                   # compute budget: the cost/quality knob (benchmarks/expert_budget.py)
+    horizon_s: 8            # look-ahead [s]
+    step_s: 0.25            # prediction resolution [s]
+    depth: 3                # meta-actions planned ahead: 5**depth candidates
 seeds:
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}

@@ -22,7 +22,11 @@ sensor:                     # what the student sees; the expert always sees the 
   velocity_noise_mps: 0.3   # Gaussian sigma [m/s]
   dropout: 0.05             # probability a vehicle is missed in a step
   latency_steps: 0          # decision steps of delay
-expert: {}                  # planner settings (reserved for the expert)
+expert:                     # the privileged planner (sees every vehicle and its intentions)
+  budget:                   # compute budget: the cost/quality knob (benchmarks/expert_budget.py)
+    horizon_s: 8            # look-ahead [s]
+    step_s: 0.25            # prediction resolution [s]
+    depth: 3                # meta-actions planned ahead: 5**depth candidates
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}

@@ -193,3 +193,14 @@ def test_seed_ranges():
     s: Scenario = load_scenario("highway")
     assert s.seeds.eval.seeds(3) == [100000, 100001, 100002]
     assert not set(s.seeds.train.seeds()) & set(s.seeds.eval.seeds())
+
+
+def test_expert_budget_is_typed_and_checked():
+    doc = _base()
+    doc["expert"]["budget"]["dept"] = 2
+    assert _problems(doc) == ["s.yaml: expert.budget.dept: unknown key (did you mean 'depth'?)"]
+    doc = _base()
+    doc["expert"]["budget"]["step_s"] = 20
+    (problem,) = _problems(doc)
+    assert "step_s (20.0) must not exceed horizon_s (8.0)" in problem
+    assert load_scenario("highway").expert.budget.steps == 32
