@@ -200,7 +200,8 @@ def test_expert_budget_is_typed_and_checked():
     doc["expert"]["budget"]["dept"] = 2
     assert _problems(doc) == ["s.yaml: expert.budget.dept: unknown key (did you mean 'depth'?)"]
     doc = _base()
-    doc["expert"]["budget"]["step_s"] = 20
+    doc["expert"]["budget"]["step_s"] = 2
+    doc["expert"]["budget"]["horizon_s"] = 1
     (problem,) = _problems(doc)
-    assert "step_s (20.0) must not exceed horizon_s (8.0)" in problem
+    assert "step_s (2.0) must not exceed horizon_s (1.0)" in problem
     assert load_scenario("highway").expert.budget.steps == 32
