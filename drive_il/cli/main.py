@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -95,6 +96,102 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_collect(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.evaluation.runner import Recording, run_episode
+    from drive_il.experts.expert import Expert
+    from drive_il.policies.registry import policy_factory
+    from drive_il.recording.writer import LogWriter
+    from drive_il.sensors import make_sensor
+    from drive_il.sim.factory import make_backend
+
+    scenario = load_scenario(args.scenario)
+    policy = policy_factory(args.policy)(scenario)
+    if args.episodes < 1:
+        raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {args.episodes}")])
+    seeds = (
+        list(range(args.seed, args.seed + args.episodes))
+        if args.seed is not None
+        else scenario.seeds.train.seeds(args.episodes)
+    )
+    labeler = policy if isinstance(policy, Expert) else Expert.for_scenario(scenario)
+    collisions = 0
+    with make_backend(scenario) as backend, LogWriter(
+        args.out, scenario=scenario, sensor_spec=make_sensor(scenario.sensor).spec, backend_version=backend.version,
+        scene=not args.no_scene,
+    ) as log, _progress() as progress:  # fmt: skip
+        task = progress.add_task(f"{scenario.name} / {policy.name} -> {args.out}", total=len(seeds))
+        for seed in seeds:
+            record = run_episode(
+                backend, scenario, policy, seed, recording=Recording(log=log, labeler=labeler)
+            )
+            collisions += record.collided
+            progress.advance(task)
+    print(f"wrote {args.out}: {len(seeds)} episodes, {collisions} collisions")
+    return 0
+
+
+def _cmd_logs_info(args: argparse.Namespace) -> int:
+    from drive_il.recording.reader import info
+
+    for file in args.files:
+        report = info(file)
+        print(f"{report['file']}")
+        print(
+            f"  scenario     {report['scenario']} ({report['scenario_hash']}), {report['backend']}, sensor {report['sensor']}"
+        )
+        print(
+            f"  episodes     {report['episodes']} complete of {report['episodes_started']} started, {report['steps']} steps, {report['collisions']} collisions"
+        )
+        print(
+            f"  policies     {', '.join(f'{k} x{v}' for k, v in report['policies'].items())}; rounds {report['rounds']}"
+        )
+        print(
+            f"  size         {report['size_bytes'] / 1e6:.2f} MB, compression {report['compression_ratio']:.1f}x, {'indexed' if report['complete'] else 'no summary (run was interrupted)'}"
+        )
+        print(
+            f"  written by   drive-il {report['drive_il']}, log schema v{report['schema_version']}: {report['command']}"
+        )
+        print("  topics")
+        for topic, count in report["topics"].items():
+            print(f"    {topic:<28} {count}")
+    return 0
+
+
+def _cmd_logs_recover(args: argparse.Namespace) -> int:
+    from drive_il.recording.reader import recover
+
+    report = recover(args.file, args.out)
+    damage = []
+    if report.truncated:
+        damage.append("the file was cut off")
+    if report.bad_chunks:
+        damage.append(f"{report.bad_chunks} corrupt chunk(s) skipped")
+    print(
+        f"wrote {args.out}: kept {report.episodes_kept} complete episodes, "
+        f"lost {report.episodes_lost} started but unfinished" + (f" ({'; '.join(damage)})" if damage else "")
+    )
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from drive_il.recording.replay import replay
+
+    result = replay(args.file, episode=args.episode, verify=args.verify, video=args.video)
+    if result.divergence is not None:
+        step, field = result.divergence
+        print(
+            f"{args.file}: episode {result.episode} (seed {result.seed}) diverges at step {step}: {field}",
+            file=sys.stderr,
+        )
+        return 1
+    verdict = ", identical to the log at every step" if args.verify else ""
+    print(f"replayed episode {result.episode} (seed {result.seed}): {result.steps} steps{verdict}")
+    if result.video is not None:
+        print(f"wrote {result.video}")
+    return 0
+
+
 def _progress() -> Progress:
     return Progress(
         TextColumn("{task.description}"),
@@ -133,6 +230,40 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     evaluate.add_argument("--json", metavar="OUT", help="also write the metrics as JSON")
     evaluate.set_defaults(run=_cmd_eval)
+
+    collect = commands.add_parser("collect", help="drive episodes and record them, expert-labelled, to MCAP")
+    collect.add_argument("scenario", metavar="SCENARIO")
+    collect.add_argument("--policy", default="expert", help="who drives (default: expert)")
+    collect.add_argument("--episodes", type=int, default=10)
+    collect.add_argument(
+        "--seed", type=int, default=None, help="first seed; default: the scenario's train seeds"
+    )
+    collect.add_argument("--out", required=True, metavar="FILE.mcap")
+    collect.add_argument(
+        "--no-scene", action="store_true", help="skip the /foxglove/scene topic (smaller logs)"
+    )
+    collect.set_defaults(run=_cmd_collect)
+
+    logs = commands.add_parser("logs", help="inspect and repair MCAP logs")
+    log_commands = logs.add_subparsers(dest="logs_command", required=True, metavar="ACTION")
+    log_info = log_commands.add_parser("info", help="episodes, steps, topics, policies, size")
+    log_info.add_argument("files", nargs="+", metavar="FILE")
+    log_info.set_defaults(run=_cmd_logs_info)
+    log_recover = log_commands.add_parser(
+        "recover", help="write a valid indexed copy with every intact episode"
+    )
+    log_recover.add_argument("file", metavar="FILE")
+    log_recover.add_argument("--out", required=True, metavar="FIXED.mcap")
+    log_recover.set_defaults(run=_cmd_logs_recover)
+
+    replay = commands.add_parser("replay", help="re-simulate a logged episode (and check it, or film it)")
+    replay.add_argument("file", metavar="FILE")
+    replay.add_argument("--episode", type=int, default=0)
+    replay.add_argument(
+        "--verify", action="store_true", help="exit 1 at the first step that differs from the log"
+    )
+    replay.add_argument("--video", metavar="OUT", help="render the episode to a .gif or .mp4")
+    replay.set_defaults(run=_cmd_replay)
     return parser
 
 
@@ -147,6 +278,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and closed: not an error
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115
+        return 0
 
 
 if __name__ == "__main__":

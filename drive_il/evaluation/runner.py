@@ -20,6 +20,7 @@ from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord, Outcome, outcome_of
 from drive_il.policies.base import Observes, Policy
 from drive_il.policies.registry import PolicyFactory
+from drive_il.recording.writer import EpisodeInfo, LogWriter, StepLog
 from drive_il.sensors import make_sensor
 from drive_il.sim.backend import Backend, StepResult
 from drive_il.sim.factory import make_backend
@@ -63,33 +64,60 @@ class _Trace:
         self.offroad.append(not bool(v.on_road[EGO_INDEX]))
 
 
-def _observation(observes: Observes, sensor, world: World, backend: Backend):
-    if observes is Observes.SENSOR:
-        return sensor.observe(world)
-    if observes is Observes.SIMULATOR:
-        return backend
-    return world
+@dataclass(frozen=True)
+class Recording:
+    """Where and how :func:`run_episode` records: the log, who labels, which DAgger round."""
+
+    log: LogWriter
+    labeler: Policy | None = None
+    """Queried on every visited state (the expert); None leaves states unlabelled."""
+    round: int = 0
+    beta: float = 1.0
 
 
-def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int) -> EpisodeRecord:
-    """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``."""
-    sensor = make_sensor(scenario.sensor) if policy.observes is Observes.SENSOR else None
+def run_episode(
+    backend: Backend, scenario: Scenario, policy: Policy, seed: int, *, recording: Recording | None = None
+) -> EpisodeRecord:
+    """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``.
+
+    With ``recording``, every step also goes to the log with the student's observation (whoever
+    drives, so any log is training data) and the labeler's action for the visited state.
+    """
+    needs_sensor = policy.observes is Observes.SENSOR or recording is not None
+    sensor = make_sensor(scenario.sensor) if needs_sensor else None
     if sensor is not None:
         sensor.reset(sensor_rng(seed))
     policy.reset(seed=seed)
+    labeler = recording.labeler if recording is not None else None
+    if labeler is not None and labeler is not policy:
+        labeler.reset(seed=seed)
     world = backend.reset(seed, ego_driver=policy.driver)
+    if recording is not None:
+        recording.log.start_episode(
+            EpisodeInfo(
+                seed=int(seed),
+                policy=policy.name,
+                ego_driver=policy.driver,
+                labeler=labeler.name if labeler is not None else "",
+                round=recording.round,
+                beta=recording.beta,
+            ),
+            world,
+        )
     trace, segments = _Trace.start(), {}
     trace.add(world, segments)
     rewards, decision_ms, events = [], [], []
     outcome, error = Outcome.TIME_LIMIT, ""
     while True:
+        vector = sensor.observe(world) if sensor is not None else None
         if policy.observes is Observes.NOTHING:
             action, elapsed_ms = None, float("nan")
         else:
-            observation = _observation(policy.observes, sensor, world, backend)
+            observation = {Observes.SENSOR: vector, Observes.SIMULATOR: backend}.get(policy.observes, world)
             start = time.perf_counter()
             action = policy.act(observation)
             elapsed_ms = (time.perf_counter() - start) * 1e3
+        label, plan = _label(policy, labeler, action, world)
         try:
             result: StepResult = backend.step(action)
         except TypeError:  # a policy returned the wrong kind of action: a bug, not a simulator failure
@@ -97,6 +125,20 @@ def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int)
         except Exception as exc:  # a simulator failure ends this episode, not the run
             outcome, error = Outcome.ERROR, f"{type(exc).__name__}: {exc}"
             break
+        if recording is not None:
+            driver, reason = policy.control()
+            recording.log.step(
+                StepLog(
+                    world=world,
+                    observation=vector,
+                    label=label,
+                    executed=result.executed,
+                    driver=driver,
+                    reason=reason,
+                    plan=plan,
+                    reward=result.reward,
+                )
+            )
         world = result.world
         trace.add(world, segments)
         rewards.append(result.reward)
@@ -105,7 +147,7 @@ def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int)
         if result.done:
             outcome = outcome_of(result.events)
             break
-    return EpisodeRecord(
+    record = EpisodeRecord(
         scenario=scenario.name,
         policy=policy.name,
         seed=int(seed),
@@ -123,6 +165,18 @@ def run_episode(backend: Backend, scenario: Scenario, policy: Policy, seed: int)
         events=tuple(events),
         error=error,
     )
+    if recording is not None:
+        recording.log.end_episode(world, record)
+    return record
+
+
+def _label(policy: Policy, labeler: Policy | None, action, world: World):
+    """The labeler's action and plan for ``world`` (reusing the policy's when it is the labeler)."""
+    if labeler is None:
+        return None, None
+    if labeler is not policy:
+        action = labeler.act(world)
+    return action, getattr(labeler, "last_plan", None)
 
 
 def run_episodes(

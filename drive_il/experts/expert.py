@@ -16,7 +16,7 @@ import numpy as np
 
 from drive_il.config import ActionConfig, ExpertConfig, Scenario
 from drive_il.experts.planner import Plan, Planner
-from drive_il.policies.base import Observes, Policy
+from drive_il.policies.base import Driver, Observes, Policy
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
 from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, World
@@ -67,6 +67,7 @@ class Expert(Policy):
 
     name = "expert"
     observes = Observes.WORLD
+    role = Driver.EXPERT
 
     def __init__(self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float) -> None:
         self.action_config = action

@@ -23,11 +23,27 @@ class Observes(enum.Enum):
     """The simulator drives the ego itself; ``act`` is never called (the autopilot)."""
 
 
+class Driver(enum.StrEnum):
+    """Who produced the executed action of a step (recorded in every log)."""
+
+    STUDENT = "student"
+    EXPERT = "expert"
+    NATIVE = "native"
+    """The simulator's own driver model (the autopilot)."""
+    REFERENCE = "reference"
+    """A search-based reference that uses the simulator itself (lookahead)."""
+
+
 class Policy(abc.ABC):
     """A driver for the ego. Stateless across episodes except through :meth:`reset`."""
 
     name: str
     observes: Observes = Observes.SENSOR
+    role: Driver = Driver.STUDENT
+
+    def control(self) -> tuple[Driver, str]:
+        """Who drove the last step and why; mixtures (DAgger with takeover) override it."""
+        return self.role, ""
 
     @property
     def driver(self) -> EgoDriver:

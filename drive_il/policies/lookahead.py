@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
-from drive_il.policies.base import Observes, Policy
+from drive_il.policies.base import Driver, Observes, Policy
 from drive_il.sim.actions import ActionSpace, MetaAction
 from drive_il.sim.backend import Backend, EventKind
 
@@ -47,6 +47,7 @@ class LookaheadPolicy(Policy):
 
     name = "lookahead"
     observes = Observes.SIMULATOR
+    role = Driver.REFERENCE
 
     def __init__(self, *, depth_steps: int = 4) -> None:
         if depth_steps < 1:

@@ -10,24 +10,20 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 from importlib.metadata import version as _pkg_version
 
+import gymnasium as gym
+import highway_env  # noqa: F401  (registers the environments)
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
 
 from drive_il.config import ActionConfig, RoadConfig, Scenario
 from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # offscreen rendering on a machine without a screen
-
-import gymnasium as gym
-import highway_env  # noqa: F401  (registers the environments)
-from gymnasium.envs.registration import load_env_creator
-from highway_env.vehicle.behavior import IDMVehicle
-from highway_env.vehicle.controller import ControlledVehicle
 
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"

@@ -1,0 +1,209 @@
+"""Logs to training arrays: the one path from driving to learning.
+
+:func:`load_dataset` reads only each episode's ``EpisodeSamples`` message (plus
+its ``EpisodeStart`` for filtering), streaming one chunk at a time, so a
+data set of many files never holds more than the arrays it returns. Splits are
+by episode, never by step: consecutive steps are nearly identical, and a
+step-wise split would leak the validation set into training.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.recording.reader import LogError, iter_messages, read_metadata
+from drive_il.recording.writer import Topic
+from drive_il.sensors.spec import FeatureSpec
+
+
+@dataclass(frozen=True, eq=False)
+class Dataset:
+    """N labelled steps from one or more logs.
+
+    Attributes:
+        observations: ``(N, *spec.shape)`` float32, the student's sensor output.
+        label_meta: ``(N,)`` int8, the expert's meta-action (-1 where not discrete or unlabelled).
+        label_continuous: ``(N, 2)`` float32, the expert's (acceleration [m/s^2], steering [rad]), NaN if none.
+        executed_meta, executed_continuous: what actually ran, same layout.
+        expert_drove: ``(N,)`` bool, the expert produced the executed action.
+        weight: ``(N,)`` float32 training weights.
+        episode: ``(N,)`` int64, episode id unique across the loaded files.
+        step: ``(N,)`` int32, step within the episode.
+        round: ``(N,)`` int32, DAgger round the episode was collected in.
+        spec: the sensor's feature spec (identical for every file).
+        action_space: ``discrete_meta`` or ``continuous``.
+        sources: ``(path, sha256)`` of every file read.
+    """
+
+    observations: np.ndarray
+    label_meta: np.ndarray
+    label_continuous: np.ndarray
+    executed_meta: np.ndarray
+    executed_continuous: np.ndarray
+    expert_drove: np.ndarray
+    weight: np.ndarray
+    episode: np.ndarray
+    step: np.ndarray
+    round: np.ndarray
+    spec: FeatureSpec
+    action_space: str
+    sources: tuple[tuple[str, str], ...]
+
+    def __post_init__(self) -> None:
+        n = self.observations.shape[0]
+        if self.observations.shape[1:] != tuple(self.spec.shape):
+            raise ValueError(
+                f"observations have shape {self.observations.shape[1:]}, spec says {self.spec.shape}"
+            )
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.shape[0] != n:
+                raise ValueError(f"Dataset.{f.name}: {value.shape[0]} rows, expected {n}")
+
+    def __len__(self) -> int:
+        return int(self.observations.shape[0])
+
+    @property
+    def episodes(self) -> np.ndarray:
+        return np.unique(self.episode)
+
+    def select(self, mask: np.ndarray) -> Dataset:
+        return replace(
+            self,
+            **{
+                f.name: getattr(self, f.name)[mask]
+                for f in fields(self)
+                if isinstance(getattr(self, f.name), np.ndarray)
+            },
+        )
+
+    def split_by_episode(
+        self, validation_fraction: float, rng: np.random.Generator
+    ) -> tuple[Dataset, Dataset]:
+        """(train, validation), whole episodes on each side; at least one episode for training."""
+        ids = rng.permutation(self.episodes)
+        n_val = round(validation_fraction * len(ids))
+        n_val = min(n_val, len(ids) - 1)
+        val = np.isin(self.episode, ids[:n_val])
+        return self.select(~val), self.select(val)
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def load_dataset(
+    paths: Sequence[str | Path],
+    *,
+    scenario_hash: str | None = None,
+    policies: Iterable[str] | None = None,
+    rounds: Iterable[int] | None = None,
+    expert_drove: bool | None = None,
+    labelled_only: bool = True,
+) -> Dataset:
+    """Load and filter training samples from logs.
+
+    Filters: ``scenario_hash`` (a file whose scenario differs is an error, not skipped:
+    mixing worlds silently is how experiments go wrong), ``policies`` and ``rounds``
+    (per episode), ``expert_drove`` (per step; True keeps the expert's takeover segments,
+    HG-DAgger style), ``labelled_only`` (drop steps without an expert label).
+    """
+    if not paths:
+        raise LogError("<logs>", "no log files given")
+    policies = set(policies) if policies is not None else None
+    rounds = set(rounds) if rounds is not None else None
+    spec: FeatureSpec | None = None
+    space, first = "", ""
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in (*_COLUMNS, "episode", "step", "round")}
+    sources = []
+    next_episode = 0
+    for raw in paths:
+        path = Path(raw)
+        meta = read_metadata(path)
+        if spec is None:
+            spec, space, first = meta.sensor_spec, meta.action_space, str(path)
+        elif meta.sensor_spec != spec:
+            raise LogError(
+                path,
+                f"sensor spec differs from {first}'s ({meta.sensor_spec.sensor} {dict(meta.sensor_spec.params)} vs "
+                f"{spec.sensor} {dict(spec.params)}); logs of different sensors cannot be mixed",
+            )
+        elif meta.action_space != space:
+            raise LogError(path, f"action space {meta.action_space} differs from {first}'s ({space})")
+        if scenario_hash is not None and meta.scenario_hash != scenario_hash:
+            raise LogError(
+                path, f"scenario hash {meta.scenario_hash[:12]} is not the requested {scenario_hash[:12]}"
+            )
+        starts = {}
+        for topic, _, message in iter_messages(path, [Topic.EPISODE_START, Topic.EPISODE_SAMPLES]):
+            if topic == Topic.EPISODE_START:
+                starts[message.episode] = message
+                continue
+            start = starts.get(message.episode)
+            if start is None or message.steps == 0:
+                continue
+            if (policies is not None and start.policy not in policies) or (
+                rounds is not None and start.round not in rounds
+            ):
+                continue
+            columns = _decode_samples(message, spec)
+            keep = np.ones(message.steps, bool)
+            if expert_drove is not None:
+                keep &= columns["expert_drove"] == expert_drove
+            if labelled_only:
+                keep &= (columns["label_meta"] >= 0) | np.isfinite(columns["label_continuous"][:, 0])
+            for name in _COLUMNS:
+                parts[name].append(columns[name][keep])
+            parts["episode"].append(np.full(int(keep.sum()), next_episode, np.int64))
+            parts["step"].append(np.arange(message.steps, dtype=np.int32)[keep])
+            parts["round"].append(np.full(int(keep.sum()), start.round, np.int32))
+            next_episode += 1
+        sources.append((str(path), file_sha256(path)))
+    assert spec is not None
+    empty = {
+        "observations": np.zeros((0, *spec.shape), np.float32),
+        "label_meta": np.zeros(0, np.int8),
+        "label_continuous": np.zeros((0, 2), np.float32),
+        "executed_meta": np.zeros(0, np.int8),
+        "executed_continuous": np.zeros((0, 2), np.float32),
+        "expert_drove": np.zeros(0, bool),
+        "weight": np.zeros(0, np.float32),
+        "episode": np.zeros(0, np.int64),
+        "step": np.zeros(0, np.int32),
+        "round": np.zeros(0, np.int32),
+    }
+    arrays = {name: np.concatenate(chunks) if chunks else empty[name] for name, chunks in parts.items()}
+    return Dataset(**arrays, spec=spec, action_space=space, sources=tuple(sources))
+
+
+_COLUMNS = (
+    "observations",
+    "label_meta",
+    "label_continuous",
+    "executed_meta",
+    "executed_continuous",
+    "expert_drove",
+    "weight",
+)
+
+
+def _decode_samples(message, spec: FeatureSpec) -> dict[str, np.ndarray]:
+    n = message.steps
+    return {
+        "observations": np.frombuffer(message.observations, "<f4").reshape(n, *spec.shape),
+        "label_meta": np.frombuffer(message.label_meta, "i1"),
+        "label_continuous": np.frombuffer(message.label_continuous, "<f4").reshape(n, 2),
+        "executed_meta": np.frombuffer(message.executed_meta, "i1"),
+        "executed_continuous": np.frombuffer(message.executed_continuous, "<f4").reshape(n, 2),
+        "expert_drove": np.frombuffer(message.expert_drove, "u1").astype(bool),
+        "weight": np.frombuffer(message.weight, "<f4"),
+    }

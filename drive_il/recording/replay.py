@@ -1,0 +1,98 @@
+"""Re-simulate a logged episode from its seed and executed actions; compare it with the log.
+
+A log is reproducible when the re-simulated privileged world equals the logged one
+at every step, bit for bit: the backend is deterministic given the seed and the
+actions, and the log stores both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from drive_il.config import Scenario
+from drive_il.recording import codec
+from drive_il.recording.reader import LogError, episodes, iter_messages, read_metadata
+from drive_il.recording.writer import Topic
+from drive_il.sim.backend import EgoDriver
+from drive_il.sim.factory import make_backend
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    episode: int
+    seed: int
+    steps: int
+    divergence: tuple[int, str] | None
+    """``(step, field)`` of the first difference, when verifying found one."""
+    video: Path | None
+
+
+def scenario_of(path: Path) -> Scenario:
+    config = read_metadata(path).scenario_config
+    try:
+        return Scenario.model_validate(config)
+    except ValidationError as exc:
+        raise LogError(path, f"its scenario no longer validates ({exc.error_count()} problems)") from None
+
+
+def replay(
+    path: str | Path, *, episode: int = 0, verify: bool = False, video: str | Path | None = None
+) -> ReplayResult:
+    path = Path(path)
+    entries = episodes(path)
+    if not 0 <= episode < len(entries):
+        raise LogError(path, f"--episode {episode}: the log has {len(entries)} complete episodes")
+    start = entries[episode].start
+    scenario = scenario_of(path)
+    actions, worlds, lanes = [], [], ()
+    topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION]
+    for topic, _, message in iter_messages(path, topics):
+        if message.episode != start.episode:
+            continue
+        if topic == Topic.ROAD:
+            lanes = codec.lanes_from_message(message)
+        elif topic == Topic.WORLD:
+            worlds.append(message)
+        else:
+            actions.append(codec.action_from_message(message))
+    driver = EgoDriver(start.ego_driver)
+    frames = []
+    divergence = None
+    with make_backend(scenario) as backend:
+        world = backend.reset(int(start.seed), ego_driver=driver)
+        for k in range(len(actions) + 1):
+            if video is not None:
+                frames.append(backend.render())
+            if verify:
+                equal, field = world.same_as(codec.world_from_message(worlds[k], lanes))
+                if not equal:
+                    divergence = (k, field)
+                    break
+            if k == len(actions):
+                break
+            world = backend.step(None if driver is EgoDriver.NATIVE else actions[k]).world
+    out = None
+    if video is not None:
+        out = Path(video)
+        _write_video(out, frames, fps=scenario.road.decision_hz)
+    return ReplayResult(
+        episode=episode, seed=int(start.seed), steps=len(actions), divergence=divergence, video=out
+    )
+
+
+def _write_video(path: Path, frames: list, *, fps: int) -> None:
+    import imageio.v3 as iio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        iio.imwrite(path, frames, duration=1000 / max(fps, 1), loop=0)
+    elif path.suffix.lower() == ".mp4":
+        try:
+            iio.imwrite(path, frames, fps=max(fps, 1), codec="libx264")
+        except Exception as exc:  # imageio-ffmpeg missing or ffmpeg failing
+            raise LogError(path, f"cannot write mp4 ({exc}); use a .gif path") from None
+    else:
+        raise LogError(path, "--video: use a .gif or .mp4 path")

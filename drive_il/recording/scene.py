@@ -1,0 +1,99 @@
+"""``/foxglove/scene``: the drive as Foxglove draws it (vehicles as cubes, the ego's plan, lane lines).
+
+highway-env's y axis points to the right of the road (screen convention); Foxglove's frame is
+right-handed with y to the left, so y and headings are mirrored here, for display only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from google.protobuf.timestamp_pb2 import Timestamp
+
+from drive_il.sim.world import EGO_INDEX, Lane, World
+
+FRAME = "map"
+VEHICLE_HEIGHT_M = 1.5
+COLORS = {
+    "ego_student": Color(r=0.15, g=0.45, b=0.95, a=1.0),
+    "ego_expert": Color(r=0.95, g=0.55, b=0.1, a=1.0),
+    "other": Color(r=0.6, g=0.6, b=0.6, a=1.0),
+    "crashed": Color(r=0.9, g=0.1, b=0.1, a=1.0),
+    "plan": Color(r=0.1, g=0.8, b=0.3, a=1.0),
+    "lane": Color(r=1.0, g=1.0, b=1.0, a=0.5),
+}
+
+
+def _pose(x: float, y: float, heading: float, z: float = 0.0) -> Pose:
+    yaw = -heading
+    return Pose(
+        position=Vector3(x=x, y=-y, z=z),
+        orientation=Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)),
+    )
+
+
+def _stamp(log_time_ns: int) -> Timestamp:
+    return Timestamp(seconds=log_time_ns // 1_000_000_000, nanos=log_time_ns % 1_000_000_000)
+
+
+def _line(points: np.ndarray, color: Color, thickness: float) -> LinePrimitive:
+    return LinePrimitive(
+        type=LinePrimitive.LINE_STRIP,
+        pose=_pose(0.0, 0.0, 0.0),
+        thickness=thickness,
+        scale_invariant=False,
+        points=[Point3(x=float(x), y=-float(y), z=0.05) for x, y in points],
+        color=color,
+    )
+
+
+def lane_lines(lanes: tuple[Lane, ...]) -> list[LinePrimitive]:
+    """Both edges of every lane, sampled along its centre line."""
+    out = []
+    for lane in lanes:
+        c = lane.centerline_m
+        direction = np.gradient(c, axis=0)
+        normal = np.stack([-direction[:, 1], direction[:, 0]], axis=1)
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
+        for side in (-0.5, 0.5):
+            out.append(_line(c + side * lane.width_m * normal, COLORS["lane"], 0.1))
+    return out
+
+
+def scene_update(
+    world: World, *, log_time_ns: int, expert_drives: bool, plan_path_m: np.ndarray | None, lanes_now: bool
+) -> SceneUpdate:
+    v = world.vehicles
+    stamp = _stamp(log_time_ns)
+    cubes = []
+    for i in range(len(v)):
+        role = "crashed" if v.crashed[i] else "other"
+        if i == EGO_INDEX and not v.crashed[i]:
+            role = "ego_expert" if expert_drives else "ego_student"
+        cubes.append(
+            CubePrimitive(
+                pose=_pose(
+                    float(v.position_m[i, 0]), float(v.position_m[i, 1]), float(v.heading_rad[i]), 0.75
+                ),
+                size=Vector3(x=float(v.length_m[i]), y=float(v.width_m[i]), z=VEHICLE_HEIGHT_M),
+                color=COLORS[role],
+            )
+        )
+    update = SceneUpdate()
+    update.entities.add(timestamp=stamp, frame_id=FRAME, id="vehicles", cubes=cubes)
+    if plan_path_m is not None:
+        update.entities.add(
+            timestamp=stamp, frame_id=FRAME, id="plan", lines=[_line(plan_path_m, COLORS["plan"], 0.3)]
+        )
+    if lanes_now:
+        update.entities.add(timestamp=stamp, frame_id=FRAME, id="lanes", lines=lane_lines(world.lanes))
+    return update

@@ -1,0 +1,344 @@
+"""Write episodes to MCAP as they are driven; every finished episode is on disk before the next starts.
+
+One file per run. Each step writes its own topics (see :data:`Topic`); each
+episode ends with its ``EpisodeEnd`` and ``EpisodeSamples`` messages, after
+which the chunk in progress is closed, flushed and fsynced. A process killed
+at any moment therefore loses at most the episode it was driving: the file
+lacks only its summary, which ``drive-il logs recover`` rebuilds.
+
+Timestamps (``log_time``) are integer nanoseconds of *simulation* time on one
+timeline for the whole file: each episode starts one second after the previous
+one ended, so Foxglove plays the episodes one after another.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.well_known import MessageEncoding
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+from mcap_protobuf.schema import register_schema
+
+from drive_il import __version__
+from drive_il.config import Scenario
+from drive_il.errors import DriveILError
+from drive_il.evaluation.metrics import path_length_m
+from drive_il.evaluation.records import EpisodeRecord
+from drive_il.experts.planner import Plan
+from drive_il.policies.base import Driver
+from drive_il.recording import codec
+from drive_il.recording.scene import scene_update
+from drive_il.recording.schema import SCHEMA_VERSION, message_class
+from drive_il.sensors.spec import FeatureSpec
+from drive_il.sim.actions import Action, ContinuousAction, MetaAction
+from drive_il.sim.backend import EgoDriver
+from drive_il.sim.world import World
+
+METADATA_NAME = "drive_il"
+PROFILE = "drive_il"
+EPISODE_GAP_NS = 1_000_000_000
+
+
+class Topic(enum.StrEnum):
+    EPISODE_START = "/drive_il/episode/start"
+    EPISODE_END = "/drive_il/episode/end"
+    EPISODE_SAMPLES = "/drive_il/episode/samples"
+    ROAD = "/drive_il/road"
+    WORLD = "/drive_il/world"
+    OBSERVATION = "/drive_il/observation"
+    EXPERT_LABEL = "/drive_il/expert_label"
+    EXECUTED_ACTION = "/drive_il/executed_action"
+    CONTROL = "/drive_il/control"
+    EXPERT_PLAN = "/drive_il/expert_plan"
+    REWARD = "/drive_il/reward"
+    SCENE = "/foxglove/scene"
+
+
+@dataclass(frozen=True)
+class EpisodeInfo:
+    """What is known when an episode starts."""
+
+    seed: int
+    policy: str
+    ego_driver: EgoDriver
+    labeler: str
+    round: int = 0
+    beta: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class StepLog:
+    """One decision step as recorded.
+
+    Attributes:
+        world: the privileged state the decision was made in.
+        observation: the student's sensor output for that state, float32 ``spec.shape``.
+        label: the expert's action for that state (None when nobody labelled it).
+        executed: the action that ran.
+        driver: who produced ``executed``.
+        reason: why that driver drove (a takeover reason; empty when not applicable).
+        plan: the expert's plan for the state, when the expert planned.
+        reward: the backend's reward for the step (reference only).
+        weight: the sample's training weight.
+    """
+
+    world: World
+    observation: np.ndarray
+    label: Action | None
+    executed: Action
+    driver: Driver
+    reason: str
+    plan: Plan | None
+    reward: float
+    weight: float = 1.0
+
+
+class LogWriteError(DriveILError):
+    pass
+
+
+class LogWriter:
+    """An MCAP log of one run; use as a context manager, one episode at a time."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        scenario: Scenario,
+        sensor_spec: FeatureSpec,
+        backend_version: str,
+        command: str | None = None,
+        scene: bool = True,
+    ) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._file = open(self.path, "wb")  # noqa: SIM115  (closed in close())
+        except OSError as exc:
+            raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
+        self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD)
+        self._mcap.start(profile=PROFILE, library=f"drive-il {__version__}")
+        self._channels: dict[str, int] = {}
+        self._spec = sensor_spec
+        self._scenario_hash = scenario.content_hash()
+        self._scene = scene
+        self._episode = -1
+        self._next_start_ns = 0
+        self._start_ns = 0
+        self._last_ns = 0
+        self._steps: list[StepLog] = []
+        self._info: EpisodeInfo | None = None
+        self._mcap.add_metadata(
+            METADATA_NAME,
+            {
+                "schema_version": str(SCHEMA_VERSION),
+                "drive_il_version": __version__,
+                "scenario_name": scenario.name,
+                "scenario_hash": scenario.content_hash(),
+                "scenario_config": json.dumps(scenario.model_dump(mode="json"), sort_keys=True),
+                "backend": scenario.backend.value,
+                "backend_version": backend_version,
+                "action_space": scenario.action.space.value,
+                "sensor_spec": json.dumps(sensor_spec.to_json(), sort_keys=True),
+                "command": command if command is not None else " ".join(sys.argv),
+            },
+        )
+
+    # ------------------------------------------------------------------ episodes
+
+    def start_episode(self, info: EpisodeInfo, world: World) -> int:
+        if self._info is not None:
+            raise RuntimeError("start_episode() while an episode is open")
+        self._episode += 1
+        self._info = info
+        self._steps = []
+        self._start_ns = self._next_start_ns
+        self._last_ns = self._start_ns
+        self._write(
+            Topic.EPISODE_START,
+            message_class("EpisodeStart")(
+                episode=self._episode,
+                seed=info.seed,
+                policy=info.policy,
+                round=info.round,
+                ego_driver=info.ego_driver.value,
+                labeler=info.labeler,
+                beta=info.beta,
+                scenario_hash=self._scenario_hash,
+            ),
+            self._start_ns,
+        )
+        self._write(Topic.ROAD, codec.road_message(world.lanes, episode=self._episode), self._start_ns)
+        return self._episode
+
+    def step(self, log: StepLog) -> None:
+        if self._info is None:
+            raise RuntimeError("step() outside an episode")
+        e, k = self._episode, log.world.step
+        t = self._time_ns(log.world)
+        self._write(Topic.WORLD, codec.world_message(log.world, episode=e), t)
+        obs = np.ascontiguousarray(log.observation, dtype="<f4")
+        self._write(
+            Topic.OBSERVATION,
+            message_class("Observation")(
+                episode=e,
+                step=k,
+                data=obs.tobytes(),
+                shape=list(obs.shape),
+                spec_fingerprint=self._spec.fingerprint(),
+            ),
+            t,
+        )
+        if log.label is not None:
+            self._write(Topic.EXPERT_LABEL, codec.action_message(log.label, episode=e, step=k), t)
+        self._write(Topic.EXECUTED_ACTION, codec.action_message(log.executed, episode=e, step=k), t)
+        self._write(
+            Topic.CONTROL,
+            message_class("Control")(
+                episode=e,
+                step=k,
+                driver=log.driver.value,
+                reason=log.reason,
+                beta=self._info.beta,
+                round=self._info.round,
+            ),
+            t,
+        )
+        if log.plan is not None:
+            self._write(Topic.EXPERT_PLAN, codec.plan_message(log.plan, episode=e, step=k), t)
+        self._write(Topic.REWARD, message_class("Reward")(episode=e, step=k, reward=log.reward), t)
+        if self._scene:
+            self._write_scene(
+                log.world, t, expert=log.driver is not Driver.STUDENT, plan=log.plan, lanes=k == 0
+            )
+        self._steps.append(log)
+
+    def end_episode(self, final_world: World, record: EpisodeRecord) -> None:
+        """Close the episode: terminal world, its end and training samples, then make it durable."""
+        if self._info is None:
+            raise RuntimeError("end_episode() outside an episode")
+        e = self._episode
+        t = self._time_ns(final_world)
+        self._write(Topic.WORLD, codec.world_message(final_world, episode=e), t)
+        if self._scene:
+            self._write_scene(final_world, t, expert=False, plan=None, lanes=False)
+        expert_steps = sum(s.driver is Driver.EXPERT for s in self._steps)
+        takeovers = sum(
+            1
+            for a, b in zip([None, *self._steps[:-1]], self._steps, strict=True)
+            if b.driver is Driver.EXPERT and (a is None or a.driver is not Driver.EXPERT) and b.reason
+        )
+        self._write(
+            Topic.EPISODE_END,
+            message_class("EpisodeEnd")(
+                episode=e,
+                steps=record.steps,
+                outcome=record.outcome.value,
+                error=record.error,
+                collided=record.collided,
+                offroad=bool(record.offroad.any()),
+                mean_speed_mps=float(record.speed_mps.mean()),
+                progress_m=path_length_m(record.position_m),
+                episode_return=float(record.reward.sum()),
+                min_ttc_s=float(record.ttc_s.min()),
+                takeovers=takeovers,
+                expert_steps=expert_steps,
+            ),
+            t,
+        )
+        # The samples get a chunk of their own, so a data loader reads only those chunks.
+        self._mcap.flush()
+        self._write(Topic.EPISODE_SAMPLES, self._samples(), t)
+        self._mcap.flush()  # close the chunk: the episode no longer depends on what comes next
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._next_start_ns = t + EPISODE_GAP_NS
+        self._info = None
+
+    def close(self) -> None:
+        if self._file.closed:
+            return
+        self._mcap.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
+
+    def __enter__(self) -> LogWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ helpers
+
+    def _samples(self):
+        steps = self._steps
+        n = len(steps)
+        obs = (
+            np.stack([s.observation for s in steps]).astype("<f4")
+            if n
+            else np.zeros((0, *self._spec.shape), "<f4")
+        )
+        meta_label = np.array([_meta(s.label) for s in steps], "i1")
+        cont_label = np.array([_cont(s.label) for s in steps], "<f4").reshape(n, 2)
+        meta_exec = np.array([_meta(s.executed) for s in steps], "i1")
+        cont_exec = np.array([_cont(s.executed) for s in steps], "<f4").reshape(n, 2)
+        expert = np.array([s.driver is Driver.EXPERT for s in steps], "u1")
+        weight = np.array([s.weight for s in steps], "<f4")
+        return message_class("EpisodeSamples")(
+            episode=self._episode,
+            steps=n,
+            observation_shape=list(self._spec.shape),
+            observations=obs.tobytes(),
+            label_meta=meta_label.tobytes(),
+            label_continuous=cont_label.tobytes(),
+            executed_meta=meta_exec.tobytes(),
+            executed_continuous=cont_exec.tobytes(),
+            expert_drove=expert.tobytes(),
+            weight=weight.tobytes(),
+        )
+
+    def _time_ns(self, world: World) -> int:
+        t = self._start_ns + round(world.time_s * 1e9)
+        self._last_ns = max(self._last_ns, t)
+        return t
+
+    def _write_scene(self, world: World, t: int, *, expert: bool, plan: Plan | None, lanes: bool) -> None:
+        path = plan.path_m if plan is not None else None
+        self._write(
+            Topic.SCENE,
+            scene_update(world, log_time_ns=t, expert_drives=expert, plan_path_m=path, lanes_now=lanes),
+            t,
+        )
+
+    def _write(self, topic: str, message, log_time_ns: int) -> None:
+        channel = self._channels.get(topic)
+        if channel is None:
+            schema = register_schema(self._mcap, type(message))
+            channel = self._mcap.register_channel(
+                topic=topic, message_encoding=MessageEncoding.Protobuf, schema_id=schema
+            )
+            self._channels[topic] = channel
+        self._mcap.add_message(
+            channel_id=channel,
+            log_time=log_time_ns,
+            publish_time=log_time_ns,
+            data=message.SerializeToString(),
+        )
+
+
+def _meta(action: Action | None) -> int:
+    return int(action) if isinstance(action, MetaAction) else -1
+
+
+def _cont(action: Action | None) -> tuple[float, float]:
+    if isinstance(action, ContinuousAction):
+        return (action.acceleration_mps2, action.steering_rad)
+    return (np.nan, np.nan)
