@@ -1,7 +1,7 @@
 """Logs to training arrays: the one path from driving to learning.
 
-:func:`load_dataset` reads only each episode's ``EpisodeSamples`` message (plus
-its ``EpisodeStart`` for filtering), streaming one chunk at a time, so a
+:func:`load_dataset` reads only each episode's ``EpisodeSamples`` message (which repeats
+the episode's policy, seed and round for filtering), streaming one chunk at a time, so a
 data set of many files never holds more than the arrays it returns. Splits are
 by episode, never by step: consecutive steps are nearly identical, and a
 step-wise split would leak the validation set into training.
@@ -143,16 +143,11 @@ def load_dataset(
             raise LogError(
                 path, f"scenario hash {meta.scenario_hash[:12]} is not the requested {scenario_hash[:12]}"
             )
-        starts = {}
-        for topic, _, message in iter_messages(path, [Topic.EPISODE_START, Topic.EPISODE_SAMPLES]):
-            if topic == Topic.EPISODE_START:
-                starts[message.episode] = message
+        for _, _, message in iter_messages(path, [Topic.EPISODE_SAMPLES]):
+            if message.steps == 0:
                 continue
-            start = starts.get(message.episode)
-            if start is None or message.steps == 0:
-                continue
-            if (policies is not None and start.policy not in policies) or (
-                rounds is not None and start.round not in rounds
+            if (policies is not None and message.policy not in policies) or (
+                rounds is not None and message.round not in rounds
             ):
                 continue
             columns = _decode_samples(message, spec)
@@ -165,7 +160,7 @@ def load_dataset(
                 parts[name].append(columns[name][keep])
             parts["episode"].append(np.full(int(keep.sum()), next_episode, np.int64))
             parts["step"].append(np.arange(message.steps, dtype=np.int32)[keep])
-            parts["round"].append(np.full(int(keep.sum()), start.round, np.int32))
+            parts["round"].append(np.full(int(keep.sum()), message.round, np.int32))
             next_episode += 1
         sources.append((str(path), file_sha256(path)))
     assert spec is not None

@@ -10,14 +10,12 @@ import math
 
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
-from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
-from google.protobuf.timestamp_pb2 import Timestamp
 
 from drive_il.sim.world import EGO_INDEX, Lane, World
 
@@ -39,10 +37,6 @@ def _pose(x: float, y: float, heading: float, z: float = 0.0) -> Pose:
         position=Vector3(x=x, y=-y, z=z),
         orientation=Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)),
     )
-
-
-def _stamp(log_time_ns: int) -> Timestamp:
-    return Timestamp(seconds=log_time_ns // 1_000_000_000, nanos=log_time_ns % 1_000_000_000)
 
 
 def _line(points: np.ndarray, color: Color, thickness: float) -> LinePrimitive:
@@ -73,23 +67,22 @@ def scene_update(
     world: World, *, log_time_ns: int, expert_drives: bool, plan_path_m: np.ndarray | None, lanes_now: bool
 ) -> SceneUpdate:
     v = world.vehicles
-    stamp = _stamp(log_time_ns)
-    cubes = []
-    for i in range(len(v)):
-        role = "crashed" if v.crashed[i] else "other"
-        if i == EGO_INDEX and not v.crashed[i]:
-            role = "ego_expert" if expert_drives else "ego_student"
-        cubes.append(
-            CubePrimitive(
-                pose=_pose(
-                    float(v.position_m[i, 0]), float(v.position_m[i, 1]), float(v.heading_rad[i]), 0.75
-                ),
-                size=Vector3(x=float(v.length_m[i]), y=float(v.width_m[i]), z=VEHICLE_HEIGHT_M),
-                color=COLORS[role],
-            )
-        )
     update = SceneUpdate()
-    update.entities.add(timestamp=stamp, frame_id=FRAME, id="vehicles", cubes=cubes)
+    entity = update.entities.add(frame_id=FRAME, id="vehicles")
+    entity.timestamp.seconds, entity.timestamp.nanos = divmod(log_time_ns, 1_000_000_000)
+    yaw = -v.heading_rad
+    qz, qw = np.sin(yaw / 2).tolist(), np.cos(yaw / 2).tolist()
+    xs, ys = v.position_m[:, 0].tolist(), (-v.position_m[:, 1]).tolist()
+    lengths, widths, crashed = v.length_m.tolist(), v.width_m.tolist(), v.crashed.tolist()
+    ego_role = "ego_expert" if expert_drives else "ego_student"
+    for i in range(len(v)):
+        cube = entity.cubes.add()  # filled in place: far cheaper than building sub-messages
+        cube.pose.position.x, cube.pose.position.y, cube.pose.position.z = xs[i], ys[i], 0.75
+        cube.pose.orientation.z, cube.pose.orientation.w = qz[i], qw[i]
+        cube.size.x, cube.size.y, cube.size.z = lengths[i], widths[i], VEHICLE_HEIGHT_M
+        role = "crashed" if crashed[i] else (ego_role if i == EGO_INDEX else "other")
+        cube.color.CopyFrom(COLORS[role])
+    stamp = entity.timestamp
     if plan_path_m is not None:
         update.entities.add(
             timestamp=stamp, frame_id=FRAME, id="plan", lines=[_line(plan_path_m, COLORS["plan"], 0.3)]

@@ -152,6 +152,9 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
     "EpisodeSamples": [
         ("episode", "uint32"),
         ("steps", "uint32"),
+        ("seed", "int64"),
+        ("policy", "string"),
+        ("round", "int32"),
         ("observation_shape", "repeated uint32"),
         ("observations", "bytes"),
         ("label_meta", "bytes"),

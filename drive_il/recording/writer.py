@@ -151,6 +151,11 @@ class LogWriter:
             },
         )
 
+    @property
+    def last_episode_steps(self) -> list[StepLog]:
+        """The steps of the episode written last (kept until the next one starts)."""
+        return list(self._steps)
+
     # ------------------------------------------------------------------ episodes
 
     def start_episode(self, info: EpisodeInfo, world: World) -> int:
@@ -295,6 +300,9 @@ class LogWriter:
         return message_class("EpisodeSamples")(
             episode=self._episode,
             steps=n,
+            seed=self._info.seed,
+            policy=self._info.policy,
+            round=self._info.round,
             observation_shape=list(self._spec.shape),
             observations=obs.tobytes(),
             label_meta=meta_label.tobytes(),

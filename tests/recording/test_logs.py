@@ -217,7 +217,7 @@ def test_a_killed_collection_loses_at_most_the_episode_in_progress(tmp_path: Pat
             "200",
             "--out",
             str(out),
-        ],  # fmt: skip
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         cwd=ROOT,
