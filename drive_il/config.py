@@ -226,6 +226,83 @@ class ExpertConfig(_Frozen):
     lateral_tau_s: float = Field(default=0.8, gt=0, le=5, description="lateral response time constant [s]")
 
 
+class StudentConfig(_Frozen):
+    """The student network and how it is fitted (maximum likelihood on the expert's labels)."""
+
+    hidden: tuple[int, ...] = Field(default=(128, 128), description="hidden layer widths of the MLP")
+    epochs: int = Field(default=60, ge=1, le=10000, description="maximum passes over the data")
+    batch_size: int = Field(default=256, ge=1, le=65536)
+    learning_rate: float = Field(default=3e-3, gt=0, le=1)
+    weight_decay: float = Field(default=1e-4, ge=0, le=1)
+    patience: int = Field(
+        default=8, ge=1, le=1000, description="epochs without validation improvement before stopping"
+    )
+    validation_fraction: float = Field(default=0.2, ge=0, lt=1, description="share of episodes held out")
+    seed: int = Field(default=0, ge=0)
+    device: str = Field(default="cpu", description="torch device: cpu or cuda")
+
+    @field_validator("hidden")
+    @classmethod
+    def _widths(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        if not v or min(v) < 1 or max(v) > 4096:
+            raise ValueError("hidden must list one or more widths between 1 and 4096")
+        return v
+
+
+class BetaSchedule(enum.StrEnum):
+    """How the probability that the expert drives an episode's steps decays over DAgger rounds."""
+
+    LINEAR = "linear"
+    EXPONENTIAL = "exponential"
+    ZERO = "zero"
+    """beta = 0 after round 0: the student always drives (the expert still labels)."""
+
+
+class Gate(enum.StrEnum):
+    """When the expert takes the wheel from the student during DAgger roll-outs."""
+
+    NONE = "none"
+    SAFETY = "safety"
+    DISCREPANCY = "discrepancy"
+
+
+class LabelMode(enum.StrEnum):
+    ALL = "all"
+    TAKEOVER_ONLY = "takeover-only"
+    """HG-DAgger: learn only from the steps the expert drove after taking over."""
+
+
+class DAggerConfig(_Frozen):
+    """Interactive imitation: rounds, mixing, expert takeover and which states are learned from."""
+
+    rounds: int = Field(default=4, ge=1, le=100)
+    demo_episodes: int = Field(default=24, ge=1, le=100000, description="round-0 expert demonstrations")
+    episodes_per_round: int = Field(default=12, ge=1, le=100000)
+    beta: BetaSchedule = BetaSchedule.EXPONENTIAL
+    beta_decay: float = Field(default=0.5, gt=0, lt=1, description="exponential: beta_k = decay**k")
+    gate: Gate = Gate.SAFETY
+    label: LabelMode = LabelMode.ALL
+    takeover_ttc_s: float = Field(
+        default=2.0, gt=0, le=20, description="safety gate: take over below this TTC [s]"
+    )
+    handback_ttc_s: float = Field(default=4.0, gt=0, le=30, description="hand back only above this TTC [s]")
+    min_takeover_steps: int = Field(
+        default=2, ge=1, le=1000, description="shortest takeover [decision steps]"
+    )
+    safe_steps_to_handback: int = Field(
+        default=2, ge=1, le=1000, description="safe steps in a row before handing back"
+    )
+    eval_episodes: int = Field(default=50, ge=1, le=100000, description="evaluation episodes per policy")
+
+    @model_validator(mode="after")
+    def _hysteresis(self) -> DAggerConfig:
+        if self.handback_ttc_s < self.takeover_ttc_s:
+            raise ValueError(
+                f"handback_ttc_s ({self.handback_ttc_s}) must be at least takeover_ttc_s ({self.takeover_ttc_s})"
+            )
+        return self
+
+
 class SeedRange(_Frozen):
     """Seeds ``start, start+1, ..., start+count-1``."""
 
@@ -272,12 +349,26 @@ class Scenario(_Frozen):
     action: ActionConfig
     sensor: SensorConfig = Field(default_factory=KinematicsSensorConfig)
     expert: ExpertConfig = Field(default_factory=ExpertConfig)
+    student: StudentConfig = Field(default_factory=StudentConfig)
+    dagger: DAggerConfig = Field(default_factory=DAggerConfig)
     seeds: Seeds
 
     def content_hash(self) -> str:
-        """sha256 of the resolved configuration: equal hashes, equal worlds."""
-        canonical = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(canonical.encode()).hexdigest()
+        """sha256 of the whole resolved configuration."""
+        return _sha256(self.model_dump(mode="json"))
+
+    def world_hash(self) -> str:
+        """sha256 of what shapes the data: simulator, road and traffic, action space, student sensor.
+
+        Logs compare on this one, so that changing a learner setting (epochs, DAgger rounds)
+        does not make earlier demonstrations unusable, while changing the world does.
+        """
+        return _sha256(self.model_dump(mode="json", include={"backend", "road", "action", "sensor"}))
+
+
+def _sha256(document: dict) -> str:
+    canonical = json.dumps(document, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()
 
 
 # --------------------------------------------------------------------------- loading

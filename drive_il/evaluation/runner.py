@@ -83,7 +83,7 @@ def run_episode(
     With ``recording``, every step also goes to the log with the student's observation (whoever
     drives, so any log is training data) and the labeler's action for the visited state.
     """
-    needs_sensor = policy.observes is Observes.SENSOR or recording is not None
+    needs_sensor = policy.observes in (Observes.SENSOR, Observes.SENSOR_AND_WORLD) or recording is not None
     sensor = make_sensor(scenario.sensor) if needs_sensor else None
     if sensor is not None:
         sensor.reset(sensor_rng(seed))
@@ -113,7 +113,11 @@ def run_episode(
         if policy.observes is Observes.NOTHING:
             action, elapsed_ms = None, float("nan")
         else:
-            observation = {Observes.SENSOR: vector, Observes.SIMULATOR: backend}.get(policy.observes, world)
+            observation = {
+                Observes.SENSOR: vector,
+                Observes.SIMULATOR: backend,
+                Observes.SENSOR_AND_WORLD: (vector, world),
+            }.get(policy.observes, world)
             start = time.perf_counter()
             action = policy.act(observation)
             elapsed_ms = (time.perf_counter() - start) * 1e3
@@ -174,6 +178,9 @@ def _label(policy: Policy, labeler: Policy | None, action, world: World):
     """The labeler's action and plan for ``world`` (reusing the policy's when it is the labeler)."""
     if labeler is None:
         return None, None
+    own = getattr(policy, "labelled", None)  # a mixture that already asked the expert this step
+    if own is not None:
+        return own
     if labeler is not policy:
         action = labeler.act(world)
     return action, getattr(labeler, "last_plan", None)

@@ -107,6 +107,14 @@ class Plan:
     costs: CostBreakdown
     candidates: int
     predicted_collision: bool
+    action_costs: tuple[float, ...] = ()
+    """Best total cost among the candidates starting with each meta-action, by ``MetaAction`` value."""
+    action_collides: tuple[bool, ...] = ()
+    """Whether even the best candidate starting with each meta-action is predicted to collide."""
+
+    def judges(self, action: MetaAction) -> tuple[float, bool]:
+        """(best cost, predicted collision) of plans that start with ``action``: the takeover gate's view."""
+        return self.action_costs[int(action)], self.action_collides[int(action)]
 
 
 # --------------------------------------------------------------------------- candidates
@@ -357,7 +365,18 @@ class Planner:
             ),
             candidates=self.candidates,
             predicted_collision=bool(terms.collision[b] > 0),
+            **self._per_first_action(totals, terms.collision),
         )
+
+    def _per_first_action(self, totals: np.ndarray, collision: np.ndarray) -> dict:
+        first = self._sequences[:, 0]
+        costs, collides = [], []
+        for action in MetaAction:
+            rows = np.flatnonzero(first == int(action))
+            best = rows[np.argmin(totals[rows])]
+            costs.append(float(totals[best]))
+            collides.append(bool(collision[best] > 0))
+        return {"action_costs": tuple(costs), "action_collides": tuple(collides)}
 
 
 def frame_speed(world: World) -> float:

@@ -17,6 +17,8 @@ class Observes(enum.Enum):
     """The scenario's cheap student sensor: a float32 array (students)."""
     WORLD = "world"
     """The privileged :class:`~drive_il.sim.world.World` (the expert)."""
+    SENSOR_AND_WORLD = "sensor_and_world"
+    """Both, as ``(array, World)``: a student-expert mixture (DAgger) that needs each."""
     SIMULATOR = "simulator"
     """The live :class:`~drive_il.sim.backend.Backend`, to clone and search (brute-force references only)."""
     NOTHING = "nothing"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
@@ -31,11 +32,19 @@ def _build(name: str, scenario: Scenario) -> Policy:
 
 
 def policy_factory(name: str) -> PolicyFactory:
-    """A picklable factory for the policy called ``name``; unknown names are a :class:`PolicyError`."""
+    """A picklable factory for the policy called ``name``, or for the student saved in folder ``name``.
+
+    Unknown names are a :class:`PolicyError`.
+    """
+    if Path(name).is_dir():
+        from drive_il.learning.students import load_student_policy
+
+        return partial(load_student_policy, name)
     if name not in _BUILTIN:
         close = difflib.get_close_matches(name, list(_BUILTIN), n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise PolicyError(
-            f"--policy: unknown policy {name!r}{hint}; available: {', '.join(builtin_policies())}"
+            f"--policy: unknown policy {name!r}{hint}; available: {', '.join(builtin_policies())}, "
+            "or a student folder"
         )
     return partial(_build, name)

@@ -72,6 +72,33 @@ class Dataset:
     def episodes(self) -> np.ndarray:
         return np.unique(self.episode)
 
+    @classmethod
+    def concatenate(cls, parts: Sequence[Dataset]) -> Dataset:
+        """One data set from several with the same spec; episode ids are renumbered to stay unique."""
+        if not parts:
+            raise ValueError("nothing to concatenate")
+        for p in parts[1:]:
+            if p.spec != parts[0].spec or p.action_space != parts[0].action_space:
+                raise LogError(
+                    p.sources[0][0] if p.sources else "<data>", "sensor spec or action space differs"
+                )
+        offset, episode_ids = 0, []
+        for p in parts:
+            episode_ids.append(p.episode + offset)
+            offset += int(p.episode.max()) + 1 if len(p) else 0
+        arrays = {
+            f.name: np.concatenate([getattr(p, f.name) for p in parts])
+            for f in fields(cls)
+            if isinstance(getattr(parts[0], f.name), np.ndarray) and f.name != "episode"
+        }
+        return cls(
+            **arrays,
+            episode=np.concatenate(episode_ids),
+            spec=parts[0].spec,
+            action_space=parts[0].action_space,
+            sources=tuple(s for p in parts for s in p.sources),
+        )
+
     def select(self, mask: np.ndarray) -> Dataset:
         return replace(
             self,
@@ -104,18 +131,20 @@ def file_sha256(path: Path) -> str:
 def load_dataset(
     paths: Sequence[str | Path],
     *,
-    scenario_hash: str | None = None,
+    world_hash: str | None = None,
     policies: Iterable[str] | None = None,
     rounds: Iterable[int] | None = None,
     expert_drove: bool | None = None,
     labelled_only: bool = True,
+    episodes: range | None = None,
 ) -> Dataset:
     """Load and filter training samples from logs.
 
-    Filters: ``scenario_hash`` (a file whose scenario differs is an error, not skipped:
+    Filters: ``world_hash`` (a file recorded in another world is an error, not skipped:
     mixing worlds silently is how experiments go wrong), ``policies`` and ``rounds``
     (per episode), ``expert_drove`` (per step; True keeps the expert's takeover segments,
-    HG-DAgger style), ``labelled_only`` (drop steps without an expert label).
+    HG-DAgger style), ``labelled_only`` (drop steps without an expert label), ``episodes``
+    (the file's own episode numbers to keep, e.g. the first N demonstrations).
     """
     if not paths:
         raise LogError("<logs>", "no log files given")
@@ -139,12 +168,12 @@ def load_dataset(
             )
         elif meta.action_space != space:
             raise LogError(path, f"action space {meta.action_space} differs from {first}'s ({space})")
-        if scenario_hash is not None and meta.scenario_hash != scenario_hash:
+        if world_hash is not None and meta.world_hash != world_hash:
             raise LogError(
-                path, f"scenario hash {meta.scenario_hash[:12]} is not the requested {scenario_hash[:12]}"
+                path, f"recorded in another world (world hash {meta.world_hash[:12]}, expected {world_hash[:12]})"
             )
         for _, _, message in iter_messages(path, [Topic.EPISODE_SAMPLES]):
-            if message.steps == 0:
+            if message.steps == 0 or (episodes is not None and message.episode not in episodes):
                 continue
             if (policies is not None and message.policy not in policies) or (
                 rounds is not None and message.round not in rounds

@@ -45,6 +45,7 @@ class LogMetadata:
     drive_il_version: str
     scenario_name: str
     scenario_hash: str
+    world_hash: str
     scenario_config: dict
     backend: str
     backend_version: str
@@ -70,6 +71,7 @@ class LogMetadata:
                 drive_il_version=data["drive_il_version"],
                 scenario_name=data["scenario_name"],
                 scenario_hash=data["scenario_hash"],
+                world_hash=data["world_hash"],
                 scenario_config=json.loads(data["scenario_config"]),
                 backend=data["backend"],
                 backend_version=data["backend_version"],

@@ -17,7 +17,8 @@ import functools
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 SCHEMA_VERSION = 1
-"""Bumped whenever a reader of the previous version would misread a file."""
+"""Bumped whenever a reader of the previous version would misread a file. Fields are only ever
+appended to a message (protobuf numbers them in order), so older files stay readable."""
 
 PACKAGE = "drive_il.log"
 
@@ -152,9 +153,6 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
     "EpisodeSamples": [
         ("episode", "uint32"),
         ("steps", "uint32"),
-        ("seed", "int64"),
-        ("policy", "string"),
-        ("round", "int32"),
         ("observation_shape", "repeated uint32"),
         ("observations", "bytes"),
         ("label_meta", "bytes"),
@@ -163,6 +161,9 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         ("executed_continuous", "bytes"),
         ("expert_drove", "bytes"),
         ("weight", "bytes"),
+        ("seed", "int64"),
+        ("policy", "string"),
+        ("round", "int32"),
     ],
 }
 """Every drive-il message: ``(name, "[repeated] type")``; ``message X`` refers to another message.

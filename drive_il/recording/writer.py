@@ -127,7 +127,7 @@ class LogWriter:
         self._mcap.start(profile=PROFILE, library=f"drive-il {__version__}")
         self._channels: dict[str, int] = {}
         self._spec = sensor_spec
-        self._scenario_hash = scenario.content_hash()
+        self._scenario_hash = scenario.world_hash()
         self._scene = scene
         self._episode = -1
         self._next_start_ns = 0
@@ -142,6 +142,7 @@ class LogWriter:
                 "drive_il_version": __version__,
                 "scenario_name": scenario.name,
                 "scenario_hash": scenario.content_hash(),
+                "world_hash": scenario.world_hash(),
                 "scenario_config": json.dumps(scenario.model_dump(mode="json"), sort_keys=True),
                 "backend": scenario.backend.value,
                 "backend_version": backend_version,

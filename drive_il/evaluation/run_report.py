@@ -1,0 +1,484 @@
+"""Report of one finished ``drive-il run`` folder: ``report.html``, ``metrics.json`` and ``summary.md``.
+
+The folder holds per-policy evaluations (``eval/<policy>.json``), the DAgger
+round log (``rounds.json``) and optional GIFs. Everything printed is computed
+from those numbers; in particular every "finding" is a sentence a small
+function derives from them, so a rerun with worse numbers says worse things.
+The HTML is self-contained (figures and GIFs are base64 data URIs, inline CSS)
+so it can be mailed or archived without its folder.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.errors import DriveILError
+from drive_il.evaluation.bootstrap import (
+    EPISODE_METRICS,
+    episode_ci95,
+    intervals_overlap,
+    nan_to_none,
+    safe_ratio,
+)
+
+_BC = re.compile(r"bc_(\d+)")
+_DAGGER = re.compile(r"dagger_round_(\d+)")
+# The bar a final DAgger student must clear, relative to the expert it imitates.
+BAR_COLLISION_FACTOR, BAR_COLLISION_FLOOR, BAR_SPEED_FRACTION = 2.0, 0.03, 0.90
+
+
+class RunFolderError(DriveILError):
+    """A run folder lacks a file the report needs, or one of its files is malformed."""
+
+
+@dataclass(frozen=True)
+class ReportPaths:
+    html: Path
+    metrics_json: Path
+    summary_md: Path
+
+
+@dataclass(frozen=True)
+class PolicyResult:
+    """One policy's evaluation: its ``Summary`` JSON plus bootstrap intervals over its episodes."""
+
+    name: str
+    labels: int | None
+    summary: dict
+    ci95: dict[str, tuple[float, float]]
+    episodes: int
+
+    def num(self, key: str) -> float:
+        """A summary value as a float; null (e.g. simulator-decided timing) becomes NaN."""
+        value = self.summary.get(key)
+        return math.nan if value is None else float(value)
+
+
+@dataclass(frozen=True)
+class Run:
+    meta: dict
+    policies: dict[str, PolicyResult]  # report order: expert, autopilot, bc_N by N, dagger rounds by K
+    rounds: list[dict]
+    gifs: dict[str, bytes]  # "<policy>_best" / "<policy>_worst" -> GIF bytes
+
+    def bc_by_labels(self) -> dict[int, PolicyResult]:
+        return {int(m[1]): p for n, p in self.policies.items() if (m := _BC.fullmatch(n))}
+
+    def dagger_rounds(self) -> list[tuple[int, int | None, PolicyResult]]:
+        """(round, cumulative labels, policy), by round."""
+        return sorted(
+            (int(m[1]), p.labels, p) for n, p in self.policies.items() if (m := _DAGGER.fullmatch(n))
+        )
+
+    @property
+    def bc(self) -> PolicyResult | None:
+        bcs = self.bc_by_labels()
+        return bcs[max(bcs)] if bcs else None
+
+    @property
+    def dagger(self) -> PolicyResult | None:
+        return self.dagger_rounds()[-1][2] if self.dagger_rounds() else None
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise RunFolderError(f"{path}: missing (is this a finished `drive-il run` folder?)") from None
+    except (OSError, ValueError) as exc:
+        raise RunFolderError(f"{path}: cannot read: {exc}") from None
+
+
+def _order(name: str) -> tuple:
+    for rank, pattern in ((2, _BC), (3, _DAGGER)):
+        if m := pattern.fullmatch(name):
+            return (rank, int(m[1]), name)
+    return ({"expert": 0, "autopilot": 1}.get(name, 4), 0, name)
+
+
+def load_run(run_dir: Path) -> Run:
+    """Read a run folder; bootstrap intervals use ``default_rng(0)`` per policy, so they are reproducible."""
+    run_dir = Path(run_dir)
+    meta = _read_json(run_dir / "run.json")
+    files = sorted((run_dir / "eval").glob("*.json"), key=lambda f: _order(f.stem))
+    if not files:
+        raise RunFolderError(f"{run_dir / 'eval'}: no policy evaluations (eval/<policy>.json)")
+    rounds_file = run_dir / "rounds.json"
+    rounds = _read_json(rounds_file) if rounds_file.exists() else []
+    if not isinstance(rounds, list) or not all(isinstance(r, dict) and "round" in r for r in rounds):
+        raise RunFolderError(f"{rounds_file}: expected a list of round objects, each with a 'round'")
+    rounds = sorted(rounds, key=lambda r: r["round"])
+    round_labels = {f"dagger_round_{r['round']}": r.get("labels") for r in rounds}
+    policies = {}
+    for file in files:
+        doc = _read_json(file)
+        if not isinstance(doc, dict) or not isinstance(doc.get("summary"), dict):
+            raise RunFolderError(f"{file}: not a policy evaluation (no 'summary' object)")
+        episodes = doc.get("episodes") or []
+        name = doc.get("policy") or file.stem
+        labels = doc.get("labels")
+        if labels is None:  # a student's budget is implied by its name (BC) or its round (DAgger)
+            labels = int(m[1]) if (m := _BC.fullmatch(name)) else round_labels.get(name)
+        ci = episode_ci95(episodes, rng=np.random.default_rng(0))
+        policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes))
+    gifs = {f.stem: f.read_bytes() for f in sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem)}
+    return Run(meta, policies, rounds, gifs)
+
+
+def _ok(*values: float | None) -> bool:
+    return all(v is not None and math.isfinite(v) for v in values)
+
+
+def _pct(x: float | None, digits: int = 1) -> str:
+    return f"{100 * x:.{digits}f}%" if _ok(x) else "-"
+
+
+def _num(x: float | None, digits: int = 2) -> str:
+    return f"{x:.{digits}f}" if _ok(x) else "-"
+
+
+def _with_ci(value: float, ci: Sequence[float], fmt: Callable[[float | None], str]) -> str:
+    if not _ok(*ci):
+        return fmt(value)
+    return f"{fmt(value)} [{fmt(ci[0]).rstrip('%')}, {fmt(ci[1])}]"
+
+
+def _str(x) -> str:
+    return "-" if x is None else str(x)
+
+
+TABLE_HEADER = (
+    "policy", "labels", "episodes", "collisions [95% CI]", "off-road", "errors", "speed m/s [95% CI]",
+    "progress m [95% CI]", "return [95% CI]", "min TTC s [95% CI]", "jerk m/s³", "lane ch./min",
+    "decide ms mean / p95",
+)  # fmt: skip
+
+
+def policy_rows(run: Run) -> list[list[str]]:
+    """One row of strings per policy; shared by the HTML and the markdown tables."""
+
+    def ci(p: PolicyResult, key: str, digits: int | None) -> str:
+        return _with_ci(p.num(key), p.ci95[key], _pct if digits is None else lambda x: _num(x, digits))
+
+    return [
+        [p.name, _str(p.labels), str(p.summary.get("episodes", p.episodes)), ci(p, "collision_rate", None),
+         _pct(p.num("offroad_rate")), _pct(p.num("error_rate")), ci(p, "mean_speed_mps", 1), ci(p, "progress_m", 0),
+         ci(p, "mean_return", 1), ci(p, "min_ttc_s", 2), _num(p.num("jerk_mps3")), _num(p.num("lane_changes_per_min")),
+         f"{_num(p.num('decision_ms_mean'), 3)} / {_num(p.num('decision_ms_p95'), 3)}"]
+        for p in run.policies.values()
+    ]  # fmt: skip
+
+
+def _dagger_vs_bc(run: Run) -> str | None:
+    bcs, rounds = run.bc_by_labels(), [r for r in run.dagger_rounds() if r[1] is not None]
+    if not bcs or not rounds:
+        return None
+    common = [r for r in rounds if r[1] in bcs]
+    k, labels, d = max(common, key=lambda r: (r[1], r[0])) if common else rounds[-1]
+    n_bc = labels if common else max(bcs)
+    b = bcs[n_bc]
+    cd, cb = d.num("collision_rate"), b.num("collision_rate")
+    if not _ok(cd, cb):
+        return None
+    head = f"DAgger round {k} ({labels} labels) has a collision rate of {_pct(cd)} vs BC's {_pct(cb)} at {n_bc} labels"
+    if not common:
+        head += " (no BC policy was trained at a DAgger budget, so the budgets differ)"
+    if cd < cb:
+        text = f"{head}: {'no collisions at all' if cd == 0 else f'{cb / cd:.1f}x lower'}."
+    else:
+        text = f"{head}: DAgger does not beat BC here ({'equal' if cd == cb else 'higher'} collision rate)."
+    text += f" Mean speed {_num(d.num('mean_speed_mps'), 1)} vs {_num(b.num('mean_speed_mps'), 1)} m/s."
+    if intervals_overlap(d.ci95["collision_rate"], b.ci95["collision_rate"]) and cd != cb:
+        text += f" The 95% intervals overlap, so with {d.episodes} and {b.episodes} episodes the collision difference is not conclusive."
+    return text
+
+
+def _students_vs_expert(run: Run) -> str | None:
+    e, auto = run.policies.get("expert"), run.policies.get("autopilot")
+    others = [("BC", run.bc), ("DAgger", run.dagger), ("the simulator's autopilot", auto)]
+    others = [(label, p) for label, p in others if p is not None and _ok(p.num("collision_rate"))]
+    if e is None or not others or not _ok(e.num("mean_speed_mps"), e.num("collision_rate")):
+        return None
+    parts = [
+        f"{label}{'' if p is auto else f' ({p.name})'} collides in {_pct(p.num('collision_rate'))} of episodes at "
+        f"{_pct(safe_ratio(p.num('mean_speed_mps'), e.num('mean_speed_mps')), 0)} of the expert's mean speed"
+        for label, p in others
+    ]
+    return f"The expert collides in {_pct(e.num('collision_rate'))} of episodes at {_num(e.num('mean_speed_mps'), 1)} m/s; {'; '.join(parts)}."
+
+
+def _realizability(run: Run) -> str | None:
+    known = [r for r in run.rounds if _ok(r.get("agreement_on_expert"))]
+    if not known:
+        return None
+    r = known[-1]
+    ceiling, own = float(r["agreement_on_expert"]), r.get("agreement_on_own")
+    text = (
+        f"In round {r['round']} the student agrees with the expert on {_pct(ceiling, 0)} of the expert's own states: "
+        f"the sensor cannot represent the rest ({_pct(1 - ceiling, 0)}), so more labels cannot close that part."
+    )
+    if _ok(own):
+        gap = ceiling - float(own)
+        text += f" On the states it visits itself it agrees on {_pct(own, 0)}" + (
+            f", {100 * gap:.1f} points below that ceiling (the distribution-shift gap DAgger targets)."
+            if gap > 0
+            else ", at the ceiling: what remains is the sensor's limit, not distribution shift."
+        )
+    return text
+
+
+def _takeovers(run: Run) -> str | None:
+    driven = [r for r in run.rounds if r["round"] >= 1 and _ok(r.get("takeovers_per_min"))]
+    if len(driven) < 2:
+        return None
+    a, b = driven[0], driven[-1]
+    ta, tb = float(a["takeovers_per_min"]), float(b["takeovers_per_min"])
+    trend = "fell" if tb < ta else "rose" if tb > ta else "stayed"
+    return (
+        f"Expert takeovers {trend} from {ta:.2f}/min in round {a['round']} to {tb:.2f}/min in round {b['round']}, "
+        f"while the expert drove {_pct(a.get('expert_share'), 0)} then {_pct(b.get('expert_share'), 0)} of the steps."
+    )
+
+
+def _decision_time(run: Run) -> str | None:
+    e, s = run.policies.get("expert"), run.dagger or run.bc
+    if e is None or s is None or not _ok(e.num("decision_ms_mean"), s.num("decision_ms_mean")):
+        return None
+    ratio = safe_ratio(e.num("decision_ms_mean"), s.num("decision_ms_mean"))
+    speed = f"{ratio:.1f}x faster" if ratio >= 1 else f"{1 / ratio:.1f}x slower"
+    return (
+        f"The final student ({s.name}) decides in {_num(s.num('decision_ms_mean'), 3)} ms on average "
+        f"(p95 {_num(s.num('decision_ms_p95'), 3)} ms) vs the expert's {_num(e.num('decision_ms_mean'), 1)} ms "
+        f"(p95 {_num(e.num('decision_ms_p95'), 1)} ms): {speed}."
+    )
+
+
+def _bar(run: Run) -> str | None:
+    e, d = run.policies.get("expert"), run.dagger
+    if e is None or d is None:
+        return None
+    ec, es, dc, ds = (p.num(k) for p in (e, d) for k in ("collision_rate", "mean_speed_mps"))
+    if not _ok(ec, es, dc, ds):
+        return None
+    max_collision, min_speed = max(BAR_COLLISION_FACTOR * ec, BAR_COLLISION_FLOOR), BAR_SPEED_FRACTION * es
+    misses = [f"collision rate {_pct(dc)} > {_pct(max_collision)}"] if dc > max_collision else []
+    misses += [f"speed {ds:.1f} m/s < {min_speed:.1f} m/s"] if ds < min_speed else []
+    verdict = "is met" if not misses else f"is NOT met ({'; '.join(misses)})"
+    return (
+        f"The bar (final DAgger collision rate <= max(2x expert's, 3%) = {_pct(max_collision)} and speed >= 90% "
+        f"of the expert's = {min_speed:.1f} m/s) {verdict}: {d.name} collides in {_pct(dc)} at {ds:.1f} m/s "
+        f"({_pct(safe_ratio(ds, es), 0)} of the expert's speed)."
+    )
+
+
+FINDINGS: tuple[Callable[[Run], str | None], ...] = (
+    _dagger_vs_bc, _bar, _students_vs_expert, _realizability, _takeovers, _decision_time,
+)  # fmt: skip
+
+
+def findings(run: Run) -> list[str]:
+    """Every finding whose inputs the run has, in a fixed order."""
+    return [text for fn in FINDINGS if (text := fn(run)) is not None]
+
+
+def _png(fig) -> str:
+    """Figure as a base64 data URI; no Software metadata, so no URL ends up in the report."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def budget_figure(run: Run) -> str | None:
+    """Collision rate and speed against expert labels, BC vs DAgger, expert/autopilot as reference lines."""
+    from matplotlib.figure import Figure
+
+    series = {
+        "BC": [(n, p) for n, p in sorted(run.bc_by_labels().items())],
+        "DAgger": [(lab, p) for _, lab, p in run.dagger_rounds() if lab is not None],
+    }
+    if not any(series.values()):
+        return None
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    for ax, (metric, scale, ylabel) in zip(
+        fig.subplots(1, 2),
+        (("collision_rate", 100.0, "collision rate [%]"), ("mean_speed_mps", 1.0, "mean speed [m/s]")),
+        strict=True,
+    ):
+        for (label, pts), marker in zip(series.items(), "os", strict=True):
+            points = [(x, scale * p.num(metric), [scale * c for c in p.ci95[metric]]) for x, p in pts]
+            points = [(x, v, np.nan_to_num(ci, nan=v)) for x, v, ci in points if _ok(v)]
+            if points:
+                xs, vs = [x for x, _, _ in points], [v for _, v, _ in points]
+                err = np.array([[max(0.0, v - lo), max(0.0, hi - v)] for _, v, (lo, hi) in points]).T
+                ax.errorbar(xs, vs, yerr=err, marker=marker, capsize=3, label=label)
+        for name, style in (("expert", "--"), ("autopilot", ":")):
+            if name in run.policies and _ok(run.policies[name].num(metric)):
+                ax.axhline(scale * run.policies[name].num(metric), ls=style, color="grey", label=name)
+        ax.set(xlabel="expert labels", ylabel=ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Performance against label budget at equal budgets (95% bootstrap intervals)")
+    return _png(fig)
+
+
+def rounds_figure(run: Run) -> str | None:
+    """Per DAgger round: takeovers/min, expert share (with beta) and the two agreements."""
+    from matplotlib.figure import Figure
+
+    if not run.rounds:
+        return None
+    k = [r["round"] for r in run.rounds]
+
+    def col(key: str, scale: float = 1.0) -> list[float]:
+        return [math.nan if r.get(key) is None else scale * float(r[key]) for r in run.rounds]
+
+    panels = {  # (title, y label) -> lines of (rounds.json key, scale, legend, style)
+        ("expert takeovers", "per minute"): [("takeovers_per_min", 1, "takeovers/min", "o-")],
+        ("who drove", "%"): [
+            ("expert_share", 100, "expert share of steps", "o-"),
+            ("beta", 100, "beta", "--"),
+        ],
+        ("agreement with the expert", "%"): [
+            ("agreement_on_expert", 100, "on expert's states (ceiling)", "o-"),
+            ("agreement_on_own", 100, "on student's own states", "s-"),
+        ],
+    }
+    fig = Figure(figsize=(12, 3.5), layout="constrained")
+    for ax, ((title, ylabel), lines) in zip(fig.subplots(1, 3), panels.items(), strict=True):
+        for key, scale, label, style in lines:
+            ax.plot(k, col(key, scale), style, label=label)
+        ax.set(title=title, ylabel=ylabel, xlabel="DAgger round", xticks=k)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return _png(fig)
+
+
+_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px;color:#222}
+table{border-collapse:collapse;font-size:13px;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
+th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}img{max-width:100%}
+figure{display:inline-block;margin:.5em}code{background:#f4f4f4;padding:1px 4px}li{margin:.3em 0}"""
+
+
+def _html_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    def line(cells: Sequence[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+    return "\n".join([line(header), line(["---"] * len(header)), *(line(r) for r in rows)])
+
+
+_ROUND_COLUMNS = {  # rounds.json key -> (column, format)
+    "round": ("round", _str), "beta": ("beta", _num), "labels": ("labels", _str), "episodes": ("episodes", _str),
+    "takeovers_per_min": ("takeovers/min", _num), "expert_share": ("expert share", _pct),
+    "val_loss": ("val loss", lambda x: _num(x, 4)), "train_samples": ("train samples", _str),
+}  # fmt: skip
+_AGREEMENT_COLUMNS = {
+    "round": ("round", _str), "agreement_on_expert": ("agreement on expert's states (ceiling)", _pct),
+    "agreement_on_own": ("agreement on own states", _pct), "gap": ("gap (ceiling - own)", _pct),
+}  # fmt: skip
+
+
+def _rounds_table(rounds: list[dict], columns: dict[str, tuple[str, Callable]]) -> str:
+    def gap(r: dict) -> float | None:
+        ceiling, own = r.get("agreement_on_expert"), r.get("agreement_on_own")
+        return ceiling - own if _ok(ceiling, own) else None
+
+    rows = [
+        [fmt(gap(r) if key == "gap" else r.get(key)) for key, (_, fmt) in columns.items()] for r in rounds
+    ]
+    return _html_table([title for title, _ in columns.values()], rows)
+
+
+def _decision_table(run: Run) -> str | None:
+    e, s = run.policies.get("expert"), run.dagger or run.bc
+    if e is None or s is None:
+        return None
+    rows = [[p.name, _num(p.num("decision_ms_mean"), 3), _num(p.num("decision_ms_p95"), 3)] for p in (e, s)]
+    ratios = [safe_ratio(e.num(k), s.num(k)) for k in ("decision_ms_mean", "decision_ms_p95")]
+    rows.append(["expert / student", *(f"{r:.1f}x" if _ok(r) else "-" for r in ratios)])
+    return _html_table(("policy", "decision ms mean", "decision ms p95"), rows)
+
+
+def _html(run: Run, found: list[str]) -> str:
+    m, esc = run.meta, html.escape
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>drive-il run: {esc(str(m.get('scenario')))}</title>"
+        f"<style>{_CSS}</style></head><body><h1>drive-il run: {esc(str(m.get('scenario')))}</h1>",
+        f"<p>scenario hash <code>{esc(str(m.get('scenario_hash')))}</code>, action space {esc(str(m.get('action_space')))}, "
+        f"sensor {esc(str(m.get('sensor')))}, {len(m.get('eval_seeds') or [])} evaluation seeds, "
+        f"label budgets {esc(str(m.get('label_budgets')))}, wall time {_num(m.get('wall_time_s'), 0)} s<br>"
+        f"<code>{esc(str(m.get('command')))}</code></p>",
+        "<h2>Findings</h2><ul>" + "".join(f"<li>{esc(t)}</li>" for t in found) + "</ul>",
+        "<h2>Policies</h2><p>Intervals are 95% percentile bootstraps over episodes (min TTC: of the median).</p>",
+        _html_table(TABLE_HEADER, policy_rows(run)),
+        "<h2>Performance against label budget</h2>",
+    ]
+    fig = budget_figure(run)
+    parts.append(
+        f"<img alt='performance against label budget' src='{fig}'>" if fig else "<p>No students.</p>"
+    )
+    parts.append("<h2>DAgger rounds</h2>")
+    if run.rounds:
+        parts += [
+            f"<img alt='DAgger rounds' src='{rounds_figure(run)}'>",
+            _rounds_table(run.rounds, _ROUND_COLUMNS),
+        ]
+        parts += ["<h2>Realizability gap</h2><p>Agreement on the expert's own states is the ceiling the "
+                  "student's sensor allows; agreement on its own states below it is distribution shift.</p>",
+                  _rounds_table(run.rounds, _AGREEMENT_COLUMNS)]  # fmt: skip
+    else:
+        parts.append("<p>No DAgger rounds in this run.</p>")
+    parts += ["<h2>Decision time</h2>", _decision_table(run) or "<p>No expert or student to compare.</p>"]
+    if run.gifs:
+        parts.append("<h2>Episodes</h2>")
+        parts += [
+            f"<figure><img alt='{esc(stem)}' src='data:image/gif;base64,{base64.b64encode(data).decode('ascii')}'>"
+            f"<figcaption>{esc(stem.replace('_best', ' (best)').replace('_worst', ' (worst)'))}</figcaption></figure>"
+            for stem, data in run.gifs.items()
+        ]
+    return "\n".join(parts) + "\n</body></html>\n"
+
+
+def metrics_document(run: Run) -> dict:
+    """The metrics.json content: every policy under its own name plus ``bc``/``dagger`` aliases."""
+
+    def entry(p: PolicyResult) -> dict:
+        return {**p.summary, "labels": p.labels, "ci95": {k: list(p.ci95[k]) for k in EPISODE_METRICS}}
+
+    policies = {name: entry(p) for name, p in run.policies.items()}
+    for alias, p in (("bc", run.bc), ("dagger", run.dagger)):
+        if p is not None:
+            policies[alias] = entry(p)
+    return nan_to_none({"scenario": run.meta.get("scenario"), "policies": policies})
+
+
+def write_report(run_dir: Path) -> ReportPaths:
+    """Write ``report.html``, ``metrics.json`` and ``summary.md`` into ``run_dir`` and return their paths."""
+    run_dir = Path(run_dir)
+    run = load_run(run_dir)
+    found = findings(run)
+    paths = ReportPaths(run_dir / "report.html", run_dir / "metrics.json", run_dir / "summary.md")
+    paths.metrics_json.write_text(json.dumps(metrics_document(run), indent=2, allow_nan=False) + "\n")
+    paths.html.write_text(_html(run, found), encoding="utf-8")
+    md = [f"# drive-il run: {run.meta.get('scenario')}", "", _md_table(TABLE_HEADER, policy_rows(run)), ""]
+    md += ["## Findings", "", *(f"- {t}" for t in found), ""]
+    paths.summary_md.write_text("\n".join(md), encoding="utf-8")
+    return paths

@@ -1,0 +1,193 @@
+"""Behaviour cloning: maximum likelihood on the expert's labels, argmax sum log pi(a|s).
+
+The losses are small pure functions over tensors; :func:`train_student` runs
+minibatch Adam on them with a validation split by episode and early stopping on
+the validation loss, and returns the best epoch's student with its curves.
+DAgger calls the same function on the aggregated data of all rounds
+(follow-the-leader).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from drive_il.config import Scenario
+from drive_il.errors import PolicyError
+from drive_il.learning.students import LOG_STD_RANGE, Normalizer, Student, StudentNet, action_to_unit
+from drive_il.recording.dataset import Dataset
+from drive_il.sim.actions import ActionSpace
+
+ATANH_CLIP = 0.999
+"""Targets at exactly +-1 have no pre-tanh value; they are pulled in to this."""
+
+
+def cross_entropy_loss(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """Weighted mean negative log-likelihood of categorical labels ``(B,)`` under ``logits`` ``(B, A)``."""
+    nll = torch.nn.functional.cross_entropy(logits, labels, reduction="none")
+    return (nll * weights).sum() / weights.sum().clamp_min(1e-8)
+
+
+def squashed_gaussian_nll(
+    out: torch.Tensor, targets_unit: torch.Tensor, weights: torch.Tensor
+) -> torch.Tensor:
+    """Weighted mean NLL of actions in [-1, 1]^2 under a tanh-squashed diagonal Gaussian.
+
+    ``out`` is ``(B, 4)``: pre-tanh means and log-stds. The tanh Jacobian does not depend
+    on the parameters, so the pre-tanh Gaussian likelihood of ``atanh(target)`` has the same
+    maximiser and is what is minimised.
+    """
+    mean, log_std = out[:, :2], out[:, 2:].clamp(*LOG_STD_RANGE)
+    z = torch.atanh(targets_unit.clamp(-ATANH_CLIP, ATANH_CLIP))
+    nll = 0.5 * ((z - mean) / log_std.exp()) ** 2 + log_std + 0.5 * math.log(2 * math.pi)
+    return (nll.sum(dim=1) * weights).sum() / weights.sum().clamp_min(1e-8)
+
+
+def agreement(
+    outputs: np.ndarray, labels: np.ndarray, space: ActionSpace, *, tolerance: float = 0.2
+) -> float:
+    """Share of samples where the student's action matches the label.
+
+    Discrete: the argmax equals the label. Continuous: both unit-scaled components are within
+    ``tolerance`` of the label's. This is the 0/1 loss DAgger's analysis is about.
+    """
+    if len(labels) == 0:
+        return math.nan
+    if space is ActionSpace.DISCRETE_META:
+        return float((outputs.argmax(axis=1) == labels).mean())
+    return float((np.abs(np.tanh(outputs[:, :2]) - labels) <= tolerance).all(axis=1).mean())
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    student: Student
+    curves: dict[str, list[float]]
+    best_epoch: int
+    val_loss: float
+    val_agreement: float
+    train_samples: int
+
+    def save(self, folder: str | Path) -> Path:
+        folder = self.student.save(folder)
+        (folder / "curves.json").write_text(json.dumps(self.curves, indent=1) + "\n")
+        return folder
+
+
+def targets_of(data: Dataset, scenario: Scenario) -> np.ndarray:
+    """The labels in the student's output space: meta-action indices or unit-scaled controls."""
+    if scenario.action.space is ActionSpace.DISCRETE_META:
+        return data.label_meta.astype(np.int64)
+    return action_to_unit(data.label_continuous.astype(np.float64), scenario.action).astype(np.float32)
+
+
+def _device(name: str) -> torch.device:
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise PolicyError(f"student.device: {name} requested but torch sees no CUDA device")
+    return torch.device(name)
+
+
+def train_student(
+    data: Dataset,
+    *,
+    scenario: Scenario,
+    name: str,
+    on_epoch: Callable[[int, dict[str, float]], None] | None = None,
+) -> TrainResult:
+    """Fit a student to ``data``'s expert labels; early-stopped on a by-episode validation split."""
+    config = scenario.student
+    space = scenario.action.space
+    if len(data) == 0:
+        raise PolicyError(f"{name}: no labelled samples to learn from")
+    if data.action_space != space.value:
+        raise PolicyError(
+            f"{name}: the logs hold {data.action_space} labels, scenario {scenario.name} is {space.value}"
+        )
+    rng = np.random.default_rng(config.seed)
+    torch.manual_seed(config.seed)
+    train, val = (
+        data.split_by_episode(config.validation_fraction, rng) if len(data.episodes) > 1 else (data, data)
+    )
+    if len(val) == 0:
+        val = train
+    normalizer = Normalizer.fit(train.observations)
+    device = _device(config.device)
+    tensors = {
+        split: (
+            torch.as_tensor(normalizer(part.observations), device=device),
+            torch.as_tensor(targets_of(part, scenario), device=device),
+            torch.as_tensor(part.weight, device=device),
+        )
+        for split, part in (("train", train), ("val", val))
+    }
+    net = StudentNet(inputs=int(np.prod(data.spec.shape)), hidden=config.hidden, space=space).to(device)
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    loss_fn = cross_entropy_loss if space is ActionSpace.DISCRETE_META else squashed_gaussian_nll
+    shuffle = torch.Generator(device="cpu").manual_seed(config.seed)
+    curves: dict[str, list[float]] = {
+        "train_loss": [],
+        "val_loss": [],
+        "train_agreement": [],
+        "val_agreement": [],
+    }
+    best = (math.inf, 0, None)
+    x, y, w = tensors["train"]
+    for epoch in range(config.epochs):
+        net.train()
+        order = torch.randperm(len(x), generator=shuffle).to(device)
+        for start in range(0, len(x), config.batch_size):
+            idx = order[start : start + config.batch_size]
+            loss = loss_fn(net(x[idx]), y[idx], w[idx])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+        stats = _evaluate(net, tensors, loss_fn, space)
+        for key, value in stats.items():
+            curves[key].append(value)
+        if on_epoch is not None:
+            on_epoch(epoch, stats)
+        if stats["val_loss"] < best[0] - 1e-6:
+            best = (stats["val_loss"], epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
+        elif epoch - best[1] >= config.patience:
+            break
+    net.load_state_dict(best[2])
+    card = {
+        "training": {
+            "samples": len(train),
+            "validation_samples": len(val),
+            "episodes": len(data.episodes),
+            "sources": [{"path": p, "sha256": h} for p, h in data.sources],
+            "best_epoch": best[1],
+            "val_loss": best[0],
+            "val_agreement": curves["val_agreement"][best[1]],
+        },
+        "scenario": scenario.name,
+        "scenario_hash": scenario.content_hash(),
+    }
+    student = Student.from_net(
+        net, spec=data.spec, action=scenario.action, normalizer=normalizer, name=name, card=card
+    )
+    return TrainResult(
+        student=student,
+        curves=curves,
+        best_epoch=best[1],
+        val_loss=best[0],
+        val_agreement=curves["val_agreement"][best[1]],
+        train_samples=len(train),
+    )
+
+
+@torch.no_grad()
+def _evaluate(net: StudentNet, tensors, loss_fn, space: ActionSpace) -> dict[str, float]:
+    net.eval()
+    out = {}
+    for split, (x, y, w) in tensors.items():
+        logits = net(x)
+        out[f"{split}_loss"] = float(loss_fn(logits, y, w))
+        out[f"{split}_agreement"] = agreement(logits.cpu().numpy(), y.cpu().numpy(), space)
+    return out

@@ -1,0 +1,251 @@
+"""DAgger with expert takeover, follow-the-leader, top to bottom.
+
+Round 0 is pure expert (beta = 1): demonstrations, and the BC student trained on them.
+Each later round k:
+
+1. the current student drives, mixed with the expert (beta_k, per step) and overruled by
+   the takeover gate (:mod:`.gates`) when the situation turns unsafe;
+2. the expert labels *every* visited state - the states of the student's own distribution
+   d^pi, which BC never sees - and each expert query counts towards the label budget n;
+3. the roll-outs go to ``round_k.mcap``; the student is retrained on all rounds so far
+   (follow-the-leader: the minimiser of the summed losses), read back from the logs;
+4. per-round numbers go to ``rounds.json``: labels, takeovers per minute, expert share,
+   agreement with the expert on the student's own states (the quantity DAgger drives
+   down), agreement on held-out expert states (the sensor's ceiling), validation loss.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.config import BetaSchedule, LabelMode, Scenario
+from drive_il.evaluation.runner import Recording, run_episode
+from drive_il.experts.expert import Expert
+from drive_il.learning.bc import TrainResult, agreement, targets_of, train_student
+from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
+from drive_il.learning.students import Student
+from drive_il.policies.base import Driver, Observes, Policy
+from drive_il.recording.dataset import Dataset, load_dataset
+from drive_il.recording.writer import LogWriter
+from drive_il.sensors import make_sensor
+from drive_il.sim.actions import Action, MetaAction
+from drive_il.sim.factory import make_backend
+from drive_il.sim.safety import time_to_collision_s
+from drive_il.sim.world import World
+
+MIXING_STREAM = 2
+"""Index of the beta-mixing RNG stream in an episode seed's SeedSequence."""
+
+
+def beta_for(round_index: int, schedule: BetaSchedule, *, rounds: int, decay: float) -> float:
+    """Probability that the expert drives a step in ``round_index`` (1 in round 0)."""
+    if round_index == 0:
+        return 1.0
+    if schedule is BetaSchedule.ZERO:
+        return 0.0
+    if schedule is BetaSchedule.LINEAR:
+        return max(0.0, 1.0 - round_index / rounds)
+    return decay**round_index
+
+
+@dataclass
+class MixedDriver(Policy):
+    """The student at the wheel, the expert beside it: labels every state, mixes in, takes over."""
+
+    student: Student
+    expert: Expert
+    gate: TakeoverGate
+    beta: float
+    name: str = "dagger"
+    observes = Observes.SENSOR_AND_WORLD
+    steps: int = 0
+    expert_steps: int = 0
+    agreements: int = 0
+    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+    _control: tuple[Driver, str] = (Driver.STUDENT, "")
+
+    def reset(self, *, seed: int) -> None:
+        self.expert.reset(seed=seed)
+        self.gate.reset()
+        self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), MIXING_STREAM]))
+
+    def act(self, observation: tuple[np.ndarray, World]) -> Action:
+        vector, world = observation
+        proposal = self.student.act(vector)
+        label = self.expert.act(world)
+        plan = self.expert.last_plan
+        self.labelled = (label, plan)
+        collides = (
+            plan.judges(proposal)[1] if isinstance(proposal, MetaAction) and plan.action_collides else False
+        )
+        reason = self.gate.step(
+            Judgement(
+                student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=proposal != label
+            )
+        )
+        if not reason and self._rng.random() < self.beta:
+            reason = TakeoverReason.MIXING
+        self.steps += 1
+        self.agreements += proposal == label
+        if reason:
+            self.expert_steps += 1
+            self._control = (Driver.EXPERT, reason.value)
+            return label
+        self._control = (Driver.STUDENT, "")
+        return proposal
+
+    def control(self) -> tuple[Driver, str]:
+        return self._control
+
+
+@dataclass(frozen=True)
+class RoundStats:
+    round: int
+    beta: float
+    labels: int
+    episodes: int
+    takeovers_per_min: float
+    expert_share: float
+    agreement_on_own: float | None
+    agreement_on_expert: float
+    val_loss: float
+    train_samples: int
+    collisions: int
+
+
+@dataclass(frozen=True)
+class DaggerResult:
+    students: list[Student]
+    rounds: list[RoundStats]
+    logs: list[Path]
+
+
+def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
+    """Share of ``data``'s states where the student's action equals the expert's label."""
+    if len(data) == 0:
+        return math.nan
+    return agreement(student.forward(data.observations), targets_of(data, scenario), scenario.action.space)
+
+
+def _load(logs: list[Path], scenario: Scenario, mode: LabelMode, demo_episodes: range | None) -> Dataset:
+    """The aggregate: all demonstrations, plus every round's labels (takeover segments only for HG-DAgger)."""
+    parts = [load_dataset([logs[0]], world_hash=scenario.world_hash(), episodes=demo_episodes)]
+    expert_only = True if mode is LabelMode.TAKEOVER_ONLY else None
+    parts += [
+        load_dataset([p], world_hash=scenario.world_hash(), expert_drove=expert_only) for p in logs[1:]
+    ]
+    return Dataset.concatenate(parts)
+
+
+def run_dagger(
+    scenario: Scenario,
+    *,
+    out_dir: Path,
+    demos: Path,
+    demo_episodes: range | None = None,
+    holdout: Dataset | None = None,
+    on_event: Callable[[str], None] = lambda message: None,
+) -> DaggerResult:
+    """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring)."""
+    cfg = scenario.dagger
+    out_dir.mkdir(parents=True, exist_ok=True)
+    logs = [demos]
+    expert = Expert.for_scenario(scenario)
+    data = _load(logs, scenario, cfg.label, demo_episodes)
+    first = train_student(data, scenario=scenario, name="dagger_round_0")
+    first.save(out_dir / "policy_0")
+    students, stats = (
+        [first.student],
+        [_stats(0, 1.0, data, first, None, holdout, scenario, episodes=len(data.episodes))],
+    )
+    on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
+    seed = scenario.seeds.train.start + (demo_episodes.stop if demo_episodes else 0) + 10_000
+    with make_backend(scenario) as backend:
+        for k in range(1, cfg.rounds + 1):
+            beta = beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
+            driver = MixedDriver(
+                student=students[-1], expert=expert, gate=TakeoverGate.from_config(cfg), beta=beta
+            )
+            path = out_dir / f"round_{k}.mcap"
+            takeovers, seconds, collisions = 0, 0.0, 0
+            spec = make_sensor(scenario.sensor).spec
+            with LogWriter(
+                path, scenario=scenario, sensor_spec=spec, backend_version=backend.version, scene=False
+            ) as log:
+                for _ in range(cfg.episodes_per_round):
+                    record = run_episode(
+                        backend,
+                        scenario,
+                        driver,
+                        seed,
+                        recording=Recording(log=log, labeler=expert, round=k, beta=beta),
+                    )
+                    takeovers += driver.gate.takeovers
+                    seconds += float(record.time_s[-1] - record.time_s[0])
+                    collisions += record.collided
+                    seed += 1
+            logs.append(path)
+            data = _load(logs, scenario, cfg.label, demo_episodes)
+            result = train_student(data, scenario=scenario, name=f"dagger_round_{k}")
+            result.save(out_dir / f"policy_{k}")
+            own = driver.agreements / max(driver.steps, 1)
+            round_stats = _stats(
+                k, beta, data, result, own, holdout, scenario, episodes=cfg.episodes_per_round
+            )
+            stats.append(
+                RoundStats(
+                    **{
+                        **asdict(round_stats),
+                        "takeovers_per_min": takeovers / max(seconds / 60, 1e-9),
+                        "expert_share": driver.expert_steps / max(driver.steps, 1),
+                        "collisions": collisions,
+                    }
+                )
+            )
+            students.append(result.student)
+            on_event(
+                f"round {k}: beta {beta:.2f}, {stats[-1].takeovers_per_min:.1f} takeovers/min, expert drove "
+                f"{stats[-1].expert_share:.0%}, student agreed with the expert on {own:.0%} of its own states, "
+                f"{len(data)} labels"
+            )
+    (out_dir / "rounds.json").write_text(json.dumps([_json(asdict(s)) for s in stats], indent=1) + "\n")
+    return DaggerResult(students=students, rounds=stats, logs=logs)
+
+
+def _stats(
+    k: int,
+    beta: float,
+    data: Dataset,
+    result: TrainResult,
+    own: float | None,
+    holdout: Dataset | None,
+    scenario: Scenario,
+    *,
+    episodes: int,
+) -> RoundStats:
+    on_expert = (
+        agreement_on(result.student, holdout, scenario) if holdout is not None else result.val_agreement
+    )
+    return RoundStats(
+        round=k,
+        beta=beta,
+        labels=len(data),
+        episodes=episodes,
+        takeovers_per_min=0.0,
+        expert_share=1.0 if k == 0 else 0.0,
+        agreement_on_own=own,
+        agreement_on_expert=on_expert,
+        val_loss=result.val_loss,
+        train_samples=result.train_samples,
+        collisions=0,
+    )
+
+
+def _json(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}

@@ -1,0 +1,258 @@
+"""Cheap-sensor students: torch networks to train, numpy forward passes to drive, folders to share.
+
+A student sees only its sensor's float32 array (``observes = SENSOR``); the
+runner never hands it the World. Observation normalisation is part of the
+policy, so a saved student drives exactly as it was validated.
+
+Training uses torch; driving uses a numpy copy of the weights, because at batch
+size 1 a few small matrix products in numpy cost microseconds while a torch call
+costs tens of them, and cheapness at test time is the point of a student.
+
+Saved as a folder: ``weights.safetensors`` (no pickle) and ``card.json`` (sensor
+spec, action spec, normalisation, architecture, training data with hashes,
+scenario hash, metrics). Loading into a scenario whose sensor or action space
+differs is refused with a message naming both.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.numpy import load_file, save_file
+from torch import nn
+
+from drive_il import __version__
+from drive_il.config import ActionConfig, Scenario
+from drive_il.errors import PolicyError
+from drive_il.policies.base import Observes, Policy
+from drive_il.sensors.spec import FeatureSpec
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
+
+CARD_VERSION = 1
+N_META_ACTIONS = len(MetaAction)
+LOG_STD_RANGE = (-5.0, 2.0)
+
+
+class StudentNet(nn.Module):
+    """MLP over the normalised, flattened observation.
+
+    Discrete: logits over the 5 meta-actions (categorical head). Continuous: mean and
+    log-std of a Gaussian over the pre-tanh action in [-1, 1]^2 (tanh-squashed head).
+    """
+
+    def __init__(self, *, inputs: int, hidden: tuple[int, ...], space: ActionSpace) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = inputs
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.Tanh()]
+            width = h
+        self.body = nn.Sequential(*layers)
+        self.head = nn.Linear(width, N_META_ACTIONS if space is ActionSpace.DISCRETE_META else 4)
+        self.space = space
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.head(self.body(x))
+
+
+@dataclass(frozen=True)
+class Normalizer:
+    """Per-feature standardisation fitted on the training observations (flattened)."""
+
+    mean: np.ndarray
+    std: np.ndarray
+
+    @classmethod
+    def fit(cls, observations: np.ndarray) -> Normalizer:
+        flat = observations.reshape(len(observations), -1).astype(np.float64)
+        return cls(
+            mean=flat.mean(axis=0).astype(np.float32),
+            std=np.maximum(flat.std(axis=0), 1e-3).astype(np.float32),
+        )
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        flat = observations.reshape(len(observations), -1)
+        return ((flat - self.mean) / self.std).astype(np.float32)
+
+
+def action_to_unit(action: ContinuousAction | np.ndarray, config: ActionConfig) -> np.ndarray:
+    """Physical (acceleration, steering) to [-1, 1]^2, the student's continuous output space."""
+    a = np.asarray(
+        [action.acceleration_mps2, action.steering_rad] if isinstance(action, ContinuousAction) else action,
+        float,
+    )
+    lows = np.array([config.acceleration_range_mps2[0], config.steering_range_rad[0]])
+    highs = np.array([config.acceleration_range_mps2[1], config.steering_range_rad[1]])
+    return np.clip(2 * (a - lows) / (highs - lows) - 1, -1, 1)
+
+
+def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
+    lows = np.array([config.acceleration_range_mps2[0], config.steering_range_rad[0]])
+    highs = np.array([config.acceleration_range_mps2[1], config.steering_range_rad[1]])
+    a = lows + (np.clip(unit, -1, 1) + 1) * 0.5 * (highs - lows)
+    return ContinuousAction(float(a[0]), float(a[1]))
+
+
+@dataclass
+class Student(Policy):
+    """A trained student: normalisation + MLP weights, driving in numpy."""
+
+    spec: FeatureSpec
+    action: ActionConfig
+    normalizer: Normalizer
+    weights: list[tuple[np.ndarray, np.ndarray]]
+    hidden: tuple[int, ...]
+    name: str = "student"
+    card: dict = field(default_factory=dict)
+
+    observes = Observes.SENSOR
+
+    def act(self, observation: np.ndarray) -> Action:
+        if not isinstance(observation, np.ndarray):
+            raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
+        out = self.forward(observation[None])[0]
+        if self.action.space is ActionSpace.DISCRETE_META:
+            return MetaAction(int(np.argmax(out)))
+        return unit_to_action(np.tanh(out[:2]), self.action)
+
+    def __post_init__(self) -> None:
+        # Fold the normalisation into the first layer: one matrix product fewer per decision.
+        w, b = self.weights[0]
+        scale = (1.0 / self.normalizer.std).astype(np.float32)
+        fused_w = (w * scale[:, None]).astype(np.float32)
+        fused_b = (b - (self.normalizer.mean * scale) @ w).astype(np.float32)
+        self._layers = [
+            (fused_w, fused_b),
+            *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
+        ]
+
+    def forward(self, observations: np.ndarray) -> np.ndarray:
+        """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh."""
+        x = observations.reshape(len(observations), -1)
+        last = len(self._layers) - 1
+        for k, (w, b) in enumerate(self._layers):
+            x = x @ w + b
+            if k < last:
+                x = np.tanh(x)
+        return x
+
+    @classmethod
+    def from_net(
+        cls,
+        net: StudentNet,
+        *,
+        spec: FeatureSpec,
+        action: ActionConfig,
+        normalizer: Normalizer,
+        name: str,
+        card: dict,
+    ) -> Student:
+        linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
+        weights = [
+            (m.weight.detach().cpu().numpy().T.copy(), m.bias.detach().cpu().numpy().copy()) for m in linears
+        ]
+        hidden = tuple(w.shape[1] for w, _ in weights[:-1])
+        return cls(
+            spec=spec,
+            action=action,
+            normalizer=normalizer,
+            weights=weights,
+            hidden=hidden,
+            name=name,
+            card=card,
+        )
+
+    # ------------------------------------------------------------------ saving and loading
+
+    def save(self, folder: str | Path) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        tensors = {"norm.mean": self.normalizer.mean, "norm.std": self.normalizer.std}
+        for k, (w, b) in enumerate(self.weights):
+            tensors[f"layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
+            tensors[f"layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
+        save_file(tensors, str(folder / "weights.safetensors"))
+        card = {
+            **self.card,
+            "card_version": CARD_VERSION,
+            "drive_il_version": __version__,
+            "name": self.name,
+            "architecture": {"kind": "mlp", "hidden": list(self.hidden), "activation": "tanh"},
+            "sensor_spec": self.spec.to_json(),
+            "action": self.action.model_dump(mode="json"),
+        }
+        (folder / "card.json").write_text(json.dumps(_finite(card), indent=2, sort_keys=True) + "\n")
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path, *, scenario: Scenario | None = None) -> Student:
+        folder = Path(folder)
+        card_path, weights_path = folder / "card.json", folder / "weights.safetensors"
+        if not card_path.is_file() or not weights_path.is_file():
+            raise PolicyError(f"{folder}: not a student folder (needs card.json and weights.safetensors)")
+        try:
+            card = json.loads(card_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise PolicyError(f"{card_path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+        if card.get("card_version", 0) > CARD_VERSION:
+            raise PolicyError(
+                f"{card_path}: card_version {card['card_version']} is newer than this drive-il reads"
+            )
+        try:
+            spec = FeatureSpec.from_json(card["sensor_spec"])
+            action = ActionConfig.model_validate(card["action"])
+            hidden = tuple(card["architecture"]["hidden"])
+        except (KeyError, ValueError, TypeError) as exc:
+            raise PolicyError(f"{card_path}: malformed card ({exc})") from None
+        try:
+            tensors = load_file(str(weights_path))
+        except Exception as exc:
+            raise PolicyError(f"{weights_path}: unreadable weights ({exc})") from None
+        layers = len(hidden) + 1
+        try:
+            weights = [(tensors[f"layer{k}.weight"], tensors[f"layer{k}.bias"]) for k in range(layers)]
+            normalizer = Normalizer(mean=tensors["norm.mean"], std=tensors["norm.std"])
+        except KeyError as exc:
+            raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
+        student = cls(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
+                      name=card.get("name", folder.name), card=card)  # fmt: skip
+        if scenario is not None:
+            student.check_fits(scenario, source=str(folder))
+        return student
+
+    def check_fits(self, scenario: Scenario, *, source: str) -> None:
+        """Refuse a scenario whose sensor or action space is not the one this student learned."""
+        from drive_il.sensors import make_sensor
+
+        theirs = make_sensor(scenario.sensor).spec
+        if theirs != self.spec:
+            raise PolicyError(
+                f"{source}: trained for sensor {self.spec.sensor} {dict(self.spec.params)}, but scenario "
+                f"{scenario.name} uses {theirs.sensor} {dict(theirs.params)}"
+            )
+        if scenario.action.space is not self.action.space:
+            raise PolicyError(
+                f"{source}: trained for {self.action.space.value} actions, scenario {scenario.name} uses "
+                f"{scenario.action.space.value}"
+            )
+
+
+def _finite(value):
+    """JSON without NaN/inf (they are not JSON): replaced by null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def load_student_policy(folder: str, scenario: Scenario) -> Student:
+    """Module-level (picklable) factory body for ``--policy PATH``."""
+    return Student.load(folder, scenario=scenario)
