@@ -192,6 +192,65 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train_bc(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.learning.bc import train_student
+    from drive_il.recording.dataset import load_dataset
+    from drive_il.recording.replay import scenario_of
+
+    scenario = load_scenario(args.scenario) if args.scenario else scenario_of(Path(args.logs[0]))
+    data = load_dataset(args.logs, world_hash=scenario.world_hash())
+    with _progress() as progress:
+        task = progress.add_task("BC", total=scenario.student.epochs)
+
+        def on_epoch(epoch: int, stats: dict[str, float]) -> None:
+            progress.update(
+                task,
+                advance=1,
+                description=f"BC loss {stats['train_loss']:.3f}/{stats['val_loss']:.3f} "
+                f"agreement {stats['train_agreement']:.1%}/{stats['val_agreement']:.1%} (train/val)",
+            )
+
+        result = train_student(data, scenario=scenario, name=Path(args.out).name, on_epoch=on_epoch)
+    result.save(args.out)
+    print(
+        f"wrote {args.out}: {len(data)} labels from {len(data.episodes)} episodes, best epoch {result.best_epoch}, "
+        f"validation loss {result.val_loss:.3f}, agreement {result.val_agreement:.1%}"
+    )
+    return 0
+
+
+def _cmd_dagger(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.learning.dagger import run_dagger
+
+    scenario = load_scenario(args.scenario)
+    updates = {
+        k: v for k, v in (("rounds", args.rounds), ("episodes_per_round", args.episodes_per_round)) if v
+    }
+    scenario = scenario.model_copy(update={"dagger": scenario.dagger.model_copy(update=updates)})
+    run_dagger(scenario, out_dir=Path(args.out), demos=Path(args.demos), on_event=print)
+    print(f"wrote {args.out}: policy_K/, round_K.mcap, rounds.json")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.learning.pipeline import run_job
+
+    scenario = load_scenario(args.scenario)
+    run_job(scenario, Path(args.out), workers=args.workers, on_event=lambda m: print(m, flush=True))
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from drive_il.evaluation.run_report import write_report
+
+    paths = write_report(Path(args.run_dir))
+    print(f"wrote {paths.html}, {paths.metrics_json}, {paths.summary_md}")
+    return 0
+
+
 def _progress() -> Progress:
     return Progress(
         TextColumn("{task.description}"),
@@ -264,6 +323,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     replay.add_argument("--video", metavar="OUT", help="render the episode to a .gif or .mp4")
     replay.set_defaults(run=_cmd_replay)
+
+    train = commands.add_parser("train", help="train a student from logs")
+    train_commands = train.add_subparsers(dest="train_command", required=True, metavar="LEARNER")
+    bc = train_commands.add_parser("bc", help="behaviour cloning: maximum likelihood on the expert's labels")
+    bc.add_argument("logs", nargs="+", metavar="LOG")
+    bc.add_argument("--out", required=True, metavar="DIR")
+    bc.add_argument("--scenario", help="scenario for the student settings (default: the first log's)")
+    bc.set_defaults(run=_cmd_train_bc)
+
+    dagger = commands.add_parser("dagger", help="DAgger with expert takeover from expert demonstrations")
+    dagger.add_argument("scenario", metavar="SCENARIO")
+    dagger.add_argument(
+        "--demos", required=True, metavar="LOG", help="round-0 expert demonstrations (drive-il collect)"
+    )
+    dagger.add_argument("--rounds", type=int, default=None)
+    dagger.add_argument("--episodes-per-round", type=int, default=None)
+    dagger.add_argument("--out", required=True, metavar="RUN_DIR")
+    dagger.set_defaults(run=_cmd_dagger)
+
+    run = commands.add_parser("run", help="the main job: demonstrations, BC, DAgger, evaluation, report")
+    run.add_argument("scenario", metavar="SCENARIO")
+    run.add_argument("--out", required=True, metavar="RUN_DIR")
+    run.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
+    run.set_defaults(run=_cmd_run)
+
+    report = commands.add_parser("report", help="(re)write report.html, metrics.json, summary.md of a run")
+    report.add_argument("run_dir", metavar="RUN_DIR")
+    report.set_defaults(run=_cmd_report)
     return parser
 
 

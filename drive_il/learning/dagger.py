@@ -137,9 +137,7 @@ def _load(logs: list[Path], scenario: Scenario, mode: LabelMode, demo_episodes: 
     """The aggregate: all demonstrations, plus every round's labels (takeover segments only for HG-DAgger)."""
     parts = [load_dataset([logs[0]], world_hash=scenario.world_hash(), episodes=demo_episodes)]
     expert_only = True if mode is LabelMode.TAKEOVER_ONLY else None
-    parts += [
-        load_dataset([p], world_hash=scenario.world_hash(), expert_drove=expert_only) for p in logs[1:]
-    ]
+    parts += [load_dataset([p], world_hash=scenario.world_hash(), expert_drove=expert_only) for p in logs[1:]]
     return Dataset.concatenate(parts)
 
 

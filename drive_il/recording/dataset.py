@@ -170,7 +170,8 @@ def load_dataset(
             raise LogError(path, f"action space {meta.action_space} differs from {first}'s ({space})")
         if world_hash is not None and meta.world_hash != world_hash:
             raise LogError(
-                path, f"recorded in another world (world hash {meta.world_hash[:12]}, expected {world_hash[:12]})"
+                path,
+                f"recorded in another world (world hash {meta.world_hash[:12]}, expected {world_hash[:12]})",
             )
         for _, _, message in iter_messages(path, [Topic.EPISODE_SAMPLES]):
             if message.steps == 0 or (episodes is not None and message.episode not in episodes):

@@ -149,7 +149,9 @@ def test_dataset_filters(tmp_path: Path, log3: Path):
     assert len(load_dataset([log3], rounds=[1])) == 0
     with pytest.raises(LogError, match="recorded in another world"):
         load_dataset([log3], world_hash="0" * 64)
-    assert len(load_dataset([log3], world_hash=load_scenario("highway").world_hash())) == len(load_dataset([log3]))
+    assert len(load_dataset([log3], world_hash=load_scenario("highway").world_hash())) == len(
+        load_dataset([log3])
+    )
 
 
 def test_dataset_refuses_mixed_sensor_specs(tmp_path: Path, log3: Path):

@@ -1,0 +1,195 @@
+"""The main job, ``drive-il run``: demonstrations, BC, DAgger, evaluation of everyone, the report.
+
+1. The expert drives the demonstrations (training seeds) into ``demos.mcap``: enough episodes
+   for round 0 of DAgger, for BC at every DAgger label budget, and a held-out few whose states
+   measure the realizability gap (how far the student's sensor can follow the expert at all).
+2. DAgger (:mod:`.dagger`) from the first ``demo_episodes`` demonstrations.
+3. BC at equal label budgets: trained on the first N demonstrations for each DAgger round's N,
+   so the report compares the two at the same number of expert queries.
+4. Every policy (expert, autopilot, each BC, each DAgger round) drives the same evaluation
+   seeds, never used in training, without takeover; per-episode numbers go to ``eval/``.
+5. Animated images of the final student's best and worst evaluation episodes; the report.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.config import Scenario
+from drive_il.evaluation.metrics import path_length_m, summarize
+from drive_il.evaluation.records import EpisodeRecord
+from drive_il.evaluation.runner import Recording, run_episode, run_episodes
+from drive_il.experts.expert import Expert
+from drive_il.learning.bc import train_student
+from drive_il.learning.dagger import run_dagger
+from drive_il.learning.students import Student, load_student_policy
+from drive_il.policies.registry import policy_factory
+from drive_il.recording.dataset import load_dataset
+from drive_il.recording.writer import LogWriter
+from drive_il.sensors import make_sensor
+from drive_il.sim.factory import make_backend
+
+HOLDOUT_EPISODES = 4
+"""Expert demonstrations never trained on: the states on which the realizability gap is measured."""
+
+
+def collect_demos(scenario: Scenario, path: Path, episodes: int, on_episode: Callable[[], None]) -> None:
+    expert = Expert.for_scenario(scenario)
+    spec = make_sensor(scenario.sensor).spec
+    with (
+        make_backend(scenario) as backend,
+        LogWriter(
+            path, scenario=scenario, sensor_spec=spec, backend_version=backend.version, scene=False
+        ) as log,
+    ):
+        for seed in scenario.seeds.train.seeds(episodes):
+            run_episode(backend, scenario, expert, seed, recording=Recording(log=log, labeler=expert))
+            on_episode()
+
+
+def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
+    return [
+        {
+            "seed": r.seed,
+            "collided": r.collided,
+            "offroad": bool(r.offroad.any()),
+            "mean_speed_mps": float(r.speed_mps.mean()),
+            "progress_m": path_length_m(r.position_m),
+            "return": float(r.reward.sum()),
+            "min_ttc_s": float(r.ttc_s.min()),
+            "steps": r.steps,
+        }
+        for r in records
+    ]
+
+
+def evaluate(
+    scenario: Scenario, factory, name: str, labels: int | None, seeds: list[int], out: Path, workers: int
+):
+    records = run_episodes(scenario, factory, seeds, workers=workers)
+    summary = summarize(records).to_json() | {"policy": name}
+    (out / f"{name}.json").write_text(
+        json.dumps(
+            {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)},
+            indent=1,
+        )
+        + "\n"
+    )
+    return records
+
+
+def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None:
+    """Re-drive one evaluation episode (deterministic) and save it as an animated GIF."""
+    import imageio.v3 as iio
+
+    from drive_il.evaluation.runner import sensor_rng
+
+    sensor = make_sensor(scenario.sensor)
+    sensor.reset(sensor_rng(seed))
+    frames = []
+    with make_backend(scenario) as backend:
+        world = backend.reset(seed)
+        while True:
+            frames.append(backend.render())
+            result = backend.step(student.act(sensor.observe(world)))
+            world = result.world
+            if result.done:
+                frames.append(backend.render())
+                break
+    iio.imwrite(path, frames[::1], duration=1000 / scenario.road.decision_hz, loop=0)
+
+
+def run_job(
+    scenario: Scenario, out_dir: Path, *, workers: int = 2, on_event: Callable[[str], None] = print
+) -> Path:
+    start = time.perf_counter()
+    cfg = scenario.dagger
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "eval").mkdir(exist_ok=True)
+    budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
+    total = budget_episodes[-1] + HOLDOUT_EPISODES
+    demos = out_dir / "demos.mcap"
+    done = [0]
+
+    def tick() -> None:
+        done[0] += 1
+        if done[0] % 10 == 0 or done[0] == total:
+            on_event(f"demonstrations: {done[0]}/{total} expert episodes")
+
+    collect_demos(scenario, demos, total, tick)
+    holdout = load_dataset([demos], episodes=range(budget_episodes[-1], total))
+
+    dagger = run_dagger(
+        scenario,
+        out_dir=out_dir,
+        demos=demos,
+        demo_episodes=range(cfg.demo_episodes),
+        holdout=holdout,
+        on_event=on_event,
+    )
+    bc_names = []
+    for k, episodes in enumerate(budget_episodes):
+        data = load_dataset([demos], episodes=range(episodes))
+        name = f"bc_{len(data)}"
+        result = train_student(data, scenario=scenario, name=name) if k else None
+        if result is None:  # BC on the round-0 demonstrations is DAgger's round 0
+            Student.load(out_dir / "policy_0").save(out_dir / name)
+        else:
+            result.save(out_dir / name)
+        bc_names.append((name, len(data)))
+        on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
+
+    seeds = scenario.seeds.eval.seeds(cfg.eval_episodes)
+    jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
+    jobs += [(name, partial(load_student_policy, str(out_dir / name)), labels) for name, labels in bc_names]
+    jobs += [
+        (
+            f"dagger_round_{s.round}",
+            partial(load_student_policy, str(out_dir / f"policy_{s.round}")),
+            s.labels,
+        )
+        for s in dagger.rounds
+    ]
+    final_records = None
+    for name, factory, labels in jobs:
+        records = evaluate(scenario, factory, name, labels, seeds, out_dir / "eval", workers)
+        s = summarize(records)
+        on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")
+        if name == f"dagger_round_{dagger.rounds[-1].round}":
+            final_records = records
+    final = dagger.students[-1]
+    final_name = f"dagger_round_{dagger.rounds[-1].round}"
+    ranked = sorted(final_records, key=lambda r: (r.collided, -path_length_m(r.position_m)))
+    animate(scenario, final, ranked[0].seed, out_dir / "eval" / f"{final_name}_best.gif")
+    animate(scenario, final, ranked[-1].seed, out_dir / "eval" / f"{final_name}_worst.gif")
+
+    (out_dir / "run.json").write_text(
+        json.dumps(
+            {
+                "scenario": scenario.name,
+                "scenario_hash": scenario.content_hash(),
+                "action_space": scenario.action.space.value,
+                "sensor": scenario.sensor.type.value,
+                "eval_seeds": seeds,
+                "label_budgets": [labels for _, labels in bc_names],
+                "wall_time_s": time.perf_counter() - start,
+                "command": "drive-il run",
+            },
+            indent=1,
+        )
+        + "\n"
+    )
+    from drive_il.evaluation.run_report import write_report
+
+    write_report(out_dir)
+    on_event(f"done in {time.perf_counter() - start:.0f} s: {out_dir / 'report.html'}")
+    return out_dir
+
+
+__all__ = ["np", "run_job"]

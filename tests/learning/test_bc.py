@@ -1,0 +1,93 @@
+"""Behaviour cloning on synthetic data with a known labelling, and its losses on synthetic arrays."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from drive_il.config import ActionConfig, StudentConfig, load_scenario
+from drive_il.learning.bc import agreement, cross_entropy_loss, squashed_gaussian_nll, train_student
+from drive_il.recording.dataset import Dataset
+from drive_il.sensors.spec import FeatureSpec
+from drive_il.sim.actions import ActionSpace, MetaAction
+
+SPEC = FeatureSpec(names=tuple(f"f{i}" for i in range(5)), units=("1",) * 5, shape=(5,), sensor="synthetic")
+
+
+def synthetic(n: int, *, continuous: bool = False, seed: int = 0) -> Dataset:
+    rng = np.random.default_rng(seed)
+    obs = rng.normal(size=(n, 5)).astype(np.float32)
+    meta = obs.argmax(axis=1).astype(np.int8)  # the known labelling: the largest feature names the action
+    cont = np.stack([np.tanh(obs[:, 0]) * 4.0, np.tanh(obs[:, 1]) * 0.2], axis=1).astype(np.float32)
+    return Dataset(
+        observations=obs,
+        label_meta=np.full(n, -1, np.int8) if continuous else meta,
+        label_continuous=cont if continuous else np.full((n, 2), np.nan, np.float32),
+        executed_meta=meta,
+        executed_continuous=cont,
+        expert_drove=np.ones(n, bool),
+        weight=np.ones(n, np.float32),
+        episode=np.arange(n) // 50,
+        step=(np.arange(n) % 50).astype(np.int32),
+        round=np.zeros(n, np.int32),
+        spec=SPEC,
+        action_space="continuous" if continuous else "discrete_meta",
+        sources=(),
+    )
+
+
+def scenario(space: ActionSpace):
+    s = load_scenario("highway")
+    action = ActionConfig(space=space) if space is ActionSpace.CONTINUOUS else s.action
+    student = StudentConfig(hidden=(32,), epochs=80, patience=20, learning_rate=1e-2)
+    return s.model_copy(update={"action": action, "student": student})
+
+
+def test_cross_entropy_is_the_negative_log_likelihood():
+    logits = torch.tensor([[2.0, 0.0, 0.0], [0.0, 0.0, 3.0]])
+    labels = torch.tensor([0, 2])
+    expected = -(torch.log_softmax(logits, 1)[0, 0] + torch.log_softmax(logits, 1)[1, 2]) / 2
+    assert cross_entropy_loss(logits, labels, torch.ones(2)) == pytest.approx(float(expected))
+    weighted = cross_entropy_loss(logits, labels, torch.tensor([1.0, 0.0]))
+    assert weighted == pytest.approx(float(-torch.log_softmax(logits, 1)[0, 0]))
+
+
+def test_squashed_gaussian_is_minimised_at_the_true_pre_tanh_mean():
+    target = torch.tensor([[0.5, -0.2]])
+    z = torch.atanh(target)
+    at = squashed_gaussian_nll(torch.cat([z, torch.zeros_like(z)], 1), target, torch.ones(1))
+    off = squashed_gaussian_nll(torch.cat([z + 0.3, torch.zeros_like(z)], 1), target, torch.ones(1))
+    assert at < off
+    assert float(at) == pytest.approx(math.log(2 * math.pi), rel=1e-5), "2 dims x 0.5 log(2 pi)"
+
+
+def test_agreement_is_the_zero_one_loss_complement():
+    outputs = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    assert agreement(outputs, np.array([0, 1, 0]), ActionSpace.DISCRETE_META) == pytest.approx(2 / 3)
+
+
+def test_bc_learns_a_known_discrete_labelling():
+    result = train_student(synthetic(2000), scenario=scenario(ActionSpace.DISCRETE_META), name="bc")
+    test = synthetic(500, seed=1)
+    predictions = np.array([int(result.student.act(o)) for o in test.observations])
+    assert (predictions == test.label_meta).mean() > 0.9
+    assert result.curves["val_loss"][result.best_epoch] == min(result.curves["val_loss"])
+    assert MetaAction(predictions[0])
+
+
+def test_bc_learns_a_known_continuous_labelling():
+    result = train_student(
+        synthetic(2000, continuous=True), scenario=scenario(ActionSpace.CONTINUOUS), name="bc"
+    )
+    test = synthetic(300, continuous=True, seed=2)
+    acc = np.array([result.student.act(o).acceleration_mps2 for o in test.observations])
+    assert np.corrcoef(acc, test.label_continuous[:, 0])[0, 1] > 0.9
+
+
+def test_validation_split_is_by_episode():
+    data = synthetic(1000)
+    train, val = data.split_by_episode(0.2, np.random.default_rng(0))
+    assert not set(train.episodes) & set(val.episodes) and len(val.episodes) == 4

@@ -1,0 +1,97 @@
+"""Student folders: round trip, refusals, and a student that sees only its sensor."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drive_il.config import KinematicsSensorConfig, load_scenario
+from drive_il.errors import PolicyError
+from drive_il.evaluation.runner import run_episodes
+from drive_il.learning.bc import train_student
+from drive_il.learning.students import Student
+from drive_il.policies.registry import policy_factory
+from drive_il.recording.dataset import Dataset
+from drive_il.sensors import make_sensor
+from drive_il.sim.world import World
+
+
+@pytest.fixture(scope="module")
+def student(tmp_path_factory) -> tuple[Student, Path]:
+    scenario = load_scenario("highway")
+    spec = make_sensor(scenario.sensor).spec
+    rng = np.random.default_rng(0)
+    n = 300
+    obs = rng.normal(size=(n, *spec.shape)).astype(np.float32)
+    data = Dataset(
+        observations=obs,
+        label_meta=rng.integers(0, 5, n).astype(np.int8),
+        label_continuous=np.full((n, 2), np.nan, np.float32),
+        executed_meta=np.zeros(n, np.int8),
+        executed_continuous=np.zeros((n, 2), np.float32),
+        expert_drove=np.ones(n, bool),
+        weight=np.ones(n, np.float32),
+        episode=np.arange(n) // 30,
+        step=np.zeros(n, np.int32),
+        round=np.zeros(n, np.int32),
+        spec=spec,
+        action_space="discrete_meta",
+        sources=(("synthetic", "0" * 64),),
+    )
+    small = scenario.model_copy(
+        update={"student": scenario.student.model_copy(update={"epochs": 3, "hidden": (16,)})}
+    )
+    result = train_student(data, scenario=small, name="s")
+    folder = result.save(tmp_path_factory.mktemp("student") / "s")
+    return result.student, folder
+
+
+def test_round_trip_gives_identical_decisions(student):
+    original, folder = student
+    loaded = Student.load(folder, scenario=load_scenario("highway"))
+    x = np.random.default_rng(1).normal(size=(20, *original.spec.shape)).astype(np.float32)
+    np.testing.assert_allclose(loaded.forward(x), original.forward(x), rtol=1e-6)
+    card = json.loads((folder / "card.json").read_text())
+    assert (
+        card["sensor_spec"]["sensor"] == "kinematics"
+        and card["training"]["sources"][0]["path"] == "synthetic"
+    )
+    assert (folder / "weights.safetensors").read_bytes()[:8] != b"\x80\x04\x95", "not a pickle"
+
+
+def test_a_different_sensor_is_refused(student):
+    _, folder = student
+    other = load_scenario("highway").model_copy(update={"sensor": KinematicsSensorConfig(vehicles=3)})
+    with pytest.raises(PolicyError, match="trained for sensor kinematics"):
+        Student.load(folder, scenario=other)
+
+
+def test_a_different_action_space_is_refused(student):
+    _, folder = student
+    continuous = load_scenario("highway-continuous")
+    with pytest.raises(PolicyError, match="trained for discrete_meta actions"):
+        Student.load(folder, scenario=continuous)
+
+
+def test_broken_folders_are_refused(tmp_path: Path, student):
+    _, folder = student
+    with pytest.raises(PolicyError, match="not a student folder"):
+        Student.load(tmp_path)
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "weights.safetensors").write_bytes((folder / "weights.safetensors").read_bytes())
+    (broken / "card.json").write_text("{not json")
+    with pytest.raises(PolicyError, match="invalid JSON at line 1"):
+        Student.load(broken)
+
+
+def test_a_student_sees_only_its_sensor(student):
+    original, folder = student
+    with pytest.raises(TypeError):
+        original.act(World.__new__(World))
+    scenario = load_scenario("highway")
+    (record,) = run_episodes(scenario, policy_factory(str(folder)), [100000])
+    assert record.steps > 0 and np.isfinite(record.decision_ms).all()
