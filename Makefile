@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/drive-il eval highway --policy autopilot --episodes 10 --json logs/demo/autopilot.json
+	$(VENV)/bin/drive-il run highway --out logs/demo
 
 test: $(VENV)/.installed
 	$(PY) -m pytest
@@ -30,6 +30,8 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/sim_throughput.py
 	$(PY) benchmarks/expert_quality.py --scenarios highway,merge,roundabout,highway-continuous --episodes 20 --lookahead-episodes 5
 	$(PY) benchmarks/expert_budget.py --episodes 10
+	$(PY) benchmarks/logging.py
+	$(PY) benchmarks/student_cost.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -54,7 +54,7 @@ def test_beta_schedules():
 
 
 def test_each_round_aggregates_all_earlier_labels(run):
-    out, result = run
+    out, _result = run
     rounds = json.loads((out / "rounds.json").read_text())
     assert [r["round"] for r in rounds] == [0, 1, 2]
     demo_labels = len(load_dataset([out / "demos.mcap"]))
