@@ -276,8 +276,8 @@ class DAggerConfig(_Frozen):
     """Interactive imitation: rounds, mixing, expert takeover and which states are learned from."""
 
     rounds: int = Field(default=4, ge=1, le=100)
-    demo_episodes: int = Field(default=24, ge=1, le=100000, description="round-0 expert demonstrations")
-    episodes_per_round: int = Field(default=12, ge=1, le=100000)
+    demo_episodes: int = Field(default=40, ge=1, le=100000, description="round-0 expert demonstrations")
+    episodes_per_round: int = Field(default=20, ge=1, le=100000)
     beta: BetaSchedule = BetaSchedule.EXPONENTIAL
     beta_decay: float = Field(default=0.5, gt=0, lt=1, description="exponential: beta_k = decay**k")
     gate: Gate = Gate.SAFETY

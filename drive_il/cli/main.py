@@ -229,8 +229,8 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
         k: v for k, v in (("rounds", args.rounds), ("episodes_per_round", args.episodes_per_round)) if v
     }
     scenario = scenario.model_copy(update={"dagger": scenario.dagger.model_copy(update=updates)})
-    run_dagger(scenario, out_dir=Path(args.out), demos=Path(args.demos), on_event=print)
-    print(f"wrote {args.out}: policy_K/, round_K.mcap, rounds.json")
+    run_dagger(scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], on_event=print)
+    print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
     return 0
 
 

@@ -18,24 +18,22 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Collection
+from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from drive_il.config import BetaSchedule, LabelMode, Scenario
-from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import TrainResult, agreement, targets_of, train_student
+from drive_il.learning.collect import record_episodes
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.students import Student
 from drive_il.policies.base import Driver, Observes, Policy
 from drive_il.recording.dataset import Dataset, load_dataset
-from drive_il.recording.writer import LogWriter
-from drive_il.sensors import make_sensor
 from drive_il.sim.actions import Action, MetaAction
-from drive_il.sim.factory import make_backend
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
 
@@ -133,87 +131,79 @@ def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
     return agreement(student.forward(data.observations), targets_of(data, scenario), scenario.action.space)
 
 
-def _load(logs: list[Path], scenario: Scenario, mode: LabelMode, demo_episodes: range | None) -> Dataset:
-    """The aggregate: all demonstrations, plus every round's labels (takeover segments only for HG-DAgger)."""
-    parts = [load_dataset([logs[0]], world_hash=scenario.world_hash(), episodes=demo_episodes)]
+def _load(demos: list[Path], rounds: list[Path], scenario: Scenario, mode: LabelMode, demo_seeds) -> Dataset:
+    """The aggregate: the demonstrations, plus every round's labels (takeover segments only for HG-DAgger)."""
+    world = scenario.world_hash()
+    parts = [load_dataset(demos, world_hash=world, seeds=demo_seeds)]
     expert_only = True if mode is LabelMode.TAKEOVER_ONLY else None
-    parts += [load_dataset([p], world_hash=scenario.world_hash(), expert_drove=expert_only) for p in logs[1:]]
+    parts += [load_dataset([p], world_hash=world, expert_drove=expert_only) for p in rounds]
     return Dataset.concatenate(parts)
+
+
+def make_mixed(student_folder: str, beta: float, scenario: Scenario) -> MixedDriver:
+    """Picklable factory body: the mixture of a saved student and a fresh expert, for one worker."""
+    return MixedDriver(
+        student=Student.load(student_folder, scenario=scenario),
+        expert=Expert.for_scenario(scenario),
+        gate=TakeoverGate.from_config(scenario.dagger),
+        beta=beta,
+    )
 
 
 def run_dagger(
     scenario: Scenario,
     *,
     out_dir: Path,
-    demos: Path,
-    demo_episodes: range | None = None,
+    demos: list[Path],
+    demo_seeds: Collection[int] | None = None,
     holdout: Dataset | None = None,
+    workers: int = 2,
     on_event: Callable[[str], None] = lambda message: None,
 ) -> DaggerResult:
     """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring)."""
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
-    logs = [demos]
-    expert = Expert.for_scenario(scenario)
-    data = _load(logs, scenario, cfg.label, demo_episodes)
+    rounds: list[Path] = []
+    data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
     first = train_student(data, scenario=scenario, name="dagger_round_0")
     first.save(out_dir / "policy_0")
-    students, stats = (
-        [first.student],
-        [_stats(0, 1.0, data, first, None, holdout, scenario, episodes=len(data.episodes))],
-    )
+    students = [first.student]
+    stats = [_stats(0, 1.0, data, first, None, holdout, scenario, episodes=len(data.episodes))]
     on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
-    seed = scenario.seeds.train.start + (demo_episodes.stop if demo_episodes else 0) + 10_000
-    with make_backend(scenario) as backend:
-        for k in range(1, cfg.rounds + 1):
-            beta = beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
-            driver = MixedDriver(
-                student=students[-1], expert=expert, gate=TakeoverGate.from_config(cfg), beta=beta
+    first_seed = scenario.seeds.train.start + scenario.seeds.train.count // 2  # far from the demonstrations
+    for k in range(1, cfg.rounds + 1):
+        beta = beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
+        seeds = list(
+            range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
+        )
+        factory = partial(make_mixed, str(out_dir / f"policy_{k - 1}"), beta)
+        chunks = record_episodes(
+            scenario, factory, seeds, out_dir / f"round_{k}.mcap", workers=workers, round_=k, beta=beta
+        )
+        rounds += [c.path for c in chunks]
+        data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
+        result = train_student(data, scenario=scenario, name=f"dagger_round_{k}")
+        result.save(out_dir / f"policy_{k}")
+        steps = sum(c.steps for c in chunks)
+        seconds = sum(float(r.time_s[-1] - r.time_s[0]) for c in chunks for r in c.records)
+        own = sum(c.agreements for c in chunks) / max(steps, 1)
+        round_stats = _stats(k, beta, data, result, own, holdout, scenario, episodes=cfg.episodes_per_round)
+        stats.append(
+            replace(
+                round_stats,
+                takeovers_per_min=sum(c.takeovers for c in chunks) / max(seconds / 60, 1e-9),
+                expert_share=sum(c.expert_steps for c in chunks) / max(steps, 1),
+                collisions=sum(r.collided for c in chunks for r in c.records),
             )
-            path = out_dir / f"round_{k}.mcap"
-            takeovers, seconds, collisions = 0, 0.0, 0
-            spec = make_sensor(scenario.sensor).spec
-            with LogWriter(
-                path, scenario=scenario, sensor_spec=spec, backend_version=backend.version, scene=False
-            ) as log:
-                for _ in range(cfg.episodes_per_round):
-                    record = run_episode(
-                        backend,
-                        scenario,
-                        driver,
-                        seed,
-                        recording=Recording(log=log, labeler=expert, round=k, beta=beta),
-                    )
-                    takeovers += driver.gate.takeovers
-                    seconds += float(record.time_s[-1] - record.time_s[0])
-                    collisions += record.collided
-                    seed += 1
-            logs.append(path)
-            data = _load(logs, scenario, cfg.label, demo_episodes)
-            result = train_student(data, scenario=scenario, name=f"dagger_round_{k}")
-            result.save(out_dir / f"policy_{k}")
-            own = driver.agreements / max(driver.steps, 1)
-            round_stats = _stats(
-                k, beta, data, result, own, holdout, scenario, episodes=cfg.episodes_per_round
-            )
-            stats.append(
-                RoundStats(
-                    **{
-                        **asdict(round_stats),
-                        "takeovers_per_min": takeovers / max(seconds / 60, 1e-9),
-                        "expert_share": driver.expert_steps / max(driver.steps, 1),
-                        "collisions": collisions,
-                    }
-                )
-            )
-            students.append(result.student)
-            on_event(
-                f"round {k}: beta {beta:.2f}, {stats[-1].takeovers_per_min:.1f} takeovers/min, expert drove "
-                f"{stats[-1].expert_share:.0%}, student agreed with the expert on {own:.0%} of its own states, "
-                f"{len(data)} labels"
-            )
+        )
+        students.append(result.student)
+        on_event(
+            f"round {k}: beta {beta:.2f}, {stats[-1].takeovers_per_min:.1f} takeovers/min, expert drove "
+            f"{stats[-1].expert_share:.0%}, student agreed with the expert on {own:.0%} of its own states, "
+            f"{len(data)} labels"
+        )
     (out_dir / "rounds.json").write_text(json.dumps([_json(asdict(s)) for s in stats], indent=1) + "\n")
-    return DaggerResult(students=students, rounds=stats, logs=logs)
+    return DaggerResult(students=students, rounds=stats, logs=[*demos, *rounds])
 
 
 def _stats(

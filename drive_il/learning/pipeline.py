@@ -24,33 +24,18 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import Recording, run_episode, run_episodes
-from drive_il.experts.expert import Expert
+from drive_il.evaluation.runner import run_episodes
 from drive_il.learning.bc import train_student
+from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, load_student_policy
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
-from drive_il.recording.writer import LogWriter
 from drive_il.sensors import make_sensor
 from drive_il.sim.factory import make_backend
 
 HOLDOUT_EPISODES = 4
 """Expert demonstrations never trained on: the states on which the realizability gap is measured."""
-
-
-def collect_demos(scenario: Scenario, path: Path, episodes: int, on_episode: Callable[[], None]) -> None:
-    expert = Expert.for_scenario(scenario)
-    spec = make_sensor(scenario.sensor).spec
-    with (
-        make_backend(scenario) as backend,
-        LogWriter(
-            path, scenario=scenario, sensor_spec=spec, backend_version=backend.version, scene=False
-        ) as log,
-    ):
-        for seed in scenario.seeds.train.seeds(episodes):
-            run_episode(backend, scenario, expert, seed, recording=Recording(log=log, labeler=expert))
-            on_episode()
 
 
 def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
@@ -114,38 +99,38 @@ def run_job(
     (out_dir / "eval").mkdir(exist_ok=True)
     budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
     total = budget_episodes[-1] + HOLDOUT_EPISODES
-    demos = out_dir / "demos.mcap"
-    done = [0]
-
-    def tick() -> None:
-        done[0] += 1
-        if done[0] % 10 == 0 or done[0] == total:
-            on_event(f"demonstrations: {done[0]}/{total} expert episodes")
-
-    collect_demos(scenario, demos, total, tick)
-    holdout = load_dataset([demos], episodes=range(budget_episodes[-1], total))
+    demo_seeds = scenario.seeds.train.seeds(total)
+    on_event(f"demonstrations: the expert drives {total} episodes ({workers} processes)")
+    demos = [
+        c.path
+        for c in record_episodes(
+            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers
+        )
+    ]
+    holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
 
     dagger = run_dagger(
         scenario,
         out_dir=out_dir,
         demos=demos,
-        demo_episodes=range(cfg.demo_episodes),
+        demo_seeds=set(demo_seeds[: cfg.demo_episodes]),
         holdout=holdout,
+        workers=workers,
         on_event=on_event,
     )
     bc_names = []
     for k, episodes in enumerate(budget_episodes):
-        data = load_dataset([demos], episodes=range(episodes))
+        data = load_dataset(demos, seeds=set(demo_seeds[:episodes]))
         name = f"bc_{len(data)}"
-        result = train_student(data, scenario=scenario, name=name) if k else None
-        if result is None:  # BC on the round-0 demonstrations is DAgger's round 0
+        if k == 0:  # BC on the round-0 demonstrations is DAgger's round 0
             Student.load(out_dir / "policy_0").save(out_dir / name)
         else:
-            result.save(out_dir / name)
+            train_student(data, scenario=scenario, name=name).save(out_dir / name)
         bc_names.append((name, len(data)))
         on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
 
     seeds = scenario.seeds.eval.seeds(cfg.eval_episodes)
+    quick = seeds[: max(1, cfg.eval_episodes * 2 // 5)]  # intermediate budgets: fewer episodes, same seeds
     jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
     jobs += [(name, partial(load_student_policy, str(out_dir / name)), labels) for name, labels in bc_names]
     jobs += [
@@ -157,8 +142,11 @@ def run_job(
         for s in dagger.rounds
     ]
     final_records = None
+    full = {"expert", "autopilot", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}
     for name, factory, labels in jobs:
-        records = evaluate(scenario, factory, name, labels, seeds, out_dir / "eval", workers)
+        records = evaluate(
+            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", workers
+        )
         s = summarize(records)
         on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")
         if name == f"dagger_round_{dagger.rounds[-1].round}":

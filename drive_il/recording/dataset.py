@@ -10,7 +10,7 @@ step-wise split would leak the validation set into training.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -35,6 +35,7 @@ class Dataset:
         episode: ``(N,)`` int64, episode id unique across the loaded files.
         step: ``(N,)`` int32, step within the episode.
         round: ``(N,)`` int32, DAgger round the episode was collected in.
+        seed: ``(N,)`` int64, the episode's seed.
         spec: the sensor's feature spec (identical for every file).
         action_space: ``discrete_meta`` or ``continuous``.
         sources: ``(path, sha256)`` of every file read.
@@ -50,6 +51,7 @@ class Dataset:
     episode: np.ndarray
     step: np.ndarray
     round: np.ndarray
+    seed: np.ndarray
     spec: FeatureSpec
     action_space: str
     sources: tuple[tuple[str, str], ...]
@@ -137,6 +139,7 @@ def load_dataset(
     expert_drove: bool | None = None,
     labelled_only: bool = True,
     episodes: range | None = None,
+    seeds: Collection[int] | None = None,
 ) -> Dataset:
     """Load and filter training samples from logs.
 
@@ -144,7 +147,8 @@ def load_dataset(
     mixing worlds silently is how experiments go wrong), ``policies`` and ``rounds``
     (per episode), ``expert_drove`` (per step; True keeps the expert's takeover segments,
     HG-DAgger style), ``labelled_only`` (drop steps without an expert label), ``episodes``
-    (the file's own episode numbers to keep, e.g. the first N demonstrations).
+    (the file's own episode numbers to keep), ``seeds`` (the episode seeds to keep: the first N
+    demonstrations of a collection split over several files).
     """
     if not paths:
         raise LogError("<logs>", "no log files given")
@@ -152,7 +156,9 @@ def load_dataset(
     rounds = set(rounds) if rounds is not None else None
     spec: FeatureSpec | None = None
     space, first = "", ""
-    parts: dict[str, list[np.ndarray]] = {name: [] for name in (*_COLUMNS, "episode", "step", "round")}
+    parts: dict[str, list[np.ndarray]] = {
+        name: [] for name in (*_COLUMNS, "episode", "step", "round", "seed")
+    }
     sources = []
     next_episode = 0
     for raw in paths:
@@ -176,6 +182,8 @@ def load_dataset(
         for _, _, message in iter_messages(path, [Topic.EPISODE_SAMPLES]):
             if message.steps == 0 or (episodes is not None and message.episode not in episodes):
                 continue
+            if seeds is not None and message.seed not in seeds:
+                continue
             if (policies is not None and message.policy not in policies) or (
                 rounds is not None and message.round not in rounds
             ):
@@ -191,6 +199,7 @@ def load_dataset(
             parts["episode"].append(np.full(int(keep.sum()), next_episode, np.int64))
             parts["step"].append(np.arange(message.steps, dtype=np.int32)[keep])
             parts["round"].append(np.full(int(keep.sum()), message.round, np.int32))
+            parts["seed"].append(np.full(int(keep.sum()), message.seed, np.int64))
             next_episode += 1
         sources.append((str(path), file_sha256(path)))
     assert spec is not None
@@ -205,6 +214,7 @@ def load_dataset(
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
         "round": np.zeros(0, np.int32),
+        "seed": np.zeros(0, np.int64),
     }
     arrays = {name: np.concatenate(chunks) if chunks else empty[name] for name, chunks in parts.items()}
     return Dataset(**arrays, spec=spec, action_space=space, sources=tuple(sources))

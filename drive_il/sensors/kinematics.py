@@ -16,12 +16,22 @@ from drive_il.sensors.base import Sensor, config_params, others_in_ego_frame, wr
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.world import EGO_INDEX, World
 
-EGO_COLUMNS = ("presence", "speed_mps", "lateral_offset_m", "heading_error_rad", "pad4")
-EGO_UNITS = ("1", "m/s", "m", "rad", "1")
+EGO_COLUMNS = ("lanes_left", "speed_mps", "lateral_offset_m", "heading_error_rad", "lanes_right")
+EGO_UNITS = ("lanes", "m/s", "m", "rad", "lanes")
 OTHER_COLUMNS = ("presence", "dx_m", "dy_m", "dvx_mps", "dvy_mps")
 OTHER_UNITS = ("1", "m", "m", "m/s", "m/s")
 FEATURES = len(OTHER_COLUMNS)
 """F, the columns of every row."""
+
+
+def lanes_beside(world: World) -> tuple[int, int]:
+    """Lanes of the ego's road segment on its left (lower index) and on its right (higher index)."""
+    lane_id = int(world.vehicles.lane_id[EGO_INDEX])
+    if lane_id < 0:
+        return 0, 0
+    own = world.lanes[lane_id]
+    indices = [lane.index_in_segment for lane in world.lanes if lane.segment == own.segment]
+    return sum(i < own.index_in_segment for i in indices), sum(i > own.index_in_segment for i in indices)
 
 
 def nearest_visible(distance_m: np.ndarray, visible: np.ndarray, range_m: float, k: int) -> np.ndarray:
@@ -39,10 +49,11 @@ class KinematicsSensor(Sensor):
 
     Output: float32 ``(1 + K, 5)``.
 
-    * Row 0, the ego: ``presence`` (always 1), ``speed_mps`` (+ velocity noise),
+    * Row 0, the ego: ``lanes_left`` (lanes beside the ego's on its left, as a lane-marking camera
+      tells them), ``speed_mps`` (+ velocity noise),
       ``lateral_offset_m`` (the ego's offset from its lane centre, + position noise; positive
       to the lane's right in highway-env), ``heading_error_rad`` (ego heading minus lane
-      heading, wrapped to ``[-pi, pi)``, noise-free), ``pad4`` (0).
+      heading, wrapped to ``[-pi, pi)``, noise-free), ``lanes_right`` (lanes on its right).
     * Rows 1..K, other vehicles, nearest first by true centre distance: ``presence`` (1),
       ``dx_m``, ``dy_m`` (centre offset, + position noise), ``dvx_mps``, ``dvy_mps`` (velocity
       difference other minus ego, + velocity noise), all in the ego frame of
@@ -101,7 +112,7 @@ class KinematicsSensor(Sensor):
         row_noise = rng.standard_normal((cfg.vehicles, 4))
 
         out = np.zeros(self._spec.shape, dtype=np.float64)
-        out[0, 0] = 1.0
+        out[0, 0], out[0, 4] = lanes_beside(world)
         out[0, 1] = v.speed_mps[EGO_INDEX] + cfg.velocity_noise_mps * ego_noise[0]
         out[0, 2] = v.lateral_offset_m[EGO_INDEX] + cfg.position_noise_m * ego_noise[1]
         out[0, 3] = wrap_angle(v.heading_rad[EGO_INDEX] - v.lane_heading_rad[EGO_INDEX])

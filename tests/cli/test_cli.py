@@ -112,3 +112,19 @@ def test_bad_episode_count(episodes: str):
     result = drive_il("eval", "highway", "--policy", "autopilot", "--episodes", episodes)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "--episodes" in result.stderr
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["train", "bc", "missing.mcap", "--out", "x"], "missing.mcap: no such file"),
+        (["replay", "pyproject.toml"], "pyproject.toml: not an MCAP file"),
+        (["logs", "info", "README.md"], "README.md: not an MCAP file"),
+        (["eval", "highway", "--policy", "tests", "--episodes", "1"], "tests: not a student folder"),
+        (["report", "tests"], "tests"),
+    ],
+)
+def test_learning_and_log_commands_report_user_errors_in_one_line(args, expected):
+    result = drive_il(*args, cwd=SCENARIOS.parent)
+    assert result.returncode == 2, result.stderr
+    assert expected in result.stderr and "Traceback" not in result.stderr

@@ -33,6 +33,7 @@ def synthetic(n: int, *, continuous: bool = False, seed: int = 0) -> Dataset:
         episode=np.arange(n) // 50,
         step=(np.arange(n) % 50).astype(np.int32),
         round=np.zeros(n, np.int32),
+        seed=np.zeros(n, np.int64),
         spec=SPEC,
         action_space="continuous" if continuous else "discrete_meta",
         sources=(),

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from drive_il.config import Gate, load_scenario
+from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import beta_for, run_dagger
-from drive_il.learning.pipeline import collect_demos
+from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
@@ -39,8 +40,8 @@ def tiny(gate: Gate = Gate.SAFETY):
 def run(tmp_path_factory) -> tuple[Path, object]:
     scenario = tiny()
     out = tmp_path_factory.mktemp("dagger")
-    collect_demos(scenario, out / "demos.mcap", 3, lambda: None)
-    result = run_dagger(scenario, out_dir=out, demos=out / "demos.mcap")
+    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], out / "demos.mcap", workers=1)
+    result = run_dagger(scenario, out_dir=out, demos=[chunk.path], workers=2)
     return out, result
 
 
@@ -57,8 +58,8 @@ def test_each_round_aggregates_all_earlier_labels(run):
     out, _result = run
     rounds = json.loads((out / "rounds.json").read_text())
     assert [r["round"] for r in rounds] == [0, 1, 2]
-    demo_labels = len(load_dataset([out / "demos.mcap"]))
-    round_labels = [len(load_dataset([out / f"round_{k}.mcap"])) for k in (1, 2)]
+    demo_labels = len(load_dataset([out / "demos_part0.mcap"]))
+    round_labels = [len(load_dataset(sorted(out.glob(f"round_{k}_part*.mcap")))) for k in (1, 2)]
     assert rounds[0]["labels"] == demo_labels
     assert rounds[1]["labels"] == demo_labels + round_labels[0]
     assert rounds[2]["labels"] == demo_labels + sum(round_labels), "follow-the-leader: everything so far"
@@ -69,7 +70,7 @@ def test_each_round_aggregates_all_earlier_labels(run):
 def test_the_expert_labels_every_visited_state(run):
     out, _ = run
     for k in (1, 2):
-        data = load_dataset([out / f"round_{k}.mcap"], labelled_only=False)
+        data = load_dataset(sorted(out.glob(f"round_{k}_part*.mcap")), labelled_only=False)
         assert len(data) > 0 and (data.label_meta >= 0).all()
         assert data.round.tolist() == [k] * len(data)
 
@@ -77,7 +78,7 @@ def test_the_expert_labels_every_visited_state(run):
 def test_round_logs_record_who_drove_and_why(run):
     out, result = run
     drivers, reasons = set(), set()
-    for _, _, control in iter_messages(out / "round_1.mcap", [Topic.CONTROL]):
+    for _, _, control in iter_messages(out / "round_1_part0.mcap", [Topic.CONTROL]):
         drivers.add(control.driver)
         reasons.add(control.reason)
         assert control.round == 1 and control.beta == pytest.approx(0.5)

@@ -37,6 +37,7 @@ def student(tmp_path_factory) -> tuple[Student, Path]:
         episode=np.arange(n) // 30,
         step=np.zeros(n, np.int32),
         round=np.zeros(n, np.int32),
+        seed=np.zeros(n, np.int64),
         spec=spec,
         action_space="discrete_meta",
         sources=(("synthetic", "0" * 64),),

@@ -24,11 +24,11 @@ def test_output_is_float32_with_the_spec_shape(make_world):
     assert out.shape == s.spec.shape == (4, 5)
     assert len(s.spec.names) == len(s.spec.units) == math.prod(s.spec.shape)
     assert s.spec.names[:5] == (
-        "ego.presence",
+        "ego.lanes_left",
         "ego.speed_mps",
         "ego.lateral_offset_m",
         "ego.heading_error_rad",
-        "ego.pad4",
+        "ego.lanes_right",
     )
     assert s.spec.names[5:10] == ("veh1.presence", "veh1.dx_m", "veh1.dy_m", "veh1.dvx_mps", "veh1.dvy_mps")
     assert s.spec.sensor == "kinematics"
@@ -44,7 +44,7 @@ def test_ego_row_is_odometry(make_world):
         lane_headings=[-3.0, 0],
     )
     ego = s.observe(world)[0]
-    assert ego[0] == 1.0
+    assert ego[0] == 0.0 and ego[4] == 0.0, "one lane: none beside it"
     assert ego[1] == pytest.approx(21.5)
     assert ego[2] == pytest.approx(-0.7)
     assert ego[3] == pytest.approx(6.0 - 2 * math.pi, abs=1e-6)
@@ -220,7 +220,7 @@ def test_same_seed_same_sequence_different_seed_different(make_world):
 
 def test_the_ego_alone_gives_an_all_padding_object_list(make_world):
     out = sensor(vehicles=3).observe(make_world([[0, 0]], speeds=[10.0]))
-    assert out[0, 0] == 1.0
+    assert out[0, 0] == 0.0
     assert not out[1:].any()
 
 
@@ -232,3 +232,13 @@ def test_observe_before_reset_is_refused(make_world):
 def test_reset_needs_a_generator():
     with pytest.raises(TypeError, match="Generator"):
         KinematicsSensor(KinematicsSensorConfig()).reset(0)  # type: ignore[arg-type]
+
+
+def test_ego_row_counts_the_lanes_beside_it():
+    from experts.conftest import Car, road_world
+
+    s = sensor(**EXACT)
+    s.reset(np.random.default_rng(0))
+    assert tuple(s.observe(road_world(Car(0, 1, 20.0), []))[0, [0, 4]]) == (1.0, 1.0)
+    s.reset(np.random.default_rng(0))
+    assert tuple(s.observe(road_world(Car(0, 0, 20.0), []))[0, [0, 4]]) == (0.0, 2.0)
