@@ -224,13 +224,14 @@ def _realizability(run: Run) -> str | None:
     r = known[-1]
     ceiling, own = float(r["agreement_on_expert"]), r.get("agreement_on_own")
     text = (
-        f"In round {r['round']} the student agrees with the expert on {_pct(ceiling, 0)} of the expert's own states: "
-        f"the sensor cannot represent the rest ({_pct(1 - ceiling, 0)}), so more labels cannot close that part."
+        f"In round {r['round']} the student agrees with the expert on {_pct(ceiling, 0)} of held-out expert states "
+        f"(the realizability gap: {_pct(1 - ceiling, 0)} disagreement, from what the sensor cannot see of the "
+        f"expert's reasons and from finite data; only the first part survives more labels)."
     )
     if _ok(own):
         gap = ceiling - float(own)
         text += f" On the states it visits itself it agrees on {_pct(own, 0)}" + (
-            f", {100 * gap:.1f} points below that ceiling (the distribution-shift gap DAgger targets)."
+            f", {100 * gap:.1f} points lower (the distribution-shift gap DAgger targets)."
             if gap > 0
             else ", at the ceiling: what remains is the sensor's limit, not distribution shift."
         )

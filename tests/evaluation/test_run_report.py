@@ -209,11 +209,11 @@ def test_bar_uses_floor_of_three_percent(tmp_path):
 
 
 def test_realizability_gap_follows_numbers(good, tmp_path):
-    assert "agrees with the expert on 91% of the expert's own states" in _findings(good)
+    assert "agrees with the expert on 91% of held-out expert states" in _findings(good)
     other = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, agreement_on_expert=0.75, gifs=False)
     write_report(other)
-    assert "agrees with the expert on 75% of the expert's own states" in _findings(other)
-    assert "the sensor cannot represent the rest (25%)" in _findings(other)
+    assert "agrees with the expert on 75% of held-out expert states" in _findings(other)
+    assert "(the realizability gap: 25% disagreement" in _findings(other)
 
 
 def test_html_self_contained(good):
