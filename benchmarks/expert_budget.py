@@ -10,6 +10,15 @@ the cheapest row is printed; absolute times are noisy on shared machines).
 
 from __future__ import annotations
 
+import os
+import sys
+
+# benchmarks/logging.py shares its name with the standard library module; when a script here
+# runs, its folder comes first on the path, so take it off before anything imports logging.
+sys.path[:] = [
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
 import argparse
 import itertools
 from functools import partial

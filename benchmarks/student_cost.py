@@ -9,6 +9,15 @@ the point (bars: student <= 0.2 ms per decision, >= 1000x cheaper than the exper
 
 from __future__ import annotations
 
+import os
+import sys
+
+# benchmarks/logging.py shares its name with the standard library module; when a script here
+# runs, its folder comes first on the path, so take it off before anything imports logging.
+sys.path[:] = [
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
 import argparse
 import tempfile
 import time
