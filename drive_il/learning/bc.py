@@ -20,6 +20,7 @@ import torch
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
+from drive_il.learning.features import default_feature_map, featurize
 from drive_il.learning.students import LOG_STD_RANGE, Normalizer, Student, StudentNet, action_to_unit
 from drive_il.recording.dataset import Dataset
 from drive_il.sim.actions import ActionSpace
@@ -115,17 +116,19 @@ def train_student(
     )
     if len(val) == 0:
         val = train
-    normalizer = Normalizer.fit(train.observations)
+    feature_map = default_feature_map(data.spec)
+    normalizer = Normalizer.fit(featurize(train.observations, feature_map))
     device = _device(config.device)
     tensors = {
         split: (
-            torch.as_tensor(normalizer(part.observations), device=device),
+            torch.as_tensor(normalizer(featurize(part.observations, feature_map)), device=device),
             torch.as_tensor(targets_of(part, scenario), device=device),
             torch.as_tensor(part.weight, device=device),
         )
         for split, part in (("train", train), ("val", val))
     }
-    net = StudentNet(inputs=int(np.prod(data.spec.shape)), hidden=config.hidden, space=space).to(device)
+    inputs = int(normalizer.mean.shape[0])
+    net = StudentNet(inputs=inputs, hidden=config.hidden, space=space).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     loss_fn = cross_entropy_loss if space is ActionSpace.DISCRETE_META else squashed_gaussian_nll
     shuffle = torch.Generator(device="cpu").manual_seed(config.seed)
@@ -170,7 +173,13 @@ def train_student(
         "scenario_hash": scenario.content_hash(),
     }
     student = Student.from_net(
-        net, spec=data.spec, action=scenario.action, normalizer=normalizer, name=name, card=card
+        net,
+        spec=data.spec,
+        action=scenario.action,
+        normalizer=normalizer,
+        name=name,
+        card=card,
+        feature_map=feature_map,
     )
     return TrainResult(
         student=student,

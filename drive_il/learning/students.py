@@ -29,6 +29,7 @@ from torch import nn
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
+from drive_il.learning.features import FeatureMap, featurize, lane_slots_one
 from drive_il.policies.base import Observes, Policy
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
@@ -109,13 +110,18 @@ class Student(Policy):
     hidden: tuple[int, ...]
     name: str = "student"
     card: dict = field(default_factory=dict)
+    feature_map: FeatureMap = FeatureMap.RAW
 
     observes = Observes.SENSOR
 
     def act(self, observation: np.ndarray) -> Action:
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
-        out = self.forward(observation[None])[0]
+        if self.feature_map is FeatureMap.LANE_SLOTS:
+            x = np.asarray(lane_slots_one(observation), np.float32)
+            out = self._mlp(x[None])[0]
+        else:
+            out = self.forward(observation[None])[0]
         if self.action.space is ActionSpace.DISCRETE_META:
             return MetaAction(int(np.argmax(out)))
         return unit_to_action(np.tanh(out[:2]), self.action)
@@ -133,7 +139,9 @@ class Student(Policy):
 
     def forward(self, observations: np.ndarray) -> np.ndarray:
         """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh."""
-        x = observations.reshape(len(observations), -1)
+        return self._mlp(featurize(observations, self.feature_map))
+
+    def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1
         for k, (w, b) in enumerate(self._layers):
             x = x @ w + b
@@ -151,6 +159,7 @@ class Student(Policy):
         normalizer: Normalizer,
         name: str,
         card: dict,
+        feature_map: FeatureMap = FeatureMap.RAW,
     ) -> Student:
         linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
         weights = [
@@ -165,6 +174,7 @@ class Student(Policy):
             hidden=hidden,
             name=name,
             card=card,
+            feature_map=feature_map,
         )
 
     # ------------------------------------------------------------------ saving and loading
@@ -183,6 +193,7 @@ class Student(Policy):
             "drive_il_version": __version__,
             "name": self.name,
             "architecture": {"kind": "mlp", "hidden": list(self.hidden), "activation": "tanh"},
+            "features": self.feature_map.value,
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
@@ -207,6 +218,7 @@ class Student(Policy):
             spec = FeatureSpec.from_json(card["sensor_spec"])
             action = ActionConfig.model_validate(card["action"])
             hidden = tuple(card["architecture"]["hidden"])
+            feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
         except (KeyError, ValueError, TypeError) as exc:
             raise PolicyError(f"{card_path}: malformed card ({exc})") from None
         try:
@@ -220,7 +232,7 @@ class Student(Policy):
         except KeyError as exc:
             raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
         student = cls(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
-                      name=card.get("name", folder.name), card=card)  # fmt: skip
+                      name=card.get("name", folder.name), card=card, feature_map=feature_map)  # fmt: skip
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
         return student
