@@ -25,18 +25,20 @@ from pathlib import Path
 
 import numpy as np
 
-from drive_il.config import BetaSchedule, LabelMode, Scenario
+from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import TrainResult, agreement, targets_of, train_student
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
-from drive_il.learning.students import Student
+from drive_il.learning.students import Student, action_to_unit
 from drive_il.policies.base import Driver, Observes, Policy
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.sim.actions import Action, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
 
+AGREEMENT_TOLERANCE = 0.2
+"""Continuous actions agree when both unit-scaled controls are this close (as in BC's agreement)."""
 MIXING_STREAM = 2
 """Index of the beta-mixing RNG stream in an episode seed's SeedSequence."""
 
@@ -50,6 +52,15 @@ def beta_for(round_index: int, schedule: BetaSchedule, *, rounds: int, decay: fl
     if schedule is BetaSchedule.LINEAR:
         return max(0.0, 1.0 - round_index / rounds)
     return decay**round_index
+
+
+def actions_agree(
+    a: Action, b: Action, config: ActionConfig, *, tolerance: float = AGREEMENT_TOLERANCE
+) -> bool:
+    """Same meta-action, or continuous controls within ``tolerance`` of each other in [-1, 1] units."""
+    if isinstance(a, MetaAction) or isinstance(b, MetaAction):
+        return a == b
+    return bool((np.abs(action_to_unit(a, config) - action_to_unit(b, config)) <= tolerance).all())
 
 
 @dataclass
@@ -82,15 +93,14 @@ class MixedDriver(Policy):
         collides = (
             plan.judges(proposal)[1] if isinstance(proposal, MetaAction) and plan.action_collides else False
         )
+        agree = actions_agree(proposal, label, self.student.action)
         reason = self.gate.step(
-            Judgement(
-                student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=proposal != label
-            )
+            Judgement(student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=not agree)
         )
         if not reason and self._rng.random() < self.beta:
             reason = TakeoverReason.MIXING
         self.steps += 1
-        self.agreements += proposal == label
+        self.agreements += agree
         if reason:
             self.expert_steps += 1
             self._control = (Driver.EXPERT, reason.value)
