@@ -335,7 +335,11 @@ def build_parser() -> argparse.ArgumentParser:
     dagger = commands.add_parser("dagger", help="DAgger with expert takeover from expert demonstrations")
     dagger.add_argument("scenario", metavar="SCENARIO")
     dagger.add_argument(
-        "--demos", required=True, metavar="LOG", help="round-0 expert demonstrations (drive-il collect)"
+        "--demos",
+        required=True,
+        nargs="+",
+        metavar="LOG",
+        help="round-0 expert demonstrations (drive-il collect)",
     )
     dagger.add_argument("--rounds", type=int, default=None)
     dagger.add_argument("--episodes-per-round", type=int, default=None)

@@ -128,3 +128,36 @@ def test_learning_and_log_commands_report_user_errors_in_one_line(args, expected
     result = drive_il(*args, cwd=SCENARIOS.parent)
     assert result.returncode == 2, result.stderr
     assert expected in result.stderr and "Traceback" not in result.stderr
+
+
+def test_collect_train_dagger_eval_chain(tmp_path: Path):
+    """The commands a user strings together, each a real process, at a tiny budget."""
+    doc = yaml.safe_load((SCENARIOS / "highway.yaml").read_text())
+    doc["name"] = "tiny"
+    doc["road"]["duration_s"] = 6
+    doc["student"] = {"epochs": 3, "hidden": [16]}
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump(doc))
+    demos, bc, run = tmp_path / "demos.mcap", tmp_path / "bc", tmp_path / "dagger"
+    steps = [
+        ("collect", str(scenario), "--episodes", "2", "--out", str(demos)),
+        ("train", "bc", str(demos), "--out", str(bc)),
+        (
+            "dagger",
+            str(scenario),
+            "--demos",
+            str(demos),
+            "--rounds",
+            "1",
+            "--episodes-per-round",
+            "1",
+            "--out",
+            str(run),
+        ),
+        ("eval", str(scenario), "--policy", str(run / "policy_1"), "--episodes", "1", "--seed", "3"),
+        ("eval", str(scenario), "--policy", str(bc), "--episodes", "1", "--seed", "3"),
+    ]
+    for args in steps:
+        result = drive_il(*args)
+        assert result.returncode == 0, (args, result.stderr)
+    assert json.loads((run / "rounds.json").read_text())[1]["labels"] > 0
