@@ -40,6 +40,8 @@ class LaneFrame:
         target_centre_m: ``(N,)`` lateral centre each other vehicle is heading to [m].
         lane_index: ``(N,)`` each vehicle's lane index in the ego's segment, -1 when it is on another
             segment (a ramp, say).
+        merge_centre_m: ``(N,)`` lateral centre a vehicle must merge into because its lane ends within
+            the look-ahead with no continuation (the lane beside it, towards lower indices); NaN otherwise.
         speed_limit_mps: the ego lane's limit [m/s] (NaN if none).
     """
 
@@ -56,6 +58,7 @@ class LaneFrame:
     ego_target_lane: int
     target_centre_m: np.ndarray
     lane_index: np.ndarray
+    merge_centre_m: np.ndarray
     speed_limit_mps: float
     heading_rad: float
     origin_m: np.ndarray
@@ -134,10 +137,37 @@ def lane_frame(world: World, *, horizon_m: float) -> LaneFrame:
         ego_target_lane=ego_target,
         target_centre_m=target_centre,
         lane_index=lane_index,
+        merge_centre_m=_forced_merges(world, horizon_m),
         speed_limit_mps=ego_lane.speed_limit_mps,
         heading_rad=heading,
         origin_m=v.position_m[EGO_INDEX].copy(),
     )
+
+
+def _forced_merges(world: World, horizon_m: float) -> np.ndarray:
+    """Where vehicles whose lane runs out (a ramp's acceleration lane) will have to go, in the ego frame.
+
+    Follows each vehicle's lane and its successors; when the chain ends within ``horizon_m`` on a
+    lane that has a neighbour towards lower indices, the vehicle must merge into that neighbour.
+    """
+    v = world.vehicles
+    heading = float(v.lane_heading_rad[EGO_INDEX])
+    out = np.full(len(v), np.nan)
+    for i in range(len(v)):
+        if i == EGO_INDEX or v.lane_id[i] < 0:
+            continue
+        lane = world.lanes[v.lane_id[i]]
+        remaining = lane.length_m - float(v.lane_longitudinal_m[i])
+        for _ in range(_MAX_CHAIN):
+            if not lane.successor_ids or remaining > horizon_m:
+                break
+            lane = world.lanes[lane.successor_ids[0]]
+            remaining += lane.length_m
+        if lane.successor_ids or remaining > horizon_m or lane.index_in_segment == 0:
+            continue
+        centre = rotate_to_frame(lane.centerline_m[:1] - v.position_m[EGO_INDEX], heading)[0, 1]
+        out[i] = centre - lane.width_m
+    return out
 
 
 def _index(lane: Lane) -> int:

@@ -330,6 +330,7 @@ class Planner:
         )
         band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
         targets = mobil_targets(frame, world.vehicles.idm, band_m=band)
+        targets = np.where(np.isfinite(frame.merge_centre_m), frame.merge_centre_m, targets)
         frame, idm, _ = with_lane_change_hypotheses(frame, world.vehicles.idm, targets)
         ego, traffic = simulate(
             frame,

@@ -185,7 +185,7 @@ def with_lane_change_hypotheses(
         return frame, idm, owner
     extended = {
         name: getattr(frame, name)[owner]
-        for name in ("x_m", "y_m", "vx_mps", "vy_mps", "length_m", "width_m", "lane_index")
+        for name in ("x_m", "y_m", "vx_mps", "vy_mps", "length_m", "width_m", "lane_index", "merge_centre_m")
     }
     extended["target_centre_m"] = np.concatenate([frame.target_centre_m, targets_m[movers]])
     return replace(frame, **extended), idm.take(owner), owner
