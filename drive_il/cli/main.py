@@ -61,6 +61,8 @@ def _cmd_scenarios_check(args: argparse.Namespace) -> int:
 def _seeds(scenario, episodes: int, seed: int | None) -> list[int]:
     if episodes < 1:
         raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {episodes}")])
+    if seed is not None and seed < 0:
+        raise ConfigError([Problem("--seed", "", f"must be at least 0, got {seed}")])
     if seed is None:
         return scenario.seeds.eval.seeds(episodes) if episodes <= scenario.seeds.eval.count else []
     return list(range(seed, seed + episodes))
@@ -89,9 +91,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     _out.print(summary_table([summary]))
     if args.json:
         out = Path(args.json)
-        out.parent.mkdir(parents=True, exist_ok=True)
         payload = summary.to_json() | {"seeds": seeds, "drive_il_version": __version__}
-        out.write_text(json.dumps(payload, indent=2) + "\n")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(payload, indent=2) + "\n")
+        except OSError as exc:
+            raise ConfigError([Problem(str(out), "", f"cannot write: {exc.strerror}")]) from None
         _out.print(f"wrote {out}")
     return 0
 
@@ -109,6 +114,8 @@ def _cmd_collect(args: argparse.Namespace) -> int:
     policy = policy_factory(args.policy)(scenario)
     if args.episodes < 1:
         raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {args.episodes}")])
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError([Problem("--seed", "", f"must be at least 0, got {args.seed}")])
     seeds = (
         list(range(args.seed, args.seed + args.episodes))
         if args.seed is not None
@@ -169,7 +176,7 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
         damage.append(f"{report.bad_chunks} corrupt chunk(s) skipped")
     print(
         f"wrote {args.out}: kept {report.episodes_kept} complete episodes, "
-        f"lost {report.episodes_lost} started but unfinished" + (f" ({'; '.join(damage)})" if damage else "")
+        f"lost {report.episodes_lost} unfinished or damaged" + (f" ({'; '.join(damage)})" if damage else "")
     )
     return 0
 
@@ -221,14 +228,24 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
 
 
 def _cmd_dagger(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
+    from pydantic import ValidationError
+
+    from drive_il.config import DAggerConfig, load_scenario
     from drive_il.learning.dagger import run_dagger
 
     scenario = load_scenario(args.scenario)
     updates = {
-        k: v for k, v in (("rounds", args.rounds), ("episodes_per_round", args.episodes_per_round)) if v
+        k: v
+        for k, v in (("rounds", args.rounds), ("episodes_per_round", args.episodes_per_round))
+        if v is not None
     }
-    scenario = scenario.model_copy(update={"dagger": scenario.dagger.model_copy(update=updates)})
+    try:
+        dagger = DAggerConfig.model_validate(scenario.dagger.model_dump() | updates)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        option = "--" + str(first["loc"][0]).replace("_", "-")
+        raise ConfigError([Problem(option, "", first["msg"])]) from None
+    scenario = scenario.model_copy(update={"dagger": dagger})
     run_dagger(scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], on_event=print)
     print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
     return 0

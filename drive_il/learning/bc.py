@@ -158,6 +158,8 @@ def train_student(
             best = (stats["val_loss"], epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] >= config.patience:
             break
+    if best[2] is None:
+        raise PolicyError(f"{name}: training diverged (the validation loss was never finite)")
     net.load_state_dict(best[2])
     card = {
         "training": {

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
+from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import TrainResult, agreement, targets_of, train_student
 from drive_il.learning.collect import record_episodes
@@ -180,9 +181,19 @@ def run_dagger(
     students = [first.student]
     stats = [_stats(0, 1.0, data, first, None, holdout, scenario, episodes=len(data.episodes))]
     on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
-    first_seed = scenario.seeds.train.start + scenario.seeds.train.count // 2  # far from the demonstrations
+    # The last training seeds: the main job's demonstrations and holdout take the first ones.
+    first_seed = scenario.seeds.train.stop - cfg.rounds * cfg.episodes_per_round
+    if demo_seeds is not None and first_seed <= max(demo_seeds):
+        raise ConfigError(
+            [Problem(scenario.name, "seeds.train", "too few training seeds for demonstrations and rounds")]
+        )
     for k in range(1, cfg.rounds + 1):
-        beta = beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
+        # HG-DAgger learns from takeovers only: random beta-mixing would add expert steps that are not.
+        beta = (
+            0.0
+            if cfg.label is LabelMode.TAKEOVER_ONLY
+            else beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
+        )
         seeds = list(
             range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
         )

@@ -181,7 +181,10 @@ class Student(Policy):
 
     def save(self, folder: str | Path) -> Path:
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise PolicyError(f"{folder}: cannot create the student folder: {exc.strerror}") from None
         tensors = {"norm.mean": self.normalizer.mean, "norm.std": self.normalizer.std}
         for k, (w, b) in enumerate(self.weights):
             tensors[f"layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
@@ -207,9 +210,13 @@ class Student(Policy):
         if not card_path.is_file() or not weights_path.is_file():
             raise PolicyError(f"{folder}: not a student folder (needs card.json and weights.safetensors)")
         try:
-            card = json.loads(card_path.read_text())
+            card = json.loads(card_path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise PolicyError(f"{card_path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+        except UnicodeDecodeError:
+            raise PolicyError(f"{card_path}: not UTF-8 text") from None
+        if not isinstance(card, dict) or not isinstance(card.get("card_version", 0), int):
+            raise PolicyError(f"{card_path}: expected a JSON object with an integer card_version")
         if card.get("card_version", 0) > CARD_VERSION:
             raise PolicyError(
                 f"{card_path}: card_version {card['card_version']} is newer than this drive-il reads"
@@ -233,9 +240,25 @@ class Student(Policy):
             raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
         student = cls(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
                       name=card.get("name", folder.name), card=card, feature_map=feature_map)  # fmt: skip
+        student.check_shapes(source=str(weights_path))
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
         return student
+
+    def check_shapes(self, *, source: str) -> None:
+        """Refuse weights that do not chain from the feature size to the action head."""
+        probe = featurize(np.zeros((1, *self.spec.shape), np.float32), self.feature_map).shape[1]
+        head = N_META_ACTIONS if self.action.space is ActionSpace.DISCRETE_META else 4
+        widths = [probe, *self.hidden, head]
+        for k, (w, b) in enumerate(self.weights):
+            if w.shape != (widths[k], widths[k + 1]) or b.shape != (widths[k + 1],):
+                raise PolicyError(
+                    f"{source}: layer {k} has shape {w.shape}, the card's architecture needs {(widths[k], widths[k + 1])}"
+                )
+        if self.normalizer.mean.shape != (probe,):
+            raise PolicyError(
+                f"{source}: normalisation has {self.normalizer.mean.shape[0]} features, needs {probe}"
+            )
 
     def check_fits(self, scenario: Scenario, *, source: str) -> None:
         """Refuse a scenario whose sensor or action space is not the one this student learned."""

@@ -117,6 +117,8 @@ class Dataset:
         """(train, validation), whole episodes on each side; at least one episode for training."""
         ids = rng.permutation(self.episodes)
         n_val = round(validation_fraction * len(ids))
+        if validation_fraction > 0 and len(ids) >= 2:
+            n_val = max(n_val, 1)  # a validation set of zero episodes would silently be the training set
         n_val = min(n_val, len(ids) - 1)
         val = np.isin(self.episode, ids[:n_val])
         return self.select(~val), self.select(val)

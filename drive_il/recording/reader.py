@@ -294,19 +294,40 @@ def recover(source: str | Path, target: str | Path) -> RecoverReport:
         raise LogError(source, "no drive_il metadata survived: nothing to recover")
     LogMetadata.parse(source, found.metadata)
     topic_of = {cid: c.topic for cid, c in found.channels.items()}
-    complete, started = set(), set()
-    for message in found.messages:
-        topic = topic_of.get(message.channel_id)
-        if topic in (Topic.EPISODE_END, Topic.EPISODE_SAMPLES, Topic.EPISODE_START):
-            schema = found.schemas[found.channels[message.channel_id].schema_id]
-            decoded = _decode(source, schema.name, message.data)
-            (started if topic == Topic.EPISODE_START else complete).add((topic, decoded.episode))
-    ended = {e for t, e in complete if t == Topic.EPISODE_END}
-    sampled = {e for t, e in complete if t == Topic.EPISODE_SAMPLES}
-    keep = ended & sampled
-    all_started = {e for _, e in started}
     episode_of = _episode_reader(found, source)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    seen: set[int] = set()
+    present: dict[str, set[int]] = {
+        Topic.EPISODE_START: set(),
+        Topic.EPISODE_END: set(),
+        Topic.EPISODE_SAMPLES: set(),
+    }
+    worlds: dict[int, int] = {}
+    steps: dict[int, int] = {}
+    for message in found.messages:
+        topic, episode = topic_of.get(message.channel_id), episode_of(message)
+        if episode is None:
+            continue
+        seen.add(episode)
+        if topic in present:
+            present[topic].add(episode)
+        if topic == Topic.WORLD:
+            worlds[episode] = worlds.get(episode, 0) + 1
+        if topic == Topic.EPISODE_END:
+            steps[episode] = _decode(
+                source, found.schemas[found.channels[message.channel_id].schema_id].name, message.data
+            ).steps
+    # Intact: its start, end and samples survived, and every step's world (one per step plus the final one).
+    keep = {
+        e
+        for e in present[Topic.EPISODE_START] & present[Topic.EPISODE_END] & present[Topic.EPISODE_SAMPLES]
+        if worlds.get(e, 0) == steps.get(e, -2) + 1
+    }
+    all_started = seen
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        open(target, "ab").close()
+    except OSError as exc:
+        raise LogError(target, f"cannot write: {exc.strerror}") from None
     with open(target, "wb") as f:
         writer = McapWriter(f, compression=CompressionType.ZSTD)
         writer.start(profile=PROFILE, library="drive-il recover")

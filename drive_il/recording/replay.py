@@ -42,6 +42,8 @@ def replay(
     path: str | Path, *, episode: int = 0, verify: bool = False, video: str | Path | None = None
 ) -> ReplayResult:
     path = Path(path)
+    if video is not None and Path(video).suffix.lower() not in (".gif", ".mp4"):
+        raise LogError(video, "--video: use a .gif or .mp4 path")
     entries = episodes(path)
     if not 0 <= episode < len(entries):
         raise LogError(path, f"--episode {episode}: the log has {len(entries)} complete episodes")
@@ -79,7 +81,7 @@ def replay(
         out = Path(video)
         _write_video(out, frames, fps=scenario.road.decision_hz)
     return ReplayResult(
-        episode=episode, seed=int(start.seed), steps=len(actions), divergence=divergence, video=out
+        episode=int(start.episode), seed=int(start.seed), steps=len(actions), divergence=divergence, video=out
     )
 
 

@@ -118,8 +118,8 @@ class LogWriter:
         scene: bool = True,
     ) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "wb")  # noqa: SIM115  (closed in close())
         except OSError as exc:
             raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None

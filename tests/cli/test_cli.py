@@ -161,3 +161,15 @@ def test_collect_train_dagger_eval_chain(tmp_path: Path):
         result = drive_il(*args)
         assert result.returncode == 0, (args, result.stderr)
     assert json.loads((run / "rounds.json").read_text())[1]["labels"] > 0
+
+
+def test_bad_arguments_are_refused_before_any_file_is_touched(tmp_path: Path):
+    keep = tmp_path / "keep.mcap"
+    keep.write_bytes(b"precious")
+    result = drive_il("collect", "highway", "--episodes", "1", "--seed", "-1", "--out", str(keep))
+    assert result.returncode == 2 and result.stderr.strip() == "--seed: must be at least 0, got -1"
+    assert keep.read_bytes() == b"precious"
+    result = drive_il(
+        "dagger", "highway", "--demos", str(keep), "--rounds", "0", "--out", str(tmp_path / "d")
+    )
+    assert result.returncode == 2 and result.stderr.strip().startswith("--rounds: ")

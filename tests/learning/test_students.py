@@ -96,3 +96,22 @@ def test_a_student_sees_only_its_sensor(student):
     scenario = load_scenario("highway")
     (record,) = run_episodes(scenario, policy_factory(str(folder)), [100000])
     assert record.steps > 0 and np.isfinite(record.decision_ms).all()
+
+
+def test_malformed_cards_and_mismatched_weights_are_refused(tmp_path: Path, student):
+    _, folder = student
+    for name, card in (("list", "[]"), ("version", '{"card_version": "1"}')):
+        broken = tmp_path / name
+        broken.mkdir()
+        (broken / "weights.safetensors").write_bytes((folder / "weights.safetensors").read_bytes())
+        (broken / "card.json").write_text(card)
+        with pytest.raises(PolicyError, match="expected a JSON object with an integer card_version"):
+            Student.load(broken)
+    card = json.loads((folder / "card.json").read_text())
+    card["architecture"]["hidden"] = [7]
+    wrong = tmp_path / "wrong"
+    wrong.mkdir()
+    (wrong / "weights.safetensors").write_bytes((folder / "weights.safetensors").read_bytes())
+    (wrong / "card.json").write_text(json.dumps(card))
+    with pytest.raises(PolicyError, match="layer 0 has shape"):
+        Student.load(wrong)
