@@ -76,12 +76,19 @@ class Recording:
 
 
 def run_episode(
-    backend: Backend, scenario: Scenario, policy: Policy, seed: int, *, recording: Recording | None = None
+    backend: Backend,
+    scenario: Scenario,
+    policy: Policy,
+    seed: int,
+    *,
+    recording: Recording | None = None,
+    on_state: Callable[[Backend], None] | None = None,
 ) -> EpisodeRecord:
     """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``.
 
     With ``recording``, every step also goes to the log with the student's observation (whoever
     drives, so any log is training data) and the labeler's action for the visited state.
+    ``on_state`` sees the backend after the reset and after every step (to render frames, say).
     """
     needs_sensor = policy.observes in (Observes.SENSOR, Observes.SENSOR_AND_WORLD) or recording is not None
     sensor = make_sensor(scenario.sensor) if needs_sensor else None
@@ -92,6 +99,8 @@ def run_episode(
     if labeler is not None and labeler is not policy:
         labeler.reset(seed=seed)
     world = backend.reset(seed, ego_driver=policy.driver)
+    if on_state is not None:
+        on_state(backend)
     if recording is not None:
         recording.log.start_episode(
             EpisodeInfo(
@@ -144,6 +153,8 @@ def run_episode(
                 )
             )
         world = result.world
+        if on_state is not None:
+            on_state(backend)
         trace.add(world, segments)
         rewards.append(result.reward)
         decision_ms.append(elapsed_ms)

@@ -309,7 +309,8 @@ class Planner:
         them) unless given, as a continuous-control expert that keeps its own must do.
         """
         budget = self.config.budget
-        frame = lane_frame(world, horizon_m=(frame_speed(world) + 15.0) * budget.horizon_s)
+        ego_speed = float(world.vehicles.speed_mps[EGO_INDEX])
+        frame = lane_frame(world, horizon_m=(ego_speed + 15.0) * budget.horizon_s)
         current = current_target_speed_mps
         if current is None:
             current = float(world.vehicles.target_speed_mps[EGO_INDEX])
@@ -378,7 +379,3 @@ class Planner:
             costs.append(float(totals[best]))
             collides.append(bool(collision[best] > 0))
         return {"action_costs": tuple(costs), "action_collides": tuple(collides)}
-
-
-def frame_speed(world: World) -> float:
-    return float(world.vehicles.speed_mps[EGO_INDEX])

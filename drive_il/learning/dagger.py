@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Collection
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
 
@@ -179,7 +179,7 @@ def run_dagger(
     first = train_student(data, scenario=scenario, name="dagger_round_0")
     first.save(out_dir / "policy_0")
     students = [first.student]
-    stats = [_stats(0, 1.0, data, first, None, holdout, scenario, episodes=len(data.episodes))]
+    stats = [_stats(0, 1.0, data, first, holdout, scenario)]
     on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
     # The last training seeds: the main job's demonstrations and holdout take the first ones.
     first_seed = scenario.seeds.train.stop - cfg.rounds * cfg.episodes_per_round
@@ -205,22 +205,11 @@ def run_dagger(
         data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}")
         result.save(out_dir / f"policy_{k}")
-        steps = sum(c.steps for c in chunks)
-        seconds = sum(float(r.time_s[-1] - r.time_s[0]) for c in chunks for r in c.records)
-        own = sum(c.agreements for c in chunks) / max(steps, 1)
-        round_stats = _stats(k, beta, data, result, own, holdout, scenario, episodes=cfg.episodes_per_round)
-        stats.append(
-            replace(
-                round_stats,
-                takeovers_per_min=sum(c.takeovers for c in chunks) / max(seconds / 60, 1e-9),
-                expert_share=sum(c.expert_steps for c in chunks) / max(steps, 1),
-                collisions=sum(r.collided for c in chunks for r in c.records),
-            )
-        )
+        stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         students.append(result.student)
         on_event(
             f"round {k}: beta {beta:.2f}, {stats[-1].takeovers_per_min:.1f} takeovers/min, expert drove "
-            f"{stats[-1].expert_share:.0%}, student agreed with the expert on {own:.0%} of its own states, "
+            f"{stats[-1].expert_share:.0%}, student agreed with the expert on {stats[-1].agreement_on_own:.0%} of its own states, "
             f"{len(data)} labels"
         )
     (out_dir / "rounds.json").write_text(json.dumps([_json(asdict(s)) for s in stats], indent=1) + "\n")
@@ -232,27 +221,35 @@ def _stats(
     beta: float,
     data: Dataset,
     result: TrainResult,
-    own: float | None,
     holdout: Dataset | None,
     scenario: Scenario,
-    *,
-    episodes: int,
+    chunks: list | None = None,
 ) -> RoundStats:
+    """One round's numbers; ``chunks`` are its roll-outs (None for round 0, the demonstrations)."""
     on_expert = (
         agreement_on(result.student, holdout, scenario) if holdout is not None else result.val_agreement
     )
-    return RoundStats(
+    common = dict(
         round=k,
         beta=beta,
         labels=len(data),
-        episodes=episodes,
-        takeovers_per_min=0.0,
-        expert_share=1.0 if k == 0 else 0.0,
-        agreement_on_own=own,
         agreement_on_expert=on_expert,
         val_loss=result.val_loss,
         train_samples=result.train_samples,
-        collisions=0,
+    )
+    if chunks is None:
+        return RoundStats(**common, episodes=len(data.episodes), takeovers_per_min=0.0, expert_share=1.0,
+                          agreement_on_own=None, collisions=0)  # fmt: skip
+    records = [r for c in chunks for r in c.records]
+    steps = max(sum(c.steps for c in chunks), 1)
+    minutes = max(sum(float(r.time_s[-1] - r.time_s[0]) for r in records) / 60, 1e-9)
+    return RoundStats(
+        **common,
+        episodes=len(records),
+        takeovers_per_min=sum(c.takeovers for c in chunks) / minutes,
+        expert_share=sum(c.expert_steps for c in chunks) / steps,
+        agreement_on_own=sum(c.agreements for c in chunks) / steps,
+        collisions=sum(r.collided for r in records),
     )
 
 

@@ -24,14 +24,13 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import run_episodes
+from drive_il.evaluation.runner import run_episode, run_episodes
 from drive_il.learning.bc import train_student
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, load_student_policy
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
-from drive_il.sensors import make_sensor
 from drive_il.sim.factory import make_backend
 
 HOLDOUT_EPISODES = 4
@@ -73,21 +72,10 @@ def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None
     """Re-drive one evaluation episode (deterministic) and save it as an animated GIF."""
     import imageio.v3 as iio
 
-    from drive_il.evaluation.runner import sensor_rng
-
-    sensor = make_sensor(scenario.sensor)
-    sensor.reset(sensor_rng(seed))
-    frames = []
+    frames: list[np.ndarray] = []
     with make_backend(scenario) as backend:
-        world = backend.reset(seed)
-        while True:
-            frames.append(backend.render())
-            result = backend.step(student.act(sensor.observe(world)))
-            world = result.world
-            if result.done:
-                frames.append(backend.render())
-                break
-    iio.imwrite(path, frames[::1], duration=1000 / scenario.road.decision_hz, loop=0)
+        run_episode(backend, scenario, student, seed, on_state=lambda b: frames.append(b.render()))
+    iio.imwrite(path, frames, duration=1000 / scenario.road.decision_hz, loop=0)
 
 
 def run_job(
@@ -178,6 +166,3 @@ def run_job(
     write_report(out_dir)
     on_event(f"done in {time.perf_counter() - start:.0f} s: {out_dir / 'report.html'}")
     return out_dir
-
-
-__all__ = ["np", "run_job"]

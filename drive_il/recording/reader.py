@@ -244,16 +244,7 @@ def info(path: str | Path) -> dict:
             path, f"{damage}; `drive-il logs recover {path} --out FIXED.mcap` saves what is intact"
         )
     counts = Counter(found.channels[m.channel_id].topic for m in found.messages)
-    ends = [
-        _decode(path, found.schemas[found.channels[m.channel_id].schema_id].name, m.data)
-        for m in found.messages
-        if found.channels[m.channel_id].topic == Topic.EPISODE_END
-    ]
-    starts = [
-        _decode(path, found.schemas[found.channels[m.channel_id].schema_id].name, m.data)
-        for m in found.messages
-        if found.channels[m.channel_id].topic == Topic.EPISODE_START
-    ]
+    ends, starts = _decoded(found, path, Topic.EPISODE_END), _decoded(found, path, Topic.EPISODE_START)
     raw = sum(len(m.data) for m in found.messages)
     size = path.stat().st_size
     return {
@@ -276,6 +267,16 @@ def info(path: str | Path) -> dict:
         "sensor": meta.sensor_spec.sensor,
         "command": meta.command,
     }
+
+
+def _decoded(found: Scan, path: Path, topic: str) -> list:
+    """Every message of ``topic`` in a scan, decoded."""
+    out = []
+    for m in found.messages:
+        channel = found.channels[m.channel_id]
+        if channel.topic == topic:
+            out.append(_decode(path, found.schemas[channel.schema_id].name, m.data))
+    return out
 
 
 @dataclass(frozen=True)

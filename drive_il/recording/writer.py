@@ -132,7 +132,6 @@ class LogWriter:
         self._episode = -1
         self._next_start_ns = 0
         self._start_ns = 0
-        self._last_ns = 0
         self._steps: list[StepLog] = []
         self._info: EpisodeInfo | None = None
         self._mcap.add_metadata(
@@ -166,7 +165,6 @@ class LogWriter:
         self._info = info
         self._steps = []
         self._start_ns = self._next_start_ns
-        self._last_ns = self._start_ns
         self._write(
             Topic.EPISODE_START,
             message_class("EpisodeStart")(
@@ -315,9 +313,7 @@ class LogWriter:
         )
 
     def _time_ns(self, world: World) -> int:
-        t = self._start_ns + round(world.time_s * 1e9)
-        self._last_ns = max(self._last_ns, t)
-        return t
+        return self._start_ns + round(world.time_s * 1e9)
 
     def _write_scene(self, world: World, t: int, *, expert: bool, plan: Plan | None, lanes: bool) -> None:
         path = plan.path_m if plan is not None else None

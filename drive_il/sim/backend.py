@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.world import World
 
 
@@ -123,8 +123,6 @@ class Backend(abc.ABC):
 
 def check_action(space: ActionSpace, action: Action | None, driver: EgoDriver) -> None:
     """Raise ``TypeError`` when ``action`` does not belong to ``space`` (a programming error)."""
-    from drive_il.sim.actions import MetaAction
-
     if driver is EgoDriver.NATIVE:
         if action is not None:
             raise TypeError("the ego is driven natively: step(None)")
