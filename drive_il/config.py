@@ -303,6 +303,40 @@ class DAggerConfig(_Frozen):
         return self
 
 
+class ExpWeightsConfig(_Frozen):
+    """DAgger with exponential weights (Hedge) over a finite class of K students instead of FTL."""
+
+    pool_size: int = Field(
+        default=4, ge=2, le=64, description="K students bootstrapped from the demonstrations without --pool"
+    )
+    learning_rate: float | None = Field(
+        default=None, gt=0, le=100, description="eta; default sqrt(8 ln K / T), Hedge's regret-bound rate"
+    )
+    seed: int = Field(default=0, ge=0, description="seeds the policy draws and the bootstrap resamples")
+
+
+class AggreVaTeLoss(enum.StrEnum):
+    EXPECTED_ADVANTAGE = "expected-advantage"
+    """sum_a pi(a|s) A*(s, a): the lecture's loss l_t(a) = A*(s_t, a), in expectation under the student."""
+    SOFT_ARGMIN = "soft-argmin"
+    """Cross-entropy to softmax(-A*/temperature): cost-sensitive, better conditioned."""
+
+
+class AggreVaTeConfig(_Frozen):
+    """AggreVaTe: the expert's cost-to-go for every action, by roll-outs on simulator clones."""
+
+    rollout_steps: int = Field(
+        default=8, ge=1, le=1000, description="decision steps per roll-out: the action, then the expert"
+    )
+    query_every_steps: int = Field(
+        default=2, ge=1, le=1000, description="estimate the cost-to-go at every k-th visited state"
+    )
+    loss: AggreVaTeLoss = AggreVaTeLoss.SOFT_ARGMIN
+    temperature: float = Field(
+        default=0.5, gt=0, le=100, description="soft-argmin: advantage scale [cost units, one step = 1]"
+    )
+
+
 class SeedRange(_Frozen):
     """Seeds ``start, start+1, ..., start+count-1``."""
 
@@ -351,6 +385,8 @@ class Scenario(_Frozen):
     expert: ExpertConfig = Field(default_factory=ExpertConfig)
     student: StudentConfig = Field(default_factory=StudentConfig)
     dagger: DAggerConfig = Field(default_factory=DAggerConfig)
+    exp_weights: ExpWeightsConfig = Field(default_factory=ExpWeightsConfig)
+    aggrevate: AggreVaTeConfig = Field(default_factory=AggreVaTeConfig)
     seeds: Seeds
 
     def content_hash(self) -> str:

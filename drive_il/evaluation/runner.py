@@ -90,7 +90,10 @@ def run_episode(
     drives, so any log is training data) and the labeler's action for the visited state.
     ``on_state`` sees the backend after the reset and after every step (to render frames, say).
     """
-    needs_sensor = policy.observes in (Observes.SENSOR, Observes.SENSOR_AND_WORLD) or recording is not None
+    needs_sensor = (
+        policy.observes in (Observes.SENSOR, Observes.SENSOR_AND_WORLD, Observes.SENSOR_AND_SIMULATOR)
+        or recording is not None
+    )
     sensor = make_sensor(scenario.sensor) if needs_sensor else None
     if sensor is not None:
         sensor.reset(sensor_rng(seed))
@@ -126,6 +129,7 @@ def run_episode(
                 Observes.SENSOR: vector,
                 Observes.SIMULATOR: backend,
                 Observes.SENSOR_AND_WORLD: (vector, world),
+                Observes.SENSOR_AND_SIMULATOR: (vector, backend),
             }.get(policy.observes, world)
             start = time.perf_counter()
             action = policy.act(observation)
@@ -150,6 +154,8 @@ def run_episode(
                     reason=reason,
                     plan=plan,
                     reward=result.reward,
+                    cost_to_go=getattr(policy, "cost_to_go", None),
+                    rollout_steps=getattr(policy, "last_rollout_steps", 0),
                 )
             )
         world = result.world

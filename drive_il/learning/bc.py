@@ -55,14 +55,29 @@ def agreement(
 ) -> float:
     """Share of samples where the student's action matches the label.
 
-    Discrete: the argmax equals the label. Continuous: both unit-scaled components are within
+    Discrete: the argmax equals the label (for ``(B, A)`` soft targets or action scores, their
+    argmax: the best action). Continuous: both unit-scaled components are within
     ``tolerance`` of the label's. This is the 0/1 loss DAgger's analysis is about.
     """
     if len(labels) == 0:
         return math.nan
     if space is ActionSpace.DISCRETE_META:
-        return float((outputs.argmax(axis=1) == labels).mean())
+        best = labels.argmax(axis=1) if labels.ndim == 2 else labels
+        return float((outputs.argmax(axis=1) == best).mean())
     return float((np.abs(np.tanh(outputs[:, :2]) - labels) <= tolerance).all(axis=1).mean())
+
+
+@dataclass(frozen=True)
+class Objective:
+    """A training loss other than the likelihood: targets built from a data set, and the loss on them.
+
+    ``loss(outputs, targets, weights)`` is a weighted mean like :func:`cross_entropy_loss`; for the
+    agreement curves, ``targets`` are ``(B, A)`` scores whose argmax is the best action.
+    """
+
+    name: str
+    targets: Callable[[Dataset], np.ndarray]
+    loss: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 @dataclass(frozen=True)
@@ -99,8 +114,13 @@ def train_student(
     scenario: Scenario,
     name: str,
     on_epoch: Callable[[int, dict[str, float]], None] | None = None,
+    objective: Objective | None = None,
 ) -> TrainResult:
-    """Fit a student to ``data``'s expert labels; early-stopped on a by-episode validation split."""
+    """Fit a student to ``data``'s expert labels; early-stopped on a by-episode validation split.
+
+    ``objective`` replaces maximum likelihood with another per-sample loss over other targets
+    (AggreVaTe's cost-sensitive loss); the default is the behaviour-cloning likelihood.
+    """
     config = scenario.student
     space = scenario.action.space
     if len(data) == 0:
@@ -122,7 +142,9 @@ def train_student(
     tensors = {
         split: (
             torch.as_tensor(normalizer(featurize(part.observations, feature_map)), device=device),
-            torch.as_tensor(targets_of(part, scenario), device=device),
+            torch.as_tensor(
+                objective.targets(part) if objective else targets_of(part, scenario), device=device
+            ),
             torch.as_tensor(part.weight, device=device),
         )
         for split, part in (("train", train), ("val", val))
@@ -131,6 +153,8 @@ def train_student(
     net = StudentNet(inputs=inputs, hidden=config.hidden, space=space).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     loss_fn = cross_entropy_loss if space is ActionSpace.DISCRETE_META else squashed_gaussian_nll
+    if objective is not None:
+        loss_fn = objective.loss
     shuffle = torch.Generator(device="cpu").manual_seed(config.seed)
     curves: dict[str, list[float]] = {
         "train_loss": [],
@@ -171,6 +195,7 @@ def train_student(
             "val_loss": best[0],
             "val_agreement": curves["val_agreement"][best[1]],
         },
+        "objective": objective.name if objective else "likelihood",
         "scenario": scenario.name,
         "scenario_hash": scenario.content_hash(),
     }

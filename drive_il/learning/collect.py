@@ -32,6 +32,8 @@ class Chunk:
     expert_steps: int
     agreements: int
     takeovers: int
+    rollout_steps: int = 0
+    """Simulator steps spent on clones (AggreVaTe's cost-to-go roll-outs)."""
 
 
 def _record(
@@ -63,6 +65,7 @@ def _record(
         expert_steps=getattr(policy, "expert_steps", 0),
         agreements=getattr(policy, "agreements", 0),
         takeovers=takeovers,
+        rollout_steps=getattr(policy, "rollout_steps", 0),
     )
 
 

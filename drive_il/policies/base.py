@@ -19,6 +19,9 @@ class Observes(enum.Enum):
     """The privileged :class:`~drive_il.sim.world.World` (the expert)."""
     SENSOR_AND_WORLD = "sensor_and_world"
     """Both, as ``(array, World)``: a student-expert mixture (DAgger) that needs each."""
+    SENSOR_AND_SIMULATOR = "sensor_and_simulator"
+    """The sensor array and the live backend, as ``(array, Backend)``: AggreVaTe's roll-in driver,
+    which acts as a student and clones the simulator to estimate the expert's cost-to-go."""
     SIMULATOR = "simulator"
     """The live :class:`~drive_il.sim.backend.Backend`, to clone and search (brute-force references only)."""
     NOTHING = "nothing"

@@ -20,6 +20,9 @@ from drive_il.recording.reader import LogError, iter_messages, read_metadata
 from drive_il.recording.writer import Topic
 from drive_il.sensors.spec import FeatureSpec
 
+COST_COLUMNS = 5
+"""Cost-to-go columns: one per meta-action."""
+
 
 @dataclass(frozen=True, eq=False)
 class Dataset:
@@ -39,6 +42,8 @@ class Dataset:
         spec: the sensor's feature spec (identical for every file).
         action_space: ``discrete_meta`` or ``continuous``.
         sources: ``(path, sha256)`` of every file read.
+        cost_to_go: ``(N, 5)`` float32, AggreVaTe's estimated cost of each meta-action, NaN where
+            not estimated (filled with NaN when not given).
     """
 
     observations: np.ndarray
@@ -55,9 +60,12 @@ class Dataset:
     spec: FeatureSpec
     action_space: str
     sources: tuple[tuple[str, str], ...]
+    cost_to_go: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.observations.shape[0]
+        if self.cost_to_go is None:
+            object.__setattr__(self, "cost_to_go", np.full((n, COST_COLUMNS), np.nan, np.float32))
         if self.observations.shape[1:] != tuple(self.spec.shape):
             raise ValueError(
                 f"observations have shape {self.observations.shape[1:]}, spec says {self.spec.shape}"
@@ -213,6 +221,7 @@ def load_dataset(
         "executed_continuous": np.zeros((0, 2), np.float32),
         "expert_drove": np.zeros(0, bool),
         "weight": np.zeros(0, np.float32),
+        "cost_to_go": np.zeros((0, COST_COLUMNS), np.float32),
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
         "round": np.zeros(0, np.int32),
@@ -230,6 +239,7 @@ _COLUMNS = (
     "executed_continuous",
     "expert_drove",
     "weight",
+    "cost_to_go",
 )
 
 
@@ -243,4 +253,9 @@ def _decode_samples(message, spec: FeatureSpec) -> dict[str, np.ndarray]:
         "executed_continuous": np.frombuffer(message.executed_continuous, "<f4").reshape(n, 2),
         "expert_drove": np.frombuffer(message.expert_drove, "u1").astype(bool),
         "weight": np.frombuffer(message.weight, "<f4"),
+        "cost_to_go": (
+            np.frombuffer(message.cost_to_go, "<f4").reshape(n, COST_COLUMNS)
+            if message.cost_to_go
+            else np.full((n, COST_COLUMNS), np.nan, np.float32)
+        ),
     }

@@ -164,13 +164,24 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         ("seed", "int64"),
         ("policy", "string"),
         ("round", "int32"),
+        ("cost_to_go", "bytes"),
+    ],
+    "CostToGo": [
+        *_IDS,
+        ("actions", "repeated string"),
+        ("cost", "repeated double"),
+        ("rollout_steps", "uint32"),
     ],
 }
 """Every drive-il message: ``(name, "[repeated] type")``; ``message X`` refers to another message.
 
+``CostToGo`` is AggreVaTe's estimate at one visited state: for each meta-action, the summed cost
+of taking it on a clone of the simulator and letting the expert drive on (``rollout_steps`` in all).
+
 ``EpisodeSamples`` repeats, per episode and in one message, exactly the per-step training
 columns (observation float32 ``(T, *shape)``, labels int8 ``(T,)`` / float32 ``(T, 2)``,
-who drove uint8, weight float32) so that loading a data set reads one message per
+who drove uint8, weight float32, and AggreVaTe's cost-to-go float32 ``(T, actions)``, NaN
+where not estimated, empty when no step of the episode was) so that loading a data set reads one message per
 episode instead of several per step.
 """
 

@@ -58,6 +58,7 @@ class Topic(enum.StrEnum):
     CONTROL = "/drive_il/control"
     EXPERT_PLAN = "/drive_il/expert_plan"
     REWARD = "/drive_il/reward"
+    COST_TO_GO = "/drive_il/cost_to_go"
     SCENE = "/foxglove/scene"
 
 
@@ -87,6 +88,8 @@ class StepLog:
         plan: the expert's plan for the state, when the expert planned.
         reward: the backend's reward for the step (reference only).
         weight: the sample's training weight.
+        cost_to_go: AggreVaTe's estimated cost of each meta-action at this state (None: not estimated).
+        rollout_steps: simulator steps the estimate cost.
     """
 
     world: World
@@ -98,6 +101,8 @@ class StepLog:
     plan: Plan | None
     reward: float
     weight: float = 1.0
+    cost_to_go: np.ndarray | None = None
+    rollout_steps: int = 0
 
 
 class LogWriteError(DriveILError):
@@ -218,6 +223,18 @@ class LogWriter:
         if log.plan is not None:
             self._write(Topic.EXPERT_PLAN, codec.plan_message(log.plan, episode=e, step=k), t)
         self._write(Topic.REWARD, message_class("Reward")(episode=e, step=k, reward=log.reward), t)
+        if log.cost_to_go is not None:
+            self._write(
+                Topic.COST_TO_GO,
+                message_class("CostToGo")(
+                    episode=e,
+                    step=k,
+                    actions=[a.name for a in MetaAction][: len(log.cost_to_go)],
+                    cost=[float(c) for c in log.cost_to_go],
+                    rollout_steps=log.rollout_steps,
+                ),
+                t,
+            )
         if self._scene:
             self._write_scene(
                 log.world, t, expert=log.driver is not Driver.STUDENT, plan=log.plan, lanes=k == 0
@@ -296,6 +313,13 @@ class LogWriter:
         cont_exec = np.array([_cont(s.executed) for s in steps], "<f4").reshape(n, 2)
         expert = np.array([s.driver is Driver.EXPERT for s in steps], "u1")
         weight = np.array([s.weight for s in steps], "<f4")
+        estimated = [s.cost_to_go for s in steps if s.cost_to_go is not None]
+        cost_to_go = b""
+        if estimated:
+            nan = np.full(len(estimated[0]), np.nan)
+            cost_to_go = np.array(
+                [nan if s.cost_to_go is None else s.cost_to_go for s in steps], "<f4"
+            ).tobytes()
         return message_class("EpisodeSamples")(
             episode=self._episode,
             steps=n,
@@ -310,6 +334,7 @@ class LogWriter:
             executed_continuous=cont_exec.tobytes(),
             expert_drove=expert.tobytes(),
             weight=weight.tobytes(),
+            cost_to_go=cost_to_go,
         )
 
     def _time_ns(self, world: World) -> int:
