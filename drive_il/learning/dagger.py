@@ -28,7 +28,7 @@ import numpy as np
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
-from drive_il.learning.bc import TrainResult, agreement, targets_of, train_student
+from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.students import Student, action_to_unit
@@ -114,6 +114,19 @@ class MixedDriver(Policy):
 
 
 @dataclass(frozen=True)
+class Learner:
+    """What a DAgger variant changes in the loop: who drives the roll-outs and what the student minimises.
+
+    ``driver(student_folder, beta)`` is a picklable policy factory; ``objective`` None is the
+    likelihood (FTL on the aggregated labels). AggreVaTe is the one variant so far.
+    """
+
+    name: str
+    driver: Callable[[str, float], Callable]
+    objective: Objective | None = None
+
+
+@dataclass(frozen=True)
 class RoundStats:
     round: int
     beta: float
@@ -126,6 +139,8 @@ class RoundStats:
     val_loss: float
     train_samples: int
     collisions: int
+    rollout_steps: int = 0
+    """Simulator steps on clones (AggreVaTe's roll-outs): the price of its cost-to-go labels."""
 
 
 @dataclass(frozen=True)
@@ -170,13 +185,15 @@ def run_dagger(
     holdout: Dataset | None = None,
     workers: int = 2,
     on_event: Callable[[str], None] = lambda message: None,
+    learner: Learner | None = None,
 ) -> DaggerResult:
     """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring)."""
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
     rounds: list[Path] = []
     data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
-    first = train_student(data, scenario=scenario, name="dagger_round_0")
+    objective = learner.objective if learner is not None else None
+    first = train_student(data, scenario=scenario, name="dagger_round_0", objective=objective)
     first.save(out_dir / "policy_0")
     students = [first.student]
     stats = [_stats(0, 1.0, data, first, holdout, scenario)]
@@ -197,13 +214,14 @@ def run_dagger(
         seeds = list(
             range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
         )
-        factory = partial(make_mixed, str(out_dir / f"policy_{k - 1}"), beta)
+        folder = str(out_dir / f"policy_{k - 1}")
+        factory = learner.driver(folder, beta) if learner is not None else partial(make_mixed, folder, beta)
         chunks = record_episodes(
             scenario, factory, seeds, out_dir / f"round_{k}.mcap", workers=workers, round_=k, beta=beta
         )
         rounds += [c.path for c in chunks]
         data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
-        result = train_student(data, scenario=scenario, name=f"dagger_round_{k}")
+        result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         students.append(result.student)
@@ -250,6 +268,7 @@ def _stats(
         expert_share=sum(c.expert_steps for c in chunks) / steps,
         agreement_on_own=sum(c.agreements for c in chunks) / steps,
         collisions=sum(r.collided for r in records),
+        rollout_steps=sum(c.rollout_steps for c in chunks),
     )
 
 
