@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from drive_il import __version__
+from drive_il.cli import theory
 from drive_il.errors import ConfigError, DriveILError, Problem
 
 EXIT_USER_ERROR = 2
@@ -246,6 +247,10 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
         option = "--" + str(first["loc"][0]).replace("_", "-")
         raise ConfigError([Problem(option, "", first["msg"])]) from None
     scenario = scenario.model_copy(update={"dagger": dagger})
+    if args.learner != "ftl" or args.pool:
+        from drive_il.cli.theory import run_learner
+
+        return run_learner(args, scenario)
     run_dagger(scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], on_event=print)
     print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
     return 0
@@ -361,6 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     dagger.add_argument("--rounds", type=int, default=None)
     dagger.add_argument("--episodes-per-round", type=int, default=None)
     dagger.add_argument("--out", required=True, metavar="RUN_DIR")
+    theory.add_dagger_options(dagger)
     dagger.set_defaults(run=_cmd_dagger)
 
     run = commands.add_parser("run", help="the main job: demonstrations, BC, DAgger, evaluation, report")
@@ -372,6 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser("report", help="(re)write report.html, metrics.json, summary.md of a run")
     report.add_argument("run_dir", metavar="RUN_DIR")
     report.set_defaults(run=_cmd_report)
+    theory.add_commands(commands)
     return parser
 
 

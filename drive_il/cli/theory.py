@@ -1,0 +1,180 @@
+"""CLI for the theory pieces: ``dagger --learner exp-weights|aggrevate``, ``select``, ``experiment horizon``.
+
+Kept apart from :mod:`drive_il.cli.main`, which only registers these; each command prints its
+numbers and writes them as JSON beside its logs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from drive_il.errors import ConfigError, Problem
+
+LEARNERS = ("ftl", "exp-weights", "aggrevate")
+
+
+def add_dagger_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--learner",
+        choices=LEARNERS,
+        default="ftl",
+        help="ftl: follow-the-leader DAgger (default); exp-weights: Hedge over a finite pool; "
+        "aggrevate: cost-to-go labels by roll-outs on simulator clones",
+    )
+    parser.add_argument(
+        "--pool", nargs="+", metavar="DIR", default=(), help="exp-weights: the K student folders"
+    )
+
+
+def run_learner(args: argparse.Namespace, scenario) -> int:
+    """``drive-il dagger`` with a learner other than FTL."""
+    demos = [Path(p) for p in args.demos]
+    out = Path(args.out)
+    if args.pool and args.learner != "exp-weights":
+        raise ConfigError([Problem("--pool", "", "only --learner exp-weights takes a pool")])
+    if args.learner == "exp-weights":
+        from drive_il.learning.exp_weights import run_exp_weights
+
+        summary = run_exp_weights(scenario, out_dir=out, demos=demos, pool=args.pool, on_event=print)
+        chosen = summary["chosen"]
+        print(
+            f"K={summary['k']} T={summary['rounds']} eta={summary['eta']:.3f}: average 0/1 loss "
+            f"{summary['average_loss']:.3f} (best fixed member {summary['best_fixed_average_loss']:.3f}, "
+            f"average regret {summary['average_regret']:+.3f}) vs sqrt(ln K / T) = {summary['sqrt_log_k_over_t']:.3f}"
+        )
+        print(f"chosen: {chosen['folder']} (round {chosen['round']}, own loss {chosen['own_loss']:.3f})")
+        print(f"final weights: {', '.join(f'{w:.3f}' for w in summary['final_weights'])}")
+        print(f"wrote {out}: exp_weights.json, policy_chosen/, round_K_part*.mcap")
+        return 0
+    from drive_il.learning.aggrevate import aggrevate_learner
+    from drive_il.learning.dagger import run_dagger
+
+    result = run_dagger(
+        scenario, out_dir=out, demos=demos, on_event=print, learner=aggrevate_learner(scenario)
+    )
+    steps = sum(r.rollout_steps for r in result.rounds)
+    print(f"roll-out price: {steps} simulator steps on clones, {result.rounds[-1].labels} labels")
+    print(f"wrote {out}: policy_K/, round_K_part*.mcap (with /drive_il/cost_to_go), rounds.json")
+    return 0
+
+
+def _cmd_select(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.learning.selection import select
+
+    scenario = load_scenario(args.scenario)
+    for name, value in (("--episodes", args.episodes), ("--eval-episodes", args.eval_episodes)):
+        if value < 1:
+            raise ConfigError([Problem(name, "", f"must be at least 1, got {value}")])
+    for folder in args.candidates:
+        if not Path(folder).is_dir():
+            raise ConfigError([Problem(folder, "", "not a student folder")])
+    out = Path(args.out)
+    result = select(
+        scenario,
+        candidates=[Path(c) for c in args.candidates],
+        demos=[Path(d) for d in args.demos],
+        out_dir=out,
+        episodes=args.episodes,
+        eval_episodes=args.eval_episodes,
+        workers=args.workers,
+        on_event=print,
+    )
+    print(f"{'candidate':<40} {'TV gap':>7} {'plug-in TV':>10} {'val loss':>8} {'disagree':>8} "
+          f"{'J eval':>7} {'collide':>7}  rank TV/val/J")  # fmt: skip
+    for k, c in enumerate(result["candidates"]):
+        val = "-" if c["val_loss"] is None else f"{c['val_loss']:.3f}"
+        print(
+            f"{c['folder'][-40:]:<40} {c['tv_gap']:7.3f} {c['plug_in_tv']:10.3f} {val:>8} "
+            f"{c['on_policy_disagreement']:8.1%} {c['eval_cost']:7.2f} {c['eval_collision_rate']:7.0%}  "
+            f"{result['rank_by_tv'][k]}/{result['rank_by_val_loss'][k]}/{result['rank_by_eval_cost'][k]}"
+        )
+    print(f"Scheffé choice: {result['chosen']}; truly best by eval cost: {result['truly_best']}")
+    print(
+        f"rank correlation with eval cost: TV {_f(result['spearman_tv_vs_eval_cost'])}, "
+        f"validation loss {_f(result['spearman_val_loss_vs_eval_cost'])}"
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "select.json").write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {out / 'select.json'}")
+    return 0
+
+
+def _f(x: float) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:+.2f}"
+
+
+def _cmd_horizon(args: argparse.Namespace) -> int:
+    from drive_il.config import load_scenario
+    from drive_il.experiments.horizon import run_horizon
+
+    scenario = load_scenario(args.scenario)
+    try:
+        horizons = [int(h) for h in args.horizons.split(",")]
+    except ValueError:
+        raise ConfigError(
+            [Problem("--horizons", "", f"expected integers like 10,20,40, got {args.horizons!r}")]
+        ) from None
+    result = run_horizon(
+        scenario,
+        horizons=horizons,
+        out_dir=Path(args.out),
+        labels=args.labels,
+        rounds=args.rounds,
+        eval_episodes=args.eval_episodes,
+        advantage_episodes=args.advantage_episodes,
+        workers=args.workers,
+        seed=args.seed,
+        on_event=print,
+    )
+    for name in ("bc", "dagger"):
+        fit = result["fits"][name]
+        ci = fit["exponent_ci95"]
+        exponent = "n/a (fewer than 2 positive gaps)" if fit["exponent"] is None else f"{fit['exponent']:.2f}"
+        interval = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
+        print(
+            f"{name.upper()}: gap ~ H^{exponent}{interval} (95% bootstrap over episodes; "
+            f"{fit['replicates_with_a_nonpositive_gap']}/{fit['replicates']} replicates had a gap <= 0)"
+        )
+    sup = [r["advantage"]["sup_abs_advantage"] for r in result["per_horizon"]]
+    print(
+        f"sup|A*| estimate per H ({result['per_horizon'][0]['advantage']['rollout_steps']}-step roll-outs): {sup}"
+    )
+    print(f"wrote {args.out}/horizon.json, {args.out}/horizon.png")
+    return 0
+
+
+def add_commands(commands) -> None:
+    """Register ``select`` and ``experiment`` on the top-level subparsers."""
+    sel = commands.add_parser(
+        "select", help="distribution matching: pick the candidate student closest to the expert in TV"
+    )
+    sel.add_argument("candidates", nargs="+", metavar="CANDIDATE", help="student folders")
+    sel.add_argument("--demos", nargs="+", required=True, metavar="LOG", help="expert demonstrations")
+    sel.add_argument("--scenario", required=True, metavar="SCENARIO")
+    sel.add_argument("--episodes", type=int, default=10, help="roll-outs per candidate (default 10)")
+    sel.add_argument("--eval-episodes", type=int, default=20, help="true evaluation episodes (default 20)")
+    sel.add_argument("--workers", type=int, default=2)
+    sel.add_argument("--out", default="logs/select", metavar="DIR", help="roll-out logs and select.json")
+    sel.set_defaults(run=_cmd_select)
+
+    experiment = commands.add_parser("experiment", help="experiments that show a piece of the theory")
+    kinds = experiment.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
+    horizon = kinds.add_parser("horizon", help="BC and DAgger gaps against the episode horizon")
+    horizon.add_argument("scenario", metavar="SCENARIO")
+    horizon.add_argument(
+        "--horizons", default="10,20,40,80", help="decisions per episode (default 10,20,40,80)"
+    )
+    horizon.add_argument(
+        "--labels", type=int, default=400, help="expert labels per learner and H (default 400)"
+    )
+    horizon.add_argument("--rounds", type=int, default=2, help="DAgger rounds (default 2)")
+    horizon.add_argument("--eval-episodes", type=int, default=20, help="per policy and H (default 20)")
+    horizon.add_argument("--advantage-episodes", type=int, default=2, help="BC episodes probed for sup|A*|")
+    horizon.add_argument("--workers", type=int, default=2)
+    horizon.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    horizon.add_argument("--out", required=True, metavar="DIR")
+    horizon.set_defaults(run=_cmd_horizon)

@@ -1,0 +1,1 @@
+"""Experiments that run learners side by side to show a piece of the theory."""

@@ -1,0 +1,267 @@
+"""The horizon experiment: how J(expert) - J(student) grows with the episode horizon, for BC and DAgger.
+
+The theory (lecture sections 1 and 2): with n labels, BC's gap can grow like H^2 (an early
+mistake leaves d^{pi*} and costs the rest of the episode), DAgger's like H times sup|A*|, how
+much one mistake costs when the expert recovers from it. At each horizon H (decisions per
+episode; the scenario's ``road.duration_s`` is set to H / decision_hz on a validated copy):
+
+1. the expert drives ceil(n / H) demonstrations; BC trains on them (n labels);
+2. DAgger starts from the first half of those demonstrations and runs ``rounds`` rounds whose
+   episodes add up to the other half of the budget (its roll-outs are labelled at every
+   state, so both learners see about n labels; the exact counts are in ``horizon.json``);
+3. the expert, BC and the last DAgger student drive the same evaluation seeds; J is the mean
+   cost of :mod:`drive_il.learning.cost` (1 - reward per decision, a collision costing 1 for
+   every decision left), and the gap is J(student) - J(expert) (costs, so the sign is that of
+   the lecture's J(pi*) - J(pi) for rewards);
+4. sup|A*| is estimated at states the BC student visits: Q_N(s, a) for every action by
+   clone-and-expert roll-outs (:func:`drive_il.learning.aggrevate.cost_to_go`), A* = Q_N - Q_N(s, pi*(s)).
+
+The exponent k of gap ~ c H^k is the slope of a least-squares line through (log H, log gap);
+its 95% interval comes from resampling evaluation episodes (with replacement, per policy and
+H). Replicates where a gap is not positive drop that H (log undefined) and are counted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.config import Scenario
+from drive_il.errors import ConfigError, Problem
+from drive_il.evaluation.runner import run_episode, run_episodes
+from drive_il.experts.expert import Expert
+from drive_il.learning.aggrevate import cost_to_go
+from drive_il.learning.bc import train_student
+from drive_il.learning.collect import record_episodes
+from drive_il.learning.cost import episode_cost
+from drive_il.learning.dagger import run_dagger
+from drive_il.learning.students import Student, load_student_policy
+from drive_il.policies.registry import policy_factory
+from drive_il.recording.dataset import load_dataset
+from drive_il.sim.factory import make_backend
+
+POLICIES = ("bc", "dagger")
+
+
+def with_horizon(scenario: Scenario, horizon_steps: int) -> Scenario:
+    """A validated copy of ``scenario`` whose episodes last ``horizon_steps`` decisions."""
+    document = scenario.model_dump(mode="json")
+    document["road"]["duration_s"] = horizon_steps / scenario.road.decision_hz
+    return Scenario.model_validate(document)
+
+
+def fit_exponent(horizons: Sequence[float], gaps: Sequence[float]) -> tuple[float, float] | None:
+    """(k, log c) of the least-squares line log gap = log c + k log H over the positive gaps; None if < 2."""
+    h, g = np.asarray(horizons, np.float64), np.asarray(gaps, np.float64)
+    keep = g > 0
+    if keep.sum() < 2:
+        return None
+    k, log_c = np.polyfit(np.log(h[keep]), np.log(g[keep]), 1)
+    return float(k), float(log_c)
+
+
+def bootstrap_exponent(
+    horizons: Sequence[float],
+    student_costs: Sequence[np.ndarray],
+    expert_costs: Sequence[np.ndarray],
+    *,
+    rng: np.random.Generator,
+    replicates: int = 2000,
+) -> dict:
+    """Exponent, its 95% percentile interval over episode resamples, and the per-H gap intervals."""
+    point = [c.mean() - e.mean() for c, e in zip(student_costs, expert_costs, strict=True)]
+    fit = fit_exponent(horizons, point)
+    slopes, gap_draws, dropped = [], [], 0
+    for _ in range(replicates):
+        gaps = [
+            rng.choice(c, len(c)).mean() - rng.choice(e, len(e)).mean()
+            for c, e in zip(student_costs, expert_costs, strict=True)
+        ]
+        gap_draws.append(gaps)
+        dropped += int(sum(g <= 0 for g in gaps) > 0)
+        replicate = fit_exponent(horizons, gaps)
+        if replicate is not None:
+            slopes.append(replicate[0])
+    draws = np.asarray(gap_draws)
+    return {
+        "gaps": [float(g) for g in point],
+        "gap_ci95": [[float(np.percentile(draws[:, i], q)) for q in (2.5, 97.5)] for i in range(len(point))],
+        "exponent": fit[0] if fit else None,
+        "log_c": fit[1] if fit else None,
+        "exponent_ci95": [float(np.percentile(slopes, q)) for q in (2.5, 97.5)] if slopes else None,
+        "replicates": replicates,
+        "replicates_with_a_nonpositive_gap": dropped,
+        "replicates_without_a_fit": replicates - len(slopes),
+    }
+
+
+def advantage_range(
+    scenario: Scenario, student: Student, seeds: Sequence[int], *, every_steps: int, rollout_steps: int
+) -> dict:
+    """sup |A*| over sampled (s, a): Q_N by clone roll-outs at every ``every_steps``-th state the student visits."""
+    expert, samples = Expert.for_scenario(scenario), []
+
+    def probe(backend) -> None:
+        world = backend.world()
+        last = world.step >= scenario.road.decisions_per_episode
+        if world.step % every_steps or last or world.vehicles.crashed[0]:
+            return
+        costs, _ = cost_to_go(backend, expert, steps=rollout_steps)
+        samples.append(costs - costs[int(expert.act(world))])
+
+    with make_backend(scenario) as backend:
+        for seed in seeds:
+            run_episode(backend, scenario, student, seed, on_state=probe)
+    adv = np.abs(np.asarray(samples)) if samples else np.zeros((0, 5))
+    return {
+        "states": len(samples),
+        "rollout_steps": rollout_steps,
+        "sup_abs_advantage": float(adv.max()) if len(adv) else None,
+        "p90_abs_advantage": float(np.percentile(adv.max(axis=1), 90)) if len(adv) else None,
+        "mean_max_abs_advantage": float(adv.max(axis=1).mean()) if len(adv) else None,
+    }
+
+
+def run_horizon(
+    scenario: Scenario,
+    *,
+    horizons: Sequence[int],
+    out_dir: Path,
+    labels: int,
+    rounds: int = 2,
+    eval_episodes: int = 20,
+    advantage_episodes: int = 2,
+    advantage_every_steps: int = 5,
+    advantage_rollout_steps: int = 8,
+    workers: int = 2,
+    seed: int = 0,
+    on_event: Callable[[str], None] = lambda message: None,
+) -> dict:
+    """The experiment at every H in ``horizons``; writes ``horizon.json`` and ``horizon.png``."""
+    if len(horizons) < 2 or min(horizons) < 2:
+        raise ConfigError([Problem("--horizons", "", "give at least two horizons of 2 or more decisions")])
+    if labels < 2 * max(horizons):
+        raise ConfigError(
+            [Problem("--labels", "", f"{labels} labels is less than two episodes of H={max(horizons)}")]
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    per_h, costs = [], {p: [] for p in ("expert", *POLICIES)}
+    for h in horizons:
+        row, h_costs = _one_horizon(
+            with_horizon(scenario, h), h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
+            eval_episodes=eval_episodes, workers=workers,
+        )  # fmt: skip
+        row["advantage"] = advantage_range(
+            with_horizon(scenario, h),
+            Student.load(out_dir / f"H{h}" / "bc", scenario=with_horizon(scenario, h)),
+            with_horizon(scenario, h).seeds.eval.seeds(advantage_episodes),
+            every_steps=advantage_every_steps,
+            rollout_steps=advantage_rollout_steps,
+        )
+        for p, c in h_costs.items():
+            costs[p].append(c)
+        per_h.append(row)
+        on_event(
+            f"H={h}: J expert {row['J']['expert']:.2f}, BC gap {row['gap']['bc']:.2f}, "
+            f"DAgger gap {row['gap']['dagger']:.2f}, sup|A*| {row['advantage']['sup_abs_advantage']}"
+        )
+    rng = np.random.default_rng(seed)
+    fits = {p: bootstrap_exponent(horizons, costs[p], costs["expert"], rng=rng) for p in POLICIES}
+    result = {
+        "scenario": scenario.name,
+        "horizons": list(horizons),
+        "label_budget": labels,
+        "cost": "sum over H decisions of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
+        "gap": "J(student) - J(expert) in that cost",
+        "per_horizon": per_h,
+        "fits": fits,
+        "theory": "BC up to H^2; DAgger about H x sup|A*| (lecture, Theorems 2 and 4)",
+    }
+    (out_dir / "horizon.json").write_text(json.dumps(result, indent=1) + "\n")
+    plot(result, out_dir / "horizon.png")
+    return result
+
+
+def _one_horizon(
+    scenario: Scenario, h: int, *, out_dir: Path, labels: int, rounds: int, eval_episodes: int, workers: int
+) -> tuple[dict, dict[str, np.ndarray]]:
+    """BC and DAgger at one horizon with the same label budget, and their evaluation costs."""
+    demo_episodes = math.ceil(labels / h)
+    dagger_demos = max(1, demo_episodes // 2)
+    per_round = max(1, round((labels - dagger_demos * h) / (rounds * h)))
+    demo_seeds = scenario.seeds.train.seeds(demo_episodes)
+    chunks = record_episodes(
+        scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers
+    )
+    demos = [c.path for c in chunks]
+    data = load_dataset(demos, world_hash=scenario.world_hash())
+    train_student(data, scenario=scenario, name=f"bc_H{h}").save(out_dir / "bc")
+    dagger_cfg = scenario.dagger.model_copy(
+        update={"rounds": rounds, "demo_episodes": dagger_demos, "episodes_per_round": per_round}
+    )
+    dagger = run_dagger(
+        scenario.model_copy(update={"dagger": dagger_cfg}),
+        out_dir=out_dir / "dagger",
+        demos=demos,
+        demo_seeds=demo_seeds[:dagger_demos],
+        workers=workers,
+    )
+    factories = {
+        "expert": policy_factory("expert"),
+        "bc": partial(load_student_policy, str(out_dir / "bc")),
+        "dagger": partial(load_student_policy, str(out_dir / "dagger" / f"policy_{rounds}")),
+    }
+    seeds = scenario.seeds.eval.seeds(eval_episodes)
+    costs, collisions = {}, {}
+    for name, factory in factories.items():
+        records = run_episodes(scenario, factory, seeds, workers=workers)
+        costs[name] = np.array([episode_cost(r, horizon_steps=h) for r in records])
+        collisions[name] = float(np.mean([r.collided for r in records]))
+    row = {
+        "H": h,
+        "labels": {"bc": len(data), "dagger": dagger.rounds[-1].labels},
+        "dagger_rounds": rounds,
+        "dagger_episodes_per_round": per_round,
+        "J": {k: float(v.mean()) for k, v in costs.items()},
+        "gap": {p: float(costs[p].mean() - costs["expert"].mean()) for p in POLICIES},
+        "collision_rate": collisions,
+    }
+    return row, costs
+
+
+def plot(result: dict, path: Path) -> Path:
+    """Gap against H on log-log axes, 95% bootstrap bands and the fitted power laws."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = np.asarray(result["horizons"], np.float64)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, color in zip(POLICIES, ("tab:red", "tab:blue"), strict=True):
+        fit = result["fits"][name]
+        low, high = np.asarray(fit["gap_ci95"]).T
+        floor = 1e-2
+        ax.fill_between(h, np.maximum(low, floor), np.maximum(high, floor), color=color, alpha=0.2)
+        ax.plot(h, np.maximum(fit["gaps"], floor), "o-", color=color, label=f"{name.upper()} gap")
+        if fit["exponent"] is not None:
+            ci = fit["exponent_ci95"] or [math.nan, math.nan]
+            ax.plot(
+                h, np.exp(fit["log_c"]) * h ** fit["exponent"], "--", color=color,
+                label=f"{name.upper()} fit H^{fit['exponent']:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]",
+            )  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("horizon H [decisions]")
+    ax.set_ylabel("J(student) - J(expert) [cost]")
+    ax.set_title(f"{result['scenario']}: gap vs horizon, {result['label_budget']} labels")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,193 @@
+"""AggreVaTe: DAgger whose labels are the expert's cost-to-go for every action, not its action.
+
+Ross and Bagnell's AggreVaTe uses the loss l_t(a) = A*(s_t, a) at states s_t ~ d^{pi_t}
+(the lecture, section 2). Here, at every ``query_every_steps``-th state the student visits:
+
+1. for each of the 5 meta-actions a, clone the simulator (:meth:`Backend.clone`), take a,
+   then let the expert drive, ``rollout_steps`` decisions in all, and sum the cost of
+   :mod:`.cost` (negated reward in [0, 1] per step, a collision costing 1 for every step left):
+   Q_N(s, a), the expert's N-step cost-to-go;
+2. A*(s, a) = Q_N(s, a) - Q_N(s, pi*(s)), the advantage over the expert's own action (negative
+   where the roll-out found something better than the expert);
+3. the five costs go to the log with the step (topic ``/drive_il/cost_to_go`` and the episode's
+   samples), the student is retrained on all rounds from the logs with a cost-sensitive loss:
+
+   - ``soft-argmin`` (default): cross-entropy to softmax(-A*/temperature), a cost-sensitive
+     classification target that prefers cheap actions and keeps near-ties soft;
+   - ``expected-advantage``: sum_a pi(a|s) A*(s, a), the lecture's loss in expectation under the
+     student's softmax (linear in pi, as in a policy-gradient step with A* for A^{pi}).
+
+States without roll-outs (the demonstrations, unqueried steps) get A*(s, a) = N * 1{a != pi*(s)}:
+the 0/1 loss times the largest advantage an N-step roll-out can show, DAgger's bound
+A* <= sup|A*| 1{a != pi*(s)}. The price of all this is counted in simulator steps on clones
+(``rollout_steps`` in ``rounds.json``) and in expert decisions inside them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+import torch
+
+from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Scenario
+from drive_il.errors import PolicyError
+from drive_il.experts.expert import Expert
+from drive_il.learning.bc import Objective
+from drive_il.learning.cost import step_costs
+from drive_il.learning.dagger import Learner, MixedDriver, make_mixed
+from drive_il.policies.base import Observes
+from drive_il.recording.dataset import Dataset
+from drive_il.sim.actions import Action, ActionSpace, MetaAction
+from drive_il.sim.backend import Backend, EventKind
+
+ACTIONS = tuple(MetaAction)
+
+
+def rollout_cost(twin: Backend, first: MetaAction, expert: Expert, *, steps: int) -> tuple[float, int]:
+    """(cost, simulator steps) of ``first`` and then the expert on ``twin``, ``steps`` decisions in all.
+
+    ``twin`` is consumed: pass a clone. A collision makes every remaining decision cost 1.
+    """
+    total, used, action = 0.0, 0, first
+    for k in range(steps):
+        result = twin.step(action)
+        used += 1
+        total += float(step_costs([result.reward])[0])
+        if any(e.kind is EventKind.COLLISION for e in result.events):
+            return total + (steps - k - 1), used
+        if result.done:
+            break
+        action = expert.act(result.world)
+    return total, used
+
+
+def cost_to_go(backend: Backend, expert: Expert, *, steps: int) -> tuple[np.ndarray, int]:
+    """Q_N(s, a) for every meta-action at ``backend``'s state (which is left untouched)."""
+    costs, used = np.zeros(len(ACTIONS)), 0
+    for a in ACTIONS:
+        costs[a], n = rollout_cost(backend.clone(), a, expert, steps=steps)
+        used += n
+    return costs, used
+
+
+def advantages(costs: np.ndarray, labels: np.ndarray, *, fallback: float) -> np.ndarray:
+    """A*(s, a) = Q(s, a) - Q(s, pi*(s)) per row; rows without costs (NaN) get ``fallback`` * 1{a != label}."""
+    costs = np.asarray(costs, np.float64)
+    labels = np.asarray(labels, np.int64)
+    rows = np.arange(len(labels))
+    estimated = np.isfinite(costs).all(axis=1)
+    adv = np.where(np.arange(costs.shape[1])[None, :] == labels[:, None], 0.0, fallback)
+    adv[estimated] = costs[estimated] - costs[rows[estimated], labels[estimated]][:, None]
+    return adv
+
+
+def soft_targets(adv: np.ndarray, *, temperature: float) -> np.ndarray:
+    """softmax(-A*/temperature) per row: the target distribution of the soft-argmin loss."""
+    z = -np.asarray(adv, np.float64) / temperature
+    z -= z.max(axis=1, keepdims=True)
+    p = np.exp(z)
+    return p / p.sum(axis=1, keepdims=True)
+
+
+def soft_argmin_loss(logits: torch.Tensor, targets: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """Weighted mean cross-entropy of ``logits`` to the soft targets ``(B, A)``."""
+    nll = -(targets * torch.log_softmax(logits, dim=1)).sum(dim=1)
+    return (nll * weights).sum() / weights.sum().clamp_min(1e-8)
+
+
+def expected_advantage_loss(
+    logits: torch.Tensor, neg_advantages: torch.Tensor, weights: torch.Tensor
+) -> torch.Tensor:
+    """Weighted mean of sum_a pi(a|s) A*(s, a); targets are -A* so that their argmax is the best action."""
+    expected = -(torch.softmax(logits, dim=1) * neg_advantages).sum(dim=1)
+    return (expected * weights).sum() / weights.sum().clamp_min(1e-8)
+
+
+def objective_for(config: AggreVaTeConfig) -> Objective:
+    """The cost-sensitive training objective of ``config`` on a data set's logged cost-to-go."""
+    fallback = float(config.rollout_steps)
+    if config.loss is AggreVaTeLoss.SOFT_ARGMIN:
+        return Objective(
+            name=f"aggrevate/{config.loss.value}",
+            targets=lambda d: soft_targets(
+                advantages(d.cost_to_go, d.label_meta, fallback=fallback), temperature=config.temperature
+            ).astype(np.float32),
+            loss=soft_argmin_loss,
+        )
+    return Objective(
+        name=f"aggrevate/{config.loss.value}",
+        targets=lambda d: (-advantages(d.cost_to_go, d.label_meta, fallback=fallback)).astype(np.float32),
+        loss=expected_advantage_loss,
+    )
+
+
+@dataclass
+class AggreVaTeDriver(MixedDriver):
+    """DAgger's roll-in driver (student, beta-mixing, takeover gate) that also estimates Q_N at its states."""
+
+    rollout_expert: Expert | None = None
+    rollout_steps_per: int = 8
+    query_every_steps: int = 2
+    name: str = "aggrevate"
+    rollout_steps: int = 0
+    cost_to_go: np.ndarray | None = None
+    last_rollout_steps: int = 0
+    _step: int = 0
+
+    observes = Observes.SENSOR_AND_SIMULATOR
+
+    def reset(self, *, seed: int) -> None:
+        super().reset(seed=seed)
+        self._step = 0
+
+    def act(self, observation: tuple[np.ndarray, Backend]) -> Action:
+        vector, backend = observation
+        action = super().act((vector, backend.world()))
+        self.cost_to_go, self.last_rollout_steps = None, 0
+        if self._step % self.query_every_steps == 0:
+            expert = self.rollout_expert or self.expert
+            self.cost_to_go, self.last_rollout_steps = cost_to_go(
+                backend, expert, steps=self.rollout_steps_per
+            )
+            self.rollout_steps += self.last_rollout_steps
+        self._step += 1
+        return action
+
+
+def make_aggrevate(student_folder: str, beta: float, scenario: Scenario) -> AggreVaTeDriver:
+    """Picklable factory body: the roll-in mixture plus a second expert that drives the roll-outs."""
+    mixed = make_mixed(student_folder, beta, scenario)
+    return AggreVaTeDriver(
+        student=mixed.student,
+        expert=mixed.expert,
+        gate=mixed.gate,
+        beta=beta,
+        rollout_expert=Expert.for_scenario(scenario),
+        rollout_steps_per=scenario.aggrevate.rollout_steps,
+        query_every_steps=scenario.aggrevate.query_every_steps,
+    )
+
+
+def _driver(student_folder: str, beta: float):
+    return partial(make_aggrevate, student_folder, beta)
+
+
+def aggrevate_learner(scenario: Scenario) -> Learner:
+    """The :class:`Learner` that turns :func:`run_dagger` into AggreVaTe (meta-actions only)."""
+    if scenario.action.space is not ActionSpace.DISCRETE_META:
+        raise PolicyError(
+            f"--learner aggrevate: needs {ActionSpace.DISCRETE_META.value} actions to enumerate; "
+            f"scenario {scenario.name} uses {scenario.action.space.value}"
+        )
+    return Learner(name="aggrevate", driver=_driver, objective=objective_for(scenario.aggrevate))
+
+
+def expert_cost(data: Dataset, rollout_steps: int) -> dict[str, int]:
+    """Labels and roll-out steps: what an AggreVaTe or DAgger run asked of the expert and the simulator."""
+    return {
+        "labels": len(data),
+        "cost_to_go_states": int(np.isfinite(data.cost_to_go).all(axis=1).sum()),
+        "rollout_steps": int(rollout_steps),
+    }
