@@ -1,0 +1,55 @@
+"""Horizon experiment: exponent fit on synthetic power laws, horizon override, and a tiny real run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from drive_il.cli.main import main
+from drive_il.config import load_scenario
+from drive_il.experiments.horizon import bootstrap_exponent, fit_exponent, run_horizon, with_horizon
+
+
+def test_fit_recovers_a_power_law():
+    h = np.array([10, 20, 40, 80])
+    k, log_c = fit_exponent(h, 0.3 * h**2.0)
+    assert k == pytest.approx(2.0) and np.exp(log_c) == pytest.approx(0.3)
+    assert fit_exponent(h, [-1, -1, 0, 1]) is None
+
+
+def test_bootstrap_interval_covers_the_true_exponent():
+    rng = np.random.default_rng(0)
+    h = [10, 20, 40, 80]
+    students = [rng.normal(0.05 * x**1.5, 0.5, size=60) for x in h]
+    experts = [rng.normal(0.0, 0.5, size=60) for _ in h]
+    fit = bootstrap_exponent(h, students, experts, rng=rng, replicates=300)
+    low, high = fit["exponent_ci95"]
+    assert low < 1.5 < high and len(fit["gap_ci95"]) == 4
+
+
+def test_with_horizon_is_a_validated_copy():
+    s = load_scenario("highway")
+    h = with_horizon(s, 12)
+    assert h.road.decisions_per_episode == 12 and s.road.duration_s == 30
+
+
+def test_bad_horizons_are_one_line_errors(tmp_path, capsys):
+    for horizons in ("10,x", "10"):
+        assert main(["experiment", "horizon", "highway", "--horizons", horizons, "--out", str(tmp_path)]) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_tiny_horizon_run(tmp_path):
+    s = load_scenario("highway")
+    scenario = s.model_copy(update={"student": s.student.model_copy(update={"epochs": 2, "hidden": (8,)})})
+    result = run_horizon(
+        scenario, horizons=[3, 6], out_dir=tmp_path, labels=12, rounds=1, eval_episodes=2,
+        advantage_episodes=1, advantage_every_steps=2, advantage_rollout_steps=2, workers=1,
+    )  # fmt: skip
+    assert [r["H"] for r in result["per_horizon"]] == [3, 6]
+    assert set(result["fits"]) == {"bc", "dagger"}
+    assert json.loads((tmp_path / "horizon.json").read_text())["label_budget"] == 12
+    assert (tmp_path / "horizon.png").stat().st_size > 0
+    assert result["per_horizon"][0]["advantage"]["states"] >= 1
