@@ -25,6 +25,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
 from drive_il.sim.actions import ActionSpace
 
@@ -38,6 +39,7 @@ class _Frozen(BaseModel):
 
 class BackendKind(enum.StrEnum):
     HIGHWAY = "highway"
+    SUMO = "sumo"
 
 
 class SensorKind(enum.StrEnum):
@@ -379,7 +381,8 @@ class Scenario(_Frozen):
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = Field(min_length=1)
     backend: BackendKind
-    road: RoadConfig
+    road: RoadConfig | None = Field(default=None, description="backend: highway only")
+    sumo: SumoConfig | None = Field(default=None, description="backend: sumo only")
     action: ActionConfig
     sensor: SensorConfig = Field(default_factory=KinematicsSensorConfig)
     expert: ExpertConfig = Field(default_factory=ExpertConfig)
@@ -388,6 +391,23 @@ class Scenario(_Frozen):
     exp_weights: ExpWeightsConfig = Field(default_factory=ExpWeightsConfig)
     aggrevate: AggreVaTeConfig = Field(default_factory=AggreVaTeConfig)
     seeds: Seeds
+
+    @model_validator(mode="after")
+    def _backend_section(self) -> Scenario:
+        """Exactly the chosen backend's section: ``road`` for highway, ``sumo`` for sumo."""
+        own, other = ("road", "sumo") if self.backend is BackendKind.HIGHWAY else ("sumo", "road")
+        if getattr(self, own) is None:
+            raise ValueError(f"{own}: required when backend is {self.backend.value}")
+        if getattr(self, other) is not None:
+            raise ValueError(
+                f"{other}: applies only to backend: {other.replace('road', 'highway')}; remove it"
+            )
+        return self
+
+    @property
+    def timing(self) -> RoadConfig | SumoConfig:
+        """The backend section that holds ``duration_s``, ``decision_hz`` and ``decisions_per_episode``."""
+        return self.road if self.road is not None else self.sumo  # type: ignore[return-value]
 
     def content_hash(self) -> str:
         """sha256 of the whole resolved configuration."""
@@ -399,7 +419,10 @@ class Scenario(_Frozen):
         Logs compare on this one, so that changing a learner setting (epochs, DAgger rounds)
         does not make earlier demonstrations unusable, while changing the world does.
         """
-        return _sha256(self.model_dump(mode="json", include={"backend", "road", "action", "sensor"}))
+        document = self.model_dump(mode="json", include={"backend", "road", "action", "sensor"})
+        if self.sumo is not None:  # the network and demand files' content, not their paths
+            document["sumo"] = self.sumo.fingerprint()
+        return _sha256(document)
 
 
 def _sha256(document: dict) -> str:
@@ -460,7 +483,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
             [Problem(source, "", f"expected a mapping of scenario fields, got a {type(document).__name__}")]
         )
     try:
-        return Scenario.model_validate(document)
+        return Scenario.model_validate(document, context={"base_dir": str(Path(source).parent)})
     except ValidationError as exc:
         raise ConfigError(_problems_from(exc, source, document)) from None
 
@@ -479,6 +502,9 @@ def _model_at(loc: tuple[Any, ...], document: Any) -> type[BaseModel] | None:
             return None
         node = node.get(part) if isinstance(node, dict) else None
         annotation = model.model_fields[part].annotation
+        members = [a for a in getattr(annotation, "__args__", ()) if a is not type(None)]
+        if len(members) == 1:  # an optional section (road, sumo)
+            annotation = members[0]
         if part == "sensor":
             kind = node.get("type", SensorKind.KINEMATICS.value) if isinstance(node, dict) else None
             model = {

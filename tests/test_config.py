@@ -101,7 +101,7 @@ def test_unknown_sensor_type():
 
 def test_unknown_backend():
     (problem,) = _problems(_base() | {"backend": "carla"})
-    assert problem == "s.yaml: backend: 'carla' is not one of: 'highway'"
+    assert problem == "s.yaml: backend: 'carla' is not one of: 'highway' or 'sumo'"
 
 
 def test_wrong_type():

@@ -55,7 +55,8 @@ def _cmd_scenarios_check(args: argparse.Namespace) -> int:
                 print(problem, file=sys.stderr)
             failed = True
         else:
-            print(f"{file}: ok ({scenario.name}, {scenario.backend.value}, {scenario.road.env_id})")
+            world = scenario.road.env_id if scenario.road is not None else Path(scenario.sumo.network).name
+            print(f"{file}: ok ({scenario.name}, {scenario.backend.value}, {world})")
     return EXIT_USER_ERROR if failed else 0
 
 

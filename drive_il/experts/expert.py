@@ -88,7 +88,7 @@ class Expert(Policy):
         return cls(
             action=scenario.action,
             config=scenario.expert,
-            decision_dt_s=1.0 / scenario.road.decision_hz,
+            decision_dt_s=1.0 / scenario.timing.decision_hz,
         )
 
     def reset(self, *, seed: int) -> None:

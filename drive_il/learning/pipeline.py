@@ -75,7 +75,7 @@ def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None
     frames: list[np.ndarray] = []
     with make_backend(scenario) as backend:
         run_episode(backend, scenario, student, seed, on_state=lambda b: frames.append(b.render()))
-    iio.imwrite(path, frames, duration=1000 / scenario.road.decision_hz, loop=0)
+    iio.imwrite(path, frames, duration=1000 / scenario.timing.decision_hz, loop=0)
 
 
 def run_job(

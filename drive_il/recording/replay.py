@@ -79,7 +79,7 @@ def replay(
     out = None
     if video is not None:
         out = Path(video)
-        _write_video(out, frames, fps=scenario.road.decision_hz)
+        _write_video(out, frames, fps=scenario.timing.decision_hz)
     return ReplayResult(
         episode=int(start.episode), seed=int(start.seed), steps=len(actions), divergence=divergence, video=out
     )

@@ -35,9 +35,17 @@ class EventKind(enum.StrEnum):
     """The scenario's duration elapsed."""
     TASK_END = "task_end"
     """The environment ended the episode on its own terms (the merge ramp passed, for example)."""
+    EMERGENCY_BRAKE = "emergency_brake"
+    """SUMO: a vehicle near the ego braked harder than its maximum comfortable deceleration."""
+    TELEPORT = "teleport"
+    """SUMO: a jammed vehicle was teleported ahead (only with a time_to_teleport_s >= 0)."""
+    LEFT_NETWORK = "left_network"
+    """SUMO: the ego left the network other than by finishing its route (driven off its edges)."""
 
 
-TERMINAL_EVENTS = frozenset({EventKind.COLLISION, EventKind.TIME_LIMIT, EventKind.TASK_END})
+TERMINAL_EVENTS = frozenset(
+    {EventKind.COLLISION, EventKind.TIME_LIMIT, EventKind.TASK_END, EventKind.LEFT_NETWORK}
+)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,10 @@ def make_backend(scenario: Scenario) -> Backend:
         from drive_il.sim.highway import HighwayBackend
 
         return HighwayBackend(scenario)
+    if scenario.backend is BackendKind.SUMO:
+        from drive_il.sim.sumo import SumoBackend
+
+        return SumoBackend(scenario)
     raise NotImplementedError(scenario.backend)
 
 
@@ -21,4 +25,8 @@ def check_scenario(scenario: Scenario) -> list[tuple[str, str]]:
         from drive_il.sim.highway import check_road
 
         return check_road(scenario.road)
+    if scenario.backend is BackendKind.SUMO:
+        from drive_il.sim.sumo_net import check_sumo  # file checks only: libsumo is not imported
+
+        return check_sumo(scenario.sumo)
     return []
