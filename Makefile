@@ -28,6 +28,7 @@ lint: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/sim_throughput.py
+	$(PY) benchmarks/sumo_throughput.py
 	$(PY) benchmarks/expert_quality.py --scenarios highway,merge,roundabout,highway-continuous --episodes 20 --lookahead-episodes 5
 	$(PY) benchmarks/expert_budget.py --episodes 10
 	$(PY) benchmarks/logging.py

@@ -58,7 +58,8 @@ def _wrapped(backend, seed: int, actions: list) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=4)
-    parser.add_argument("--scenarios", default=",".join(shipped_scenarios()))
+    highway = [n for n, p in shipped_scenarios().items() if load_scenario(p).road is not None]
+    parser.add_argument("--scenarios", default=",".join(highway))  # SUMO: benchmarks/sumo_throughput.py
     args = parser.parse_args()
     print(f"{'scenario':<20} {'raw steps/s':>12} {'drive-il steps/s':>17} {'overhead':>9}")
     for name in args.scenarios.split(","):
