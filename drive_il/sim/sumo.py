@@ -41,6 +41,7 @@ EGO_ID = "ego"
 EGO_ROUTE_ID = "ego_route"
 VEHICLE_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION,
                 tc.VAR_LANEPOSITION_LAT, tc.VAR_ACCELERATION)  # fmt: skip
+SIMULATION_VARS = (tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_ARRIVED_VEHICLES_IDS)
 CONTEXT_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ACCELERATION)
 CONTEXT_RANGE_M = 60.0
 """Vehicles this close to the ego are checked every SUMO step for contact and emergency braking."""
@@ -160,7 +161,7 @@ class SumoBackend(Backend):
             EGO_ID, EGO_ROUTE_ID, typeID=c.ego.vtype, depart=repr(c.ego.depart_time_s),
             departLane=c.ego.depart_lane, departPos=c.ego.depart_pos, departSpeed=c.ego.depart_speed,
         )  # fmt: skip
-        libsumo.simulation.subscribe((tc.VAR_DEPARTED_VEHICLES_IDS,))
+        libsumo.simulation.subscribe(SIMULATION_VARS)
         libsumo.simulationStep(c.ego.depart_time_s)
         deadline = c.ego.depart_time_s + ENTRY_TIMEOUT_S
         while EGO_ID not in libsumo.vehicle.getIDList():
@@ -177,7 +178,7 @@ class SumoBackend(Backend):
     def _subscribe_all(self) -> None:
         for vid in libsumo.vehicle.getIDList():
             self._subscribe(vid)
-        libsumo.simulation.subscribe((tc.VAR_DEPARTED_VEHICLES_IDS,))
+        libsumo.simulation.subscribe(SIMULATION_VARS)
         libsumo.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M, CONTEXT_VARS)
 
     def _subscribe(self, vid: str) -> None:
@@ -328,7 +329,7 @@ class SumoBackend(Backend):
         self._targets.lane_index = min(self._targets.lane_index, len(by_index) - 1)
         geometry = self._network.geometry[by_index[self._targets.lane_index]]
         s, lateral, _ = geometry.project(np.array([self._ego.x_m, self._ego.y_m]))
-        ahead = float(geometry.heading_at(np.array(s + self._ego.speed_mps * 0.1)))
+        ahead = geometry.heading_at(s + self._ego.speed_mps * 0.1)
         return track(
             self._ego, target_speed_mps=self._targets.speed_mps, lateral_to_target_m=lateral,
             target_heading_rad=ahead, length_m=length_m, accel_range_mps2=self._scenario.action.acceleration_range_mps2,
@@ -337,18 +338,19 @@ class SumoBackend(Backend):
     def _sumo_step_events(self) -> list[Event]:
         t = self._time_s()
         events = []
-        for vid in libsumo.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
+        changes = libsumo.simulation.getSubscriptionResults()
+        for vid in changes.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
             self._subscribe(vid)
-        present = set(libsumo.vehicle.getIDList())
-        self._cache.present = present
+        gone = changes.get(tc.VAR_ARRIVED_VEHICLES_IDS, ())
+        self._cache.present.difference_update(gone)
         for collision in libsumo.simulation.getCollisions():
             if EGO_ID in (collision.collider, collision.victim):
                 other = collision.victim if collision.collider == EGO_ID else collision.collider
                 events.append(Event(EventKind.COLLISION, t, f"with {other} ({collision.type})"))
         for vid in libsumo.simulation.getStartingTeleportIDList():
             events.append(Event(EventKind.TELEPORT, t, vid))
-        if EGO_ID not in present:
-            arrived = EGO_ID in libsumo.simulation.getArrivedIDList()
+        if EGO_ID in gone:
+            arrived = not events  # SUMO removed it without a collision: the end of its route
             kind = EventKind.TASK_END if arrived and not events else EventKind.LEFT_NETWORK
             return [*events, Event(kind, t, "the ego reached the end of its route" if arrived else "")]
         if self._driver is EgoDriver.EXTERNAL:
@@ -366,7 +368,12 @@ class SumoBackend(Backend):
     def _contact_events(self, t: float) -> list[Event]:
         """Box overlap with any nearby vehicle (SUMO checks only along lanes) and hard braking near the ego."""
         near = libsumo.vehicle.getContextSubscriptionResults(EGO_ID)
-        others = [vid for vid in near if vid != EGO_ID]
+        reach = self._cache.length_m[EGO_ID] + 13.0  # no vehicle is longer: farther centres cannot touch
+        ex, ey = self._ego.x_m, -self._ego.y_m  # SUMO frame
+        others = [
+            vid for vid, values in near.items()
+            if vid != EGO_ID and math.hypot(values[tc.VAR_POSITION][0] - ex, values[tc.VAR_POSITION][1] - ey) < reach
+        ]  # fmt: skip
         events = []
         if others:
             pos = np.array([near[v][tc.VAR_POSITION] for v in others])

@@ -75,6 +75,11 @@ class MetaTargets:
             self.lane_index = min(self.lane_index + 1, lanes - 1)
 
 
+def _clip(value: float, low: float, high: float) -> float:
+    """Scalar clip (numpy's costs microseconds per call, and this runs every SUMO step)."""
+    return min(max(float(value), low), high)
+
+
 def nearest_speed_index(speed_mps: float, speeds_mps: tuple[float, ...]) -> int:
     return int(np.argmin(np.abs(np.asarray(speeds_mps) - speed_mps)))
 
@@ -93,15 +98,15 @@ def track(
     ``lateral_to_target_m`` is the ego's offset from the target lane's centre line (frame +y
     positive) and ``target_heading_rad`` that lane's heading a pursuit distance ahead.
     """
-    accel = float(np.clip((target_speed_mps - ego.speed_mps) / TAU_ACC_S, *accel_range_mps2))
+    accel = _clip((target_speed_mps - ego.speed_mps) / TAU_ACC_S, *accel_range_mps2)
     speed = max(ego.speed_mps, 1e-3)
     lateral_speed = -lateral_to_target_m / TAU_LATERAL_S
-    heading_command = math.asin(float(np.clip(lateral_speed / speed, -1.0, 1.0)))
-    heading_ref = target_heading_rad + float(np.clip(heading_command, -math.pi / 4, math.pi / 4))
+    heading_command = math.asin(_clip(lateral_speed / speed, -1.0, 1.0))
+    heading_ref = target_heading_rad + _clip(heading_command, -math.pi / 4, math.pi / 4)
     error = (heading_ref - ego.heading_rad + math.pi) % (2 * math.pi) - math.pi
     yaw_rate = error / TAU_HEADING_S
-    slip = math.asin(float(np.clip(length_m / 2 / speed * yaw_rate, -1.0, 1.0)))
-    steering = float(np.clip(math.atan(2 * math.tan(slip)), -MAX_STEERING_RAD, MAX_STEERING_RAD))
+    slip = math.asin(_clip(length_m / 2 / speed * yaw_rate, -1.0, 1.0))
+    steering = _clip(math.atan(2 * math.tan(slip)), -MAX_STEERING_RAD, MAX_STEERING_RAD)
     return ContinuousAction(accel, steering)
 
 

@@ -11,7 +11,9 @@ are positive to the right of travel.
 
 from __future__ import annotations
 
+import bisect
 import hashlib
+import itertools
 import math
 import os
 import subprocess
@@ -100,24 +102,40 @@ class LaneGeometry:
             np.arctan2(d[:, 1], d[:, 0]),
         )
 
-    def heading_at(self, s_m: np.ndarray) -> np.ndarray:
-        piece = np.clip(np.searchsorted(self.s_m, s_m, side="right") - 1, 0, len(self.heading_rad) - 1)
-        return self.heading_rad[piece]
+    def heading_at(self, s_m: float) -> float:
+        piece = min(max(bisect.bisect_right(self.s_list, float(s_m)) - 1, 0), len(self.heading_rad) - 1)
+        return float(self.heading_rad[piece])
 
     def project(self, point_m: np.ndarray) -> tuple[float, float, float]:
-        """``(s, lateral, heading)`` of the nearest point: lateral positive to the frame's +y of the lane."""
-        a, b = self.points_m[:-1], self.points_m[1:]
-        ab = b - a
-        t = np.clip(
-            np.einsum("ij,ij->i", point_m - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0, 1
-        )
-        nearest = a + t[:, None] * ab
-        k = int(np.argmin(np.hypot(*(point_m - nearest).T)))
+        """``(s, lateral, heading)`` of the nearest point: lateral positive to the frame's +y of the lane.
+
+        Plain Python over the pieces: lanes have few points, and this runs every SUMO step.
+        """
+        px, py = float(point_m[0]), float(point_m[1])
+        best = (math.inf, 0)
+        for k, ((ax, ay), (bx, by)) in enumerate(itertools.pairwise(self.points_list)):
+            dx, dy = bx - ax, by - ay
+            t = min(max(((px - ax) * dx + (py - ay) * dy) / max(dx * dx + dy * dy, 1e-12), 0.0), 1.0)
+            d = math.hypot(px - ax - t * dx, py - ay - t * dy)
+            if d < best[0]:
+                best = (d, k)
+        k = best[1]
         h = float(self.heading_rad[k])
-        rel = point_m - a[k]
-        s = float(self.s_m[k] + rel[0] * math.cos(h) + rel[1] * math.sin(h))
-        lateral = float(-rel[0] * math.sin(h) + rel[1] * math.cos(h))
-        return s, lateral, h
+        ax, ay = self.points_list[k]
+        rx, ry = px - ax, py - ay
+        return self.s_list[k] + rx * math.cos(h) + ry * math.sin(h), -rx * math.sin(h) + ry * math.cos(h), h
+
+    @property
+    def points_list(self) -> list[tuple[float, float]]:
+        return self._points
+
+    @property
+    def s_list(self) -> list[float]:
+        return self._s
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_points", [tuple(p) for p in self.points_m.tolist()])
+        object.__setattr__(self, "_s", self.s_m.tolist())
 
 
 @dataclass(frozen=True, eq=False)

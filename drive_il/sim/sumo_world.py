@@ -116,7 +116,7 @@ def vehicle_states(
         target_lane[0] = matches[0] if matches else ego_lane
     lane_heading = np.array(
         [
-            network.geometry[k].heading_at(np.array(s)) if k >= 0 else h
+            network.geometry[k].heading_at(s) if k >= 0 else h
             for k, s, h in zip(lane, s_along, heading, strict=True)
         ],
         np.float64,
