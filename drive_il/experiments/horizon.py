@@ -6,9 +6,10 @@ much one mistake costs when the expert recovers from it. At each horizon H (deci
 episode; the scenario's ``road.duration_s`` is set to H / decision_hz on a validated copy):
 
 1. the expert drives ceil(n / H) demonstrations; BC trains on them (n labels);
-2. DAgger starts from the first half of those demonstrations and runs ``rounds`` rounds whose
-   episodes add up to the other half of the budget (its roll-outs are labelled at every
-   state, so both learners see about n labels; the exact counts are in ``horizon.json``);
+2. DAgger starts from the first of those demonstrations and runs ``rounds`` rounds whose
+   episodes make up the rest (about half the budget): the same number of H-step episodes, each
+   labelled at every state, so both see n labels but for the steps a crashed DAgger roll-out
+   never reached (the exact counts are in ``horizon.json``);
 3. the expert, BC and the last DAgger student drive the same evaluation seeds; J is the mean
    cost of :mod:`drive_il.learning.cost` (1 - reward per decision, a collision costing 1 for
    every decision left), and the gap is J(student) - J(expert) (costs, so the sign is that of
@@ -192,8 +193,18 @@ def _one_horizon(
 ) -> tuple[dict, dict[str, np.ndarray]]:
     """BC and DAgger at one horizon with the same label budget, and their evaluation costs."""
     demo_episodes = math.ceil(labels / h)
-    dagger_demos = max(1, demo_episodes // 2)
-    per_round = max(1, round((labels - dagger_demos * h) / (rounds * h)))
+    per_round = max(1, demo_episodes // (2 * rounds))
+    dagger_demos = demo_episodes - rounds * per_round
+    if dagger_demos < 1:
+        raise ConfigError(
+            [
+                Problem(
+                    "--labels",
+                    "",
+                    f"{labels} labels at H={h} do not cover demonstrations and {rounds} rounds",
+                )
+            ]
+        )
     demo_seeds = scenario.seeds.train.seeds(demo_episodes)
     chunks = record_episodes(
         scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers
