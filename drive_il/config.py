@@ -226,6 +226,12 @@ class ExpertConfig(_Frozen):
     )
     speed_tau_s: float = Field(default=0.6, gt=0, le=5, description="ego speed response time constant [s]")
     lateral_tau_s: float = Field(default=0.8, gt=0, le=5, description="lateral response time constant [s]")
+    decision_margin: float = Field(
+        default=0.0,
+        ge=0,
+        le=10,
+        description="keep IDLE unless another first action's best plan is cheaper by more than this",
+    )
 
 
 class StudentConfig(_Frozen):

@@ -27,6 +27,7 @@ expert:                     # the privileged planner (sees every vehicle and its
     horizon_s: 8            # look-ahead [s]
     step_s: 0.25            # prediction resolution [s]
     depth: 3                # meta-actions planned ahead: 5**depth candidates
+  decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}

@@ -44,10 +44,6 @@ def _cmd_scenarios_check(args: argparse.Namespace) -> int:
 
     failed = False
     for file in args.files:
-        if not Path(file).is_file():
-            print(f"{file}: no such file", file=sys.stderr)
-            failed = True
-            continue
         try:
             scenario = load_scenario(file)
         except ConfigError as exc:
@@ -296,8 +292,10 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_commands = scenarios.add_subparsers(dest="scenarios_command", required=True, metavar="ACTION")
     listing = scenario_commands.add_parser("list", help="the shipped scenarios")
     listing.set_defaults(run=_cmd_scenarios_list)
-    check = scenario_commands.add_parser("check", help="validate files; one line per problem, exit 2 if any")
-    check.add_argument("files", nargs="+", metavar="FILE")
+    check = scenario_commands.add_parser(
+        "check", help="validate files or shipped scenarios; one line per problem, exit 2 if any"
+    )
+    check.add_argument("files", nargs="+", metavar="SCENARIO")
     check.set_defaults(run=_cmd_scenarios_check)
 
     evaluate = commands.add_parser("eval", help="drive a policy on a scenario and print its metrics")

@@ -281,6 +281,23 @@ def cost_terms(
 # --------------------------------------------------------------------------- the planner
 
 
+def decide(totals: np.ndarray, first_actions: np.ndarray, *, margin: float) -> int:
+    """Index of the chosen candidate: the cheapest, unless an IDLE-first one is within ``margin``.
+
+    Many decisions are near-ties (change lane now or in a second); the argmin then flips on
+    cost differences far below anything a student's sensor can resolve, and its labels look
+    like noise. A margin makes the expert decisive: it acts only for a clear gain.
+    """
+    best = int(np.argmin(totals))
+    if margin <= 0:
+        return best
+    idle = np.flatnonzero(first_actions == int(MetaAction.IDLE))
+    if idle.size == 0:
+        return best
+    keep = int(idle[np.argmin(totals[idle])])
+    return keep if totals[keep] - totals[best] <= margin else best
+
+
 class Planner:
     """Scores candidates in one vectorised pass; stateless, so equal inputs give equal plans."""
 
@@ -351,7 +368,7 @@ class Planner:
             frame, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
         )
         totals = terms.total(self.config.weights)
-        b = int(np.argmin(totals))
+        b = decide(totals, self._sequences[:, 0], margin=self.config.decision_margin)
         weighted = terms.weighted(self.config.weights)
         return Plan(
             times_s=np.arange(ego.shape[1]) * budget.step_s,

@@ -77,10 +77,15 @@ def test_missing_file_path(tmp_path: Path):
     missing = tmp_path / "nope.yaml"
     result = drive_il("scenarios", "check", str(missing))
     assert result.returncode == 2
-    assert result.stderr.strip() == f"{missing}: no such file"
+    assert result.stderr.strip().startswith(f"{missing}: no such file or shipped scenario")
     result = drive_il("eval", str(missing), "--policy", "autopilot", "--episodes", "1")
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.strip().startswith(f"{missing}: no such file or shipped scenario")
+
+
+def test_check_accepts_shipped_names():
+    result = drive_il("scenarios", "check", "highway")
+    assert result.returncode == 0 and result.stdout.startswith("highway: ok")
 
 
 def test_unknown_policy_is_a_user_error():
