@@ -266,15 +266,22 @@ class Student(Policy):
 
         theirs = make_sensor(scenario.sensor).spec
         if theirs != self.spec:
+            ours_says, theirs_says = _spec_summary(self.spec), _spec_summary(theirs)
+            if ours_says == theirs_says:  # same settings: the sensor's output layout changed since
+                ours_says += f" with output {tuple(self.spec.shape)} ({self.spec.fingerprint()[:12]})"
+                theirs_says += f" with output {tuple(theirs.shape)} ({theirs.fingerprint()[:12]})"
             raise PolicyError(
-                f"{source}: trained for sensor {self.spec.sensor} {dict(self.spec.params)}, but scenario "
-                f"{scenario.name} uses {theirs.sensor} {dict(theirs.params)}"
+                f"{source}: trained for sensor {ours_says}, but scenario {scenario.name} uses {theirs_says}"
             )
         if scenario.action.space is not self.action.space:
             raise PolicyError(
                 f"{source}: trained for {self.action.space.value} actions, scenario {scenario.name} uses "
                 f"{scenario.action.space.value}"
             )
+
+
+def _spec_summary(spec: FeatureSpec) -> str:
+    return f"{spec.sensor} {dict(spec.params)}"
 
 
 def _finite(value):

@@ -3,7 +3,9 @@ import numpy as np
 from drive_il.experts.planner import decide
 from drive_il.sim.actions import MetaAction
 
-FIRST = np.array([int(a) for a in (MetaAction.IDLE, MetaAction.LANE_LEFT, MetaAction.SLOWER, MetaAction.IDLE)])
+FIRST = np.array(
+    [int(a) for a in (MetaAction.IDLE, MetaAction.LANE_LEFT, MetaAction.SLOWER, MetaAction.IDLE)]
+)
 
 
 def test_without_a_margin_the_cheapest_candidate_wins():
