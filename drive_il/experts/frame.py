@@ -12,7 +12,7 @@ so the same planner runs on any backend.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,18 @@ from drive_il.sim.world import EGO_INDEX, Lane, World
 
 _MAX_CHAIN = 50
 """Successor lanes followed when measuring how far a lane goes on."""
+PER_VEHICLE = (
+    "x_m",
+    "y_m",
+    "vx_mps",
+    "vy_mps",
+    "length_m",
+    "width_m",
+    "target_centre_m",
+    "lane_index",
+    "merge_centre_m",
+)
+"""The :class:`LaneFrame` fields with one row per vehicle."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +78,10 @@ class LaneFrame:
     @property
     def lanes(self) -> int:
         return int(self.lane_centres_m.shape[0])
+
+    def take(self, rows: np.ndarray) -> LaneFrame:
+        """The frame restricted to the vehicles at ``rows`` (an index array starting with the ego)."""
+        return replace(self, **{name: getattr(self, name)[rows] for name in PER_VEHICLE})
 
     def to_world(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Frame coordinates back to world positions, ``(..., 2)`` [m]."""

@@ -29,6 +29,7 @@ from drive_il.experts.prediction import (
     mobil_targets,
     simulate,
     with_lane_change_hypotheses,
+    within_reach,
 )
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import EGO_INDEX, World
@@ -349,7 +350,11 @@ class Planner:
         band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
         targets = mobil_targets(frame, world.vehicles.idm, band_m=band)
         targets = np.where(np.isfinite(frame.merge_centre_m), frame.merge_centre_m, targets)
-        frame, idm, _ = with_lane_change_hypotheses(frame, world.vehicles.idm, targets)
+        top = float(target_speeds[-1])
+        frame, idm, targets = within_reach(
+            frame, world.vehicles.idm, targets, top_speed_mps=top, config=self.config
+        )
+        frame, idm, _ = with_lane_change_hypotheses(frame, idm, targets)
         ego, traffic = simulate(
             frame,
             idm,

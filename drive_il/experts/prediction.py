@@ -20,6 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
+from drive_il.config import ExpertConfig
 from drive_il.experts.frame import LaneFrame
 from drive_il.sim.world import EGO_INDEX, IDMParameters
 
@@ -167,6 +168,39 @@ def mobil_targets(frame: LaneFrame, idm: IDMParameters, *, band_m: float) -> np.
         change = valid & ~unsafe & (gain >= idm.lane_change_min_gain_mps2)
         target = np.where(change, new_centre, target)
     return target
+
+
+def within_reach(
+    frame: LaneFrame,
+    idm: IDMParameters,
+    targets_m: np.ndarray,
+    *,
+    top_speed_mps: float,
+    config: ExpertConfig,
+) -> tuple[LaneFrame, IDMParameters, np.ndarray]:
+    """Drop the vehicles too far from the ego to matter within the horizon; the ego stays row 0.
+
+    The roll-out costs ``O(C * N^2)`` per step, so a SUMO road with a hundred vehicles spread over
+    kilometres is mostly spent on traffic the ego can never meet. With speeds never negative, a
+    vehicle's position relative to the ego changes by at most ``horizon * v_max`` (``v_max`` the
+    top of every current and desired speed and the ego's ``top_speed_mps``), and the cost terms
+    look no further than a headway beyond contact (``min_gap + 2 v_max safe_time_headway``, the
+    rear term's worst case) plus the collision margin's growth with that travel. Vehicles whose bumper gap to the ego exceeds that cannot touch any cost term; only their
+    effect as leaders of the farthest kept vehicles is lost, which moves those away from the ego.
+    Call after :func:`mobil_targets`, which should see every neighbour.
+    """
+    speeds = np.concatenate([frame.vx_mps, idm.desired_speed_mps, [top_speed_mps]])
+    v_max = float(np.max(speeds[np.isfinite(speeds)], initial=0.0))
+    travel = config.budget.horizon_s * v_max
+    look = max(config.min_gap_m + 2.0 * v_max * config.safe_time_headway_s, config.collision_margin_m[0])
+    reach = travel * (1.0 + config.margin_growth[0]) + look
+    gap = np.abs(frame.x_m) - 0.5 * (frame.length_m + frame.length_m[EGO_INDEX])
+    keep = gap <= reach
+    keep[EGO_INDEX] = True
+    if keep.all():
+        return frame, idm, targets_m
+    rows = np.flatnonzero(keep)
+    return frame.take(rows), idm.take(rows), targets_m[rows]
 
 
 def with_lane_change_hypotheses(
