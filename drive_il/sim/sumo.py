@@ -343,7 +343,10 @@ class SumoBackend(Backend):
             self._subscribe(vid)
         gone = changes.get(tc.VAR_ARRIVED_VEHICLES_IDS, ())
         self._cache.present.difference_update(gone)
-        for collision in libsumo.simulation.getCollisions():
+        # SUMO checks gaps along lanes against the ego's single-lane stand-in, which jumps to the new
+        # lane's centre mid-change: for a policy's ego only the true-box contact check below counts.
+        proxy = self._driver is EgoDriver.EXTERNAL
+        for collision in () if proxy else libsumo.simulation.getCollisions():
             if EGO_ID in (collision.collider, collision.victim):
                 other = collision.victim if collision.collider == EGO_ID else collision.collider
                 events.append(Event(EventKind.COLLISION, t, f"with {other} ({collision.type})"))
