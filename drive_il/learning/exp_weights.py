@@ -159,7 +159,7 @@ def run_exp_weights(
         )
         log_w = hedge_update(log_w, losses, eta=eta)
         on_event(
-            f"round {t}: drew {folders[drawn].name} (p={p[drawn]:.2f}), its 0/1 loss {losses[drawn]:.3f} on "
+            f"round {t}: drew #{drawn} {folders[drawn].parent.name}/{folders[drawn].name} (p={p[drawn]:.2f}), its 0/1 loss {losses[drawn]:.3f} on "
             f"{len(data)} states; weights now {', '.join(f'{w:.2f}' for w in probabilities(log_w))}"
         )
     summary = summarize(history, folders=folders, eta=eta, final=probabilities(log_w))
