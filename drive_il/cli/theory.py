@@ -88,7 +88,7 @@ def _cmd_select(args: argparse.Namespace) -> int:
     for k, c in enumerate(result["candidates"]):
         val = "-" if c["val_loss"] is None else f"{c['val_loss']:.3f}"
         print(
-            f"{c['folder'][-40:]:<40} {c['tv_gap']:7.3f} {c['plug_in_tv']:10.3f} {val:>8} "
+            f"{_short(c['folder']):<40} {c['tv_gap']:7.3f} {c['plug_in_tv']:10.3f} {val:>8} "
             f"{c['on_policy_disagreement']:8.1%} {c['eval_cost']:7.2f} {c['eval_collision_rate']:7.0%}  "
             f"{result['rank_by_tv'][k]}/{result['rank_by_val_loss'][k]}/{result['rank_by_eval_cost'][k]}"
         )
@@ -101,6 +101,12 @@ def _cmd_select(args: argparse.Namespace) -> int:
     (out / "select.json").write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {out / 'select.json'}")
     return 0
+
+
+def _short(folder: str) -> str:
+    """The candidate's last two path parts: enough to tell round folders of different runs apart."""
+    path = Path(folder)
+    return f"{path.parent.name}/{path.name}"[-40:]
 
 
 def _f(x: float) -> str:
