@@ -137,11 +137,14 @@ def train_student(
     if len(val) == 0:
         val = train
     feature_map = default_feature_map(data.spec)
-    normalizer = Normalizer.fit(featurize(train.observations, feature_map))
+    normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.previous_observations))
     device = _device(config.device)
     tensors = {
         split: (
-            torch.as_tensor(normalizer(featurize(part.observations, feature_map)), device=device),
+            torch.as_tensor(
+                normalizer(featurize(part.observations, feature_map, part.previous_observations)),
+                device=device,
+            ),
             torch.as_tensor(
                 objective.targets(part) if objective else targets_of(part, scenario), device=device
             ),

@@ -81,6 +81,7 @@ class MixedDriver(Policy):
     _control: tuple[Driver, str] = (Driver.STUDENT, "")
 
     def reset(self, *, seed: int) -> None:
+        self.student.reset(seed=seed)
         self.expert.reset(seed=seed)
         self.gate.reset()
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), MIXING_STREAM]))
@@ -154,7 +155,8 @@ def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
     """Share of ``data``'s states where the student's action equals the expert's label."""
     if len(data) == 0:
         return math.nan
-    return agreement(student.forward(data.observations), targets_of(data, scenario), scenario.action.space)
+    outputs = student.forward(data.observations, data.previous_observations)
+    return agreement(outputs, targets_of(data, scenario), scenario.action.space)
 
 
 def _load(demos: list[Path], rounds: list[Path], scenario: Scenario, mode: LabelMode, demo_seeds) -> Dataset:

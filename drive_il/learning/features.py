@@ -1,7 +1,11 @@
 """Fixed feature maps a student applies to its own sensor output before the network.
 
 Measured on the default scenario (same 6,114 labels, 20 evaluation episodes): the raw
-object list gave 90% collisions, raw plus lane slots 40%, lane slots alone 30%.
+object list gave 90% collisions, raw plus lane slots 40%, lane slots alone 30%. Gaps are
+bumper to bumper with a proximity term, so that a car *alongside* (centres 2 m apart, falling
+back, time-to-collision infinite) reads as close: most crashes were lane changes into such a
+car (on 3,600 labels this alone did not change BC's collision rate measurably: 36% -> 38%
+over 50 episodes). :func:`hold` adds a one-frame memory against missed detections.
 
 They use nothing but the sensor's array (the student still sees only its sensor); they
 re-express it in a form a small network learns from few labels. The ``kinematics``
@@ -23,20 +27,45 @@ BANDS = (-1, 0, 1)
 """Lateral bands relative to the ego: the lane on the ego's -y side, its own, the +y side."""
 NO_GAP_M = 100.0
 """Gap reported when no vehicle is seen in a slot [m]."""
+CAR_LENGTH_M = 5.0
+"""Centre distance at which two cars in one lane touch; the sensor reports centres only."""
+SLOT_FEATURES = ("gap_m", "closing_mps", "inverse_ttc_per_s", "proximity_per_m")
 
 
 class FeatureMap(enum.StrEnum):
     RAW = "raw"
     LANE_SLOTS = "lane_slots"
+    HELD_LANE_SLOTS = "held_lane_slots"
+    """Lane slots held over one missed detection (:func:`hold`): the student's one-step memory."""
+
+
+EGO_FEATURES = 5
+SLOTS = len(BANDS) * 2
+
+
+def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.ndarray) -> list[np.ndarray]:
+    """The :data:`SLOT_FEATURES` of one slot from the centre distance and closing speed.
+
+    ``gap_m`` is bumper to bumper (centre distance less :data:`CAR_LENGTH_M`, floored at 0),
+    the inverse time-to-collision is ``max(closing, 0) / max(gap, 0.5)`` and the proximity
+    ``1 / (1 + gap)`` is large for a car alongside whether or not it is closing in.
+    Empty slots read ``NO_GAP_M``, zero speed and zero proximity.
+    """
+    gap = np.where(found, np.maximum(gap_centre_m - CAR_LENGTH_M, 0.0), NO_GAP_M)
+    closing = np.where(found, closing_mps, 0.0)
+    return [
+        gap,
+        closing,
+        np.maximum(closing, 0.0) / np.maximum(gap, 0.5),
+        np.where(found, 1.0 / (1.0 + gap), 0.0),
+    ]
 
 
 def lane_slots(observations: np.ndarray) -> np.ndarray:
-    """``(B, 1+K, 5)`` kinematics observations to ``(B, 5 + 3 * 6)`` slot features, float32.
+    """``(B, 1+K, 5)`` kinematics observations to ``(B, 5 + 3 * 2 * 4)`` slot features, float32.
 
-    Per band: gap to the nearest vehicle ahead [m] (bumper distance approximated by centre
-    distance), its closing speed [m/s] (positive when the ego gains on it), the inverse
-    time-to-collision [1/s], and the same three for the nearest vehicle behind (closing when
-    it gains on the ego). Empty slots read ``NO_GAP_M`` and zero speeds.
+    Per band, for the nearest vehicle ahead and the nearest behind (by centre distance): the
+    :func:`slot_values` of its gap and closing speed (positive when the gap shrinks).
     """
     obs = np.asarray(observations, np.float32)
     ego = obs[:, 0, :]
@@ -51,15 +80,11 @@ def lane_slots(observations: np.ndarray) -> np.ndarray:
             mask = in_band & ((dx > 0) if ahead else (dx <= 0))
             distance = np.where(mask, np.abs(dx), np.inf)
             k = distance.argmin(axis=1)
-            found = np.isfinite(distance[np.arange(len(obs)), k])
-            gap = np.where(found, distance[np.arange(len(obs)), k], NO_GAP_M)
-            rel = dvx[np.arange(len(obs)), k]
-            closing = np.where(found, -rel if ahead else rel, 0.0)
-            out += [
-                gap[:, None],
-                closing[:, None],
-                (np.maximum(closing, 0.0) / np.maximum(gap, 1.0))[:, None],
-            ]
+            rows = np.arange(len(obs))
+            found = np.isfinite(distance[rows, k])
+            rel = dvx[rows, k]
+            values = slot_values(np.where(found, distance[rows, k], 0.0), -rel if ahead else rel, found)
+            out += [v[:, None] for v in values]
     return np.concatenate(out, axis=1).astype(np.float32)
 
 
@@ -70,7 +95,7 @@ def lane_slots_one(observation: np.ndarray) -> list[float]:
     pays numpy's per-call overhead some forty times; the student decides one state at a time.
     """
     rows = observation.tolist()
-    best = {(b, ahead): (NO_GAP_M, 0.0, False) for b in BANDS for ahead in (True, False)}
+    best = {(b, ahead): (0.0, 0.0, False) for b in BANDS for ahead in (True, False)}
     for presence, dx, dy, dvx, _ in rows[1:]:
         if presence <= 0.5:
             continue
@@ -85,18 +110,51 @@ def lane_slots_one(observation: np.ndarray) -> list[float]:
     out = list(rows[0])
     for b in BANDS:
         for ahead in (True, False):
-            gap, closing, _ = best[(b, ahead)]
-            out += [gap, closing, max(closing, 0.0) / max(gap, 1.0)]
+            centre, closing, found = best[(b, ahead)]
+            if not found:
+                out += [NO_GAP_M, 0.0, 0.0, 0.0]
+                continue
+            gap = max(centre - CAR_LENGTH_M, 0.0)
+            out += [gap, closing, max(closing, 0.0) / max(gap, 0.5), 1.0 / (1.0 + gap)]
     return out
 
 
-def featurize(observations: np.ndarray, feature_map: FeatureMap) -> np.ndarray:
-    """``(B, *spec.shape)`` observations to the network's ``(B, F)`` input."""
+def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """Per slot, the reading of whichever frame saw the closer car: ``(B, F)`` slot features each.
+
+    The sensor misses each car in 5% of its frames (``dropout``), and a frame without the car
+    alongside reads as a free lane: without a memory, that was about 40% of a BC student's
+    crashes on the default scenario (38% of episodes with dropout, 22% with the same student
+    and no dropout). A tracker coasts a track through a missed detection; this does the same
+    for one frame, conservatively (a car that really left a slot is kept one frame longer).
+    """
+    out = np.array(current, np.float32, copy=True)
+    prev = np.asarray(previous, np.float32)
+    for slot in range(SLOTS):
+        cols = slice(EGO_FEATURES + 4 * slot, EGO_FEATURES + 4 * (slot + 1))
+        closer = prev[:, cols.start] < out[:, cols.start]
+        out[closer, cols] = prev[closer, cols]
+    return out
+
+
+def featurize(
+    observations: np.ndarray, feature_map: FeatureMap, previous: np.ndarray | None = None
+) -> np.ndarray:
+    """``(B, *spec.shape)`` observations to the network's ``(B, F)`` input.
+
+    ``previous`` holds each sample's observation one decision earlier (the same observation at an
+    episode's first step, as a student has just after a reset); only held lane slots read it.
+    """
     if feature_map is FeatureMap.RAW:
         return np.asarray(observations, np.float32).reshape(len(observations), -1)
-    return lane_slots(observations)
+    slots = lane_slots(observations)
+    if feature_map is FeatureMap.HELD_LANE_SLOTS:
+        return hold(slots, lane_slots(observations if previous is None else previous))
+    return slots
 
 
 def default_feature_map(spec: FeatureSpec) -> FeatureMap:
-    """Lane slots for the object-list sensor, the raw array for the others."""
-    return FeatureMap.LANE_SLOTS if spec.sensor == "kinematics" and len(spec.shape) == 2 else FeatureMap.RAW
+    """Held lane slots for the object-list sensor, the raw array for the others."""
+    if spec.sensor == "kinematics" and len(spec.shape) == 2:
+        return FeatureMap.HELD_LANE_SLOTS
+    return FeatureMap.RAW

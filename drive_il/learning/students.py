@@ -29,7 +29,7 @@ from torch import nn
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
-from drive_il.learning.features import FeatureMap, featurize, lane_slots_one
+from drive_il.learning.features import FeatureMap, featurize, hold, lane_slots_one
 from drive_il.policies.base import Observes, Policy
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
@@ -117,9 +117,13 @@ class Student(Policy):
     def act(self, observation: np.ndarray) -> Action:
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
-        if self.feature_map is FeatureMap.LANE_SLOTS:
-            x = np.asarray(lane_slots_one(observation), np.float32)
-            out = self._mlp(x[None])[0]
+        if self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS):
+            slots = np.asarray(lane_slots_one(observation), np.float32)[None]
+            x = slots
+            if self.feature_map is FeatureMap.HELD_LANE_SLOTS:
+                x = hold(slots, slots if self._previous_slots is None else self._previous_slots)
+                self._previous_slots = slots
+            out = self._mlp(x)[0]
         else:
             out = self.forward(observation[None])[0]
         if self.action.space is ActionSpace.DISCRETE_META:
@@ -136,10 +140,17 @@ class Student(Policy):
             (fused_w, fused_b),
             *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
         ]
+        self._previous_slots: np.ndarray | None = None
 
-    def forward(self, observations: np.ndarray) -> np.ndarray:
-        """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh."""
-        return self._mlp(featurize(observations, self.feature_map))
+    def reset(self, *, seed: int) -> None:
+        self._previous_slots = None
+
+    def forward(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+        """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh.
+
+        ``previous``: each sample's observation one decision earlier (see :func:`featurize`).
+        """
+        return self._mlp(featurize(observations, self.feature_map, previous))
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1

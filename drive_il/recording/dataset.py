@@ -44,6 +44,10 @@ class Dataset:
         sources: ``(path, sha256)`` of every file read.
         cost_to_go: ``(N, 5)`` float32, AggreVaTe's estimated cost of each meta-action, NaN where
             not estimated (filled with NaN when not given).
+        previous_observations: ``(N, *spec.shape)`` float32, the observation one decision earlier
+            in the same episode (the step's own at the first step, and when not given): what a
+            student with a one-step memory also saw. Taken before any filtering, so a takeover
+            segment's first step still has the student's last observation before it.
     """
 
     observations: np.ndarray
@@ -61,11 +65,16 @@ class Dataset:
     action_space: str
     sources: tuple[tuple[str, str], ...]
     cost_to_go: np.ndarray | None = None
+    previous_observations: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.observations.shape[0]
         if self.cost_to_go is None:
             object.__setattr__(self, "cost_to_go", np.full((n, COST_COLUMNS), np.nan, np.float32))
+        if self.previous_observations is None:
+            object.__setattr__(self, "previous_observations", self.observations)
+        if self.previous_observations.shape != self.observations.shape:
+            raise ValueError("previous_observations must have the observations' shape")
         if self.observations.shape[1:] != tuple(self.spec.shape):
             raise ValueError(
                 f"observations have shape {self.observations.shape[1:]}, spec says {self.spec.shape}"
@@ -222,6 +231,7 @@ def load_dataset(
         "expert_drove": np.zeros(0, bool),
         "weight": np.zeros(0, np.float32),
         "cost_to_go": np.zeros((0, COST_COLUMNS), np.float32),
+        "previous_observations": np.zeros((0, *spec.shape), np.float32),
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
         "round": np.zeros(0, np.int32),
@@ -240,13 +250,16 @@ _COLUMNS = (
     "expert_drove",
     "weight",
     "cost_to_go",
+    "previous_observations",
 )
 
 
 def _decode_samples(message, spec: FeatureSpec) -> dict[str, np.ndarray]:
     n = message.steps
+    observations = np.frombuffer(message.observations, "<f4").reshape(n, *spec.shape)
     return {
-        "observations": np.frombuffer(message.observations, "<f4").reshape(n, *spec.shape),
+        "observations": observations,
+        "previous_observations": np.concatenate([observations[:1], observations[:-1]]),
         "label_meta": np.frombuffer(message.label_meta, "i1"),
         "label_continuous": np.frombuffer(message.label_continuous, "<f4").reshape(n, 2),
         "executed_meta": np.frombuffer(message.executed_meta, "i1"),

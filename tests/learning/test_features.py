@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.learning.features import NO_GAP_M, lane_slots, lane_slots_one
+from drive_il.learning.features import NO_GAP_M, FeatureMap, featurize, hold, lane_slots, lane_slots_one
 
 
 def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarray:
@@ -20,13 +20,21 @@ def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarra
 def test_slots_pick_the_nearest_ahead_and_behind_in_each_band():
     obs = observation([(40, 0.3, -5.0), (20, 0.0, -2.0), (-10, 0.2, 3.0), (15, -4.1, 0.0), (-30, 3.9, 1.0)])
     f = lane_slots(obs[None])[0]
-    ego, left, own, right = f[:5], f[5:11], f[11:17], f[17:23]
+    assert f.shape == (5 + 3 * 2 * 4,)
+    ego, left, own, right = f[:5], f[5:13], f[13:21], f[21:29]
     assert ego.tolist() == pytest.approx([1, 22.0, 0.1, 0.0, 1])
-    assert own.tolist() == pytest.approx([20, 2.0, 0.1, 10, 3.0, 0.3]), (
-        "ahead: 20 m, closing 2 m/s; behind: 10 m gaining 3"
+    assert own.tolist() == pytest.approx([15, 2.0, 2 / 15, 1 / 16, 5, 3.0, 0.6, 1 / 6]), (
+        "ahead: centres 20 m apart (15 m bumper to bumper), closing 2 m/s; behind: 10 m, gaining 3"
     )
-    assert left[:3].tolist() == pytest.approx([15, 0.0, 0.0]) and left[3] == NO_GAP_M
-    assert right[0] == NO_GAP_M and right[3:5].tolist() == pytest.approx([30, 1.0])
+    assert left[:4].tolist() == pytest.approx([10, 0.0, 0.0, 1 / 11])
+    assert left[4:].tolist() == pytest.approx([NO_GAP_M, 0.0, 0.0, 0.0])
+    assert right[0] == NO_GAP_M and right[4:6].tolist() == pytest.approx([25, 1.0])
+
+
+def test_a_car_alongside_reads_as_close_even_when_it_falls_back():
+    f = lane_slots(observation([(-2.0, 4.0, -5.7)])[None])[0]
+    behind_right = f[25:29]
+    assert behind_right.tolist() == pytest.approx([0.0, -5.7, 0.0, 1.0])
 
 
 def test_absent_rows_are_ignored_and_the_scalar_path_agrees():
@@ -36,3 +44,29 @@ def test_absent_rows_are_ignored_and_the_scalar_path_agrees():
     )
     batch[::3, 2, 0] = 0.0  # missed detections
     np.testing.assert_allclose(lane_slots(batch), np.array([lane_slots_one(o) for o in batch]), rtol=1e-6)
+
+
+def test_hold_keeps_a_car_missed_for_one_frame():
+    seen = lane_slots(observation([(-2.0, 4.0, -5.7), (20, 0.0, -2.0)])[None])
+    missed = lane_slots(observation([(20, 0.0, -2.0)])[None])
+    held = hold(missed, seen)[0]
+    assert held[25:29].tolist() == pytest.approx([0.0, -5.7, 0.0, 1.0]), "the car alongside is kept"
+    assert held[13:17].tolist() == pytest.approx(missed[0, 13:17].tolist())
+    assert hold(seen, missed)[0].tolist() == pytest.approx(seen[0].tolist()), (
+        "a newly seen car counts at once"
+    )
+
+
+def test_a_driving_student_holds_like_the_training_features():
+    rng = np.random.default_rng(1)
+    frames = np.stack(
+        [observation([tuple(rng.uniform([-50, -6, -5], [50, 6, 5])) for _ in range(3)]) for _ in range(6)]
+    )
+    previous = np.concatenate([frames[:1], frames[:-1]])
+    batch = featurize(frames, FeatureMap.HELD_LANE_SLOTS, previous)
+    scalar, last = [], None
+    for frame in frames:
+        slots = np.asarray(lane_slots_one(frame), np.float32)[None]
+        scalar.append(hold(slots, slots if last is None else last)[0])
+        last = slots
+    np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)

@@ -63,6 +63,18 @@ def test_round_trip_gives_identical_decisions(student):
     assert (folder / "weights.safetensors").read_bytes()[:8] != b"\x80\x04\x95", "not a pickle"
 
 
+def test_driving_remembers_one_frame_like_the_batch_forward(student):
+    original, _ = student
+    frames = np.random.default_rng(2).normal(size=(5, *original.spec.shape)).astype(np.float32)
+    frames[:, 1:, 0] = 1.0
+    previous = np.concatenate([frames[:1], frames[:-1]])
+    expected = original.forward(frames, previous).argmax(axis=1)
+    original.reset(seed=0)
+    assert [int(original.act(f)) for f in frames] == expected.tolist()
+    original.reset(seed=0)
+    assert int(original.act(frames[3])) == int(original.forward(frames[3:4]).argmax()), "reset forgets"
+
+
 def test_a_different_sensor_is_refused(student):
     _, folder = student
     other = load_scenario("highway").model_copy(update={"sensor": KinematicsSensorConfig(vehicles=3)})
