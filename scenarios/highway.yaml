@@ -31,3 +31,7 @@ expert:                     # the privileged planner (sees every vehicle and its
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}
+dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
+  demo_episodes: 40         # round 0: expert demonstrations
+  rounds: 5
+  episodes_per_round: 30    # the student drives, the expert labels every state and takes over when unsafe

@@ -32,6 +32,11 @@ sensor:
   latency_steps: 0
 expert:
   budget: {horizon_s: 8, step_s: 0.25, depth: 3}
+dagger:                             # a smaller budget than the default: SUMO episodes are slower than highway-env's
+  demo_episodes: 20
+  episodes_per_round: 10
+  rounds: 3
+  eval_episodes: 30
 seeds:
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}
