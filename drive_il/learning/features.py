@@ -137,6 +137,15 @@ def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return out
 
 
+def hold_one(current: list[float], previous: list[float]) -> list[float]:
+    """:func:`hold` of one sample's slot features in plain Python (the driving student's path)."""
+    out = list(current)
+    for start in range(EGO_FEATURES, EGO_FEATURES + 4 * SLOTS, 4):
+        if previous[start] < out[start]:
+            out[start : start + 4] = previous[start : start + 4]
+    return out
+
+
 def featurize(
     observations: np.ndarray, feature_map: FeatureMap, previous: np.ndarray | None = None
 ) -> np.ndarray:

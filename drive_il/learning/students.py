@@ -29,7 +29,7 @@ from torch import nn
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
-from drive_il.learning.features import FeatureMap, featurize, hold, lane_slots_one
+from drive_il.learning.features import FeatureMap, featurize, hold_one, lane_slots_one
 from drive_il.policies.base import Observes, Policy
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
@@ -118,12 +118,12 @@ class Student(Policy):
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
         if self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS):
-            slots = np.asarray(lane_slots_one(observation), np.float32)[None]
+            slots = lane_slots_one(observation)
             x = slots
             if self.feature_map is FeatureMap.HELD_LANE_SLOTS:
-                x = hold(slots, slots if self._previous_slots is None else self._previous_slots)
+                x = hold_one(slots, slots if self._previous_slots is None else self._previous_slots)
                 self._previous_slots = slots
-            out = self._mlp(x)[0]
+            out = self._mlp(np.asarray(x, np.float32)[None])[0]
         else:
             out = self.forward(observation[None])[0]
         if self.action.space is ActionSpace.DISCRETE_META:
@@ -140,7 +140,7 @@ class Student(Policy):
             (fused_w, fused_b),
             *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
         ]
-        self._previous_slots: np.ndarray | None = None
+        self._previous_slots: list[float] | None = None
 
     def reset(self, *, seed: int) -> None:
         self._previous_slots = None

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.learning.features import NO_GAP_M, FeatureMap, featurize, hold, lane_slots, lane_slots_one
+from drive_il.learning.features import (
+    NO_GAP_M,
+    FeatureMap,
+    featurize,
+    hold,
+    hold_one,
+    lane_slots,
+    lane_slots_one,
+)
 
 
 def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarray:
@@ -66,7 +74,7 @@ def test_a_driving_student_holds_like_the_training_features():
     batch = featurize(frames, FeatureMap.HELD_LANE_SLOTS, previous)
     scalar, last = [], None
     for frame in frames:
-        slots = np.asarray(lane_slots_one(frame), np.float32)[None]
-        scalar.append(hold(slots, slots if last is None else last)[0])
+        slots = lane_slots_one(frame)
+        scalar.append(hold_one(slots, slots if last is None else last))
         last = slots
     np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)
