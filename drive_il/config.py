@@ -248,6 +248,18 @@ class StudentConfig(_Frozen):
     validation_fraction: float = Field(default=0.2, ge=0, lt=1, description="share of episodes held out")
     seed: int = Field(default=0, ge=0)
     device: str = Field(default="cpu", description="torch device: cpu or cuda")
+    safety_head: bool = Field(
+        default=True,
+        description="meta-actions: also learn which actions the expert predicts to collide, and veto them",
+    )
+    safety_weight: float = Field(default=3.0, ge=0, le=100, description="weight of the safety head's loss")
+    safety_threshold: float = Field(
+        default=0.07,
+        gt=0,
+        lt=1,
+        description="veto an action whose predicted collision probability exceeds this "
+        "(0.07 was chosen on train-range seeds 5000-5099, never on evaluation seeds)",
+    )
 
     @field_validator("hidden")
     @classmethod

@@ -213,7 +213,12 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
                 task,
                 advance=1,
                 description=f"BC loss {stats['train_loss']:.3f}/{stats['val_loss']:.3f} "
-                f"agreement {stats['train_agreement']:.1%}/{stats['val_agreement']:.1%} (train/val)",
+                f"agreement {stats['train_agreement']:.1%}/{stats['val_agreement']:.1%} (train/val)"
+                + (
+                    f", safety head {stats['val_safety_accuracy']:.1%}"
+                    if "val_safety_accuracy" in stats
+                    else ""
+                ),
             )
 
         result = train_student(data, scenario=scenario, name=Path(args.out).name, on_epoch=on_epoch)

@@ -21,7 +21,14 @@ import torch
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
 from drive_il.learning.features import default_feature_map, featurize
-from drive_il.learning.students import LOG_STD_RANGE, Normalizer, Student, StudentNet, action_to_unit
+from drive_il.learning.students import (
+    LOG_STD_RANGE,
+    N_META_ACTIONS,
+    Normalizer,
+    Student,
+    StudentNet,
+    action_to_unit,
+)
 from drive_il.recording.dataset import Dataset
 from drive_il.sim.actions import ActionSpace
 
@@ -48,6 +55,21 @@ def squashed_gaussian_nll(
     z = torch.atanh(targets_unit.clamp(-ATANH_CLIP, ATANH_CLIP))
     nll = 0.5 * ((z - mean) / log_std.exp()) ** 2 + log_std + 0.5 * math.log(2 * math.pi)
     return (nll.sum(dim=1) * weights).sum() / weights.sum().clamp_min(1e-8)
+
+
+def safety_loss(risk_logits: torch.Tensor, collides: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """Weighted mean binary cross-entropy of collision logits ``(B, A)`` against the expert's flags.
+
+    ``collides`` holds 1 (the expert's best plan starting with that action collides), 0, or -1
+    (unknown: skipped); samples with no known flag do not count.
+    """
+    known = (collides >= 0).float()
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(
+        risk_logits, collides.clamp_min(0.0), reduction="none"
+    )
+    per_sample = (bce * known).sum(dim=1) / known.sum(dim=1).clamp_min(1.0)
+    counted = (known.sum(dim=1) > 0).float() * weights
+    return (per_sample * counted).sum() / counted.sum().clamp_min(1e-8)
 
 
 def agreement(
@@ -153,7 +175,15 @@ def train_student(
         for split, part in (("train", train), ("val", val))
     }
     inputs = int(normalizer.mean.shape[0])
-    net = StudentNet(inputs=inputs, hidden=config.hidden, space=space).to(device)
+    safety = (
+        config.safety_head and space is ActionSpace.DISCRETE_META and bool((data.label_collides >= 0).any())
+    )
+    collides = {
+        split: torch.as_tensor(part.label_collides.astype(np.float32), device=device)
+        for split, part in (("train", train), ("val", val))
+    }
+    width = N_META_ACTIONS if space is ActionSpace.DISCRETE_META else 4
+    net = StudentNet(inputs=inputs, hidden=config.hidden, space=space, safety_head=safety).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     loss_fn = cross_entropy_loss if space is ActionSpace.DISCRETE_META else squashed_gaussian_nll
     if objective is not None:
@@ -164,6 +194,7 @@ def train_student(
         "val_loss": [],
         "train_agreement": [],
         "val_agreement": [],
+        **({"val_safety_loss": [], "val_safety_accuracy": []} if safety else {}),
     }
     best = (math.inf, 0, None)
     x, y, w = tensors["train"]
@@ -172,11 +203,18 @@ def train_student(
         order = torch.randperm(len(x), generator=shuffle).to(device)
         for start in range(0, len(x), config.batch_size):
             idx = order[start : start + config.batch_size]
-            loss = loss_fn(net(x[idx]), y[idx], w[idx])
+            out = net(x[idx])
+            loss = loss_fn(out[:, :width], y[idx], w[idx])
+            if safety:
+                loss = loss + config.safety_weight * safety_loss(
+                    out[:, width:], collides["train"][idx], w[idx]
+                )
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
-        stats = _evaluate(net, tensors, loss_fn, space)
+        stats = _evaluate(net, tensors, loss_fn, space, width)
+        if safety:
+            stats.update(_safety_stats(net, tensors, collides, width))
         for key, value in stats.items():
             curves[key].append(value)
         if on_epoch is not None:
@@ -210,6 +248,7 @@ def train_student(
         name=name,
         card=card,
         feature_map=feature_map,
+        safety_threshold=config.safety_threshold if safety else None,
     )
     return TrainResult(
         student=student,
@@ -222,11 +261,24 @@ def train_student(
 
 
 @torch.no_grad()
-def _evaluate(net: StudentNet, tensors, loss_fn, space: ActionSpace) -> dict[str, float]:
+def _evaluate(net: StudentNet, tensors, loss_fn, space: ActionSpace, width: int) -> dict[str, float]:
     net.eval()
     out = {}
     for split, (x, y, w) in tensors.items():
-        logits = net(x)
+        logits = net(x)[:, :width]
         out[f"{split}_loss"] = float(loss_fn(logits, y, w))
         out[f"{split}_agreement"] = agreement(logits.cpu().numpy(), y.cpu().numpy(), space)
     return out
+
+
+@torch.no_grad()
+def _safety_stats(net: StudentNet, tensors, collides, width: int) -> dict[str, float]:
+    """Validation loss and accuracy of the safety head on the known collision flags."""
+    x, _, w = tensors["val"]
+    risk, flags = net(x)[:, width:], collides["val"]
+    known = flags >= 0
+    correct = ((risk > 0).float() == flags)[known]
+    return {
+        "val_safety_loss": float(safety_loss(risk, flags, w)),
+        "val_safety_accuracy": float(correct.float().mean()) if correct.numel() else math.nan,
+    }

@@ -39,6 +39,27 @@ N_META_ACTIONS = len(MetaAction)
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
+def head_width(space: ActionSpace, *, safety_head: bool) -> int:
+    """Outputs of the last layer: 5 logits (+ 5 collision logits with a safety head), or 2 means + 2 log-stds."""
+    if space is ActionSpace.DISCRETE_META:
+        return N_META_ACTIONS * (2 if safety_head else 1)
+    return 4
+
+
+def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float) -> int:
+    """The best action whose predicted collision probability is at most ``threshold``.
+
+    Imitation learns the expert's choice but not how bad each other choice is; a lane change
+    into a car alongside is as likely a mistake as a late FASTER, and only one of them is fatal.
+    The safety head learns, from the expert's own plans, which actions collide, and the student
+    never takes one it rates above ``threshold``; when every action is vetoed, the least risky.
+    """
+    allowed = risk_logits <= math.log(threshold / (1.0 - threshold))
+    if not allowed.any():
+        return int(np.argmin(risk_logits))
+    return int(np.argmax(np.where(allowed, logits, -np.inf)))
+
+
 class StudentNet(nn.Module):
     """MLP over the normalised, flattened observation.
 
@@ -46,7 +67,9 @@ class StudentNet(nn.Module):
     log-std of a Gaussian over the pre-tanh action in [-1, 1]^2 (tanh-squashed head).
     """
 
-    def __init__(self, *, inputs: int, hidden: tuple[int, ...], space: ActionSpace) -> None:
+    def __init__(
+        self, *, inputs: int, hidden: tuple[int, ...], space: ActionSpace, safety_head: bool = False
+    ) -> None:
         super().__init__()
         layers: list[nn.Module] = []
         width = inputs
@@ -54,7 +77,7 @@ class StudentNet(nn.Module):
             layers += [nn.Linear(width, h), nn.Tanh()]
             width = h
         self.body = nn.Sequential(*layers)
-        self.head = nn.Linear(width, N_META_ACTIONS if space is ActionSpace.DISCRETE_META else 4)
+        self.head = nn.Linear(width, head_width(space, safety_head=safety_head))
         self.space = space
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -111,6 +134,8 @@ class Student(Policy):
     name: str = "student"
     card: dict = field(default_factory=dict)
     feature_map: FeatureMap = FeatureMap.RAW
+    safety_threshold: float | None = None
+    """Set when the net has a safety head: vetoed actions (see :func:`veto`)."""
 
     observes = Observes.SENSOR
 
@@ -125,9 +150,13 @@ class Student(Policy):
                 self._previous_slots = slots
             out = self._mlp(np.asarray(x, np.float32)[None])[0]
         else:
-            out = self.forward(observation[None])[0]
+            out = self._mlp(featurize(observation[None], self.feature_map))[0]
         if self.action.space is ActionSpace.DISCRETE_META:
-            return MetaAction(int(np.argmax(out)))
+            if self.safety_threshold is not None:
+                return MetaAction(
+                    veto(out[:N_META_ACTIONS], out[N_META_ACTIONS:], threshold=self.safety_threshold)
+                )
+            return MetaAction(int(np.argmax(out[:N_META_ACTIONS])))
         return unit_to_action(np.tanh(out[:2]), self.action)
 
     def __post_init__(self) -> None:
@@ -150,7 +179,14 @@ class Student(Policy):
 
         ``previous``: each sample's observation one decision earlier (see :func:`featurize`).
         """
-        return self._mlp(featurize(observations, self.feature_map, previous))
+        out = self._mlp(featurize(observations, self.feature_map, previous))
+        return out[:, :N_META_ACTIONS] if self.action.space is ActionSpace.DISCRETE_META else out
+
+    def collision_logits(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+        """The safety head's ``(B, 5)`` logits that each meta-action's best plan collides."""
+        if self.safety_threshold is None:
+            raise PolicyError(f"{self.name}: this student has no safety head")
+        return self._mlp(featurize(observations, self.feature_map, previous))[:, N_META_ACTIONS:]
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1
@@ -171,6 +207,7 @@ class Student(Policy):
         name: str,
         card: dict,
         feature_map: FeatureMap = FeatureMap.RAW,
+        safety_threshold: float | None = None,
     ) -> Student:
         linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
         weights = [
@@ -186,6 +223,7 @@ class Student(Policy):
             name=name,
             card=card,
             feature_map=feature_map,
+            safety_threshold=safety_threshold,
         )
 
     # ------------------------------------------------------------------ saving and loading
@@ -208,6 +246,7 @@ class Student(Policy):
             "name": self.name,
             "architecture": {"kind": "mlp", "hidden": list(self.hidden), "activation": "tanh"},
             "features": self.feature_map.value,
+            "safety_threshold": self.safety_threshold,
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
@@ -237,6 +276,9 @@ class Student(Policy):
             action = ActionConfig.model_validate(card["action"])
             hidden = tuple(card["architecture"]["hidden"])
             feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
+            threshold = card.get("safety_threshold")
+            if threshold is not None and not 0.0 < float(threshold) < 1.0:
+                raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
         except (KeyError, ValueError, TypeError) as exc:
             raise PolicyError(f"{card_path}: malformed card ({exc})") from None
         try:
@@ -250,7 +292,8 @@ class Student(Policy):
         except KeyError as exc:
             raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
         student = cls(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
-                      name=card.get("name", folder.name), card=card, feature_map=feature_map)  # fmt: skip
+                      name=card.get("name", folder.name), card=card, feature_map=feature_map,
+                      safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
         student.check_shapes(source=str(weights_path))
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
@@ -259,7 +302,7 @@ class Student(Policy):
     def check_shapes(self, *, source: str) -> None:
         """Refuse weights that do not chain from the feature size to the action head."""
         probe = featurize(np.zeros((1, *self.spec.shape), np.float32), self.feature_map).shape[1]
-        head = N_META_ACTIONS if self.action.space is ActionSpace.DISCRETE_META else 4
+        head = head_width(self.action.space, safety_head=self.safety_threshold is not None)
         widths = [probe, *self.hidden, head]
         for k, (w, b) in enumerate(self.weights):
             if w.shape != (widths[k], widths[k + 1]) or b.shape != (widths[k + 1],):

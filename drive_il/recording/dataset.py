@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.recording.reader import LogError, iter_messages, read_metadata
-from drive_il.recording.writer import Topic
+from drive_il.recording.writer import COLLIDES_COLUMNS, Topic
 from drive_il.sensors.spec import FeatureSpec
 
 COST_COLUMNS = 5
@@ -44,6 +44,8 @@ class Dataset:
         sources: ``(path, sha256)`` of every file read.
         cost_to_go: ``(N, 5)`` float32, AggreVaTe's estimated cost of each meta-action, NaN where
             not estimated (filled with NaN when not given).
+        label_collides: ``(N, 5)`` int8, per meta-action 1 when the expert's best plan starting with it
+            is predicted to collide, 0 when not, -1 where unknown (no plan, or logs older than the field).
         previous_observations: ``(N, *spec.shape)`` float32, the observation one decision earlier
             in the same episode (the step's own at the first step, and when not given): what a
             student with a one-step memory also saw. Taken before any filtering, so a takeover
@@ -66,9 +68,12 @@ class Dataset:
     sources: tuple[tuple[str, str], ...]
     cost_to_go: np.ndarray | None = None
     previous_observations: np.ndarray | None = None
+    label_collides: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.observations.shape[0]
+        if self.label_collides is None:
+            object.__setattr__(self, "label_collides", np.full((n, COLLIDES_COLUMNS), -1, np.int8))
         if self.cost_to_go is None:
             object.__setattr__(self, "cost_to_go", np.full((n, COST_COLUMNS), np.nan, np.float32))
         if self.previous_observations is None:
@@ -232,6 +237,7 @@ def load_dataset(
         "weight": np.zeros(0, np.float32),
         "cost_to_go": np.zeros((0, COST_COLUMNS), np.float32),
         "previous_observations": np.zeros((0, *spec.shape), np.float32),
+        "label_collides": np.zeros((0, COLLIDES_COLUMNS), np.int8),
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
         "round": np.zeros(0, np.int32),
@@ -251,6 +257,7 @@ _COLUMNS = (
     "weight",
     "cost_to_go",
     "previous_observations",
+    "label_collides",
 )
 
 
@@ -260,6 +267,11 @@ def _decode_samples(message, spec: FeatureSpec) -> dict[str, np.ndarray]:
     return {
         "observations": observations,
         "previous_observations": np.concatenate([observations[:1], observations[:-1]]),
+        "label_collides": (
+            np.frombuffer(message.label_collides, "i1").reshape(n, COLLIDES_COLUMNS)
+            if message.label_collides
+            else np.full((n, COLLIDES_COLUMNS), -1, np.int8)
+        ),
         "label_meta": np.frombuffer(message.label_meta, "i1"),
         "label_continuous": np.frombuffer(message.label_continuous, "<f4").reshape(n, 2),
         "executed_meta": np.frombuffer(message.executed_meta, "i1"),

@@ -165,6 +165,7 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         ("policy", "string"),
         ("round", "int32"),
         ("cost_to_go", "bytes"),
+        ("label_collides", "bytes"),
     ],
     "CostToGo": [
         *_IDS,

@@ -313,6 +313,7 @@ class LogWriter:
         cont_exec = np.array([_cont(s.executed) for s in steps], "<f4").reshape(n, 2)
         expert = np.array([s.driver is Driver.EXPERT for s in steps], "u1")
         weight = np.array([s.weight for s in steps], "<f4")
+        collides = np.array([_collides(s.plan) for s in steps], "i1").reshape(n, COLLIDES_COLUMNS)
         estimated = [s.cost_to_go for s in steps if s.cost_to_go is not None]
         cost_to_go = b""
         if estimated:
@@ -335,6 +336,7 @@ class LogWriter:
             expert_drove=expert.tobytes(),
             weight=weight.tobytes(),
             cost_to_go=cost_to_go,
+            label_collides=collides.tobytes(),
         )
 
     def _time_ns(self, world: World) -> int:
@@ -362,6 +364,17 @@ class LogWriter:
             publish_time=log_time_ns,
             data=message.SerializeToString(),
         )
+
+
+COLLIDES_COLUMNS = len(MetaAction)
+"""Per-step ``label_collides`` columns: whether the labeler's best plan starting with each meta-action collides."""
+
+
+def _collides(plan: Plan | None) -> list[int]:
+    """1/0 per meta-action from the plan's ``action_collides``; -1 where nobody judged the actions."""
+    if plan is None or len(plan.action_collides) != COLLIDES_COLUMNS:
+        return [-1] * COLLIDES_COLUMNS
+    return [int(c) for c in plan.action_collides]
 
 
 def _meta(action: Action | None) -> int:

@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
 
 from drive_il.config import ActionConfig, StudentConfig, load_scenario
-from drive_il.learning.bc import agreement, cross_entropy_loss, squashed_gaussian_nll, train_student
+from drive_il.learning.bc import (
+    agreement,
+    cross_entropy_loss,
+    safety_loss,
+    squashed_gaussian_nll,
+    train_student,
+)
+from drive_il.learning.students import veto
 from drive_il.recording.dataset import Dataset
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import ActionSpace, MetaAction
@@ -92,3 +100,35 @@ def test_validation_split_is_by_episode():
     data = synthetic(1000)
     train, val = data.split_by_episode(0.2, np.random.default_rng(0))
     assert not set(train.episodes) & set(val.episodes) and len(val.episodes) == 4
+
+
+def test_safety_loss_skips_unknown_flags():
+    risk = torch.tensor([[5.0, -5.0], [0.0, 0.0]])
+    flags = torch.tensor([[1.0, -1.0], [-1.0, -1.0]])
+    loss = safety_loss(risk, flags, torch.ones(2))
+    expected = torch.nn.functional.binary_cross_entropy_with_logits(torch.tensor(5.0), torch.tensor(1.0))
+    assert float(loss) == pytest.approx(float(expected)), "only the one known flag counts"
+
+
+def test_veto_takes_the_best_allowed_action_or_the_least_risky():
+    logits = np.array([3.0, 2.0, 1.0, 0.0, -1.0])
+    assert veto(logits, np.array([2.0, -3.0, -3.0, -3.0, -3.0]), threshold=0.2) == 1
+    assert veto(logits, np.array([2.0, 1.0, 0.5, 3.0, 4.0]), threshold=0.2) == 2
+
+
+def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
+    data = synthetic(2000)
+    flags = np.zeros((len(data), 5), np.int8)
+    flags[:, 0] = data.observations[:, 0] > 0  # action 0 "collides" whenever feature 0 is positive
+    data = replace(data, label_collides=flags)
+    result = train_student(data, scenario=scenario(ActionSpace.DISCRETE_META), name="safe")
+    student = result.student
+    assert student.safety_threshold is not None and result.curves["val_safety_accuracy"][-1] > 0.9
+    test = synthetic(300, seed=3)
+    actions = np.array([int(student.act(o)) for o in test.observations])
+    assert not (actions == 0).any(), "action 0 is the argmax only where feature 0 is largest, hence positive"
+    plain = replace(data, label_collides=np.full_like(flags, -1))
+    assert (
+        train_student(plain, scenario=scenario(ActionSpace.DISCRETE_META), name="p").student.safety_threshold
+        is None
+    )

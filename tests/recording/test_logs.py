@@ -133,6 +133,14 @@ def test_dataset_loads_labels_and_splits_by_episode(log3: Path):
     assert data.observations.dtype == np.float32 and data.observations.shape[1:] == data.spec.shape
     assert (data.label_meta >= 0).all() and (data.label_meta == data.executed_meta).all(), "the expert drove"
     assert data.expert_drove.all()
+    assert np.isin(data.label_collides, [0, 1]).all(), "the expert judged every action of every state"
+    assert not data.label_collides[np.arange(len(data)), data.label_meta].any(), (
+        "its own choice never collides"
+    )
+    first = data.step == 0
+    np.testing.assert_array_equal(data.previous_observations[first], data.observations[first])
+    later = ~first[1:]  # row i + 1 continues the episode of row i
+    np.testing.assert_array_equal(data.previous_observations[1:][later], data.observations[:-1][later])
     train, val = data.split_by_episode(0.34, np.random.default_rng(0))
     assert len(train) + len(val) == len(data)
     assert not set(train.episodes) & set(val.episodes)
