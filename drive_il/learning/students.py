@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +47,7 @@ def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     return 4
 
 
-def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float) -> int:
+def veto(logits: Sequence[float], risk_logits: Sequence[float], *, threshold: float) -> int:
     """The best action whose predicted collision probability is at most ``threshold``.
 
     Imitation learns the expert's choice but not how bad each other choice is; a lane change
@@ -54,10 +55,11 @@ def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float) -> in
     The safety head learns, from the expert's own plans, which actions collide, and the student
     never takes one it rates above ``threshold``; when every action is vetoed, the least risky.
     """
-    allowed = risk_logits <= math.log(threshold / (1.0 - threshold))
-    if not allowed.any():
-        return int(np.argmin(risk_logits))
-    return int(np.argmax(np.where(allowed, logits, -np.inf)))
+    limit = math.log(threshold / (1.0 - threshold))
+    allowed = [k for k, r in enumerate(risk_logits) if r <= limit]  # five floats: plain Python is faster
+    if not allowed:
+        return min(range(len(risk_logits)), key=risk_logits.__getitem__)
+    return max(allowed, key=logits.__getitem__)
 
 
 class StudentNet(nn.Module):
@@ -148,13 +150,14 @@ class Student(Policy):
             if self.feature_map is FeatureMap.HELD_LANE_SLOTS:
                 x = hold_one(slots, slots if self._previous_slots is None else self._previous_slots)
                 self._previous_slots = slots
-            out = self._mlp(np.asarray(x, np.float32)[None])[0]
+            out = self._mlp(np.asarray(x, np.float32))  # one 1-D sample: no batch axis to add and drop
         else:
             out = self._mlp(featurize(observation[None], self.feature_map))[0]
         if self.action.space is ActionSpace.DISCRETE_META:
             if self.safety_threshold is not None:
+                values = out.tolist()
                 return MetaAction(
-                    veto(out[:N_META_ACTIONS], out[N_META_ACTIONS:], threshold=self.safety_threshold)
+                    veto(values[:N_META_ACTIONS], values[N_META_ACTIONS:], threshold=self.safety_threshold)
                 )
             return MetaAction(int(np.argmax(out[:N_META_ACTIONS])))
         return unit_to_action(np.tanh(out[:2]), self.action)
@@ -191,9 +194,10 @@ class Student(Policy):
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1
         for k, (w, b) in enumerate(self._layers):
-            x = x @ w + b
+            x = x @ w
+            x += b
             if k < last:
-                x = np.tanh(x)
+                np.tanh(x, out=x)  # in place: at batch 1 every allocation is a visible share of the time
         return x
 
     @classmethod

@@ -111,9 +111,9 @@ def test_safety_loss_skips_unknown_flags():
 
 
 def test_veto_takes_the_best_allowed_action_or_the_least_risky():
-    logits = np.array([3.0, 2.0, 1.0, 0.0, -1.0])
-    assert veto(logits, np.array([2.0, -3.0, -3.0, -3.0, -3.0]), threshold=0.2) == 1
-    assert veto(logits, np.array([2.0, 1.0, 0.5, 3.0, 4.0]), threshold=0.2) == 2
+    logits = [3.0, 2.0, 1.0, 0.0, -1.0]
+    assert veto(logits, [2.0, -3.0, -3.0, -3.0, -3.0], threshold=0.2) == 1
+    assert veto(logits, [2.0, 1.0, 0.5, 3.0, 4.0], threshold=0.2) == 2
 
 
 def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
