@@ -145,7 +145,10 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
             f"{name.upper()}: gap ~ H^{exponent}{interval} (95% bootstrap over episodes; "
             f"{fit['replicates_with_a_nonpositive_gap']}/{fit['replicates']} replicates had a gap <= 0)"
         )
-    sup = [r["advantage"]["sup_abs_advantage"] for r in result["per_horizon"]]
+    sup = ", ".join(
+        "n/a" if (a := r["advantage"]["sup_abs_advantage"]) is None else f"{a:.2f}"
+        for r in result["per_horizon"]
+    )
     print(
         f"sup|A*| estimate per H ({result['per_horizon'][0]['advantage']['rollout_steps']}-step roll-outs): {sup}"
     )

@@ -169,7 +169,7 @@ def run_horizon(
         per_h.append(row)
         on_event(
             f"H={h}: J expert {row['J']['expert']:.2f}, BC gap {row['gap']['bc']:.2f}, "
-            f"DAgger gap {row['gap']['dagger']:.2f}, sup|A*| {row['advantage']['sup_abs_advantage']}"
+            f"DAgger gap {row['gap']['dagger']:.2f}, sup|A*| {_two_places(row['advantage']['sup_abs_advantage'])}"
         )
     rng = np.random.default_rng(seed)
     fits = {p: bootstrap_exponent(horizons, costs[p], costs["expert"], rng=rng) for p in POLICIES}
@@ -276,3 +276,7 @@ def plot(result: dict, path: Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _two_places(value: float | None) -> str:
+    return "n/a (no states)" if value is None else f"{value:.2f}"
