@@ -34,7 +34,7 @@ from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.students import Student, action_to_unit
 from drive_il.policies.base import Driver, Observes, Policy
 from drive_il.recording.dataset import Dataset, load_dataset
-from drive_il.sim.actions import Action, MetaAction
+from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
 
@@ -152,9 +152,12 @@ class DaggerResult:
 
 
 def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
-    """Share of ``data``'s states where the student's action equals the expert's label."""
+    """Share of ``data``'s states where the student's action (safety veto included) equals the expert's label."""
     if len(data) == 0:
         return math.nan
+    if scenario.action.space is ActionSpace.DISCRETE_META:
+        chosen = student.decisions(data.observations, data.previous_observations)
+        return float((chosen == data.label_meta).mean())
     outputs = student.forward(data.observations, data.previous_observations)
     return agreement(outputs, targets_of(data, scenario), scenario.action.space)
 

@@ -185,6 +185,22 @@ class Student(Policy):
         out = self._mlp(featurize(observations, self.feature_map, previous))
         return out[:, :N_META_ACTIONS] if self.action.space is ActionSpace.DISCRETE_META else out
 
+    def decisions(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+        """The meta-actions ``(B,)`` the student takes on a batch, veto included: what it does when it drives.
+
+        The batch twin of :meth:`act` and :func:`veto`, for agreement with the expert's labels.
+        """
+        out = self._mlp(featurize(observations, self.feature_map, previous))
+        logits = out[:, :N_META_ACTIONS]
+        if self.safety_threshold is None:
+            return logits.argmax(axis=1)
+        risk = out[:, N_META_ACTIONS:]
+        allowed = risk <= math.log(self.safety_threshold / (1.0 - self.safety_threshold))
+        choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
+        vetoed_all = ~allowed.any(axis=1)
+        choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)
+        return choice
+
     def collision_logits(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
         """The safety head's ``(B, 5)`` logits that each meta-action's best plan collides."""
         if self.safety_threshold is None:

@@ -127,6 +127,7 @@ def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
     test = synthetic(300, seed=3)
     actions = np.array([int(student.act(o)) for o in test.observations])
     assert not (actions == 0).any(), "action 0 is the argmax only where feature 0 is largest, hence positive"
+    np.testing.assert_array_equal(student.decisions(test.observations), actions), "batch decides as it drives"
     plain = replace(data, label_collides=np.full_like(flags, -1))
     assert (
         train_student(plain, scenario=scenario(ActionSpace.DISCRETE_META), name="p").student.safety_threshold
