@@ -29,6 +29,8 @@ from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
 from drive_il.sim.factory import make_backend
 
+from .conftest import tiny_highway
+
 
 def test_a_collision_costs_every_step_left():
     assert horizon_cost(np.array([1.0, 0.5]), collided=True, horizon_steps=5) == pytest.approx(0.5 + 3)
@@ -92,14 +94,10 @@ def test_continuous_scenarios_are_refused():
 
 
 def test_aggrevate_logs_its_costs_and_counts_the_rollouts(tmp_path):
-    s = load_scenario("highway")
-    scenario = s.model_copy(
-        update={
-            "road": s.road.model_copy(update={"duration_s": 5}),
-            "student": s.student.model_copy(update={"epochs": 3, "hidden": (16,)}),
-            "dagger": s.dagger.model_copy(update={"rounds": 1, "episodes_per_round": 1, "gate": Gate.NONE}),
-            "aggrevate": s.aggrevate.model_copy(update={"rollout_steps": 2, "query_every_steps": 2}),
-        }
+    scenario = tiny_highway(
+        duration_s=5,
+        dagger={"rounds": 1, "episodes_per_round": 1, "gate": Gate.NONE},
+        aggrevate={"rollout_steps": 2, "query_every_steps": 2},
     )
     (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "demos.mcap", workers=1)
     result = run_dagger(

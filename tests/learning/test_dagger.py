@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drive_il.config import Gate, load_scenario
+from drive_il.config import Gate
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import beta_for, run_dagger
 from drive_il.policies.registry import policy_factory
@@ -16,23 +16,19 @@ from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
 
+from .conftest import tiny_highway
+
 
 def tiny(gate: Gate = Gate.SAFETY):
-    s = load_scenario("highway")
-    return s.model_copy(
-        update={
-            "road": s.road.model_copy(update={"duration_s": 8}),
-            "student": s.student.model_copy(update={"epochs": 3, "hidden": (16,)}),
-            "dagger": s.dagger.model_copy(
-                update={
-                    "rounds": 2,
-                    "demo_episodes": 3,
-                    "episodes_per_round": 2,
-                    "gate": gate,
-                    "takeover_ttc_s": 3.0,
-                }
-            ),
-        }
+    return tiny_highway(
+        duration_s=8,
+        dagger={
+            "rounds": 2,
+            "demo_episodes": 3,
+            "episodes_per_round": 2,
+            "gate": gate,
+            "takeover_ttc_s": 3.0,
+        },
     )
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from drive_il.config import Gate, load_scenario
+from drive_il.config import Gate
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.exp_weights import (
     best_iterate,
@@ -19,6 +19,8 @@ from drive_il.learning.exp_weights import (
     run_exp_weights,
 )
 from drive_il.policies.registry import policy_factory
+
+from .conftest import tiny_highway
 
 
 def test_rate_is_the_regret_bound_minimiser():
@@ -48,14 +50,10 @@ def test_best_iterate_and_bootstrap_weights():
 
 
 def test_a_tiny_run_reports_weights_losses_and_the_chosen_policy(tmp_path):
-    s = load_scenario("highway")
-    scenario = s.model_copy(
-        update={
-            "road": s.road.model_copy(update={"duration_s": 5}),
-            "student": s.student.model_copy(update={"epochs": 3, "hidden": (16,)}),
-            "dagger": s.dagger.model_copy(update={"rounds": 3, "episodes_per_round": 1, "gate": Gate.NONE}),
-            "exp_weights": s.exp_weights.model_copy(update={"pool_size": 2}),
-        }
+    scenario = tiny_highway(
+        duration_s=5,
+        dagger={"rounds": 3, "episodes_per_round": 1, "gate": Gate.NONE},
+        exp_weights={"pool_size": 2},
     )
     (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], tmp_path / "d.mcap", workers=1)
     summary = run_exp_weights(scenario, out_dir=tmp_path / "run", demos=[chunk.path], workers=1)

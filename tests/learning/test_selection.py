@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.config import Gate, load_scenario
+from drive_il.config import Gate
 from drive_il.learning.bc import train_student
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.selection import (
@@ -21,6 +21,8 @@ from drive_il.learning.selection import (
 )
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
+
+from .conftest import tiny_highway
 
 
 def test_scheffe_witness_attains_the_tv_distance():
@@ -59,14 +61,7 @@ def test_ranks():
 
 
 def test_select_on_highway(tmp_path):
-    s = load_scenario("highway")
-    scenario = s.model_copy(
-        update={
-            "road": s.road.model_copy(update={"duration_s": 4}),
-            "student": s.student.model_copy(update={"epochs": 2, "hidden": (8,)}),
-            "dagger": s.dagger.model_copy(update={"gate": Gate.NONE}),
-        }
-    )
+    scenario = tiny_highway(duration_s=4, epochs=2, hidden=(8,), dagger={"gate": Gate.NONE})
     (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "d.mcap", workers=1)
     data = load_dataset([chunk.path])
     folders = [
