@@ -185,8 +185,9 @@ def within_reach(
     vehicle's position relative to the ego changes by at most ``horizon * v_max`` (``v_max`` the
     top of every current and desired speed and the ego's ``top_speed_mps``), and the cost terms
     look no further than a headway beyond contact (``min_gap + 2 v_max safe_time_headway``, the
-    rear term's worst case) plus the collision margin's growth with that travel. Vehicles whose bumper gap to the ego exceeds that cannot touch any cost term; only their
-    effect as leaders of the farthest kept vehicles is lost, which moves those away from the ego.
+    rear term's worst case) plus the collision margin's growth with that travel. Vehicles whose
+    bumper gap to the ego exceeds that cannot touch any cost term; only their effect as leaders
+    of the farthest kept vehicles is lost, which moves those away from the ego.
     Call after :func:`mobil_targets`, which should see every neighbour.
     """
     speeds = np.concatenate([frame.vx_mps, idm.desired_speed_mps, [top_speed_mps]])
