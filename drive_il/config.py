@@ -252,13 +252,26 @@ class StudentConfig(_Frozen):
         default=True,
         description="meta-actions: also learn which actions the expert predicts to collide, and veto them",
     )
-    safety_weight: float = Field(default=3.0, ge=0, le=100, description="weight of the safety head's loss")
+    safety_weight: float = Field(
+        default=10.0,
+        ge=0,
+        le=100,
+        description="weight of the safety head's loss (10 vs 3: 2.5% vs 4.0% collisions at threshold 0.03, "
+        "200 validation episodes, same data)",
+    )
     safety_threshold: float = Field(
-        default=0.07,
+        default=0.05,
         gt=0,
         lt=1,
         description="veto an action whose predicted collision probability exceeds this "
-        "(0.07 was chosen on train-range seeds 5000-5099, never on evaluation seeds)",
+        "(0.05 was chosen on train-range seeds 5000-5199, never on evaluation seeds)",
+    )
+    decisive_weight: float = Field(
+        default=2.0,
+        ge=0,
+        le=100,
+        description="extra likelihood weight on decisive states, where the expert's plans say some actions "
+        "collide and others do not: the decisions a crash comes from",
     )
 
     @field_validator("hidden")

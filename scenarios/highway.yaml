@@ -33,5 +33,5 @@ seeds:                      # disjoint: training never sees an evaluation world
   eval: {start: 100000, count: 1000}
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
-  rounds: 5
-  episodes_per_round: 30    # the student drives, the expert labels every state and takes over when unsafe
+  rounds: 6
+  episodes_per_round: 50    # the student drives, the expert labels every state and takes over when unsafe

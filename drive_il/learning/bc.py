@@ -117,6 +117,18 @@ class TrainResult:
         return folder
 
 
+def decisive_weights(data: Dataset, extra: float) -> np.ndarray:
+    """``(N,)`` float32 sample weights: ``data.weight``, times ``1 + extra`` on decisive states.
+
+    A state is decisive when the expert's plans judge some of its actions to collide and others
+    not (``label_collides`` holds both a 1 and a 0): there a wrong choice crashes, elsewhere it
+    costs a little speed. Likelihood alone weighs both alike.
+    """
+    flags = data.label_collides
+    decisive = (flags == 1).any(axis=1) & (flags == 0).any(axis=1)
+    return (data.weight * np.where(decisive, 1.0 + extra, 1.0)).astype(np.float32)
+
+
 def targets_of(data: Dataset, scenario: Scenario) -> np.ndarray:
     """The labels in the student's output space: meta-action indices or unit-scaled controls."""
     if scenario.action.space is ActionSpace.DISCRETE_META:
@@ -170,7 +182,7 @@ def train_student(
             torch.as_tensor(
                 objective.targets(part) if objective else targets_of(part, scenario), device=device
             ),
-            torch.as_tensor(part.weight, device=device),
+            torch.as_tensor(decisive_weights(part, config.decisive_weight), device=device),
         )
         for split, part in (("train", train), ("val", val))
     }
@@ -219,8 +231,11 @@ def train_student(
             curves[key].append(value)
         if on_epoch is not None:
             on_epoch(epoch, stats)
-        if stats["val_loss"] < best[0] - 1e-6:
-            best = (stats["val_loss"], epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
+        # Stop on the objective being trained: the safety head keeps improving after the
+        # likelihood has turned, and its misses are what crash a student.
+        criterion = stats["val_loss"] + (config.safety_weight * stats["val_safety_loss"] if safety else 0.0)
+        if criterion < best[0] - 1e-6:
+            best = (criterion, epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] >= config.patience:
             break
     if best[2] is None:
@@ -233,7 +248,8 @@ def train_student(
             "episodes": len(data.episodes),
             "sources": [{"path": p, "sha256": h} for p, h in data.sources],
             "best_epoch": best[1],
-            "val_loss": best[0],
+            "val_loss": curves["val_loss"][best[1]],
+            "val_objective": best[0],
             "val_agreement": curves["val_agreement"][best[1]],
         },
         "objective": objective.name if objective else "likelihood",
@@ -254,7 +270,7 @@ def train_student(
         student=student,
         curves=curves,
         best_epoch=best[1],
-        val_loss=best[0],
+        val_loss=curves["val_loss"][best[1]],
         val_agreement=curves["val_agreement"][best[1]],
         train_samples=len(train),
     )

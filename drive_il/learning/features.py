@@ -17,6 +17,7 @@ lanes beside it, the nearest vehicle ahead and behind, their gaps and closing sp
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 
@@ -29,7 +30,8 @@ NO_GAP_M = 100.0
 """Gap reported when no vehicle is seen in a slot [m]."""
 CAR_LENGTH_M = 5.0
 """Centre distance at which two cars in one lane touch; the sensor reports centres only."""
-SLOT_FEATURES = ("gap_m", "closing_mps", "inverse_ttc_per_s", "proximity_per_m")
+SLOT_FEATURES = ("gap_m", "closing_mps", "inverse_ttc_per_s", "proximity_per_m", "overlap")
+PER_SLOT = len(SLOT_FEATURES)
 
 
 class FeatureMap(enum.StrEnum):
@@ -46,23 +48,30 @@ SLOTS = len(BANDS) * 2
 def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.ndarray) -> list[np.ndarray]:
     """The :data:`SLOT_FEATURES` of one slot from the centre distance and closing speed.
 
-    ``gap_m`` is bumper to bumper (centre distance less :data:`CAR_LENGTH_M`, floored at 0),
-    the inverse time-to-collision is ``max(closing, 0) / max(gap, 0.5)`` and the proximity
-    ``1 / (1 + gap)`` is large for a car alongside whether or not it is closing in.
-    Empty slots read ``NO_GAP_M``, zero speed and zero proximity.
+    ``gap_m`` is bumper to bumper, centre distance less :data:`CAR_LENGTH_M`, and negative
+    (down to -5 m) while the two cars overlap lengthwise: a car right beside the ego and one
+    that has just fallen behind it both touch it, but only the first is hit by a lane change
+    (floored at 0, the two read the same, and cutting in on a car alongside while passing it
+    was the commonest crash of a DAgger student on the default scenario, 6 of 11 on 100
+    validation episodes). The inverse time-to-collision is ``max(closing, 0) / max(gap, 0.5)``
+    and the proximity ``1 / (1 + max(gap, 0))`` is large for a car alongside whether or not it
+    is closing in. ``overlap`` is the share of a car length the two overlap, ``clip(-gap / L, 0, 1)``:
+    the gap alone barely moves once normalised beside the 100 m of empty slots, and a student fed
+    the gap without it still cut in on cars beside it. Empty slots read ``NO_GAP_M`` and zeros.
     """
-    gap = np.where(found, np.maximum(gap_centre_m - CAR_LENGTH_M, 0.0), NO_GAP_M)
+    gap = np.where(found, gap_centre_m - CAR_LENGTH_M, NO_GAP_M)
     closing = np.where(found, closing_mps, 0.0)
     return [
         gap,
         closing,
         np.maximum(closing, 0.0) / np.maximum(gap, 0.5),
-        np.where(found, 1.0 / (1.0 + gap), 0.0),
+        np.where(found, 1.0 / (1.0 + np.maximum(gap, 0.0)), 0.0),
+        np.where(found, np.clip(-gap / CAR_LENGTH_M, 0.0, 1.0), 0.0),
     ]
 
 
 def lane_slots(observations: np.ndarray) -> np.ndarray:
-    """``(B, 1+K, 5)`` kinematics observations to ``(B, 5 + 3 * 2 * 4)`` slot features, float32.
+    """``(B, 1+K, 5)`` kinematics observations to ``(B, 5 + 3 * 2 * 5)`` slot features, float32.
 
     Per band, for the nearest vehicle ahead and the nearest behind (by centre distance): the
     :func:`slot_values` of its gap and closing speed (positive when the gap shrinks).
@@ -93,30 +102,40 @@ def lane_slots_one(observation: np.ndarray) -> list[float]:
 
     At batch size 1 a loop over K rows costs a few microseconds where the vectorised version
     pays numpy's per-call overhead some forty times; the student decides one state at a time.
+    Slot ``k`` is band ``BANDS[k // 2]``, ahead when ``k`` is even.
     """
     rows = observation.tolist()
-    best = {(b, ahead): (0.0, 0.0, False) for b in BANDS for ahead in (True, False)}
+    centre = [math.inf] * SLOTS
+    closing = [0.0] * SLOTS
     for presence, dx, dy, dvx, _ in rows[1:]:
         if presence <= 0.5:
             continue
         b = round(dy / LANE_WIDTH_M)
-        if b not in BANDS:
+        if b < -1 or b > 1:
             continue
-        ahead = dx > 0
-        gap = abs(dx)
-        current = best[(b, ahead)]
-        if not current[2] or gap < current[0]:
-            best[(b, ahead)] = (gap, -dvx if ahead else dvx, True)
-    out = list(rows[0])
-    for b in BANDS:
-        for ahead in (True, False):
-            centre, closing, found = best[(b, ahead)]
-            if not found:
-                out += [NO_GAP_M, 0.0, 0.0, 0.0]
-                continue
-            gap = max(centre - CAR_LENGTH_M, 0.0)
-            out += [gap, closing, max(closing, 0.0) / max(gap, 0.5), 1.0 / (1.0 + gap)]
+        if dx > 0:
+            k, distance, closes = 2 * b + 2, dx, -dvx
+        else:
+            k, distance, closes = 2 * b + 3, -dx, dvx
+        if distance < centre[k]:
+            centre[k], closing[k] = distance, closes
+    out = rows[0]
+    for k in range(SLOTS):
+        if centre[k] == math.inf:
+            out += _EMPTY_SLOT
+            continue
+        gap, closes = centre[k] - CAR_LENGTH_M, closing[k]
+        out += (
+            gap,
+            closes,
+            (closes if closes > 0.0 else 0.0) / (gap if gap > 0.5 else 0.5),
+            1.0 / (1.0 + gap) if gap > 0.0 else 1.0,
+            0.0 if gap >= 0.0 else (1.0 if gap <= -CAR_LENGTH_M else -gap / CAR_LENGTH_M),
+        )
     return out
+
+
+_EMPTY_SLOT = (NO_GAP_M, 0.0, 0.0, 0.0, 0.0)
 
 
 def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
@@ -131,7 +150,7 @@ def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
     out = np.array(current, np.float32, copy=True)
     prev = np.asarray(previous, np.float32)
     for slot in range(SLOTS):
-        cols = slice(EGO_FEATURES + 4 * slot, EGO_FEATURES + 4 * (slot + 1))
+        cols = slice(EGO_FEATURES + PER_SLOT * slot, EGO_FEATURES + PER_SLOT * (slot + 1))
         closer = prev[:, cols.start] < out[:, cols.start]
         out[closer, cols] = prev[closer, cols]
     return out
@@ -140,9 +159,9 @@ def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
 def hold_one(current: list[float], previous: list[float]) -> list[float]:
     """:func:`hold` of one sample's slot features in plain Python (the driving student's path)."""
     out = list(current)
-    for start in range(EGO_FEATURES, EGO_FEATURES + 4 * SLOTS, 4):
+    for start in range(EGO_FEATURES, EGO_FEATURES + PER_SLOT * SLOTS, PER_SLOT):
         if previous[start] < out[start]:
-            out[start : start + 4] = previous[start : start + 4]
+            out[start : start + PER_SLOT] = previous[start : start + PER_SLOT]
     return out
 
 

@@ -148,9 +148,10 @@ class Student(Policy):
             slots = lane_slots_one(observation)
             x = slots
             if self.feature_map is FeatureMap.HELD_LANE_SLOTS:
-                x = hold_one(slots, slots if self._previous_slots is None else self._previous_slots)
+                previous = self._previous_slots
+                x = slots if previous is None else hold_one(slots, previous)
                 self._previous_slots = slots
-            out = self._mlp(np.asarray(x, np.float32))  # one 1-D sample: no batch axis to add and drop
+            out = self._mlp_one(x)
         else:
             out = self._mlp(featurize(observation[None], self.feature_map))[0]
         if self.action.space is ActionSpace.DISCRETE_META:
@@ -173,6 +174,7 @@ class Student(Policy):
             *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
         ]
         self._previous_slots: list[float] | None = None
+        self._buffers = [np.empty(b.shape[0], np.float32) for _, b in self._layers]
 
     def reset(self, *, seed: int) -> None:
         self._previous_slots = None
@@ -206,6 +208,19 @@ class Student(Policy):
         if self.safety_threshold is None:
             raise PolicyError(f"{self.name}: this student has no safety head")
         return self._mlp(featurize(observations, self.feature_map, previous))[:, N_META_ACTIONS:]
+
+    def _mlp_one(self, x: list[float]) -> np.ndarray:
+        """:meth:`_mlp` of one 1-D sample into preallocated buffers (overwritten by the next call)."""
+        h = np.array(x, np.float32)
+        last = len(self._layers) - 1
+        for k, (w, b) in enumerate(self._layers):
+            out = self._buffers[k]
+            np.dot(h, w, out=out)
+            out += b
+            if k < last:
+                np.tanh(out, out=out)
+            h = out
+        return h
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1
@@ -326,8 +341,15 @@ class Student(Policy):
         widths = [probe, *self.hidden, head]
         for k, (w, b) in enumerate(self.weights):
             if w.shape != (widths[k], widths[k + 1]) or b.shape != (widths[k + 1],):
+                hint = (
+                    f" (this drive-il computes {probe} {self.feature_map.value} features from the sensor;"
+                    " a policy saved by a version with other features must be retrained)"
+                    if k == 0 and w.shape[1:] == (widths[1],)
+                    else ""
+                )
                 raise PolicyError(
-                    f"{source}: layer {k} has shape {w.shape}, the card's architecture needs {(widths[k], widths[k + 1])}"
+                    f"{source}: layer {k} has shape {w.shape}, the card's architecture needs "
+                    f"{(widths[k], widths[k + 1])}{hint}"
                 )
         if self.normalizer.mean.shape != (probe,):
             raise PolicyError(

@@ -95,6 +95,15 @@ def _from_unit(value: float, low: float, high: float) -> float:
     return low + (value + 1.0) * 0.5 * (high - low)
 
 
+def _skip_env_observation(env) -> None:
+    """Make the env's own observation free: sensors read the World, and highway-env's Kinematics
+    observation builds a pandas frame every step (a quarter of a step's time, profiled on the
+    default scenario). ``reset`` builds a new observation type, so this follows every reset."""
+    space = env.observation_type.space()
+    blank = np.zeros(space.shape, space.dtype)
+    env.observation_type.observe = lambda: blank
+
+
 class HighwayBackend(Backend):
     """highway-env, with the ego driven by a policy (either action space) or by IDM/MOBIL."""
 
@@ -134,6 +143,7 @@ class HighwayBackend(Backend):
     def reset(self, seed: int, *, ego_driver: EgoDriver = EgoDriver.EXTERNAL) -> World:
         self._env.reset(seed=int(seed))
         env = self._env
+        _skip_env_observation(env)
         setattr(env, _NEXT_ID_ATTR, 0)
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()

@@ -13,6 +13,7 @@ from drive_il.config import ActionConfig, StudentConfig, load_scenario
 from drive_il.learning.bc import (
     agreement,
     cross_entropy_loss,
+    decisive_weights,
     safety_loss,
     squashed_gaussian_nll,
     train_student,
@@ -133,3 +134,11 @@ def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
         train_student(plain, scenario=scenario(ActionSpace.DISCRETE_META), name="p").student.safety_threshold
         is None
     )
+
+
+def test_decisive_states_weigh_more_and_unjudged_ones_do_not():
+    data = synthetic(4)
+    flags = np.array([[1, 0, 0, 0, 0], [1, 1, 1, 1, 1], [0, 0, 0, 0, 0], [-1, -1, -1, -1, -1]], np.int8)
+    data = replace(data, label_collides=flags, weight=np.array([1.0, 1.0, 1.0, 0.5], np.float32))
+    np.testing.assert_allclose(decisive_weights(data, 2.0), [3.0, 1.0, 1.0, 0.5])
+    np.testing.assert_allclose(decisive_weights(data, 0.0), data.weight)

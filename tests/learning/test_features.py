@@ -28,21 +28,29 @@ def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarra
 def test_slots_pick_the_nearest_ahead_and_behind_in_each_band():
     obs = observation([(40, 0.3, -5.0), (20, 0.0, -2.0), (-10, 0.2, 3.0), (15, -4.1, 0.0), (-30, 3.9, 1.0)])
     f = lane_slots(obs[None])[0]
-    assert f.shape == (5 + 3 * 2 * 4,)
-    ego, left, own, right = f[:5], f[5:13], f[13:21], f[21:29]
+    assert f.shape == (5 + 3 * 2 * 5,)
+    ego, left, own, right = f[:5], f[5:15], f[15:25], f[25:35]
     assert ego.tolist() == pytest.approx([1, 22.0, 0.1, 0.0, 1])
-    assert own.tolist() == pytest.approx([15, 2.0, 2 / 15, 1 / 16, 5, 3.0, 0.6, 1 / 6]), (
+    assert own.tolist() == pytest.approx([15, 2.0, 2 / 15, 1 / 16, 0, 5, 3.0, 0.6, 1 / 6, 0]), (
         "ahead: centres 20 m apart (15 m bumper to bumper), closing 2 m/s; behind: 10 m, gaining 3"
     )
-    assert left[:4].tolist() == pytest.approx([10, 0.0, 0.0, 1 / 11])
-    assert left[4:].tolist() == pytest.approx([NO_GAP_M, 0.0, 0.0, 0.0])
-    assert right[0] == NO_GAP_M and right[4:6].tolist() == pytest.approx([25, 1.0])
+    assert left[:5].tolist() == pytest.approx([10, 0.0, 0.0, 1 / 11, 0.0])
+    assert left[5:].tolist() == pytest.approx([NO_GAP_M, 0.0, 0.0, 0.0, 0.0])
+    assert right[0] == NO_GAP_M and right[5:7].tolist() == pytest.approx([25, 1.0])
 
 
 def test_a_car_alongside_reads_as_close_even_when_it_falls_back():
     f = lane_slots(observation([(-2.0, 4.0, -5.7)])[None])[0]
-    behind_right = f[25:29]
-    assert behind_right.tolist() == pytest.approx([0.0, -5.7, 0.0, 1.0])
+    behind_right = f[30:35]
+    assert behind_right.tolist() == pytest.approx([-3.0, -5.7, 0.0, 1.0, 0.6]), "overlapping by 3 m"
+
+
+def test_a_car_beside_and_one_just_behind_read_differently():
+    beside = lane_slots(observation([(-0.5, 4.0, -9.9)])[None])[0, 30:35]
+    behind = lane_slots(observation([(-4.9, 4.0, -9.9)])[None])[0, 30:35]
+    assert beside[3] == behind[3] == pytest.approx(1.0), "both touch the ego"
+    assert beside[0] == pytest.approx(-4.5) and behind[0] == pytest.approx(-0.1)
+    assert beside[4] == pytest.approx(0.9) and behind[4] == pytest.approx(0.02)
 
 
 def test_absent_rows_are_ignored_and_the_scalar_path_agrees():
@@ -58,8 +66,8 @@ def test_hold_keeps_a_car_missed_for_one_frame():
     seen = lane_slots(observation([(-2.0, 4.0, -5.7), (20, 0.0, -2.0)])[None])
     missed = lane_slots(observation([(20, 0.0, -2.0)])[None])
     held = hold(missed, seen)[0]
-    assert held[25:29].tolist() == pytest.approx([0.0, -5.7, 0.0, 1.0]), "the car alongside is kept"
-    assert held[13:17].tolist() == pytest.approx(missed[0, 13:17].tolist())
+    assert held[30:35].tolist() == pytest.approx([-3.0, -5.7, 0.0, 1.0, 0.6]), "the car alongside is kept"
+    assert held[15:20].tolist() == pytest.approx(missed[0, 15:20].tolist())
     assert hold(seen, missed)[0].tolist() == pytest.approx(seen[0].tolist()), (
         "a newly seen car counts at once"
     )
