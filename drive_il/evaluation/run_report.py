@@ -179,20 +179,30 @@ def policy_rows(run: Run) -> list[list[str]]:
     ]  # fmt: skip
 
 
+NEAREST_BUDGET_SHARE = 0.02
+"""BC's budget counts as DAgger's when within this share of its labels."""
+
+
 def _dagger_vs_bc(run: Run) -> str | None:
     bcs, rounds = run.bc_by_labels(), [r for r in run.dagger_rounds() if r[1] is not None]
     if not bcs or not rounds:
         return None
-    common = [r for r in rounds if r[1] in bcs]
-    k, labels, d = max(common, key=lambda r: (r[1], r[0])) if common else rounds[-1]
-    n_bc = labels if common else max(bcs)
+    # The final round against BC's nearest budget: a round whose episodes ended in a collision
+    # has a few labels fewer than planned, and BC's budgets are the planned counts.
+    k, labels, d = rounds[-1]
+    n_bc = min(bcs, key=lambda n: (abs(n - labels), n))
+    close = abs(n_bc - labels) <= NEAREST_BUDGET_SHARE * labels
     b = bcs[n_bc]
     cd, cb = d.num("collision_rate"), b.num("collision_rate")
     if not _ok(cd, cb):
         return None
     head = f"DAgger round {k} ({labels} labels) has a collision rate of {_pct(cd)} vs BC's {_pct(cb)} at {n_bc} labels"
-    if not common:
-        head += " (no BC policy was trained at a DAgger budget, so the budgets differ)"
+    if n_bc != labels:
+        head += (
+            " (BC's nearest budget)"
+            if close
+            else " (no BC policy was trained at a DAgger budget, so the budgets differ)"
+        )
     if cd < cb:
         text = f"{head}: {'no collisions at all' if cd == 0 else f'{cb / cd:.1f}x lower'}."
     else:
@@ -272,13 +282,16 @@ def _bar(run: Run) -> str | None:
     if not _ok(ec, es, dc, ds):
         return None
     max_collision, min_speed = max(BAR_COLLISION_FACTOR * ec, BAR_COLLISION_FLOOR), BAR_SPEED_FRACTION * es
+    # As many digits as it takes to show which side of the bar the speed is on.
+    digits = next((n for n in (1, 2, 3) if round(ds, n) != round(min_speed, n)), 4)
+    share = safe_ratio(ds, es)
     misses = [f"collision rate {_pct(dc)} > {_pct(max_collision)}"] if dc > max_collision else []
-    misses += [f"speed {ds:.1f} m/s < {min_speed:.1f} m/s"] if ds < min_speed else []
+    misses += [f"speed {ds:.{digits}f} m/s < {min_speed:.{digits}f} m/s"] if ds < min_speed else []
     verdict = "is met" if not misses else f"is NOT met ({'; '.join(misses)})"
     return (
         f"The bar (final DAgger collision rate <= max(2x expert's, 3%) = {_pct(max_collision)} and speed >= 90% "
-        f"of the expert's = {min_speed:.1f} m/s) {verdict}: {d.name} collides in {_pct(dc)} at {ds:.1f} m/s "
-        f"({_pct(safe_ratio(ds, es), 0)} of the expert's speed)."
+        f"of the expert's = {min_speed:.{digits}f} m/s) {verdict}: {d.name} collides in {_pct(dc)} at "
+        f"{ds:.{digits}f} m/s ({_pct(share, max(0, digits - 1))} of the expert's speed)."
     )
 
 

@@ -290,3 +290,20 @@ def test_missing_run_json_is_a_user_error(tmp_path):
     (tmp_path / "eval").mkdir()
     with pytest.raises(RunFolderError, match=r"run\.json: missing"):
         write_report(tmp_path)
+
+
+def test_a_near_miss_shows_enough_digits_and_the_nearest_bc_budget(tmp_path):
+    run_dir = make_run(
+        tmp_path,
+        bc={1200: (0.25, 23.0), 10200: (0.10, 22.8)},
+        dagger=[(1200, 0.25, 23.0), (10193, 0.0, 23.421)],
+        expert=(0.0, 26.027),
+        gifs=False,
+    )
+    write_report(run_dir)
+    text = _findings(run_dir)
+    assert (
+        "DAgger round 1 (10193 labels) has a collision rate of 0.0% vs BC's 10.0% at 10200 labels (BC's nearest budget)"
+        in text
+    )
+    assert "is NOT met (speed 23.421 m/s < 23.424 m/s)" in text and "(89.99% of the expert's speed)" in text
