@@ -26,6 +26,12 @@ expert:                     # the privileged planner (sees every vehicle and its
     horizon_s: 8            # look-ahead [s]
     step_s: 0.25            # prediction resolution [s]
     depth: 3                # meta-actions planned ahead: 5**depth candidates
+  decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
+dagger:                     # a smaller budget than the default: a dense episode costs about 8x a default one
+  demo_episodes: 20
+  rounds: 3
+  episodes_per_round: 10
+  eval_episodes: 20
 seeds:
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}

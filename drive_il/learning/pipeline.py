@@ -82,6 +82,13 @@ def run_job(
     scenario: Scenario, out_dir: Path, *, workers: int = 2, on_event: Callable[[str], None] = print
 ) -> Path:
     start = time.perf_counter()
+    phases: dict[str, float] = {}
+
+    def lap(phase: str, since: float) -> float:
+        phases[phase] = time.perf_counter() - since
+        on_event(f"{phase}: {phases[phase]:.0f} s")
+        return time.perf_counter()
+
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval").mkdir(exist_ok=True)
@@ -96,6 +103,7 @@ def run_job(
         )
     ]
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
+    mark = lap("demonstrations", start)
 
     dagger = run_dagger(
         scenario,
@@ -106,6 +114,7 @@ def run_job(
         workers=workers,
         on_event=on_event,
     )
+    mark = lap("DAgger rounds", mark)
     bc_names = []
     for k, episodes in enumerate(budget_episodes):
         data = load_dataset(demos, seeds=set(demo_seeds[:episodes]))
@@ -117,6 +126,7 @@ def run_job(
         bc_names.append((name, len(data)))
         on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
 
+    mark = lap("BC at every budget", mark)
     seeds = scenario.seeds.eval.seeds(cfg.eval_episodes)
     quick = seeds[: max(1, cfg.eval_episodes * 2 // 5)]  # intermediate budgets: fewer episodes, same seeds
     jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
@@ -139,6 +149,7 @@ def run_job(
         on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")
         if name == f"dagger_round_{dagger.rounds[-1].round}":
             final_records = records
+    mark = lap("evaluation", mark)
     final = dagger.students[-1]
     final_name = f"dagger_round_{dagger.rounds[-1].round}"
     ranked = sorted(final_records, key=lambda r: (r.collided, -path_length_m(r.position_m)))
@@ -155,6 +166,7 @@ def run_job(
                 "eval_seeds": seeds,
                 "label_budgets": [labels for _, labels in bc_names],
                 "wall_time_s": time.perf_counter() - start,
+                "phase_time_s": phases,
                 "command": "drive-il run",
             },
             indent=1,
