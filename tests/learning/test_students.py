@@ -75,6 +75,48 @@ def test_driving_remembers_one_frame_like_the_batch_forward(student):
     assert int(original.act(frames[3])) == int(original.forward(frames[3:4]).argmax()), "reset forgets"
 
 
+def test_a_driving_student_vetoes_like_its_batch_decisions(student):
+    """act() (one sample, preallocated buffers, scalar veto) and decisions() (batch) are one policy."""
+    original, _ = student
+    rng = np.random.default_rng(3)
+    data_obs = rng.normal(size=(300, *original.spec.shape)).astype(np.float32)
+    data_obs[:, 1:, 0] = 1.0
+    scenario = load_scenario("highway")
+    small = scenario.model_copy(
+        update={
+            "student": scenario.student.model_copy(
+                update={"epochs": 3, "hidden": (16,), "safety_threshold": 0.5}
+            )
+        }
+    )
+    n = len(data_obs)
+    data = Dataset(
+        observations=data_obs,
+        label_meta=rng.integers(0, 5, n).astype(np.int8),
+        label_continuous=np.full((n, 2), np.nan, np.float32),
+        executed_meta=np.zeros(n, np.int8),
+        executed_continuous=np.zeros((n, 2), np.float32),
+        expert_drove=np.ones(n, bool),
+        weight=np.ones(n, np.float32),
+        episode=np.arange(n) // 30,
+        step=np.zeros(n, np.int32),
+        round=np.zeros(n, np.int32),
+        seed=np.zeros(n, np.int64),
+        spec=original.spec,
+        action_space="discrete_meta",
+        sources=(),
+        label_collides=(rng.random((n, 5)) < 0.5).astype(np.int8),
+    )
+    safe = train_student(data, scenario=small, name="safe").student
+    assert safe.safety_threshold == 0.5
+    frames = data_obs[:40]
+    previous = np.concatenate([frames[:1], frames[:-1]])
+    expected = safe.decisions(frames, previous)
+    assert (expected != safe.forward(frames, previous).argmax(axis=1)).any(), "some decisions are vetoes"
+    safe.reset(seed=0)
+    assert [int(safe.act(f)) for f in frames] == expected.tolist()
+
+
 def test_a_different_sensor_is_refused(student):
     _, folder = student
     other = load_scenario("highway").model_copy(update={"sensor": KinematicsSensorConfig(vehicles=3)})
