@@ -8,10 +8,11 @@ the same records as a serial run.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 import numpy as np
@@ -203,6 +204,25 @@ def _label(policy: Policy, labeler: Policy | None, action, world: World):
     return action, getattr(labeler, "last_plan", None)
 
 
+def rollout_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool to share across a job's roll-outs (``pool=`` of :func:`run_episodes` and friends).
+
+    Spawned, not forked (torch and the simulators hold threads); each worker imports torch and
+    the simulator once, about 2.3 s, instead of once per evaluation or DAgger round.
+    """
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+@contextlib.contextmanager
+def executor(pool: Executor | None, workers: int) -> Iterator[Executor]:
+    """``pool`` if the caller shares one, else a fresh :func:`rollout_pool` closed on exit."""
+    if pool is not None:
+        yield pool
+        return
+    with rollout_pool(workers) as own:
+        yield own
+
+
 def run_episodes(
     scenario: Scenario,
     policy_factory: PolicyFactory,
@@ -210,18 +230,18 @@ def run_episodes(
     *,
     workers: int = 1,
     on_episode: Callable[[EpisodeRecord], None] | None = None,
+    pool: Executor | None = None,
 ) -> list[EpisodeRecord]:
     """Drive one episode per seed and return the records in seed order.
 
     With ``workers > 1`` the seeds are spread over a process pool (one simulator per
-    process, as libsumo requires); every episode depends only on its seed, so the
-    records equal a serial run's. ``policy_factory`` must then be picklable.
+    process, as libsumo requires), ``pool`` when given; every episode depends only on its
+    seed, so the records equal a serial run's. ``policy_factory`` must then be picklable.
     """
     seeds = [int(s) for s in seeds]
     if workers <= 1 or len(seeds) <= 1:
         return _run_serial(scenario, policy_factory, seeds, on_episode)
-    context = multiprocessing.get_context("spawn")  # no fork: torch and simulators hold threads
-    with ProcessPoolExecutor(max_workers=min(workers, len(seeds)), mp_context=context) as pool:
+    with executor(pool, min(workers, len(seeds))) as pool:
         futures = {pool.submit(_run_serial, scenario, policy_factory, [seed], None): seed for seed in seeds}
         by_seed: dict[int, EpisodeRecord] = {}
         for future in as_completed(futures):

@@ -7,14 +7,13 @@ worker loses at most the episode it was driving.
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import Recording, run_episode
+from drive_il.evaluation.runner import Recording, executor, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.policies.registry import PolicyFactory
 from drive_il.recording.writer import LogWriter
@@ -78,16 +77,19 @@ def record_episodes(
     workers: int = 2,
     round_: int = 0,
     beta: float = 1.0,
+    pool: Executor | None = None,
 ) -> list[Chunk]:
-    """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state."""
+    """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state.
+
+    With several workers each writes its own part file, in ``pool`` when the caller shares one.
+    """
     workers = max(1, min(workers, len(seeds)))
     size = -(-len(seeds) // workers)
     chunks = [seeds[i : i + size] for i in range(0, len(seeds), size)]
     paths = [stem.with_name(f"{stem.stem}_part{k}.mcap") for k in range(len(chunks))]
     if workers == 1:
         return [_record(scenario, factory, chunks[0], paths[0], round_, beta)]
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with executor(pool, workers) as pool:
         futures = [
             pool.submit(_record, scenario, factory, c, p, round_, beta)
             for c, p in zip(chunks, paths, strict=True)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Collection
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -191,8 +192,12 @@ def run_dagger(
     workers: int = 2,
     on_event: Callable[[str], None] = lambda message: None,
     learner: Learner | None = None,
+    pool: Executor | None = None,
 ) -> DaggerResult:
-    """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring)."""
+    """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring).
+
+    ``pool``: a process pool shared with the caller's other roll-outs (see ``rollout_pool``).
+    """
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
     rounds: list[Path] = []
@@ -222,7 +227,14 @@ def run_dagger(
         folder = str(out_dir / f"policy_{k - 1}")
         factory = learner.driver(folder, beta) if learner is not None else partial(make_mixed, folder, beta)
         chunks = record_episodes(
-            scenario, factory, seeds, out_dir / f"round_{k}.mcap", workers=workers, round_=k, beta=beta
+            scenario,
+            factory,
+            seeds,
+            out_dir / f"round_{k}.mcap",
+            workers=workers,
+            round_=k,
+            beta=beta,
+            pool=pool,
         )
         rounds += [c.path for c in chunks]
         data = _load(demos, rounds, scenario, cfg.label, demo_seeds)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor
 from functools import partial
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import run_episode, run_episodes
+from drive_il.evaluation.runner import rollout_pool, run_episode, run_episodes
 from drive_il.learning.bc import train_student
 from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import run_dagger
@@ -54,9 +55,16 @@ def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
 
 
 def evaluate(
-    scenario: Scenario, factory, name: str, labels: int | None, seeds: list[int], out: Path, workers: int
+    scenario: Scenario,
+    factory,
+    name: str,
+    labels: int | None,
+    seeds: list[int],
+    out: Path,
+    workers: int,
+    pool: Executor | None = None,
 ):
-    records = run_episodes(scenario, factory, seeds, workers=workers)
+    records = run_episodes(scenario, factory, seeds, workers=workers, pool=pool)
     summary = summarize(records).to_json() | {"policy": name}
     (out / f"{name}.json").write_text(
         json.dumps(
@@ -81,6 +89,14 @@ def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None
 def run_job(
     scenario: Scenario, out_dir: Path, *, workers: int = 2, on_event: Callable[[str], None] = print
 ) -> Path:
+    """The whole job in one process pool, so that workers start once (see ``rollout_pool``)."""
+    with rollout_pool(workers) as pool:
+        return _run_job(scenario, out_dir, workers=workers, on_event=on_event, pool=pool)
+
+
+def _run_job(
+    scenario: Scenario, out_dir: Path, *, workers: int, on_event: Callable[[str], None], pool: Executor
+) -> Path:
     start = time.perf_counter()
     phases: dict[str, float] = {}
 
@@ -99,7 +115,7 @@ def run_job(
     demos = [
         c.path
         for c in record_episodes(
-            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers
+            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers, pool=pool
         )
     ]
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
@@ -113,6 +129,7 @@ def run_job(
         holdout=holdout,
         workers=workers,
         on_event=on_event,
+        pool=pool,
     )
     mark = lap("DAgger rounds", mark)
     bc_names = []
@@ -143,7 +160,7 @@ def run_job(
     full = {"expert", "autopilot", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}
     for name, factory, labels in jobs:
         records = evaluate(
-            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", workers
+            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", workers, pool
         )
         s = summarize(records)
         on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")
