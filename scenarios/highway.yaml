@@ -34,4 +34,4 @@ seeds:                      # disjoint: training never sees an evaluation world
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
   rounds: 6
-  episodes_per_round: 50    # the student drives, the expert labels every state and takes over when unsafe
+  episodes_per_round: 70    # the student drives, the expert labels every state and takes over when unsafe
