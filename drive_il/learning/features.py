@@ -55,9 +55,11 @@ def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.nda
     was the commonest crash of a DAgger student on the default scenario, 6 of 11 on 100
     validation episodes). The inverse time-to-collision is ``max(closing, 0) / max(gap, 0.5)``
     and the proximity ``1 / (1 + max(gap, 0))`` is large for a car alongside whether or not it
-    is closing in. ``overlap`` is the share of a car length the two overlap, ``clip(-gap / L, 0, 1)``:
-    the gap alone barely moves once normalised beside the 100 m of empty slots, and a student fed
-    the gap without it still cut in on cars beside it. Empty slots read ``NO_GAP_M`` and zeros.
+    is closing in. ``overlap`` is the share of a car length the two overlap, ``clip(-gap / L, 0, 1)``,
+    on a scale the normalisation does not flatten (the gap barely moves once normalised beside the
+    100 m of empty slots). Measured, it made no difference beyond noise: 7.5% collisions with it,
+    5.0% without, over 200 validation episodes on the same labels. Empty slots read ``NO_GAP_M``
+    and zeros.
     """
     gap = np.where(found, gap_centre_m - CAR_LENGTH_M, NO_GAP_M)
     closing = np.where(found, closing_mps, 0.0)

@@ -19,14 +19,14 @@ from drive_il.sensors import make_sensor
 from drive_il.sim.world import World
 
 
-@pytest.fixture(scope="module")
-def student(tmp_path_factory) -> tuple[Student, Path]:
-    scenario = load_scenario("highway")
-    spec = make_sensor(scenario.sensor).spec
-    rng = np.random.default_rng(0)
-    n = 300
+def random_labels(
+    spec, rng: np.random.Generator, *, n: int = 300, collides: bool = False, present: bool = False
+) -> Dataset:
+    """``n`` random sensor arrays with random expert labels (and random collision flags)."""
     obs = rng.normal(size=(n, *spec.shape)).astype(np.float32)
-    data = Dataset(
+    if present:
+        obs[:, 1:, 0] = 1.0
+    return Dataset(
         observations=obs,
         label_meta=rng.integers(0, 5, n).astype(np.int8),
         label_continuous=np.full((n, 2), np.nan, np.float32),
@@ -41,11 +41,20 @@ def student(tmp_path_factory) -> tuple[Student, Path]:
         spec=spec,
         action_space="discrete_meta",
         sources=(("synthetic", "0" * 64),),
+        label_collides=(rng.random((n, 5)) < 0.5).astype(np.int8) if collides else None,
     )
-    small = scenario.model_copy(
-        update={"student": scenario.student.model_copy(update={"epochs": 3, "hidden": (16,)})}
-    )
-    result = train_student(data, scenario=small, name="s")
+
+
+def small_scenario(**student):
+    scenario = load_scenario("highway")
+    update = {"epochs": 3, "hidden": (16,), **student}
+    return scenario.model_copy(update={"student": scenario.student.model_copy(update=update)})
+
+
+@pytest.fixture(scope="module")
+def student(tmp_path_factory) -> tuple[Student, Path]:
+    spec = make_sensor(load_scenario("highway").sensor).spec
+    result = train_student(random_labels(spec, np.random.default_rng(0)), scenario=small_scenario(), name="s")
     folder = result.save(tmp_path_factory.mktemp("student") / "s")
     return result.student, folder
 
@@ -78,38 +87,10 @@ def test_driving_remembers_one_frame_like_the_batch_forward(student):
 def test_a_driving_student_vetoes_like_its_batch_decisions(student):
     """act() (one sample, preallocated buffers, scalar veto) and decisions() (batch) are one policy."""
     original, _ = student
-    rng = np.random.default_rng(3)
-    data_obs = rng.normal(size=(300, *original.spec.shape)).astype(np.float32)
-    data_obs[:, 1:, 0] = 1.0
-    scenario = load_scenario("highway")
-    small = scenario.model_copy(
-        update={
-            "student": scenario.student.model_copy(
-                update={"epochs": 3, "hidden": (16,), "safety_threshold": 0.5}
-            )
-        }
-    )
-    n = len(data_obs)
-    data = Dataset(
-        observations=data_obs,
-        label_meta=rng.integers(0, 5, n).astype(np.int8),
-        label_continuous=np.full((n, 2), np.nan, np.float32),
-        executed_meta=np.zeros(n, np.int8),
-        executed_continuous=np.zeros((n, 2), np.float32),
-        expert_drove=np.ones(n, bool),
-        weight=np.ones(n, np.float32),
-        episode=np.arange(n) // 30,
-        step=np.zeros(n, np.int32),
-        round=np.zeros(n, np.int32),
-        seed=np.zeros(n, np.int64),
-        spec=original.spec,
-        action_space="discrete_meta",
-        sources=(),
-        label_collides=(rng.random((n, 5)) < 0.5).astype(np.int8),
-    )
-    safe = train_student(data, scenario=small, name="safe").student
+    data = random_labels(original.spec, np.random.default_rng(3), collides=True, present=True)
+    safe = train_student(data, scenario=small_scenario(safety_threshold=0.5), name="safe").student
     assert safe.safety_threshold == 0.5
-    frames = data_obs[:40]
+    frames = data.observations[:40]
     previous = np.concatenate([frames[:1], frames[:-1]])
     expected = safe.decisions(frames, previous)
     assert (expected != safe.forward(frames, previous).argmax(axis=1)).any(), "some decisions are vetoes"
