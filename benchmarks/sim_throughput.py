@@ -1,11 +1,15 @@
-"""Decision steps per second of each highway scenario: drive-il's backend against raw highway-env.
+"""Decision steps per second of each highway-env scenario: the fast engine against stock highway-env.
 
-Both run side by side in one process, interleaved round by round, on the same
-seeds and the same fixed action sequence, so the printed ratio (wrapper
-overhead: world extraction, events) is meaningful on a noisy machine even
-when the absolute rates are not.
+Both engines run side by side in one process, interleaved episode by episode (which goes
+first alternates), on the same seeds and the same fixed action sequence, through drive-il's
+backend, so the printed speed-up is meaningful on a noisy machine even when the absolute
+rates are not. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
+vehicle's state recorded after every simulation step, and the two engines' traces must be
+equal byte for byte: a speed-up with different trajectories would not count.
 
-    python benchmarks/sim_throughput.py [--episodes 3] [--scenarios highway,merge]
+    python benchmarks/sim_throughput.py [--episodes 6] [--verify-seeds 20] [--scenarios highway,merge]
+
+Bars (issue 12): at least 5x stock on highway-dense and 3x on highway, merge and roundabout.
 """
 
 from __future__ import annotations
@@ -22,13 +26,32 @@ sys.path[:] = [
 import argparse
 import time
 
-import gymnasium as gym
 import numpy as np
 
-from drive_il.config import load_scenario, shipped_scenarios
+from drive_il.config import Engine, load_scenario, shipped_scenarios
+from drive_il.evaluation.engine_check import trace_episode, with_engine
+from drive_il.policies.base import Observes, Policy
 from drive_il.sim.actions import ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.factory import make_backend
-from drive_il.sim.highway import _env_config
+
+BARS = {"highway-dense": 5.0, "highway": 3.0, "merge": 3.0, "roundabout": 3.0}
+
+
+class FixedActions(Policy):
+    """Replays one action sequence, whatever it sees (the benchmark's driver)."""
+
+    name = "fixed"
+    observes = Observes.WORLD
+
+    def __init__(self, actions: list) -> None:
+        self._actions, self._k = actions, 0
+
+    def reset(self, *, seed: int) -> None:
+        self._k = 0
+
+    def act(self, observation):
+        self._k += 1
+        return self._actions[(self._k - 1) % len(self._actions)]
 
 
 def _actions(space: ActionSpace, n: int, rng: np.random.Generator) -> list:
@@ -37,17 +60,7 @@ def _actions(space: ActionSpace, n: int, rng: np.random.Generator) -> list:
     return [ContinuousAction(float(a), 0.0) for a in rng.uniform(-1, 1, size=n)]
 
 
-def _raw(env, seed: int, actions: list) -> int:
-    env.reset(seed=seed)
-    for i, action in enumerate(actions, 1):
-        a = int(action) if isinstance(action, MetaAction) else np.array([action.acceleration_mps2 / 5, 0.0])
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            return i
-    return len(actions)
-
-
-def _wrapped(backend, seed: int, actions: list) -> int:
+def _drive(backend, seed: int, actions: list) -> int:
     backend.reset(seed)
     for i, action in enumerate(actions, 1):
         if backend.step(action).done:
@@ -57,34 +70,53 @@ def _wrapped(backend, seed: int, actions: list) -> int:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--episodes", type=int, default=6, help="timed episodes per engine and scenario")
+    parser.add_argument(
+        "--verify-seeds", type=int, default=20, help="further seeds whose traces are compared"
+    )
     highway = [n for n, p in shipped_scenarios().items() if load_scenario(p).road is not None]
     parser.add_argument("--scenarios", default=",".join(highway))  # SUMO: benchmarks/sumo_throughput.py
     args = parser.parse_args()
-    print(f"{'scenario':<20} {'raw steps/s':>12} {'drive-il steps/s':>17} {'overhead':>9}")
+    print(
+        f"{'scenario':<20} {'stock steps/s':>13} {'fast steps/s':>13} {'speed-up':>9} {'bar':>5} "
+        f"{'identical episodes':>19}"
+    )
     for name in args.scenarios.split(","):
         scenario = load_scenario(name)
-        env = gym.make(scenario.road.env_id, config=_env_config(scenario.road, scenario.action)).unwrapped
-        backend = make_backend(scenario)
+        engines = {e: with_engine(scenario, e) for e in Engine}
+        backends = {e: make_backend(s) for e, s in engines.items()}
         rng = np.random.default_rng(0)
-        raw_t = wrap_t = 0.0
-        raw_n = wrap_n = 0
+        seconds = dict.fromkeys(Engine, 0.0)
+        steps = dict.fromkeys(Engine, 0)
+        plans = []
         for k in range(args.episodes):
-            seed = scenario.seeds.eval.start + k
+            seed = scenario.seeds.train.start + 2000 + k
             actions = _actions(scenario.action.space, scenario.road.decisions_per_episode, rng)
+            plans.append((seed, actions))
             # Alternate which goes first so cache warmth and drift favour neither side.
-            for side in ("raw", "wrapped") if k % 2 == 0 else ("wrapped", "raw"):
+            for engine in (Engine.STOCK, Engine.FAST) if k % 2 == 0 else (Engine.FAST, Engine.STOCK):
                 start = time.perf_counter()
-                if side == "raw":
-                    raw_n += _raw(env, seed, actions)
-                    raw_t += time.perf_counter() - start
-                else:
-                    wrap_n += _wrapped(backend, seed, actions)
-                    wrap_t += time.perf_counter() - start
-        raw_rate, wrap_rate = raw_n / raw_t, wrap_n / wrap_t
-        print(f"{name:<20} {raw_rate:>12.1f} {wrap_rate:>17.1f} {raw_rate / wrap_rate - 1:>8.1%}")
-        backend.close()
-        env.close()
+                steps[engine] += _drive(backends[engine], seed, actions)
+                seconds[engine] += time.perf_counter() - start
+        for backend in backends.values():
+            backend.close()
+        for k in range(args.verify_seeds):
+            seed = scenario.seeds.train.start + 3000 + k
+            plans.append((seed, _actions(scenario.action.space, scenario.road.decisions_per_episode, rng)))
+        same = sum(
+            trace_episode(engines[Engine.STOCK], FixedActions(actions), seed).first_difference(
+                trace_episode(engines[Engine.FAST], FixedActions(actions), seed)
+            )
+            is None
+            for seed, actions in plans
+        )
+        stock_rate = steps[Engine.STOCK] / seconds[Engine.STOCK]
+        fast_rate = steps[Engine.FAST] / seconds[Engine.FAST]
+        bar = f"{BARS[name]:.0f}x" if name in BARS else "-"
+        print(
+            f"{name:<20} {stock_rate:>13.1f} {fast_rate:>13.1f} {fast_rate / stock_rate:>8.2f}x {bar:>5} "
+            f"{same:>11}/{len(plans)}"
+        )
 
 
 if __name__ == "__main__":

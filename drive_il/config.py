@@ -42,6 +42,16 @@ class BackendKind(enum.StrEnum):
     SUMO = "sumo"
 
 
+class Engine(enum.StrEnum):
+    """How highway-env is stepped. Both give identical trajectories, bit for bit."""
+
+    FAST = "fast"
+    """highway-env's own classes with cached neighbour queries and a contact broad phase
+    (``drive_il/sim/fast_highway.py``): several times faster."""
+    STOCK = "stock"
+    """highway-env exactly as released: the reference the fast engine is checked against."""
+
+
 class SensorKind(enum.StrEnum):
     KINEMATICS = "kinematics"
     LIDAR = "lidar"
@@ -62,6 +72,9 @@ class RoadConfig(_Frozen):
     duration_s: float = Field(gt=0, le=3600, description="episode length [s]")
     simulation_hz: int = Field(gt=0, le=100, description="physics steps per second [Hz]")
     decision_hz: int = Field(gt=0, le=100, description="policy decisions per second [Hz]")
+    engine: Engine = Field(
+        default=Engine.FAST, description="fast | stock: how highway-env is stepped (identical trajectories)"
+    )
 
     @model_validator(mode="after")
     def _frequencies_divide(self) -> RoadConfig:

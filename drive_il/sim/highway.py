@@ -19,10 +19,11 @@ from gymnasium.envs.registration import load_env_creator
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
 
-from drive_il.config import ActionConfig, RoadConfig, Scenario
+from drive_il.config import ActionConfig, Engine, RoadConfig, Scenario
 from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
+from drive_il.sim.fast import accelerate
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 _ID_ATTR = "_drive_il_id"
@@ -138,7 +139,7 @@ class HighwayBackend(Backend):
 
     @property
     def version(self) -> str:
-        return f"highway-env {_pkg_version('highway-env')}"
+        return f"highway-env {_pkg_version('highway-env')} ({self._scenario.road.engine.value} engine)"
 
     def reset(self, seed: int, *, ego_driver: EgoDriver = EgoDriver.EXTERNAL) -> World:
         self._env.reset(seed=int(seed))
@@ -147,6 +148,8 @@ class HighwayBackend(Backend):
         setattr(env, _NEXT_ID_ATTR, 0)
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()
+        if self._scenario.road.engine is Engine.FAST:
+            accelerate(env)
         self._driver = ego_driver
         self._tag(env.vehicle)
         for vehicle in env.road.vehicles:
@@ -174,6 +177,8 @@ class HighwayBackend(Backend):
                 dtype=np.float64,
             )
         _, reward, terminated, truncated, _ = self._env.step(gym_action)
+        if self._scenario.road.engine is Engine.FAST:
+            accelerate(self._env)  # vehicles spawned during the step
         self._step += 1
         world = self.world()
         events = self._events(terminated)

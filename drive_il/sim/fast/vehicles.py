@@ -1,0 +1,130 @@
+"""highway-env's IDM/MOBIL and controlled vehicles with their per-step hot paths made cheap.
+
+Each method here is highway-env 1.12.1's own, statement for statement, with two kinds of
+change that cannot alter a single bit of the result:
+
+* ``np.clip`` on a scalar goes through three Python wrappers (``fromnumeric`` ->
+  ``_wrapit`` -> ``_methods._clip``) before it reaches the ``clip`` ufunc; :func:`_clip` calls that
+  ufunc directly, with the same arguments.
+* A lane projection of a vehicle inside the decision phase comes from the road's cache
+  (:meth:`FastRoad.lane_coordinates <drive_il.sim.fast_highway.FastRoad.lane_coordinates>`),
+  the value highway-env's ``lane.local_coordinates`` returned for the same lane and position.
+
+Transcendentals, ``np.power`` and dot products stay numpy calls: their results can differ
+from ``math``'s in the last bit (SIMD kernels, fused multiply-adds), and bit-identical
+trajectories are the contract. Copy a stock method here only with a test that diffs it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env import utils
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import MDPVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from drive_il.sim.fast.road import FastRoad, FastRoadNetwork
+
+_clip = np._core.umath.clip
+"""The ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
+
+
+def _lane_coordinates(road, lane, obj) -> tuple:
+    if isinstance(road, FastRoad):
+        return road.lane_coordinates(lane, obj)
+    return lane.local_coordinates(obj.position)
+
+
+def _steering_control(self, target_lane_index) -> float:
+    """``ControlledVehicle.steering_control``, with the cached projection and the bare clip."""
+    target_lane = self.road.network.get_lane(target_lane_index)
+    lane_coords = _lane_coordinates(self.road, target_lane, self)
+    lane_next_coords = lane_coords[0] + self.speed * self.TAU_PURSUIT
+    lane_future_heading = target_lane.heading_at(lane_next_coords)
+    lateral_speed_command = -self.KP_LATERAL * lane_coords[1]
+    heading_command = np.arcsin(_clip(lateral_speed_command / utils.not_zero(self.speed), -1, 1))
+    heading_ref = lane_future_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
+    heading_rate_command = self.KP_HEADING * utils.wrap_to_pi(heading_ref - self.heading)
+    slip_angle = np.arcsin(_clip(self.LENGTH / 2 / utils.not_zero(self.speed) * heading_rate_command, -1, 1))
+    steering_angle = np.arctan(2 * np.tan(slip_angle))
+    steering_angle = _clip(steering_angle, -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
+    return float(steering_angle)
+
+
+def _on_state_update(self) -> None:
+    """``Vehicle.on_state_update``: the closest-lane search starts from the lane it was on."""
+    if self.road:
+        network = self.road.network
+        if isinstance(network, FastRoadNetwork):  # start from the lane it was on
+            self.lane_index = network.get_closest_lane_index(
+                self.position, self.heading, hint=self.lane_index
+            )
+        else:
+            self.lane_index = network.get_closest_lane_index(self.position, self.heading)
+        self.lane = network.get_lane(self.lane_index)
+        if self.road.record_history:
+            self.history.appendleft(self.create_from(self))
+
+
+class FastMDPVehicle(MDPVehicle):
+    """The ego of discrete meta-actions.
+
+    The shared methods are assigned, not mixed in: CPython refuses ``__class__`` assignment to a
+    class with an extra base, even a slot-less one."""
+
+    steering_control = _steering_control
+    on_state_update = _on_state_update
+
+
+class FastIDMVehicle(IDMVehicle):
+    """highway-env's IDM (longitudinal) and MOBIL (lateral) traffic vehicle."""
+
+    steering_control = _steering_control
+    on_state_update = _on_state_update
+
+    def act(self, action=None):
+        if self.crashed:
+            return
+        action = {}
+        self.follow_road()
+        if self.enable_lane_change:
+            self.change_lane_policy()
+        action["steering"] = self.steering_control(self.target_lane_index)
+        action["steering"] = _clip(action["steering"], -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
+        front_vehicle, rear_vehicle = self.road.neighbour_vehicles(self, self.lane_index)
+        action["acceleration"] = self.acceleration(
+            ego_vehicle=self, front_vehicle=front_vehicle, rear_vehicle=rear_vehicle
+        )
+        if self.lane_index != self.target_lane_index:
+            front_vehicle, rear_vehicle = self.road.neighbour_vehicles(self, self.target_lane_index)
+            target_idm_acceleration = self.acceleration(
+                ego_vehicle=self, front_vehicle=front_vehicle, rear_vehicle=rear_vehicle
+            )
+            action["acceleration"] = min(action["acceleration"], target_idm_acceleration)
+        action["acceleration"] = _clip(action["acceleration"], -self.ACC_MAX, self.ACC_MAX)
+        Vehicle.act(self, action)
+
+    def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
+        if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
+            return 0
+        ego_target_speed = getattr(ego_vehicle, "target_speed", 0)  # stock: any Vehicle may ask
+        if ego_vehicle.lane and ego_vehicle.lane.speed_limit is not None:
+            ego_target_speed = _clip(ego_target_speed, 0, ego_vehicle.lane.speed_limit)
+        acceleration = self.COMFORT_ACC_MAX * (
+            1 - np.power(max(ego_vehicle.speed, 0) / abs(utils.not_zero(ego_target_speed)), self.DELTA)
+        )
+        if front_vehicle:
+            lane = ego_vehicle.lane
+            d = (
+                _lane_coordinates(self.road, lane, front_vehicle)[0]
+                - _lane_coordinates(self.road, lane, ego_vehicle)[0]
+            )
+            acceleration -= self.COMFORT_ACC_MAX * np.power(
+                self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2
+            )
+        return acceleration
+
+
+FAST_VEHICLE_CLASSES: dict[type, type] = {IDMVehicle: FastIDMVehicle, MDPVehicle: FastMDPVehicle}
+"""Stock class -> fast twin. Only these exact classes are swapped: a subclass (LinearVehicle,
+say) may override what the twin re-implements, so it stays stock."""

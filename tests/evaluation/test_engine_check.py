@@ -1,0 +1,136 @@
+"""The fast highway-env engine against stock highway-env 1.12.1: identical trajectories, bit for bit.
+
+Every vehicle's position, heading, speed and crashed flag after every simulation step, on every
+shipped highway-env scenario, under the autopilot, the expert and a student. A few short
+episodes here; ``-m slow`` runs 100 full-length seeds per scenario (also
+``benchmarks/sim_throughput.py --verify-seeds 100``).
+"""
+
+from __future__ import annotations
+
+import copy
+from functools import cache
+
+import numpy as np
+import pytest
+
+from drive_il.config import Engine, Scenario, load_scenario, shipped_scenarios
+from drive_il.evaluation.engine_check import trace_episode, with_engine
+from drive_il.experts.expert import Expert
+from drive_il.learning.bc import train_student
+from drive_il.policies.autopilot import Autopilot
+from drive_il.recording.dataset import Dataset
+from drive_il.sensors import make_sensor
+from drive_il.sim.actions import MetaAction
+from drive_il.sim.factory import make_backend
+from drive_il.sim.fast import is_fast
+
+HIGHWAY_SCENARIOS = sorted(n for n, p in shipped_scenarios().items() if load_scenario(p).road is not None)
+
+
+def short(name: str, duration_s: float = 6.0) -> Scenario:
+    s = load_scenario(name)
+    return s.model_copy(update={"road": s.road.model_copy(update={"duration_s": duration_s})})
+
+
+@cache
+def random_student(name: str):
+    """A student trained on random labels: it changes lanes and speeds erratically, which is the point."""
+    scenario = load_scenario(name)
+    spec = make_sensor(scenario.sensor).spec
+    rng = np.random.default_rng(0)
+    n = 200
+    discrete = scenario.action.space.value == "discrete_meta"
+    data = Dataset(
+        observations=rng.normal(size=(n, *spec.shape)).astype(np.float32),
+        label_meta=rng.integers(0, 5, n).astype(np.int8) if discrete else np.full(n, -1, np.int8),
+        label_continuous=(
+            np.full((n, 2), np.nan, np.float32) if discrete else rng.uniform(-3, 3, (n, 2)).astype(np.float32)
+        ),
+        executed_meta=np.zeros(n, np.int8),
+        executed_continuous=np.zeros((n, 2), np.float32),
+        expert_drove=np.ones(n, bool),
+        weight=np.ones(n, np.float32),
+        episode=np.arange(n) // 20,
+        step=np.zeros(n, np.int32),
+        round=np.zeros(n, np.int32),
+        seed=np.zeros(n, np.int64),
+        spec=spec,
+        action_space=scenario.action.space.value,
+        sources=(("synthetic", "0" * 64),),
+    )
+    student = scenario.student.model_copy(update={"epochs": 2, "hidden": (8,)})
+    return train_student(
+        data, scenario=scenario.model_copy(update={"student": student}), name="random"
+    ).student
+
+
+POLICIES = {
+    "autopilot": lambda name: Autopilot(),
+    "expert": lambda name: Expert.for_scenario(load_scenario(name)),
+    "student": random_student,
+}
+
+
+@pytest.mark.parametrize("policy", sorted(POLICIES))
+@pytest.mark.parametrize("name", HIGHWAY_SCENARIOS)
+def test_fast_engine_gives_stock_trajectories(name: str, policy: str):
+    scenario = short(name)
+    for seed in (scenario.seeds.train.start + 11, scenario.seeds.train.start + 12):
+        stock = trace_episode(with_engine(scenario, Engine.STOCK), POLICIES[policy](name), seed)
+        fast = trace_episode(with_engine(scenario, Engine.FAST), POLICIES[policy](name), seed)
+        assert len(stock.frames) > 0
+        assert stock.first_difference(fast) is None, f"{name}/{policy}/seed {seed}: first differs at sim step"
+
+
+def test_the_check_sees_a_one_ulp_difference():
+    scenario = short("highway", 3.0)
+    stock = trace_episode(with_engine(scenario, Engine.STOCK), Autopilot(), 5)
+    bent = list(stock.frames)
+    row = np.frombuffer(bent[4], np.float64).copy()
+    row[7] = np.nextafter(row[7], np.inf)
+    bent[4] = row.tobytes()
+    assert type(stock)(frames=tuple(bent), decisions=stock.decisions).first_difference(stock) == 4
+
+
+def _drive(backend, actions) -> list[np.ndarray]:
+    out = []
+    for action in actions:
+        result = backend.step(action)
+        out.append(result.world.vehicles.position_m)
+        if result.done:
+            break
+    return out
+
+
+def test_the_default_engine_is_fast_and_clones_stay_fast_and_exact():
+    scenario = short("highway-dense", 8.0)
+    assert load_scenario("highway").road.engine is Engine.FAST
+    actions = [MetaAction.FASTER, MetaAction.IDLE, MetaAction.LANE_LEFT, MetaAction.IDLE]
+    runs = {}
+    for engine in Engine:
+        with make_backend(with_engine(scenario, engine)) as backend:
+            backend.reset(3)
+            backend.step(MetaAction.IDLE)
+            twin = backend.clone()
+            assert is_fast(twin._env) is (engine is Engine.FAST)
+            copied = copy.deepcopy(twin)
+            from_twin, from_copy, from_original = (_drive(b, actions) for b in (twin, copied, backend))
+            assert len(from_twin) >= 2
+            for a, b, c in zip(from_twin, from_copy, from_original, strict=True):
+                np.testing.assert_array_equal(a, b)
+                np.testing.assert_array_equal(a, c)
+            runs[engine] = from_twin
+    for a, b in zip(runs[Engine.FAST], runs[Engine.STOCK], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", HIGHWAY_SCENARIOS)
+def test_fast_engine_on_100_full_seeds(name: str):
+    scenario = load_scenario(name)
+    policy = POLICIES["expert"](name) if scenario.action.space.value == "discrete_meta" else Autopilot()
+    for seed in range(scenario.seeds.train.start + 1000, scenario.seeds.train.start + 1100):
+        stock = trace_episode(with_engine(scenario, Engine.STOCK), policy, seed)
+        fast = trace_episode(with_engine(scenario, Engine.FAST), policy, seed)
+        assert stock.first_difference(fast) is None, f"{name}/seed {seed}"
