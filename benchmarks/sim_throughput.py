@@ -3,7 +3,8 @@
 Both engines run side by side in one process, interleaved episode by episode (which goes
 first alternates), on the same seeds and the same fixed action sequence, through drive-il's
 backend, so the printed speed-up is meaningful on a noisy machine even when the absolute
-rates are not. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
+rates are not; times are the process's CPU time, so other work on the machine counts
+less. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
 vehicle's state recorded after every simulation step, and the two engines' traces must be
 equal byte for byte: a speed-up with different trajectories would not count.
 
@@ -95,9 +96,9 @@ def main() -> None:
             plans.append((seed, actions))
             # Alternate which goes first so cache warmth and drift favour neither side.
             for engine in (Engine.STOCK, Engine.FAST) if k % 2 == 0 else (Engine.FAST, Engine.STOCK):
-                start = time.perf_counter()
+                start = time.process_time()
                 steps[engine] += _drive(backends[engine], seed, actions)
-                seconds[engine] += time.perf_counter() - start
+                seconds[engine] += time.process_time() - start
         for backend in backends.values():
             backend.close()
         for k in range(args.verify_seeds):

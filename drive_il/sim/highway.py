@@ -68,8 +68,15 @@ def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
         "simulation_frequency": road.simulation_hz,
         "policy_frequency": road.decision_hz,
         "duration": road.duration_s,
-        # The env's own observation is unused (sensors read the World); keep it the cheapest there is.
-        "observation": {"type": "Kinematics", "vehicles_count": 1},
+        # The env's own observation is unused (sensors read the World); keep it the cheapest there is:
+        # one vehicle, one feature, no normalisation (pandas clipping cost 10 ms per reset).
+        "observation": {
+            "type": "Kinematics",
+            "vehicles_count": 1,
+            "features": ["presence"],
+            "normalize": False,
+            "clip": False,
+        },
         "offscreen_rendering": True,
     }
     for name, key in _OVERRIDES.items():

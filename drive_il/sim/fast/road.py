@@ -93,20 +93,37 @@ def box_distance(box, px: float, py: float) -> float:
     return max(xmin - px, px - xmax, ymin - py, py - ymax) - pad
 
 
+_OBJECTS, _ON_LANE = "objects", "on_lane"
+"""Keys of :attr:`FastRoad._matched` beside the query lane indexes (tuples)."""
+
+
 class FastRoad(Road):
     """``Road`` with cached neighbour queries during the decision phase and a contact broad phase."""
 
     _coords: dict | None = None
-    """During :meth:`act`: ``{id(lane): {id(object): (s, lateral, on_lane)}}``; None otherwise."""
+    """During :meth:`act`: ``{(id(lane), id(object)): (s, lateral)}``; None otherwise."""
     _matched: dict | None = None
     """During :meth:`act`: per query lane index, the ``(s_v, object)`` pairs stock's scan would see."""
 
+    _directions: dict | None = None
+    """During :meth:`act`: ``{id(object): its unit heading vector}`` (see :meth:`direction_of`)."""
+
     def act(self) -> None:
-        self._coords, self._matched = {}, {}
+        self._coords, self._matched, self._directions = {}, {}, {}
         try:
             super().act()
         finally:
-            self._coords = self._matched = None
+            self._coords = self._matched = self._directions = None
+
+    def direction_of(self, obj) -> np.ndarray:
+        """``obj.direction`` (highway-env's ``[cos h, sin h]``), once per decision phase: headings
+        change only when vehicles step."""
+        if self._directions is None:
+            return obj.direction
+        hit = self._directions.get(id(obj))
+        if hit is None:
+            hit = self._directions[id(obj)] = obj.direction
+        return hit
 
     def neighbour_vehicles(self, vehicle, lane_index=None):
         if self._matched is None:  # outside the decision phase positions may move: stock path
@@ -129,22 +146,19 @@ class FastRoad(Road):
                 v_rear = v
         return v_front, v_rear
 
-    def _local(self, lane, obj) -> tuple:
-        """``lane.local_coordinates(obj.position)`` and stock's on-lane test (margin 1 m), cached."""
-        per_lane = self._coords.get(id(lane))
-        if per_lane is None:
-            per_lane = self._coords[id(lane)] = {}
-        hit = per_lane.get(id(obj))
+    def _local(self, lane, obj) -> tuple[float, float]:
+        """``lane.local_coordinates(obj.position)``, cached for the decision phase."""
+        key = (id(lane), id(obj))
+        hit = self._coords.get(key)
         if hit is None:
-            s_v, lat_v = lane.local_coordinates(obj.position)
-            hit = per_lane[id(obj)] = (s_v, lat_v, lane.on_lane(obj.position, s_v, lat_v, margin=1))
+            hit = self._coords[key] = lane.local_coordinates(obj.position)
         return hit
 
     def _candidates(self, lane_index, lane) -> list:
         """Every object stock's scan matches on ``lane_index``, with its offset coordinate, in order.
 
-        An object farther from a lane's box than stock's on-lane test allows (half the width plus its
-        1 m margin laterally, a vehicle length beyond either end) is not localised on that lane.
+        Stock takes, for each object in order, the first lane of (this lane, then its connected
+        lanes) the object is on; :meth:`_on_lane` answers "is it on that lane" once per lane.
         """
         matched = self._matched.get(lane_index)
         if matched is not None:
@@ -152,35 +166,58 @@ class FastRoad(Road):
         lanes_offsets = [(lane, 0, lane_index)]
         if self.neighbour_vehicles_connected_lanes:
             lanes_offsets += _connected(self.network, lane_index, lane)
-        boxes = self.network.lane_rows()[1] if isinstance(self.network, FastRoadNetwork) else {}
-        searches = []
-        for search_lane, offset, index in lanes_offsets:
-            box = boxes.get(index)
-            reach = 0.0
-            if box is not None:  # boxed lanes (straight, sine, circular) have a constant width
-                reach = search_lane.width / 2 + 1 + search_lane.VEHICLE_LENGTH + _BROAD_PHASE_MARGIN_M
-            searches.append((search_lane, offset, box, reach))
+        searches = [
+            (self._on_lane(index, search_lane), offset) for search_lane, offset, index in lanes_offsets
+        ]
         matched = []
-        for v in self.vehicles + self.objects:
-            if isinstance(v, Landmark):
-                continue
-            px, py = float(v.position[0]), float(v.position[1])
-            for search_lane, offset, box, reach in searches:
-                if box is not None and box_distance(box, px, py) > reach:
-                    continue
-                s_v, _, on_lane = self._local(search_lane, v)
-                if not on_lane:
-                    continue
-                matched.append((s_v + offset, v))
-                break
+        for k, v in enumerate(self._objects):
+            for on_lane, offset in searches:
+                s_v = on_lane.get(k)
+                if s_v is not None:
+                    matched.append((s_v + offset, v))
+                    break
         self._matched[lane_index] = matched
         return matched
+
+    @property
+    def _objects(self) -> list:
+        """What stock's neighbour scan iterates: vehicles, then objects, landmarks left out (as stock skips them)."""
+        listed = self._matched.get(_OBJECTS)
+        if listed is None:
+            listed = self._matched[_OBJECTS] = [
+                v for v in self.vehicles + self.objects if not isinstance(v, Landmark)
+            ]
+        return listed
+
+    def _on_lane(self, index, lane) -> dict[int, float]:
+        """``{position in _objects: s}`` of the objects on ``lane`` by stock's test (margin 1 m).
+
+        An object farther from the lane's box than that test allows (half the width plus the 1 m
+        margin laterally, a vehicle length beyond either end) is not localised on it at all.
+        """
+        key = (_ON_LANE, index)
+        hit = self._matched.get(key)
+        if hit is not None:
+            return hit
+        box = self.network.lane_rows()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
+        reach = 0.0
+        if box is not None:  # boxed lanes (straight, sine, circular) have a constant width
+            reach = lane.width / 2 + 1 + lane.VEHICLE_LENGTH + _BROAD_PHASE_MARGIN_M
+        hit = {}
+        for k, v in enumerate(self._objects):
+            if box is not None and box_distance(box, float(v.position[0]), float(v.position[1])) > reach:
+                continue
+            s_v, lat_v = self._local(lane, v)
+            if lane.on_lane(v.position, s_v, lat_v, margin=1):
+                hit[k] = s_v
+        self._matched[key] = hit
+        return hit
 
     def lane_coordinates(self, lane, obj) -> tuple:
         """``lane.local_coordinates(obj.position)``: from the decision phase's cache while it lasts."""
         if self._coords is None:
             return lane.local_coordinates(obj.position)
-        return self._local(lane, obj)[:2]
+        return self._local(lane, obj)
 
     def step(self, dt: float) -> None:
         for vehicle in self.vehicles:

@@ -124,7 +124,35 @@ class FastIDMVehicle(IDMVehicle):
             )
         return acceleration
 
+    def desired_gap(self, ego_vehicle, front_vehicle=None, projected: bool = True) -> float:
+        d0 = self.DISTANCE_WANTED
+        tau = self.TIME_WANTED
+        ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
+        dv = (
+            np.dot(
+                _velocity(self.road, ego_vehicle) - _velocity(self.road, front_vehicle),
+                _direction(self.road, ego_vehicle),
+            )
+            if projected
+            else ego_vehicle.speed - front_vehicle.speed
+        )
+        d_star = d0 + ego_vehicle.speed * tau + ego_vehicle.speed * dv / (2 * np.sqrt(ab))
+        return d_star
+
+
+def _direction(road, obj) -> np.ndarray:
+    return road.direction_of(obj) if isinstance(road, FastRoad) else obj.direction
+
+
+def _velocity(road, obj) -> np.ndarray:
+    """``obj.velocity`` for the classes whose velocity is highway-env's ``speed * direction``."""
+    if type(obj) in _SPEED_TIMES_DIRECTION:
+        return obj.speed * _direction(road, obj)
+    return obj.velocity
+
 
 FAST_VEHICLE_CLASSES: dict[type, type] = {IDMVehicle: FastIDMVehicle, MDPVehicle: FastMDPVehicle}
 """Stock class -> fast twin. Only these exact classes are swapped: a subclass (LinearVehicle,
 say) may override what the twin re-implements, so it stays stock."""
+
+_SPEED_TIMES_DIRECTION = frozenset({FastIDMVehicle, FastMDPVehicle, IDMVehicle, MDPVehicle})
