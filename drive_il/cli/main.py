@@ -180,9 +180,11 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from drive_il.config import Engine
     from drive_il.recording.replay import replay
 
-    result = replay(args.file, episode=args.episode, verify=args.verify, video=args.video)
+    engine = Engine(args.engine) if args.engine else None
+    result = replay(args.file, episode=args.episode, verify=args.verify, video=args.video, engine=engine)
     if result.divergence is not None:
         step, field = result.divergence
         print(
@@ -348,6 +350,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--verify", action="store_true", help="exit 1 at the first step that differs from the log"
     )
     replay.add_argument("--video", metavar="OUT", help="render the episode to a .gif or .mp4")
+    replay.add_argument(
+        "--engine",
+        choices=["fast", "stock"],
+        help="re-simulate a highway-env log on this engine (stock: check a fast-engine log against highway-env)",
+    )
     replay.set_defaults(run=_cmd_replay)
 
     train = commands.add_parser("train", help="train a student from logs")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from drive_il.config import Scenario
+from drive_il.config import Engine, Scenario
 from drive_il.recording import codec
 from drive_il.recording.reader import LogError, episodes, iter_messages, read_metadata
 from drive_il.recording.writer import Topic
@@ -39,8 +39,18 @@ def scenario_of(path: Path) -> Scenario:
 
 
 def replay(
-    path: str | Path, *, episode: int = 0, verify: bool = False, video: str | Path | None = None
+    path: str | Path,
+    *,
+    episode: int = 0,
+    verify: bool = False,
+    video: str | Path | None = None,
+    engine: Engine | None = None,
 ) -> ReplayResult:
+    """Re-simulate one logged episode from its seed and executed actions.
+
+    ``engine`` re-simulates a highway-env log on that engine instead of the one it was recorded
+    on: ``Engine.STOCK`` with ``verify`` checks a fast-engine log against stock highway-env.
+    """
     path = Path(path)
     if video is not None and Path(video).suffix.lower() not in (".gif", ".mp4"):
         raise LogError(video, "--video: use a .gif or .mp4 path")
@@ -49,6 +59,10 @@ def replay(
         raise LogError(path, f"--episode {episode}: the log has {len(entries)} complete episodes")
     start = entries[episode].start
     scenario = scenario_of(path)
+    if engine is not None:
+        if scenario.road is None:
+            raise LogError(path, f"--engine {engine.value}: only highway-env logs have engines")
+        scenario = scenario.model_copy(update={"road": scenario.road.model_copy(update={"engine": engine})})
     actions, worlds, lanes = [], [], ()
     topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION]
     for topic, _, message in iter_messages(path, topics):

@@ -106,6 +106,15 @@ def test_replay_verify_reproduces_every_step(log3: Path, tmp_path: Path):
     assert frames.shape[0] == result.steps + 1 and frames.mean() > 10, "real frames, not blank"
 
 
+def test_a_fast_engine_log_replays_identically_on_stock_highway_env(log3: Path):
+    from drive_il.config import Engine
+    from drive_il.recording.replay import scenario_of
+
+    assert scenario_of(log3).road.engine is Engine.FAST, "logs record the engine they were driven on"
+    for episode in range(3):
+        assert replay(log3, episode=episode, verify=True, engine=Engine.STOCK).divergence is None
+
+
 def test_replay_verify_detects_a_divergence(tmp_path: Path):
     """A log of a different world (other traffic density) cannot be replayed in this one."""
     path = write_log(tmp_path / "a.mcap", [5])
