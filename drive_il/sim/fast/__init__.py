@@ -51,9 +51,11 @@ def accelerate(env) -> None:
     road = env.road
     if type(road) is Road:
         road.__class__ = FastRoad
+    if isinstance(road, FastRoad):
+        road.forget()  # the environment may have moved or replaced vehicles since the last step
     if type(road.network) is RoadNetwork:
         road.network.__class__ = FastRoadNetwork
-        road.network._lane_rows = None
+        road.network._geometry = None
     for vehicle in road.vehicles:
         fast = FAST_VEHICLE_CLASSES.get(type(vehicle))
         if fast is not None:

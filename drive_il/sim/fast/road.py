@@ -3,94 +3,79 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
-from highway_env.road.lane import CircularLane, SineLane, StraightLane
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.objects import Landmark
 
-_BROAD_PHASE_MARGIN_M = 1e-6
-"""Slack added to stock's own pre-check radius before the broad phase skips a pair [m].
-
-Rounding in the two distance computations differs by ~1e-14 m; 1e-6 m keeps the skip
-strictly conservative: a skipped pair is one stock would also have rejected."""
+from drive_il.sim.fast.geometry import (
+    MARGIN_M,
+    LaneGeometry,
+    box_distance,
+    distance_with_heading,
+    might_be_on,
+)
 
 
 class FastRoadNetwork(RoadNetwork):
     """``RoadNetwork`` whose closest-lane query prunes lanes by a cheap lower bound."""
 
-    _lane_rows: tuple[list, dict] | None = None
-    """([(index, lane, box)] in graph order, {index: box}); built on first use. highway-env builds a
-    new network at every reset and never adds lanes to one during an episode."""
+    _geometry: tuple[list[LaneGeometry], dict] | None = None
+    """Every lane's :class:`LaneGeometry` in graph order, and by index; built on first use.
+    highway-env builds a new network at every reset and adds no lanes to one during an episode."""
 
-    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None, hint=None):
-        # Stock: indexes[argmin(distances)] over every lane in graph order, first minimum wins. A lane
-        # whose box is farther than the best exact distance so far cannot be that minimum, so it
-        # is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make best small.
-        rows, boxes = self.lane_rows()
-        px, py = float(position[0]), float(position[1])
-        hint_d = self.get_lane(hint).distance_with_heading(position, heading) if hint in boxes else None
-        bound = math.inf if hint_d is None else hint_d
-        best_index, best_d = None, math.inf
-        for index, lane, box in rows:
-            if index == hint:
-                d = hint_d
-            elif box is not None and box_distance(box, px, py) > bound + _BROAD_PHASE_MARGIN_M:
-                continue
-            else:
-                d = lane.distance_with_heading(position, heading)
-            if d != d:  # NaN: argmin's rules, not ours
-                return super().get_closest_lane_index(position, heading)
-            if best_index is None or d < best_d:
-                best_index, best_d = index, d
-                bound = min(bound, d)
-        return best_index
-
-    def lane_rows(self) -> tuple[list, dict]:
-        """Every lane with its box (:func:`lane_box`), in graph order, and the boxes by lane index."""
-        if self._lane_rows is None:
+    def geometry(self) -> tuple[list[LaneGeometry], dict]:
+        if self._geometry is None:
             rows = [
-                ((_from, _to, _id), lane, lane_box(lane))
+                LaneGeometry.of((_from, _to, _id), lane)
                 for _from, to_dict in self.graph.items()
                 for _to, lanes in to_dict.items()
                 for _id, lane in enumerate(lanes)
             ]
-            self._lane_rows = (rows, {index: box for index, _, box in rows})
-        return self._lane_rows
+            self._geometry = (rows, {g.index: g for g in rows})
+        return self._geometry
 
+    def get_closest_lane_index(
+        self,
+        position: np.ndarray,
+        heading: float | None = None,
+        *,
+        hint=None,
+        local: Callable | None = None,
+    ):
+        """Stock's ``indexes[argmin(distances)]`` over every lane in graph order (first minimum wins).
 
-def lane_box(lane) -> tuple[float, float, float, float, float] | None:
-    """``(xmin, ymin, xmax, ymax, pad)`` such that highway-env's ``lane.distance(p)`` is at least the
-    distance from p to the box minus ``pad`` [m]; None for lane shapes this engine does not bound.
+        A lane whose box is farther than the best exact distance so far cannot be that minimum,
+        so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
+        best small. ``local(lane)`` supplies the lane coordinates of ``position`` (a cache).
+        """
+        rows, by_index = self.geometry()
+        px, py = float(position[0]), float(position[1])
 
-    Why it is a lower bound: ``distance`` is |lateral| plus the longitudinal excess beyond the lane's
-    ends, the length of a path from p to the centre line (across, then along it), so it is at least
-    the Euclidean distance to the centre line, which is at least the distance to the centre line's
-    box. A sine lane's centre line wanders ``amplitude`` from its straight base line: that is the pad.
-    ``distance_with_heading`` only adds a non-negative heading term.
-    """
-    if isinstance(lane, StraightLane) and math.isfinite(lane.length):
-        pad = abs(float(lane.amplitude)) if isinstance(lane, SineLane) else 0.0
-        if type(lane) not in (StraightLane, SineLane):
-            return None
-        xs, ys = (float(lane.start[0]), float(lane.end[0])), (float(lane.start[1]), float(lane.end[1]))
-        return (min(xs), min(ys), max(xs), max(ys), pad)
-    if type(lane) is CircularLane:
-        lo, hi = sorted((float(lane.start_phase), float(lane.end_phase)))
-        angles = [lo, hi] + [
-            k * math.pi / 2 for k in range(math.ceil(lo / (math.pi / 2)), math.floor(hi / (math.pi / 2)) + 1)
-        ]
-        cx, cy, r = float(lane.center[0]), float(lane.center[1]), float(lane.radius)
-        xs = [cx + r * math.cos(a) for a in angles]
-        ys = [cy + r * math.sin(a) for a in angles]
-        return (min(xs), min(ys), max(xs), max(ys), 0.0)
-    return None
+        def exact(g: LaneGeometry) -> float:
+            if local is not None and g.stock_distance:
+                s, r = local(g.lane)
+                return distance_with_heading(g.lane, s, r, heading)
+            return g.lane.distance_with_heading(position, heading)
 
-
-def box_distance(box, px: float, py: float) -> float:
-    """A lower bound of the Euclidean distance from (px, py) to what ``box`` bounds [m] (max-norm)."""
-    xmin, ymin, xmax, ymax, pad = box
-    return max(xmin - px, px - xmax, ymin - py, py - ymax) - pad
+        hinted = by_index.get(hint)
+        hint_d = exact(hinted) if hinted is not None else None
+        bound = math.inf if hint_d is None else hint_d
+        best_index, best_d = None, math.inf
+        for g in rows:
+            if g is hinted:
+                d = hint_d
+            elif g.box is not None and box_distance(g.box, px, py) > bound + MARGIN_M:
+                continue
+            else:
+                d = exact(g)
+            if d != d:  # NaN: argmin's rules, not ours
+                return super().get_closest_lane_index(position, heading)
+            if best_index is None or d < best_d:
+                best_index, best_d = g.index, d
+                bound = min(bound, d)
+        return best_index
 
 
 _OBJECTS, _ON_LANE = "objects", "on_lane"
@@ -98,22 +83,76 @@ _OBJECTS, _ON_LANE = "objects", "on_lane"
 
 
 class FastRoad(Road):
-    """``Road`` with cached neighbour queries during the decision phase and a contact broad phase."""
+    """``Road`` with cached lane projections, neighbour queries over them and a contact broad phase.
+
+    Why the caches are exact: a vehicle's position changes only inside ``Vehicle.step`` (its own
+    move, then its impact), which :meth:`step` runs with caching off; a vehicle's own lane update
+    at the end of its move records the projections it computes (:meth:`note`). From then until
+    the next :meth:`step`, through the decision phase, nothing moves, so a projection computed
+    once is the value highway-env would compute again. Entries hold the lane and object they
+    were computed for, so a recycled ``id()`` can never hit.
+    """
 
     _coords: dict | None = None
-    """During :meth:`act`: ``{(id(lane), id(object)): (s, lateral)}``; None otherwise."""
+    """``{(id(lane), id(object)): (s, lateral, lane, object)}``; cleared at every :meth:`step`."""
+    _moving: bool = False
+    """True while vehicles move inside :meth:`step`: projections are not cached then."""
     _matched: dict | None = None
     """During :meth:`act`: per query lane index, the ``(s_v, object)`` pairs stock's scan would see."""
-
     _directions: dict | None = None
     """During :meth:`act`: ``{id(object): its unit heading vector}`` (see :meth:`direction_of`)."""
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles start with empty caches (their keys are the originals' ids)."""
+        state = dict(self.__dict__)
+        for name in ("_coords", "_matched", "_directions", "_moving"):
+            state.pop(name, None)
+        return state
+
+    def forget(self) -> None:
+        """Drop every cached projection: call it whenever positions may have changed outside :meth:`step`."""
+        self._coords = None
+
     def act(self) -> None:
-        self._coords, self._matched, self._directions = {}, {}, {}
+        self._matched, self._directions = {}, {}
         try:
             super().act()
         finally:
-            self._coords = self._matched = self._directions = None
+            self._matched = self._directions = None
+
+    def step(self, dt: float) -> None:
+        self._coords, self._moving = None, True
+        try:
+            for vehicle in self.vehicles:
+                vehicle.step(dt)
+        finally:
+            self._moving = False
+        vehicles, objects = self.vehicles, self.objects
+        for i, j in _contact_candidates(vehicles, objects, dt):
+            vehicles[i].handle_collisions(
+                vehicles[j] if j < len(vehicles) else objects[j - len(vehicles)], dt
+            )
+
+    def lane_coordinates(self, lane, obj) -> tuple[float, float]:
+        """``lane.local_coordinates(obj.position)``, computed once between two moves."""
+        if self._moving:
+            return lane.local_coordinates(obj.position)
+        return self._local(lane, obj)
+
+    def note(self, lane, obj) -> tuple[float, float]:
+        """``lane.local_coordinates(obj.position)`` for a vehicle that has just made its move, kept."""
+        return self._local(lane, obj)
+
+    def _local(self, lane, obj) -> tuple[float, float]:
+        coords = self._coords
+        if coords is None:
+            coords = self._coords = {}
+        key = (id(lane), id(obj))
+        hit = coords.get(key)
+        if hit is None or hit[2] is not lane or hit[3] is not obj:
+            s_v, lat_v = lane.local_coordinates(obj.position)
+            hit = coords[key] = (s_v, lat_v, lane, obj)
+        return hit[0], hit[1]
 
     def direction_of(self, obj) -> np.ndarray:
         """``obj.direction`` (highway-env's ``[cos h, sin h]``), once per decision phase: headings
@@ -126,7 +165,7 @@ class FastRoad(Road):
         return hit
 
     def neighbour_vehicles(self, vehicle, lane_index=None):
-        if self._matched is None:  # outside the decision phase positions may move: stock path
+        if self._matched is None:  # outside the decision phase: stock
             return super().neighbour_vehicles(vehicle, lane_index)
         lane_index = lane_index or vehicle.lane_index
         if not lane_index:
@@ -145,14 +184,6 @@ class FastRoad(Road):
                 s_rear = s_v
                 v_rear = v
         return v_front, v_rear
-
-    def _local(self, lane, obj) -> tuple[float, float]:
-        """``lane.local_coordinates(obj.position)``, cached for the decision phase."""
-        key = (id(lane), id(obj))
-        hit = self._coords.get(key)
-        if hit is None:
-            hit = self._coords[key] = lane.local_coordinates(obj.position)
-        return hit
 
     def _candidates(self, lane_index, lane) -> list:
         """Every object stock's scan matches on ``lane_index``, with its offset coordinate, in order.
@@ -181,7 +212,7 @@ class FastRoad(Road):
 
     @property
     def _objects(self) -> list:
-        """What stock's neighbour scan iterates: vehicles, then objects, landmarks left out (as stock skips them)."""
+        """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock skips them)."""
         listed = self._matched.get(_OBJECTS)
         if listed is None:
             listed = self._matched[_OBJECTS] = [
@@ -192,41 +223,25 @@ class FastRoad(Road):
     def _on_lane(self, index, lane) -> dict[int, float]:
         """``{position in _objects: s}`` of the objects on ``lane`` by stock's test (margin 1 m).
 
-        An object farther from the lane's box than that test allows (half the width plus the 1 m
-        margin laterally, a vehicle length beyond either end) is not localised on it at all.
+        An object that :func:`might_be_on` rules out is not projected onto the lane at all.
         """
         key = (_ON_LANE, index)
         hit = self._matched.get(key)
         if hit is not None:
             return hit
-        box = self.network.lane_rows()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
-        reach = 0.0
-        if box is not None:  # boxed lanes (straight, sine, circular) have a constant width
-            reach = lane.width / 2 + 1 + lane.VEHICLE_LENGTH + _BROAD_PHASE_MARGIN_M
+        geometry = (
+            self.network.geometry()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
+        )
+        near = geometry.near if geometry is not None else None
         hit = {}
         for k, v in enumerate(self._objects):
-            if box is not None and box_distance(box, float(v.position[0]), float(v.position[1])) > reach:
+            if near is not None and not might_be_on(near, float(v.position[0]), float(v.position[1]), 1.0):
                 continue
             s_v, lat_v = self._local(lane, v)
             if lane.on_lane(v.position, s_v, lat_v, margin=1):
                 hit[k] = s_v
         self._matched[key] = hit
         return hit
-
-    def lane_coordinates(self, lane, obj) -> tuple:
-        """``lane.local_coordinates(obj.position)``: from the decision phase's cache while it lasts."""
-        if self._coords is None:
-            return lane.local_coordinates(obj.position)
-        return self._local(lane, obj)
-
-    def step(self, dt: float) -> None:
-        for vehicle in self.vehicles:
-            vehicle.step(dt)
-        vehicles, objects = self.vehicles, self.objects
-        for i, j in _contact_candidates(vehicles, objects, dt):
-            vehicles[i].handle_collisions(
-                vehicles[j] if j < len(vehicles) else objects[j - len(vehicles)], dt
-            )
 
 
 def _connected(network: RoadNetwork, lane_index, lane) -> list:
@@ -257,7 +272,7 @@ def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[
     Stock tests vehicle i against vehicles j > i, then against every object (index
     ``len(vehicles) + k`` here). Its ``_is_colliding`` returns "no contact" at once when
     ``|p_j - p_i| > (diag_i + diag_j) / 2 + speed_i dt``; a pair further apart than that plus
-    :data:`_BROAD_PHASE_MARGIN_M` is skipped. Pairs stock would dismiss earlier (not
+    :data:`MARGIN_M` is skipped. Pairs stock would dismiss earlier (not
     collidable) are kept: ``handle_collisions`` still dismisses them itself.
     """
     everything = vehicles + objects
@@ -268,7 +283,7 @@ def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[
     diagonal = np.array([o.diagonal for o in everything], np.float64)
     speed = np.array([o.speed for o in vehicles], np.float64)
     gap = np.hypot(position[None, :, 0] - position[:n, None, 0], position[None, :, 1] - position[:n, None, 1])
-    reach = (diagonal[:n, None] + diagonal[None, :]) / 2 + speed[:, None] * dt + _BROAD_PHASE_MARGIN_M
+    reach = (diagonal[:n, None] + diagonal[None, :]) / 2 + speed[:, None] * dt + MARGIN_M
     later = np.arange(m)[None, :] > np.arange(n)[:, None]  # only j > i, as stock; objects (j >= n) follow
     i, j = np.nonzero((gap <= reach) & later)
     return list(zip(i.tolist(), j.tolist(), strict=True))

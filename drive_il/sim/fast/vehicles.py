@@ -52,18 +52,31 @@ def _steering_control(self, target_lane_index) -> float:
 
 
 def _on_state_update(self) -> None:
-    """``Vehicle.on_state_update``: the closest-lane search starts from the lane it was on."""
+    """``Vehicle.on_state_update``: the closest-lane search starts from the lane it was on, and the
+    projections it computes after this move are kept for the decision phase."""
     if self.road:
-        network = self.road.network
-        if isinstance(network, FastRoadNetwork):  # start from the lane it was on
+        road, network = self.road, self.road.network
+        if isinstance(road, FastRoad) and isinstance(network, FastRoadNetwork):
             self.lane_index = network.get_closest_lane_index(
-                self.position, self.heading, hint=self.lane_index
+                self.position, self.heading, hint=self.lane_index, local=lambda lane: road.note(lane, self)
             )
         else:
             self.lane_index = network.get_closest_lane_index(self.position, self.heading)
         self.lane = network.get_lane(self.lane_index)
         if self.road.record_history:
             self.history.appendleft(self.create_from(self))
+
+
+def _follow_road(self) -> None:
+    """``ControlledVehicle.follow_road``, with the cached projection (``after_end`` takes it as given)."""
+    lane = self.road.network.get_lane(self.target_lane_index)
+    if lane.after_end(self.position, *_lane_coordinates(self.road, lane, self)):
+        self.target_lane_index = self.road.network.next_lane(
+            self.target_lane_index,
+            route=self.route,
+            position=self.position,
+            np_random=self.road.np_random,
+        )
 
 
 class FastMDPVehicle(MDPVehicle):
@@ -74,6 +87,7 @@ class FastMDPVehicle(MDPVehicle):
 
     steering_control = _steering_control
     on_state_update = _on_state_update
+    follow_road = _follow_road
 
 
 class FastIDMVehicle(IDMVehicle):
@@ -81,6 +95,7 @@ class FastIDMVehicle(IDMVehicle):
 
     steering_control = _steering_control
     on_state_update = _on_state_update
+    follow_road = _follow_road
 
     def act(self, action=None):
         if self.crashed:
