@@ -78,7 +78,7 @@ class FastRoadNetwork(RoadNetwork):
         return best_index
 
 
-_OBJECTS, _ON_LANE = "objects", "on_lane"
+_OBJECTS, _ON_LANE, _PIN = "objects", "on_lane", "pin"
 """Keys of :attr:`FastRoad._matched` beside the query lane indexes (tuples)."""
 
 
@@ -89,18 +89,18 @@ class FastRoad(Road):
     move, then its impact), which :meth:`step` runs with caching off; a vehicle's own lane update
     at the end of its move records the projections it computes (:meth:`note`). From then until
     the next :meth:`step`, through the decision phase, nothing moves, so a projection computed
-    once is the value highway-env would compute again. Entries hold the lane and object they
-    were computed for, so a recycled ``id()`` can never hit.
+    once is the value highway-env would compute again. Each entry pins the lane and object it
+    was computed for, so their ``id()`` cannot be recycled while it lives.
     """
 
     _coords: dict | None = None
-    """``{(id(lane), id(object)): (s, lateral, lane, object)}``; cleared at every :meth:`step`."""
+    """``{(id(lane), id(object)): (s, lateral)}``, beside a pin of the pair; cleared at every :meth:`step`."""
     _moving: bool = False
     """True while vehicles move inside :meth:`step`: projections are not cached then."""
     _matched: dict | None = None
     """During :meth:`act`: per query lane index, the ``(s_v, object)`` pairs stock's scan would see."""
     _directions: dict | None = None
-    """During :meth:`act`: ``{id(object): its unit heading vector}`` (see :meth:`direction_of`)."""
+    """During :meth:`act`: ``{id(object): (direction, velocity)}`` (see :meth:`kinematics_of`)."""
 
     def __getstate__(self) -> dict:
         """Copies and pickles start with empty caches (their keys are the originals' ids)."""
@@ -149,19 +149,22 @@ class FastRoad(Road):
             coords = self._coords = {}
         key = (id(lane), id(obj))
         hit = coords.get(key)
-        if hit is None or hit[2] is not lane or hit[3] is not obj:
-            s_v, lat_v = lane.local_coordinates(obj.position)
-            hit = coords[key] = (s_v, lat_v, lane, obj)
-        return hit[0], hit[1]
-
-    def direction_of(self, obj) -> np.ndarray:
-        """``obj.direction`` (highway-env's ``[cos h, sin h]``), once per decision phase: headings
-        change only when vehicles step."""
-        if self._directions is None:
-            return obj.direction
-        hit = self._directions.get(id(obj))
         if hit is None:
-            hit = self._directions[id(obj)] = obj.direction
+            hit = coords[key] = lane.local_coordinates(obj.position)
+            coords[(key, _PIN)] = (lane, obj)  # alive while cached: their ids cannot be reused
+        return hit
+
+    def kinematics_of(self, obj) -> tuple[np.ndarray, np.ndarray]:
+        """``(obj.direction, obj.speed * obj.direction)``, once per decision phase: headings and
+        speeds change only when vehicles step. Outside :meth:`act`, computed afresh."""
+        cache = self._directions
+        if cache is None:
+            direction = obj.direction
+            return direction, obj.speed * direction
+        hit = cache.get(id(obj))
+        if hit is None:
+            direction = obj.direction
+            hit = cache[id(obj)] = (direction, obj.speed * direction)
         return hit
 
     def neighbour_vehicles(self, vehicle, lane_index=None):
@@ -266,6 +269,10 @@ def _connected(network: RoadNetwork, lane_index, lane) -> list:
     return out
 
 
+_SMALL = 12
+"""Up to this many objects the contact broad phase loops in Python instead of numpy."""
+
+
 def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[int, int]]:
     """The (i, j) pairs stock ``Road.step`` tests, in its order, minus those its pre-check rejects.
 
@@ -279,6 +286,18 @@ def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[
     n, m = len(vehicles), len(everything)
     if n == 0 or m < 2:
         return []
+    if m <= _SMALL:  # a few vehicles: plain floats beat numpy's per-call overhead
+        xy = [(float(o.position[0]), float(o.position[1])) for o in everything]
+        out = []
+        for i in range(n):
+            xi, yi = xy[i]
+            di = everything[i].diagonal
+            step_i = vehicles[i].speed * dt
+            for j in range(i + 1, m):
+                reach = (di + everything[j].diagonal) / 2 + step_i + MARGIN_M
+                if math.hypot(xy[j][0] - xi, xy[j][1] - yi) <= reach:
+                    out.append((i, j))
+        return out
     position = np.array([o.position for o in everything], np.float64).reshape(m, 2)
     diagonal = np.array([o.diagonal for o in everything], np.float64)
     speed = np.array([o.speed for o in vehicles], np.float64)

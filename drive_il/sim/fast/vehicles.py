@@ -17,6 +17,8 @@ trajectories are the contract. Copy a stock method here only with a test that di
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from highway_env import utils
 from highway_env.vehicle.behavior import IDMVehicle
@@ -123,16 +125,17 @@ class FastIDMVehicle(IDMVehicle):
         if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
             return 0
         ego_target_speed = getattr(ego_vehicle, "target_speed", 0)  # stock: any Vehicle may ask
-        if ego_vehicle.lane and ego_vehicle.lane.speed_limit is not None:
-            ego_target_speed = _clip(ego_target_speed, 0, ego_vehicle.lane.speed_limit)
+        lane = ego_vehicle.lane
+        if lane and lane.speed_limit is not None:
+            ego_target_speed = _clip(ego_target_speed, 0, lane.speed_limit)
         acceleration = self.COMFORT_ACC_MAX * (
             1 - np.power(max(ego_vehicle.speed, 0) / abs(utils.not_zero(ego_target_speed)), self.DELTA)
         )
         if front_vehicle:
-            lane = ego_vehicle.lane
+            road = self.road
             d = (
-                _lane_coordinates(self.road, lane, front_vehicle)[0]
-                - _lane_coordinates(self.road, lane, ego_vehicle)[0]
+                _lane_coordinates(road, lane, front_vehicle)[0]
+                - _lane_coordinates(road, lane, ego_vehicle)[0]
             )
             acceleration -= self.COMFORT_ACC_MAX * np.power(
                 self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2
@@ -142,28 +145,32 @@ class FastIDMVehicle(IDMVehicle):
     def desired_gap(self, ego_vehicle, front_vehicle=None, projected: bool = True) -> float:
         d0 = self.DISTANCE_WANTED
         tau = self.TIME_WANTED
-        ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
-        dv = (
-            np.dot(
-                _velocity(self.road, ego_vehicle) - _velocity(self.road, front_vehicle),
-                _direction(self.road, ego_vehicle),
-            )
-            if projected
-            else ego_vehicle.speed - front_vehicle.speed
+        if projected:
+            ego_direction, ego_velocity = _kinematics(self.road, ego_vehicle)
+            dv = np.dot(ego_velocity - _kinematics(self.road, front_vehicle)[1], ego_direction)
+        else:
+            dv = ego_vehicle.speed - front_vehicle.speed
+        d_star = (
+            d0
+            + ego_vehicle.speed * tau
+            + ego_vehicle.speed * dv / _two_sqrt_ab(self.COMFORT_ACC_MAX, self.COMFORT_ACC_MIN)
         )
-        d_star = d0 + ego_vehicle.speed * tau + ego_vehicle.speed * dv / (2 * np.sqrt(ab))
         return d_star
 
 
-def _direction(road, obj) -> np.ndarray:
-    return road.direction_of(obj) if isinstance(road, FastRoad) else obj.direction
+@functools.cache
+def _two_sqrt_ab(comfort_acc_max: float, comfort_acc_min: float) -> float:
+    """``2 * np.sqrt(ab)`` of stock ``desired_gap``: a function of two class constants, computed once."""
+    ab = -comfort_acc_max * comfort_acc_min
+    return 2 * np.sqrt(ab)
 
 
-def _velocity(road, obj) -> np.ndarray:
-    """``obj.velocity`` for the classes whose velocity is highway-env's ``speed * direction``."""
-    if type(obj) in _SPEED_TIMES_DIRECTION:
-        return obj.speed * _direction(road, obj)
-    return obj.velocity
+def _kinematics(road, obj) -> tuple[np.ndarray, np.ndarray]:
+    """``(obj.direction, obj.velocity)``, once per decision phase on the fast road (see
+    :meth:`FastRoad.kinematics_of`) for the classes whose velocity is ``speed * direction``."""
+    if type(obj) in _SPEED_TIMES_DIRECTION and isinstance(road, FastRoad):
+        return road.kinematics_of(obj)
+    return obj.direction, obj.velocity
 
 
 FAST_VEHICLE_CLASSES: dict[type, type] = {IDMVehicle: FastIDMVehicle, MDPVehicle: FastMDPVehicle}
