@@ -3,8 +3,8 @@
 Both engines run side by side in one process, interleaved episode by episode (which goes
 first alternates), on the same seeds and the same fixed action sequence, through drive-il's
 backend, so the printed speed-up is meaningful on a noisy machine even when the absolute
-rates are not; times are the process's CPU time, so other work on the machine counts
-less. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
+rates are not. Times are the process's CPU time, and each episode counts its best of
+``--repeats`` runs per engine, so other work on the machine counts less. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
 vehicle's state recorded after every simulation step, and the two engines' traces must be
 equal byte for byte: a speed-up with different trajectories would not count.
 
@@ -87,18 +87,23 @@ def main() -> None:
         engines = {e: with_engine(scenario, e) for e in Engine}
         backends = {e: make_backend(s) for e, s in engines.items()}
         rng = np.random.default_rng(0)
-        seconds = dict.fromkeys(Engine, 0.0)
-        steps = dict.fromkeys(Engine, 0)
-        plans = []
-        for k in range(args.episodes):
-            seed = scenario.seeds.train.start + 2000 + k
-            actions = _actions(scenario.action.space, scenario.road.decisions_per_episode, rng)
-            plans.append((seed, actions))
-            # Alternate which goes first so cache warmth and drift favour neither side.
-            for engine in (Engine.STOCK, Engine.FAST) if k % 2 == 0 else (Engine.FAST, Engine.STOCK):
-                start = time.process_time()
-                steps[engine] += _drive(backends[engine], seed, actions)
-                seconds[engine] += time.process_time() - start
+        plans = [
+            (
+                scenario.seeds.train.start + 2000 + k,
+                _actions(scenario.action.space, scenario.road.decisions_per_episode, rng),
+            )
+            for k in range(args.episodes)
+        ]
+        best = {e: [float("inf")] * len(plans) for e in Engine}
+        steps = [0] * len(plans)
+        for repeat in range(args.repeats):
+            for k, (seed, actions) in enumerate(plans):
+                # Alternate which goes first so cache warmth and drift favour neither side.
+                first_stock = (repeat + k) % 2 == 0
+                for engine in (Engine.STOCK, Engine.FAST) if first_stock else (Engine.FAST, Engine.STOCK):
+                    start = time.process_time()
+                    steps[k] = _drive(backends[engine], seed, actions)
+                    best[engine][k] = min(best[engine][k], time.process_time() - start)
         for backend in backends.values():
             backend.close()
         for k in range(args.verify_seeds):
@@ -111,8 +116,8 @@ def main() -> None:
             is None
             for seed, actions in plans
         )
-        stock_rate = steps[Engine.STOCK] / seconds[Engine.STOCK]
-        fast_rate = steps[Engine.FAST] / seconds[Engine.FAST]
+        stock_rate = sum(steps) / sum(best[Engine.STOCK])
+        fast_rate = sum(steps) / sum(best[Engine.FAST])
         bar = f"{BARS[name]:.0f}x" if name in BARS else "-"
         print(
             f"{name:<20} {stock_rate:>13.1f} {fast_rate:>13.1f} {fast_rate / stock_rate:>8.2f}x {bar:>5} "

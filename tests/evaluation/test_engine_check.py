@@ -128,9 +128,14 @@ def test_the_default_engine_is_fast_and_clones_stay_fast_and_exact():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", HIGHWAY_SCENARIOS)
 def test_fast_engine_on_100_full_seeds(name: str):
+    """100 full-length episodes per scenario, the autopilot, the expert and a student taking turns."""
     scenario = load_scenario(name)
-    policy = POLICIES["expert"](name) if scenario.action.space.value == "discrete_meta" else Autopilot()
-    for seed in range(scenario.seeds.train.start + 1000, scenario.seeds.train.start + 1100):
-        stock = trace_episode(with_engine(scenario, Engine.STOCK), policy, seed)
-        fast = trace_episode(with_engine(scenario, Engine.FAST), policy, seed)
-        assert stock.first_difference(fast) is None, f"{name}/seed {seed}"
+    kinds = sorted(POLICIES)
+    differing = []
+    for k, seed in enumerate(range(scenario.seeds.train.start + 1000, scenario.seeds.train.start + 1100)):
+        kind = kinds[k % len(kinds)]
+        stock = trace_episode(with_engine(scenario, Engine.STOCK), POLICIES[kind](name), seed)
+        fast = trace_episode(with_engine(scenario, Engine.FAST), POLICIES[kind](name), seed)
+        if stock.first_difference(fast) is not None:
+            differing.append((kind, seed))
+    assert not differing, f"{name}: {len(differing)} of 100 episodes differ: {differing[:5]}"
