@@ -23,10 +23,11 @@ import argparse
 import itertools
 from functools import partial
 
-from drive_il.config import Scenario, load_scenario
+from drive_il.config import Scenario
 from drive_il.evaluation.metrics import summarize
-from drive_il.evaluation.runner import run_episodes
 from drive_il.experts.expert import Expert
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 
 
 def _expert(scenario: Scenario) -> Expert:

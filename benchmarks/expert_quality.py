@@ -41,11 +41,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from drive_il.config import Scenario, load_scenario
+from drive_il.config import Scenario
 from drive_il.errors import DriveILError, PolicyError
 from drive_il.evaluation.metrics import Summary, summarize
-from drive_il.evaluation.runner import run_episodes
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 
 EVERY_SCENARIO = "*"
 

@@ -28,11 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drive_il.config import load_scenario
-from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.writer import EpisodeInfo, LogWriter
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.backend import EgoDriver
 from drive_il.sim.factory import make_backend

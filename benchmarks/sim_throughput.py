@@ -25,7 +25,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from drive_il.config import load_scenario, shipped_scenarios
+from drive_il.scenarios import load_scenario, shipped_scenarios
 from drive_il.sim.actions import ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.factory import make_backend
 from drive_il.sim.highway import _env_config

@@ -23,13 +23,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from drive_il.config import load_scenario
-from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
 from drive_il.learning.students import Student
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.writer import LogWriter
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.factory import make_backend
 

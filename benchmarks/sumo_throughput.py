@@ -28,7 +28,7 @@ import time
 import libsumo
 import numpy as np
 
-from drive_il.config import load_scenario
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
 from drive_il.sim.sumo import CONTEXT_RANGE_M, _Simulation

@@ -7,9 +7,11 @@ are errors (with a "did you mean"), choices are enums, and cross-field rules
 empty) are checked at construction, so nothing downstream re-validates or
 reads untyped dicts.
 
-Errors never escape as tracebacks: :func:`load_scenario` raises
-:class:`~drive_il.errors.ConfigError` carrying one
-``FILE: path.to.field: what is wrong`` line per problem.
+Errors never escape as tracebacks: :func:`parse_scenario` (and
+:func:`drive_il.scenarios.load_scenario`, which finds and reads a file and adds the
+backend's own checks) raise :class:`~drive_il.errors.ConfigError` carrying one
+``FILE: path.to.field: what is wrong`` line per problem. This module imports nothing
+from the simulators: they import it.
 """
 
 from __future__ import annotations
@@ -27,10 +29,15 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
-from drive_il.sim.actions import ActionSpace
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
-"""Where the shipped scenarios live (a source checkout's ``scenarios/``)."""
+
+class ActionSpace(enum.StrEnum):
+    """Which kind of action the ego takes (defined here, a scenario's choice; :mod:`drive_il.sim.actions` re-exports it)."""
+
+    DISCRETE_META = "discrete_meta"
+    """highway-env's five meta-actions: the vehicle's own controllers track a lane and a target speed."""
+    CONTINUOUS = "continuous"
+    """Acceleration [m/s^2] and front-wheel steering angle [rad], applied directly."""
 
 
 class _Frozen(BaseModel):
@@ -461,40 +468,7 @@ def _sha256(document: dict) -> str:
     return hashlib.sha256(canonical.encode()).hexdigest()
 
 
-# --------------------------------------------------------------------------- loading
-
-
-def shipped_scenarios() -> dict[str, Path]:
-    """Shipped scenario names to their files."""
-    if not SCENARIO_DIR.is_dir():
-        return {}
-    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.yaml"))}
-
-
-def resolve_scenario_path(name_or_path: str) -> Path:
-    """A path to an existing file, or the name of a shipped scenario."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    shipped = shipped_scenarios()
-    if name_or_path in shipped:
-        return shipped[name_or_path]
-    hint = _did_you_mean(name_or_path, list(shipped))
-    raise ConfigError(
-        [Problem(name_or_path, "", f"no such file or shipped scenario{hint} (shipped: {', '.join(shipped)})")]
-    )
-
-
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Read, parse and fully validate a scenario, including the backend's own checks."""
-    path = resolve_scenario_path(str(name_or_path))
-    scenario = parse_scenario(path.read_text(encoding="utf-8", errors="replace"), source=str(path))
-    from drive_il.sim.factory import check_scenario  # backends import config, not the reverse
-
-    problems = [Problem(str(path), f, m) for f, m in check_scenario(scenario)]
-    if problems:
-        raise ConfigError(problems)
-    return scenario
+# --------------------------------------------------------------------------- parsing
 
 
 def parse_scenario(text: str, *, source: str) -> Scenario:
@@ -519,7 +493,7 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
         raise ConfigError(_problems_from(exc, source, document)) from None
 
 
-def _did_you_mean(word: str, choices: list[str]) -> str:
+def did_you_mean(word: str, choices: list[str]) -> str:
     close = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
@@ -562,7 +536,7 @@ def _problems_from(exc: ValidationError, source: str, document: dict) -> list[Pr
         kind = err["type"]
         if kind == "extra_forbidden":
             model = _model_at(loc[:-1], document)
-            hint = _did_you_mean(str(loc[-1]), list(model.model_fields)) if model else ""
+            hint = did_you_mean(str(loc[-1]), list(model.model_fields)) if model else ""
             message = f"unknown key{hint}"
         elif kind == "missing":
             message = "required field is missing"

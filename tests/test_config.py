@@ -7,19 +7,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from drive_il.config import (
-    KinematicsSensorConfig,
-    LidarSensorConfig,
-    Scenario,
-    load_scenario,
-    parse_scenario,
-    resolve_scenario_path,
-    shipped_scenarios,
-)
+from drive_il.config import KinematicsSensorConfig, LidarSensorConfig, Scenario, parse_scenario
 from drive_il.errors import ConfigError
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import ActionSpace
-
-REQUIRED = {"highway", "highway-dense", "merge", "roundabout"}
 
 
 def _base() -> dict:
@@ -33,13 +24,6 @@ def _problems(document: dict | str) -> list[str]:
     return [str(p) for p in info.value.problems]
 
 
-def test_required_scenarios_ship_and_load():
-    assert set(shipped_scenarios()) >= REQUIRED
-    for name in shipped_scenarios():
-        scenario = load_scenario(name)
-        assert scenario.name == name, "a shipped file's name field matches its file name"
-
-
 def test_default_scenario_matches_its_promise():
     s = load_scenario("highway")
     assert (s.road.lanes, s.road.vehicles, s.road.duration_s) == (3, 20, 30)
@@ -47,11 +31,6 @@ def test_default_scenario_matches_its_promise():
     assert isinstance(s.sensor, KinematicsSensorConfig) and s.sensor.vehicles == 5 and s.sensor.range_m == 60
     dense = load_scenario("highway-dense")
     assert (dense.road.lanes, dense.road.vehicles, dense.road.duration_s) == (4, 50, 40)
-
-
-def test_path_or_name():
-    path = resolve_scenario_path("highway")
-    assert load_scenario(str(path)).content_hash() == load_scenario("highway").content_hash()
 
 
 def test_models_are_frozen():
@@ -161,32 +140,6 @@ def test_empty_and_not_yaml_and_not_a_mapping():
 def test_yaml_is_loaded_safely():
     (problem,) = _problems("!!python/object/apply:os.system ['echo pwned']\n")
     assert "invalid YAML" in problem
-
-
-def test_backend_checks_env_id_and_overrides(tmp_path: Path):
-    doc = _base()
-    doc["road"]["env_id"] = "highway-fats-v0"
-    (tmp_path / "a.yaml").write_text(yaml.safe_dump(doc))
-    with pytest.raises(ConfigError) as info:
-        load_scenario(tmp_path / "a.yaml")
-    assert str(info.value).endswith(
-        "road.env_id: unknown highway-env environment 'highway-fats-v0' (did you mean 'highway-fast-v0'?)"
-    )
-    doc = _base()
-    doc["road"]["env_id"] = "roundabout-v1"
-    (tmp_path / "b.yaml").write_text(yaml.safe_dump(doc))
-    with pytest.raises(ConfigError) as info:
-        load_scenario(tmp_path / "b.yaml")
-    assert "road.lanes: roundabout-v1 has no 'lanes_count' setting" in str(info.value)
-
-
-def test_missing_scenario_names_the_path():
-    with pytest.raises(ConfigError) as info:
-        load_scenario("no/such/file.yaml")
-    assert str(info.value).startswith("no/such/file.yaml: no such file or shipped scenario")
-    with pytest.raises(ConfigError) as info:
-        load_scenario("highwya")
-    assert "did you mean 'highway'" in str(info.value)
 
 
 def test_seed_ranges():

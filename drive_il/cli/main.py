@@ -28,7 +28,8 @@ _err = Console(stderr=True)
 
 
 def _cmd_scenarios_list(args: argparse.Namespace) -> int:
-    from drive_il.config import parse_scenario, shipped_scenarios
+    from drive_il.config import parse_scenario
+    from drive_il.scenarios import shipped_scenarios
 
     for name, path in shipped_scenarios().items():
         try:
@@ -40,7 +41,7 @@ def _cmd_scenarios_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios_check(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
+    from drive_il.scenarios import load_scenario
 
     failed = False
     for file in args.files:
@@ -67,11 +68,11 @@ def _seeds(scenario, episodes: int, seed: int | None) -> list[int]:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
     from drive_il.evaluation.metrics import summarize
     from drive_il.evaluation.report import summary_table
-    from drive_il.evaluation.runner import run_episodes
     from drive_il.policies.registry import policy_factory
+    from drive_il.rollout.runner import run_episodes
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     factory = policy_factory(args.policy)
@@ -100,11 +101,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
-    from drive_il.evaluation.runner import Recording, run_episode
     from drive_il.experts.expert import Expert
     from drive_il.policies.registry import policy_factory
     from drive_il.recording.writer import LogWriter
+    from drive_il.rollout.episode import Recording, run_episode
+    from drive_il.scenarios import load_scenario
     from drive_il.sensors import make_sensor
     from drive_il.sim.factory import make_backend
 
@@ -198,10 +199,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_train_bc(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
     from drive_il.learning.bc import train_student
     from drive_il.recording.dataset import load_dataset
     from drive_il.recording.replay import scenario_of
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else scenario_of(Path(args.logs[0]))
     data = load_dataset(args.logs, world_hash=scenario.world_hash())
@@ -233,8 +234,9 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
 def _cmd_dagger(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from drive_il.config import DAggerConfig, load_scenario
+    from drive_il.config import DAggerConfig
     from drive_il.learning.dagger import run_dagger
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     updates = {
@@ -259,8 +261,8 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
     from drive_il.learning.pipeline import run_job
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     run_job(scenario, Path(args.out), workers=args.workers, on_event=lambda m: print(m, flush=True))

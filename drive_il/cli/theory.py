@@ -62,8 +62,8 @@ def run_learner(args: argparse.Namespace, scenario) -> int:
 
 
 def _cmd_select(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
     from drive_il.learning.selection import select
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     for name, value in (("--episodes", args.episodes), ("--eval-episodes", args.eval_episodes)):
@@ -114,8 +114,8 @@ def _f(x: float) -> str:
 
 
 def _cmd_horizon(args: argparse.Namespace) -> int:
-    from drive_il.config import load_scenario
     from drive_il.experiments.horizon import run_horizon
+    from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     try:

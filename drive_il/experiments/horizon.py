@@ -34,16 +34,17 @@ import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
-from drive_il.evaluation.runner import run_episode, run_episodes
 from drive_il.experts.expert import Expert
 from drive_il.learning.aggrevate import cost_to_go
 from drive_il.learning.bc import train_student
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.cost import episode_cost
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, load_student_policy
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.episode import run_episode
+from drive_il.rollout.runner import run_episodes
 from drive_il.sim.factory import make_backend
 
 POLICIES = ("bc", "dagger")

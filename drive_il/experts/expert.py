@@ -3,9 +3,9 @@
 It never sees the student's observation: :attr:`observes` is ``WORLD``. It
 returns actions in the scenario's action space: the first meta-action of the
 best plan, or, for continuous control, the acceleration and steering that
-track the best plan's target lane and speed. :attr:`last_plan` keeps the
-chosen plan (predicted ego path, cost breakdown) so logs and reports can show
-why it acted.
+track the best plan's target lane and speed. Its :class:`Decision` labels the
+state with that action and the chosen plan (predicted ego path, cost breakdown),
+so logs and reports can show why it acted.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ import numpy as np
 
 from drive_il.config import ActionConfig, ExpertConfig, Scenario
 from drive_il.experts.planner import Plan, Planner
-from drive_il.policies.base import Driver, Observes, Policy
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver, Label
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
 from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, World
@@ -67,7 +68,6 @@ class Expert(Policy):
 
     name = "expert"
     observes = Observes.WORLD
-    role = Driver.EXPERT
 
     def __init__(self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float) -> None:
         self.action_config = action
@@ -79,7 +79,8 @@ class Expert(Policy):
         # itself (see act()), and may also slow below the lowest cruise speed, down to a stop.
         low_speeds = np.arange(0.0, self.target_speeds[0] - 1e-9, CONTINUOUS_LOW_SPEED_STEP_MPS)
         self.speed_grid = np.concatenate([low_speeds, self.target_speeds])
-        self.last_plan: Plan | None = None
+        self._plan: Plan | None = None
+        """The plan in force: continuous control tracks it between replans."""
         self._replan_every = max(1, round(self.planner.manoeuvre_s / decision_dt_s))
         self._since_plan = 0
 
@@ -92,36 +93,41 @@ class Expert(Policy):
         )
 
     def reset(self, *, seed: int) -> None:
-        self.last_plan = None
+        self._plan = None
         self._since_plan = 0
 
-    def act(self, observation: World) -> Action:
+    def choose(self, observation: World) -> Decision:
+        """The action, labelled with itself and the plan behind it (the expert is its own labeler)."""
         if not isinstance(observation, World):
             raise TypeError(f"the expert reads the privileged World, got {type(observation).__name__}")
         world = observation
         if self.action_config.space is ActionSpace.DISCRETE_META:
-            plan = self.planner.plan(world, target_speeds=self.target_speeds)
-            self.last_plan = plan
-            return plan.sequence[0]
+            self._plan = self.planner.plan(world, target_speeds=self.target_speeds)
+            return _labelled(self._plan.sequence[0], self._plan)
         # Plan at the manoeuvre rate and track the held targets in between, as highway-env's
         # MDPVehicle does: replanning every 0.2 s control step would chatter between targets.
-        if self.last_plan is None or self._since_plan >= self._replan_every:
+        if self._plan is None or self._since_plan >= self._replan_every:
             low, high = self.action_config.acceleration_range_mps2
-            self.last_plan = self.planner.plan(
+            self._plan = self.planner.plan(
                 world,
                 target_speeds=self.speed_grid,
-                current_target_speed_mps=None if self.last_plan is None else self.last_plan.target_speed_mps,
-                current_target_lane=None if self.last_plan is None else self.last_plan.target_lane,
+                current_target_speed_mps=None if self._plan is None else self._plan.target_speed_mps,
+                current_target_lane=None if self._plan is None else self._plan.target_lane,
                 accel_limit_mps2=min(-low, high),
                 tail_floor_mps=float(self.target_speeds[0]),
             )
             self._since_plan = 0
         self._since_plan += 1
         lane = world.lanes[world.vehicles.lane_id[EGO_INDEX]]
-        return tracking_control(
+        control = tracking_control(
             world,
-            self.last_plan,
+            self._plan,
             action=self.action_config,
             lane_width_m=lane.width_m,
             speed_tau_s=self.config.speed_tau_s,
         )
+        return _labelled(control, self._plan)
+
+
+def _labelled(action: Action, plan: Plan) -> Decision:
+    return Decision(action=action, driver=Driver.EXPERT, label=Label(action=action, plan=plan))

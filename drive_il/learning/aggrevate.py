@@ -25,7 +25,7 @@ A* <= sup|A*| 1{a != pi*(s)}. The price of all this is counted in simulator step
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 import numpy as np
@@ -39,7 +39,8 @@ from drive_il.learning.cost import step_costs
 from drive_il.learning.dagger import Learner, MixedDriver, make_mixed
 from drive_il.policies.base import Observes
 from drive_il.recording.dataset import Dataset
-from drive_il.sim.actions import Action, ActionSpace, MetaAction
+from drive_il.rollout.decision import CostToGo, Decision, Tally
+from drive_il.sim.actions import ActionSpace, MetaAction
 from drive_il.sim.backend import Backend, EventKind
 
 ACTIONS = tuple(MetaAction)
@@ -123,7 +124,7 @@ def objective_for(config: AggreVaTeConfig) -> Objective:
     )
 
 
-@dataclass
+@dataclass(kw_only=True)
 class AggreVaTeDriver(MixedDriver):
     """DAgger's roll-in driver (student, beta-mixing, takeover gate) that also estimates Q_N at its states."""
 
@@ -131,10 +132,8 @@ class AggreVaTeDriver(MixedDriver):
     rollout_steps_per: int = 8
     query_every_steps: int = 2
     name: str = "aggrevate"
-    rollout_steps: int = 0
-    cost_to_go: np.ndarray | None = None
-    last_rollout_steps: int = 0
-    _step: int = 0
+    _rollout_steps: int = field(default=0, init=False)
+    _step: int = field(default=0, init=False)
 
     observes = Observes.SENSOR_AND_SIMULATOR
 
@@ -142,18 +141,21 @@ class AggreVaTeDriver(MixedDriver):
         super().reset(seed=seed)
         self._step = 0
 
-    def act(self, observation: tuple[np.ndarray, Backend]) -> Action:
+    def choose(self, observation: tuple[np.ndarray, Backend]) -> Decision:
+        """The mixture's decision, with the cost-to-go of every meta-action at every queried step."""
         vector, backend = observation
-        action = super().act((vector, backend.world()))
-        self.cost_to_go, self.last_rollout_steps = None, 0
-        if self._step % self.query_every_steps == 0:
-            expert = self.rollout_expert or self.expert
-            self.cost_to_go, self.last_rollout_steps = cost_to_go(
-                backend, expert, steps=self.rollout_steps_per
-            )
-            self.rollout_steps += self.last_rollout_steps
+        decision = super().choose((vector, backend.world()))
+        queried = self._step % self.query_every_steps == 0
         self._step += 1
-        return action
+        if not queried:
+            return decision
+        expert = self.rollout_expert or self.expert
+        costs, used = cost_to_go(backend, expert, steps=self.rollout_steps_per)
+        self._rollout_steps += used
+        return replace(decision, cost_to_go=CostToGo(costs=costs, rollout_steps=used))
+
+    def tally(self) -> Tally:
+        return replace(super().tally(), rollout_steps=self._rollout_steps)
 
 
 def make_aggrevate(student_folder: str, beta: float, scenario: Scenario) -> AggreVaTeDriver:

@@ -30,11 +30,12 @@ from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.students import Student, action_to_unit
-from drive_il.policies.base import Driver, Observes, Policy
+from drive_il.policies.base import Observes, Policy
 from drive_il.recording.dataset import Dataset, load_dataset
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.decision import Decision, Driver, Tally
 from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
@@ -65,7 +66,7 @@ def actions_agree(
     return bool((np.abs(action_to_unit(a, config) - action_to_unit(b, config)) <= tolerance).all())
 
 
-@dataclass
+@dataclass(kw_only=True)
 class MixedDriver(Policy):
     """The student at the wheel, the expert beside it: labels every state, mixes in, takes over."""
 
@@ -75,11 +76,11 @@ class MixedDriver(Policy):
     beta: float
     name: str = "dagger"
     observes = Observes.SENSOR_AND_WORLD
-    steps: int = 0
-    expert_steps: int = 0
-    agreements: int = 0
-    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
-    _control: tuple[Driver, str] = (Driver.STUDENT, "")
+    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0), init=False)
+    _steps: int = field(default=0, init=False)
+    _expert_steps: int = field(default=0, init=False)
+    _agreements: int = field(default=0, init=False)
+    _takeovers: int = field(default=0, init=False)
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)
@@ -87,32 +88,37 @@ class MixedDriver(Policy):
         self.gate.reset()
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), MIXING_STREAM]))
 
-    def act(self, observation: tuple[np.ndarray, World]) -> Action:
+    def choose(self, observation: tuple[np.ndarray, World]) -> Decision:
+        """Whoever drives, the decision carries the expert's label: DAgger labels every visited state."""
         vector, world = observation
         proposal = self.student.act(vector)
-        label = self.expert.act(world)
-        plan = self.expert.last_plan
-        self.labelled = (label, plan)
+        label = self.expert.choose(world).label
+        plan = label.plan
         collides = (
             plan.judges(proposal)[1] if isinstance(proposal, MetaAction) and plan.action_collides else False
         )
-        agree = actions_agree(proposal, label, self.student.action)
+        agree = actions_agree(proposal, label.action, self.student.action)
+        takeovers_before = self.gate.takeovers
         reason = self.gate.step(
             Judgement(student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=not agree)
         )
+        self._takeovers += self.gate.takeovers - takeovers_before
         if not reason and self._rng.random() < self.beta:
             reason = TakeoverReason.MIXING
-        self.steps += 1
-        self.agreements += agree
+        self._steps += 1
+        self._agreements += agree
         if reason:
-            self.expert_steps += 1
-            self._control = (Driver.EXPERT, reason.value)
-            return label
-        self._control = (Driver.STUDENT, "")
-        return proposal
+            self._expert_steps += 1
+            return Decision(action=label.action, driver=Driver.EXPERT, reason=reason.value, label=label)
+        return Decision(action=proposal, driver=Driver.STUDENT, label=label)
 
-    def control(self) -> tuple[Driver, str]:
-        return self._control
+    def tally(self) -> Tally:
+        return Tally(
+            steps=self._steps,
+            expert_steps=self._expert_steps,
+            agreements=self._agreements,
+            takeovers=self._takeovers,
+        )
 
 
 @dataclass(frozen=True)
@@ -276,16 +282,16 @@ def _stats(
         return RoundStats(**common, episodes=len(data.episodes), takeovers_per_min=0.0, expert_share=1.0,
                           agreement_on_own=None, collisions=0)  # fmt: skip
     records = [r for c in chunks for r in c.records]
-    steps = max(sum(c.steps for c in chunks), 1)
+    steps = max(sum(c.tally.steps for c in chunks), 1)
     minutes = max(sum(float(r.time_s[-1] - r.time_s[0]) for r in records) / 60, 1e-9)
     return RoundStats(
         **common,
         episodes=len(records),
-        takeovers_per_min=sum(c.takeovers for c in chunks) / minutes,
-        expert_share=sum(c.expert_steps for c in chunks) / steps,
-        agreement_on_own=sum(c.agreements for c in chunks) / steps,
+        takeovers_per_min=sum(c.tally.takeovers for c in chunks) / minutes,
+        expert_share=sum(c.tally.expert_steps for c in chunks) / steps,
+        agreement_on_own=sum(c.tally.agreements for c in chunks) / steps,
         collisions=sum(r.collided for r in records),
-        rollout_steps=sum(c.rollout_steps for c in chunks),
+        rollout_steps=sum(c.tally.rollout_steps for c in chunks),
     )
 
 

@@ -34,10 +34,10 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.learning.bc import train_student
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import agreement_on, make_mixed
 from drive_il.learning.students import Student
 from drive_il.recording.dataset import Dataset, load_dataset
+from drive_il.rollout.collection import record_episodes
 
 
 def hedge_rate(*, k: int, rounds: int) -> float:

@@ -25,13 +25,14 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import rollout_pool, run_episode, run_episodes
 from drive_il.learning.bc import train_student
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, load_student_policy
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.episode import run_episode
+from drive_il.rollout.runner import rollout_pool, run_episodes
 from drive_il.sim.factory import make_backend
 
 HOLDOUT_EPISODES = 4

@@ -26,11 +26,11 @@ import numpy as np
 
 from drive_il.config import Scenario, SensorKind
 from drive_il.errors import ConfigError, Problem
-from drive_il.evaluation.runner import run_episodes
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.cost import episode_cost
 from drive_il.learning.students import Student, load_student_policy
 from drive_il.recording.dataset import load_dataset
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.runner import run_episodes
 from drive_il.sensors.kinematics import EGO_COLUMNS, OTHER_COLUMNS
 from drive_il.sim.actions import MetaAction
 

@@ -1,7 +1,7 @@
 """Cheap-sensor students: torch networks to train, numpy forward passes to drive, folders to share.
 
 A student sees only its sensor's float32 array (``observes = SENSOR``); the
-runner never hands it the World. Observation normalisation is part of the
+roll-out loop never hands it the World. Observation normalisation is part of the
 policy, so a saved student drives exactly as it was validated.
 
 Training uses torch; driving uses a numpy copy of the weights, because at batch
@@ -32,6 +32,7 @@ from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
 from drive_il.learning.features import FeatureMap, featurize, hold_one, lane_slots_one
 from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 
@@ -141,7 +142,11 @@ class Student(Policy):
 
     observes = Observes.SENSOR
 
+    def choose(self, observation: np.ndarray) -> Decision:
+        return Decision(action=self.act(observation), driver=Driver.STUDENT)
+
     def act(self, observation: np.ndarray) -> Action:
+        """The action alone, without building a :class:`Decision`: the hot path benchmarks time."""
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
         if self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS):

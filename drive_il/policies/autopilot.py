@@ -7,14 +7,17 @@ surrounding traffic itself would do in the ego's seat.
 
 from __future__ import annotations
 
-from drive_il.policies.base import Driver, Observes, Policy
-from drive_il.sim.actions import Action
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
 
 
 class Autopilot(Policy):
     name = "autopilot"
     observes = Observes.NOTHING
-    role = Driver.NATIVE
 
-    def act(self, observation: object) -> Action:
-        raise RuntimeError("the autopilot is driven by the simulator; the runner never calls act()")
+    def choose(self, observation: object) -> Decision:
+        return Decision(action=None, driver=Driver.NATIVE)
+
+    def decide(self, observation: object) -> Decision:
+        """Untimed: the simulator decides inside its own step, so there is nothing to time (NaN ms)."""
+        return self.choose(observation)

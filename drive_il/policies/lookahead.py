@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
-from drive_il.policies.base import Driver, Observes, Policy
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
 from drive_il.sim.actions import ActionSpace, MetaAction
 from drive_il.sim.backend import Backend, EventKind
 
@@ -47,7 +48,6 @@ class LookaheadPolicy(Policy):
 
     name = "lookahead"
     observes = Observes.SIMULATOR
-    role = Driver.REFERENCE
 
     def __init__(self, *, depth_steps: int = 4) -> None:
         if depth_steps < 1:
@@ -61,12 +61,13 @@ class LookaheadPolicy(Policy):
             raise _refuse(scenario.action.space)
         return cls(depth_steps=depth_steps)
 
-    def act(self, observation: Backend) -> MetaAction:
+    def choose(self, observation: Backend) -> Decision:
         """The best action on ``observation``, the live backend, which is only cloned, never stepped."""
         if observation.action_space is not ActionSpace.DISCRETE_META:
             raise _refuse(observation.action_space)
         values = {action: self.value(observation, action) for action in MetaAction}
-        return max(PREFERENCE, key=values.__getitem__)  # max keeps the first of equal values
+        best = max(PREFERENCE, key=values.__getitem__)  # max keeps the first of equal values
+        return Decision(action=best, driver=Driver.REFERENCE)
 
     def value(self, backend: Backend, action: MetaAction) -> float:
         """Summed reward of holding ``action`` for ``depth_steps`` decisions on a clone of ``backend``."""

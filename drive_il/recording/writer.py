@@ -32,10 +32,10 @@ from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import path_length_m
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
-from drive_il.policies.base import Driver
 from drive_il.recording import codec
 from drive_il.recording.scene import scene_update
 from drive_il.recording.schema import SCHEMA_VERSION, message_class
+from drive_il.rollout.decision import Driver
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ContinuousAction, MetaAction
 from drive_il.sim.backend import EgoDriver

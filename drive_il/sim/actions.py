@@ -6,14 +6,9 @@ import enum
 import math
 from dataclasses import dataclass
 
-
-class ActionSpace(enum.StrEnum):
-    """Which kind of action the ego takes."""
-
-    DISCRETE_META = "discrete_meta"
-    """highway-env's five meta-actions: the vehicle's own controllers track a lane and a target speed."""
-    CONTINUOUS = "continuous"
-    """Acceleration [m/s^2] and front-wheel steering angle [rad], applied directly."""
+from drive_il.config import (
+    ActionSpace as ActionSpace,  # a scenario's choice: config owns it, sim imports config
+)
 
 
 class MetaAction(enum.IntEnum):

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from drive_il.cli.main import main
-from drive_il.config import load_scenario
 from drive_il.experiments.horizon import bootstrap_exponent, fit_exponent, run_horizon, with_horizon
+from drive_il.scenarios import load_scenario
 
 
 def test_fit_recovers_a_power_law():

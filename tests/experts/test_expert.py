@@ -5,11 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.config import ActionConfig, ExpertConfig, load_scenario
-from drive_il.evaluation.runner import run_episodes
+from drive_il.config import ActionConfig, ExpertConfig
 from drive_il.experts.expert import Expert
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.decision import Driver
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import ActionSpace, ContinuousAction, MetaAction
+from drive_il.sim.factory import make_backend
 
 from .conftest import Car, road_world
 
@@ -28,9 +31,9 @@ def continuous_expert() -> Expert:
 
 def test_empty_road_accelerates_to_the_desired_speed():
     expert = discrete_expert()
-    action = expert.act(road_world(Car(0, 1, 20.0), []))
-    assert action is MetaAction.FASTER
-    plan = expert.last_plan
+    decision = expert.decide(road_world(Car(0, 1, 20.0), []))
+    assert decision.action is MetaAction.FASTER
+    plan = decision.label.plan
     assert plan.speed_mps[-1] == pytest.approx(30.0, abs=0.5), "the plan reaches the top target speed"
     assert not plan.predicted_collision
 
@@ -38,8 +41,7 @@ def test_empty_road_accelerates_to_the_desired_speed():
 def test_stopped_vehicle_ahead_makes_it_leave_the_lane():
     expert = discrete_expert()
     world = road_world(Car(0, 1, 25.0), [Car(70, 1, 0.0, idm=False)])
-    expert.act(world)
-    plan = expert.last_plan
+    plan = expert.decide(world).label.plan
     assert not plan.predicted_collision
     # The chosen path is out of the obstacle's lane by the time it gets there.
     reach = np.argmax(plan.path_m[:, 0] >= 70 - 6)
@@ -49,11 +51,11 @@ def test_stopped_vehicle_ahead_makes_it_leave_the_lane():
 def test_blocked_all_lanes_means_braking():
     expert = continuous_expert()
     world = road_world(Car(0, 1, 20.0), [Car(80, k, 0.0, idm=False) for k in range(3)])
-    action = expert.act(world)
-    assert isinstance(action, ContinuousAction)
-    assert action.acceleration_mps2 < -2.0
-    assert not expert.last_plan.predicted_collision
-    assert expert.last_plan.speed_mps[-1] <= 5.5, "it plans to slow to a crawl before the blockage"
+    decision = expert.decide(world)
+    assert isinstance(decision.action, ContinuousAction)
+    assert decision.action.acceleration_mps2 < -2.0
+    assert not decision.label.plan.predicted_collision
+    assert decision.label.plan.speed_mps[-1] <= 5.5, "it plans to slow to a crawl before the blockage"
 
 
 def test_occupied_adjacent_lanes_are_never_entered():
@@ -68,20 +70,9 @@ def test_cut_in_is_survived():
     expert = discrete_expert()
     # A slower car half a lane to the right, 15 m ahead, already steering into the ego's lane.
     cutter = Car(15, 2, 18.0, desired=18.0, target_lane=1, offset=-1.5)
-    action = expert.act(
-        road_world(
-            Car(
-                0,
-                1,
-                28.0,
-            ),
-            [cutter],
-            ego_target_speed=30.0,
-        )
-    )
-    plan = expert.last_plan
-    assert action in {MetaAction.SLOWER, MetaAction.LANE_LEFT}
-    assert not plan.predicted_collision
+    decision = expert.decide(road_world(Car(0, 1, 28.0), [cutter], ego_target_speed=30.0))
+    assert decision.action in {MetaAction.SLOWER, MetaAction.LANE_LEFT}
+    assert not decision.label.plan.predicted_collision
 
 
 def test_mobil_cut_in_is_anticipated():
@@ -89,23 +80,22 @@ def test_mobil_cut_in_is_anticipated():
     expert = discrete_expert()
     truck = Car(40, 0, 12.0, desired=12.0)
     car = Car(22, 0, 24.0, desired=28.0)  # in lane 0, gains by moving to lane 1 right in front of the ego
-    action = expert.act(road_world(Car(0, 1, 30.0), [truck, car], ego_target_speed=30.0))
-    assert action is not MetaAction.FASTER
-    assert not expert.last_plan.predicted_collision
+    decision = expert.decide(road_world(Car(0, 1, 30.0), [truck, car], ego_target_speed=30.0))
+    assert decision.action is not MetaAction.FASTER
+    assert not decision.label.plan.predicted_collision
 
 
 def test_decisions_are_deterministic_given_the_world():
     world = road_world(Car(0, 1, 25.0), [Car(40, 1, 20.0), Car(10, 0, 24.0), Car(-20, 2, 27.0)])
-    a, b = discrete_expert(), discrete_expert()
-    assert a.act(world) is b.act(world)
-    np.testing.assert_array_equal(a.last_plan.path_m, b.last_plan.path_m)
-    assert a.last_plan.costs == b.last_plan.costs
+    a, b = discrete_expert().decide(world), discrete_expert().decide(world)
+    assert a.action is b.action
+    np.testing.assert_array_equal(a.label.plan.path_m, b.label.plan.path_m)
+    assert a.label.plan.costs == b.label.plan.costs
 
 
 def test_plan_explains_itself():
     expert = discrete_expert()
-    expert.act(road_world(Car(0, 1, 25.0), [Car(40, 1, 20.0)]))
-    plan = expert.last_plan
+    plan = expert.decide(road_world(Car(0, 1, 25.0), [Car(40, 1, 20.0)])).label.plan
     costs = plan.costs.as_dict()
     assert set(costs) >= {"collision", "headway", "speed", "comfort", "lane_change"}
     assert plan.costs.total == pytest.approx(sum(costs.values()))
@@ -127,3 +117,13 @@ def test_closed_loop_on_highway_env_is_safe_and_faster_than_the_autopilot():
     assert (
         np.mean([r.speed_mps.mean() for r in expert]) > np.mean([r.speed_mps.mean() for r in autopilot]) + 2.0
     )
+
+
+def test_on_highway_env_its_decision_labels_the_state_with_its_own_action_and_plan():
+    scenario = load_scenario("highway")
+    with make_backend(scenario) as backend:
+        decision = Expert.for_scenario(scenario).decide(backend.reset(3))
+    assert (decision.driver, decision.reason) == (Driver.EXPERT, "")
+    assert decision.label.action is decision.action is decision.label.plan.sequence[0]
+    assert len(decision.label.plan.action_collides) == len(MetaAction), "it judged every first action"
+    assert decision.cost_to_go is None and decision.decision_ms > 0

@@ -40,10 +40,8 @@ def test_a_fast_vehicle_far_behind_is_kept_when_it_can_catch_up():
 
 
 def test_far_traffic_does_not_change_the_plan():
-    near = discrete_expert()
-    near.act(road_world(Car(0, 1, 25.0), NEAR))
-    with_far = discrete_expert()
-    with_far.act(road_world(Car(0, 1, 25.0), [*NEAR, *FAR]))
-    assert with_far.last_plan.sequence == near.last_plan.sequence
-    assert with_far.last_plan.costs.total == near.last_plan.costs.total
-    np.testing.assert_array_equal(with_far.last_plan.path_m, near.last_plan.path_m)
+    near = discrete_expert().decide(road_world(Car(0, 1, 25.0), NEAR)).label.plan
+    with_far = discrete_expert().decide(road_world(Car(0, 1, 25.0), [*NEAR, *FAR])).label.plan
+    assert with_far.sequence == near.sequence
+    assert with_far.costs.total == near.costs.total
+    np.testing.assert_array_equal(with_far.path_m, near.path_m)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Gate, load_scenario
+from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Gate
 from drive_il.errors import PolicyError
 from drive_il.experts.expert import Expert
 from drive_il.learning.aggrevate import (
@@ -16,20 +16,23 @@ from drive_il.learning.aggrevate import (
     aggrevate_learner,
     cost_to_go,
     expected_advantage_loss,
+    make_aggrevate,
     objective_for,
     soft_argmin_loss,
     soft_targets,
 )
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.cost import horizon_cost
 from drive_il.learning.dagger import run_dagger
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.decision import Driver
+from drive_il.scenarios import load_scenario
 from drive_il.sim.factory import make_backend
 
-from .conftest import tiny_highway
+from .conftest import first_state, random_student, tiny_highway
 
 
 def test_a_collision_costs_every_step_left():
@@ -116,3 +119,18 @@ def test_aggrevate_logs_its_costs_and_counts_the_rollouts(tmp_path):
         json.loads((tmp_path / "policy_1" / "card.json").read_text())["objective"] == "aggrevate/soft-argmin"
     )
     assert np.isnan(load_dataset([chunk.path]).cost_to_go).all(), "demonstrations carry no cost-to-go"
+
+
+def test_its_decisions_carry_the_cost_to_go_at_every_queried_step(tmp_path):
+    scenario = tiny_highway(
+        duration_s=5, dagger={"gate": Gate.NONE}, aggrevate={"rollout_steps": 2, "query_every_steps": 2}
+    )
+    driver = make_aggrevate(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    with first_state(scenario, 6) as (backend, vector):
+        driver.reset(seed=6)
+        queried, skipped = driver.decide((vector, backend)), driver.decide((vector, backend))
+    estimate = queried.cost_to_go
+    assert estimate.costs.shape == (5,) and np.isfinite(estimate.costs).all() and estimate.rollout_steps > 0
+    assert skipped.cost_to_go is None, "every other step only"
+    assert queried.driver is Driver.STUDENT and queried.label.plan is not None, "still DAgger's labels"
+    assert driver.tally().rollout_steps == estimate.rollout_steps and driver.tally().steps == 2

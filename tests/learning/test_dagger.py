@@ -9,14 +9,17 @@ import numpy as np
 import pytest
 
 from drive_il.config import Gate
-from drive_il.learning.collect import record_episodes
-from drive_il.learning.dagger import beta_for, run_dagger
+from drive_il.learning.dagger import beta_for, make_mixed, run_dagger
+from drive_il.learning.gates import TakeoverReason
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
+from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.decision import Driver
+from drive_il.sim.safety import TTC_CAP_S
 
-from .conftest import tiny_highway
+from .conftest import first_state, random_student, tiny_highway
 
 
 def tiny(gate: Gate = Gate.SAFETY):
@@ -83,3 +86,36 @@ def test_round_logs_record_who_drove_and_why(run):
     stats = result.rounds[1]
     assert 0.0 < stats.expert_share < 1.0 and stats.agreement_on_own is not None
     assert np.isfinite(stats.takeovers_per_min)
+
+
+def test_a_takeover_decision_names_the_expert_and_why_and_carries_its_label(tmp_path):
+    # Takeover below a TTC above the cap: the gate takes the wheel at the first step, every time.
+    scenario = tiny_highway(
+        duration_s=4, dagger={"takeover_ttc_s": TTC_CAP_S + 5, "handback_ttc_s": TTC_CAP_S + 10}
+    )
+    mixed = make_mixed(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    with first_state(scenario, 4) as (backend, vector):
+        mixed.reset(seed=4)
+        proposal = mixed.student.act(vector)
+        decision = mixed.decide((vector, backend.world()))
+    plan = decision.label.plan
+    expected = TakeoverReason.PREDICTED_COLLISION if plan.judges(proposal)[1] else TakeoverReason.LOW_TTC
+    assert (decision.driver, decision.reason) == (Driver.EXPERT, expected.value)
+    assert decision.action is decision.label.action is plan.sequence[0], "the expert drives its own label"
+    tally = mixed.tally()
+    assert (tally.steps, tally.expert_steps, tally.takeovers) == (1, 1, 1)
+
+
+def test_without_takeover_the_student_drives_and_the_expert_still_labels(tmp_path):
+    scenario = tiny_highway(duration_s=4, dagger={"gate": Gate.NONE})
+    mixed = make_mixed(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    with first_state(scenario, 4) as (backend, vector):
+        mixed.reset(seed=4)
+        decision = mixed.decide((vector, backend.world()))
+        mixed.student.reset(seed=4)
+        assert decision.action is mixed.student.act(vector)
+    assert (decision.driver, decision.reason) == (Driver.STUDENT, "")
+    assert decision.label.plan is not None and decision.label.action is decision.label.plan.sequence[0]
+    tally = mixed.tally()
+    assert (tally.steps, tally.expert_steps, tally.takeovers) == (1, 0, 0)
+    assert tally.agreements == int(decision.action is decision.label.action)

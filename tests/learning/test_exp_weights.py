@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from drive_il.config import Gate
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.exp_weights import (
     best_iterate,
     bootstrap_weights,
@@ -19,6 +18,7 @@ from drive_il.learning.exp_weights import (
     run_exp_weights,
 )
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.collection import record_episodes
 
 from .conftest import tiny_highway
 

@@ -7,7 +7,6 @@ import pytest
 
 from drive_il.config import Gate
 from drive_il.learning.bc import train_student
-from drive_il.learning.collect import record_episodes
 from drive_il.learning.selection import (
     CELLS,
     ENDED,
@@ -21,6 +20,7 @@ from drive_il.learning.selection import (
 )
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
+from drive_il.rollout.collection import record_episodes
 
 from .conftest import tiny_highway
 

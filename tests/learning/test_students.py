@@ -8,41 +8,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drive_il.config import KinematicsSensorConfig, load_scenario
+from drive_il.config import KinematicsSensorConfig
 from drive_il.errors import PolicyError
-from drive_il.evaluation.runner import run_episodes
 from drive_il.learning.bc import train_student
 from drive_il.learning.students import Student
 from drive_il.policies.registry import policy_factory
-from drive_il.recording.dataset import Dataset
+from drive_il.rollout.decision import Driver
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.world import World
 
-
-def random_labels(
-    spec, rng: np.random.Generator, *, n: int = 300, collides: bool = False, present: bool = False
-) -> Dataset:
-    """``n`` random sensor arrays with random expert labels (and random collision flags)."""
-    obs = rng.normal(size=(n, *spec.shape)).astype(np.float32)
-    if present:
-        obs[:, 1:, 0] = 1.0
-    return Dataset(
-        observations=obs,
-        label_meta=rng.integers(0, 5, n).astype(np.int8),
-        label_continuous=np.full((n, 2), np.nan, np.float32),
-        executed_meta=np.zeros(n, np.int8),
-        executed_continuous=np.zeros((n, 2), np.float32),
-        expert_drove=np.ones(n, bool),
-        weight=np.ones(n, np.float32),
-        episode=np.arange(n) // 30,
-        step=np.zeros(n, np.int32),
-        round=np.zeros(n, np.int32),
-        seed=np.zeros(n, np.int64),
-        spec=spec,
-        action_space="discrete_meta",
-        sources=(("synthetic", "0" * 64),),
-        label_collides=(rng.random((n, 5)) < 0.5).astype(np.int8) if collides else None,
-    )
+from .conftest import first_state, random_labels
 
 
 def small_scenario(**student):
@@ -150,3 +127,15 @@ def test_malformed_cards_and_mismatched_weights_are_refused(tmp_path: Path, stud
     (wrong / "card.json").write_text(json.dumps(card))
     with pytest.raises(PolicyError, match="layer 0 has shape"):
         Student.load(wrong)
+
+
+def test_a_student_decides_alone_from_its_sensor_array(student):
+    original, _ = student
+    with first_state(load_scenario("highway"), 3) as (_, vector):
+        original.reset(seed=3)
+        decision = original.decide(vector)
+        original.reset(seed=3)
+        assert decision.action is original.act(vector)
+    assert (decision.driver, decision.reason) == (Driver.STUDENT, "")
+    assert decision.label is None and decision.cost_to_go is None, "nobody asked the expert"
+    assert decision.decision_ms > 0

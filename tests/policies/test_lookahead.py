@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.config import Scenario, load_scenario
+from drive_il.config import Scenario
 from drive_il.errors import PolicyError
-from drive_il.evaluation.runner import run_episodes
 from drive_il.policies.lookahead import LookaheadPolicy
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
 

@@ -14,8 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drive_il.config import load_scenario
-from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.policies.autopilot import Autopilot
 from drive_il.recording import writer as writer_module
@@ -23,6 +21,8 @@ from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import LogError, episodes, info, recover, scan
 from drive_il.recording.replay import replay
 from drive_il.recording.writer import LogWriter, Topic
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.factory import make_backend
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drive_il.config import load_scenario
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import ContinuousAction, MetaAction
 from drive_il.sim.backend import EgoDriver, EventKind
 from drive_il.sim.factory import make_backend

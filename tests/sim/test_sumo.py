@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import yaml
 
-from drive_il.config import load_scenario
 from drive_il.errors import BackendError, ConfigError
-from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.policies.autopilot import Autopilot
 from drive_il.recording.replay import replay
 from drive_il.recording.writer import LogWriter
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import ContinuousAction, MetaAction
 from drive_il.sim.backend import EgoDriver, EventKind

@@ -1,18 +1,14 @@
-"""The one roll-out loop: scenario + policy factory + seeds in, episode records out.
+"""The one episode loop: scenario + policy + seed in, one episode record (and optionally its log) out.
 
-No hidden state: everything an episode depends on is an argument, RNGs are
-derived from the episode seed, and :func:`run_episodes` builds its own backend.
-That is what lets a process pool (and later Ray) call it per seed chunk and get
-the same records as a serial run.
+No hidden state: everything an episode depends on is an argument and the RNGs are derived
+from the episode seed, which is what lets a process pool or a Ray actor drive any seed and
+get the records a serial run gets. Each step the loop asks the policy for its
+:class:`~drive_il.rollout.decision.Decision` and reads everything it records from it.
 """
 
 from __future__ import annotations
 
-import contextlib
-import multiprocessing
-import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,11 +16,10 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord, Outcome, outcome_of
 from drive_il.policies.base import Observes, Policy
-from drive_il.policies.registry import PolicyFactory
 from drive_il.recording.writer import EpisodeInfo, LogWriter, StepLog
+from drive_il.rollout.decision import Decision, Label
 from drive_il.sensors import make_sensor
 from drive_il.sim.backend import Backend, StepResult
-from drive_il.sim.factory import make_backend
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import EGO_INDEX, World
 
@@ -71,7 +66,7 @@ class Recording:
 
     log: LogWriter
     labeler: Policy | None = None
-    """Queried on every visited state (the expert); None leaves states unlabelled."""
+    """Asked for every visited state whose decision carries no label (the expert); None leaves those unlabelled."""
     round: int = 0
     beta: float = 1.0
 
@@ -88,7 +83,7 @@ def run_episode(
     """Drive one episode of ``scenario`` from ``seed`` with ``policy`` on ``backend``.
 
     With ``recording``, every step also goes to the log with the student's observation (whoever
-    drives, so any log is training data) and the labeler's action for the visited state.
+    drives, so any log is training data) and the expert's label for the visited state.
     ``on_state`` sees the backend after the reset and after every step (to render frames, say).
     """
     needs_sensor = (
@@ -123,48 +118,30 @@ def run_episode(
     outcome, error = Outcome.TIME_LIMIT, ""
     while True:
         vector = sensor.observe(world) if sensor is not None else None
-        if policy.observes is Observes.NOTHING:
-            action, elapsed_ms = None, float("nan")
-        else:
-            observation = {
-                Observes.SENSOR: vector,
-                Observes.SIMULATOR: backend,
-                Observes.SENSOR_AND_WORLD: (vector, world),
-                Observes.SENSOR_AND_SIMULATOR: (vector, backend),
-            }.get(policy.observes, world)
-            start = time.perf_counter()
-            action = policy.act(observation)
-            elapsed_ms = (time.perf_counter() - start) * 1e3
-        label, plan = _label(policy, labeler, action, world)
+        observation = {
+            Observes.SENSOR: vector,
+            Observes.SIMULATOR: backend,
+            Observes.SENSOR_AND_WORLD: (vector, world),
+            Observes.SENSOR_AND_SIMULATOR: (vector, backend),
+            Observes.NOTHING: None,
+        }.get(policy.observes, world)
+        decision = policy.decide(observation)
+        label = _label(decision, labeler, world)
         try:
-            result: StepResult = backend.step(action)
+            result: StepResult = backend.step(decision.action)
         except TypeError:  # a policy returned the wrong kind of action: a bug, not a simulator failure
             raise
         except Exception as exc:  # a simulator failure ends this episode, not the run
             outcome, error = Outcome.ERROR, f"{type(exc).__name__}: {exc}"
             break
         if recording is not None:
-            driver, reason = policy.control()
-            recording.log.step(
-                StepLog(
-                    world=world,
-                    observation=vector,
-                    label=label,
-                    executed=result.executed,
-                    driver=driver,
-                    reason=reason,
-                    plan=plan,
-                    reward=result.reward,
-                    cost_to_go=getattr(policy, "cost_to_go", None),
-                    rollout_steps=getattr(policy, "last_rollout_steps", 0),
-                )
-            )
+            recording.log.step(_step_log(world, vector, decision, label, result))
         world = result.world
         if on_state is not None:
             on_state(backend)
         trace.add(world, segments)
         rewards.append(result.reward)
-        decision_ms.append(elapsed_ms)
+        decision_ms.append(decision.decision_ms)
         events.extend(result.events)
         if result.done:
             outcome = outcome_of(result.events)
@@ -192,78 +169,28 @@ def run_episode(
     return record
 
 
-def _label(policy: Policy, labeler: Policy | None, action, world: World):
-    """The labeler's action and plan for ``world`` (reusing the policy's when it is the labeler)."""
+def _label(decision: Decision, labeler: Policy | None, world: World) -> Label | None:
+    """The expert's label for ``world``: the decision's own when the policy already asked, else the labeler's."""
     if labeler is None:
-        return None, None
-    own = getattr(policy, "labelled", None)  # a mixture that already asked the expert this step
-    if own is not None:
-        return own
-    if labeler is not policy:
-        action = labeler.act(world)
-    return action, getattr(labeler, "last_plan", None)
+        return None
+    if decision.label is not None:
+        return decision.label
+    return labeler.choose(world).label
 
 
-def rollout_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool to share across a job's roll-outs (``pool=`` of :func:`run_episodes` and friends).
-
-    Spawned, not forked (torch and the simulators hold threads); each worker imports torch and
-    the simulator once, about 2.3 s, instead of once per evaluation or DAgger round.
-    """
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
-
-
-@contextlib.contextmanager
-def executor(pool: Executor | None, workers: int) -> Iterator[Executor]:
-    """``pool`` if the caller shares one, else a fresh :func:`rollout_pool` closed on exit."""
-    if pool is not None:
-        yield pool
-        return
-    with rollout_pool(workers) as own:
-        yield own
-
-
-def run_episodes(
-    scenario: Scenario,
-    policy_factory: PolicyFactory,
-    seeds: Sequence[int] | Iterable[int],
-    *,
-    workers: int = 1,
-    on_episode: Callable[[EpisodeRecord], None] | None = None,
-    pool: Executor | None = None,
-) -> list[EpisodeRecord]:
-    """Drive one episode per seed and return the records in seed order.
-
-    With ``workers > 1`` the seeds are spread over a process pool (one simulator per
-    process, as libsumo requires), ``pool`` when given; every episode depends only on its
-    seed, so the records equal a serial run's. ``policy_factory`` must then be picklable.
-    """
-    seeds = [int(s) for s in seeds]
-    if workers <= 1 or len(seeds) <= 1:
-        return _run_serial(scenario, policy_factory, seeds, on_episode)
-    with executor(pool, min(workers, len(seeds))) as pool:
-        futures = {pool.submit(_run_serial, scenario, policy_factory, [seed], None): seed for seed in seeds}
-        by_seed: dict[int, EpisodeRecord] = {}
-        for future in as_completed(futures):
-            (record,) = future.result()
-            by_seed[futures[future]] = record
-            if on_episode is not None:
-                on_episode(record)
-    return [by_seed[seed] for seed in seeds]
-
-
-def _run_serial(
-    scenario: Scenario,
-    policy_factory: PolicyFactory,
-    seeds: list[int],
-    on_episode: Callable[[EpisodeRecord], None] | None,
-) -> list[EpisodeRecord]:
-    policy = policy_factory(scenario)
-    records = []
-    with make_backend(scenario) as backend:
-        for seed in seeds:
-            record = run_episode(backend, scenario, policy, seed)
-            records.append(record)
-            if on_episode is not None:
-                on_episode(record)
-    return records
+def _step_log(
+    world: World, vector: np.ndarray, decision: Decision, label: Label | None, result: StepResult
+) -> StepLog:
+    cost = decision.cost_to_go
+    return StepLog(
+        world=world,
+        observation=vector,
+        label=label.action if label is not None else None,
+        executed=result.executed,
+        driver=decision.driver,
+        reason=decision.reason,
+        plan=label.plan if label is not None else None,
+        reward=result.reward,
+        cost_to_go=cost.costs if cost is not None else None,
+        rollout_steps=cost.rollout_steps if cost is not None else 0,
+    )

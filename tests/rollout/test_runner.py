@@ -1,4 +1,4 @@
-"""The roll-out loop on the real highway-env: records are complete, reproducible and pool-safe."""
+"""The runner on the real highway-env: records are complete, reproducible and pool-safe."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ from functools import partial
 import numpy as np
 import pytest
 
-from drive_il.config import Scenario, load_scenario
+from drive_il.config import Scenario
 from drive_il.evaluation.records import Outcome
-from drive_il.evaluation.runner import run_episodes
 from drive_il.policies.base import Observes, Policy
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.decision import Decision, Driver
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import World
@@ -27,17 +29,17 @@ class Constant(Policy):
         self.action = action
         self.seen: list = []
 
-    def act(self, observation):
+    def choose(self, observation) -> Decision:
         self.seen.append(observation)
-        return self.action
+        return Decision(action=self.action, driver=Driver.STUDENT)
 
 
 class WrongAction(Policy):
     name = "wrong"
     observes = Observes.WORLD
 
-    def act(self, observation):
-        return 3  # an int, not a MetaAction
+    def choose(self, observation) -> Decision:
+        return Decision(action=3, driver=Driver.STUDENT)  # an int, not a MetaAction
 
 
 def _constant(action: MetaAction, scenario: Scenario) -> Constant:

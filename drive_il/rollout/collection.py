@@ -1,4 +1,4 @@
-"""Record labelled episodes to MCAP, split over worker processes (one simulator and one file each).
+"""The recording loop: labelled episodes to MCAP, split over workers (one simulator and one file each).
 
 Each worker drives a contiguous chunk of the seeds into its own ``<stem>_part<k>.mcap``;
 every episode depends only on its seed, so the data equal a serial run's, and a crash of one
@@ -13,10 +13,12 @@ from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.evaluation.runner import Recording, executor, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.policies.registry import PolicyFactory
 from drive_il.recording.writer import LogWriter
+from drive_il.rollout.decision import Tally
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.rollout.runner import executor
 from drive_il.sensors import make_sensor
 from drive_il.sim.factory import make_backend
 
@@ -27,24 +29,17 @@ class Chunk:
 
     path: Path
     records: list[EpisodeRecord]
-    steps: int
-    expert_steps: int
-    agreements: int
-    takeovers: int
-    rollout_steps: int = 0
-    """Simulator steps spent on clones (AggreVaTe's cost-to-go roll-outs)."""
+    tally: Tally
+    """The driving policy's counts; for a policy that counts nothing, just its steps."""
 
 
 def _record(
     scenario: Scenario, factory: PolicyFactory, seeds: list[int], path: Path, round_: int, beta: float
 ) -> Chunk:
     policy = factory(scenario)
-    expert = (
-        policy
-        if isinstance(policy, Expert)
-        else getattr(policy, "expert", None) or Expert.for_scenario(scenario)
-    )
-    records, takeovers = [], 0
+    # Asked only for states whose decision carries no label: the expert and DAgger's mixtures label their own.
+    labeler = Expert.for_scenario(scenario)
+    records = []
     spec = make_sensor(scenario.sensor).spec
     with (
         make_backend(scenario) as backend,
@@ -53,18 +48,13 @@ def _record(
         ) as log,
     ):
         for seed in seeds:
-            recording = Recording(log=log, labeler=expert, round=round_, beta=beta)
+            recording = Recording(log=log, labeler=labeler, round=round_, beta=beta)
             records.append(run_episode(backend, scenario, policy, seed, recording=recording))
-            gate = getattr(policy, "gate", None)
-            takeovers += gate.takeovers if gate is not None else 0
+    tally = policy.tally()
     return Chunk(
         path=path,
         records=records,
-        steps=getattr(policy, "steps", sum(r.steps for r in records)),
-        expert_steps=getattr(policy, "expert_steps", 0),
-        agreements=getattr(policy, "agreements", 0),
-        takeovers=takeovers,
-        rollout_steps=getattr(policy, "rollout_steps", 0),
+        tally=tally if tally is not None else Tally(steps=sum(r.steps for r in records)),
     )
 
 

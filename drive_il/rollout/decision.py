@@ -1,0 +1,105 @@
+"""The Decision contract: what every policy hands the roll-out loop at every step.
+
+A policy's :meth:`~drive_il.policies.base.Policy.decide` returns one :class:`Decision` per
+decision step. It is the only way per-step facts leave a policy: the loop reads nothing
+else from it (no attributes looked up after the fact), so a new policy cannot silently
+miss a field the logs need, and a policy driven in another process or on another machine
+tells the loop exactly what it would tell it here.
+
+The fields, and who fills them:
+
+- ``action``: what the ego does; None only when the simulator's own driver model acts
+  (the autopilot, ``Observes.NOTHING``).
+- ``driver`` and ``reason``: who produced ``action`` and why. A plain policy names itself
+  (student, expert, reference, native); a mixture (DAgger's :class:`MixedDriver`) names
+  whoever won this step, and the takeover reason (a :class:`TakeoverReason` value:
+  ``predicted_collision``, ``low_ttc``, ``holding``, ``mixing``...) when the expert drove.
+- ``label``: the expert's action for this state and the plan behind it, when the policy
+  already asked the expert (the expert itself, a mixture that labels every state). When it
+  is None and the step is recorded, the loop asks the recording's labeler instead.
+- ``cost_to_go``: the expert's estimated cost of every meta-action from this state, when
+  the policy estimated it (AggreVaTe's roll-in driver, every ``query_every_steps``-th step).
+- ``decision_ms``: wall time the policy took to decide [ms], measured by
+  :meth:`Policy.decide` around :meth:`Policy.choose`; NaN when the simulator decided.
+
+Counts a policy keeps over the episodes it drives (expert steps, agreements, takeovers,
+simulator steps on clones) are not per-step facts; they come as one :class:`Tally` from
+:meth:`Policy.tally` when a chunk of episodes is done.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from drive_il.sim.actions import Action
+
+if TYPE_CHECKING:  # the planner imports nothing from here; the annotation needs no import at run time
+    from drive_il.experts.planner import Plan
+
+
+class Driver(enum.StrEnum):
+    """Who produced the executed action of a step (recorded in every log)."""
+
+    STUDENT = "student"
+    EXPERT = "expert"
+    NATIVE = "native"
+    """The simulator's own driver model (the autopilot)."""
+    REFERENCE = "reference"
+    """A search-based reference that uses the simulator itself (lookahead)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Label:
+    """The expert's answer for one state: its action, and the plan it chose (None if it did not plan)."""
+
+    action: Action
+    plan: Plan | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class CostToGo:
+    """The expert's N-step cost-to-go of every meta-action from one state (AggreVaTe's label).
+
+    Attributes:
+        costs: ``(5,)`` Q_N(s, a), indexed by ``MetaAction`` value [cost units of :mod:`drive_il.learning.cost`].
+        rollout_steps: simulator steps the estimate took on clones (its price).
+    """
+
+    costs: np.ndarray
+    rollout_steps: int
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """One policy's decision at one step; see the module docstring for the contract."""
+
+    action: Action | None
+    driver: Driver
+    reason: str = ""
+    label: Label | None = None
+    cost_to_go: CostToGo | None = None
+    decision_ms: float = math.nan
+
+
+@dataclass(frozen=True)
+class Tally:
+    """What a policy counted over the episodes it drove since it was built (one chunk of episodes).
+
+    Attributes:
+        steps: decisions taken.
+        expert_steps: decisions the expert drove (takeovers and beta-mixing).
+        agreements: decisions where the student's own proposal agreed with the expert's label.
+        takeovers: times the takeover gate gave the wheel to the expert.
+        rollout_steps: simulator steps spent on clones (AggreVaTe's cost-to-go roll-outs).
+    """
+
+    steps: int = 0
+    expert_steps: int = 0
+    agreements: int = 0
+    takeovers: int = 0
+    rollout_steps: int = 0
