@@ -29,9 +29,11 @@ import time
 
 import numpy as np
 
-from drive_il.config import Engine, load_scenario, shipped_scenarios
-from drive_il.evaluation.engine_check import trace_episode, with_engine
+from drive_il.config import Engine
 from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
+from drive_il.rollout.engine_check import trace_episode, with_engine
+from drive_il.scenarios import load_scenario, shipped_scenarios
 from drive_il.sim.actions import ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.factory import make_backend
 
@@ -50,9 +52,9 @@ class FixedActions(Policy):
     def reset(self, *, seed: int) -> None:
         self._k = 0
 
-    def act(self, observation):
+    def choose(self, observation) -> Decision:
         self._k += 1
-        return self._actions[(self._k - 1) % len(self._actions)]
+        return Decision(action=self._actions[(self._k - 1) % len(self._actions)], driver=Driver.REFERENCE)
 
 
 def _actions(space: ActionSpace, n: int, rng: np.random.Generator) -> list:

@@ -23,7 +23,7 @@ the same values are computed:
 
 The requirement is identical trajectories - every vehicle's position, heading and speed,
 bit for bit, at every simulation step - against stock highway-env 1.12.1. Tests check it on
-every shipped highway-env scenario (``tests/evaluation/test_engine_check.py``), and
+every shipped highway-env scenario (``tests/rollout/test_engine_check.py``), and
 ``benchmarks/sim_throughput.py`` checks it while it measures.
 
 The engine is switched on per environment by :func:`accelerate`, after each reset and step: it

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.config import Engine, Scenario
-from drive_il.evaluation.runner import run_episode
 from drive_il.policies.base import Policy
+from drive_il.rollout.episode import run_episode
 from drive_il.sim.factory import make_backend
 
 

@@ -14,12 +14,13 @@ from functools import cache
 import numpy as np
 import pytest
 
-from drive_il.config import Engine, Scenario, load_scenario, shipped_scenarios
-from drive_il.evaluation.engine_check import trace_episode, with_engine
+from drive_il.config import Engine, Scenario
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
 from drive_il.policies.autopilot import Autopilot
 from drive_il.recording.dataset import Dataset
+from drive_il.rollout.engine_check import trace_episode, with_engine
+from drive_il.scenarios import load_scenario, shipped_scenarios
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
