@@ -37,6 +37,8 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 
 CARD_VERSION = 1
 N_META_ACTIONS = len(MetaAction)
+META_ACTIONS = tuple(MetaAction)
+"""By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
@@ -157,10 +159,10 @@ class Student(Policy):
         if self.action.space is ActionSpace.DISCRETE_META:
             if self.safety_threshold is not None:
                 values = out.tolist()
-                return MetaAction(
+                return META_ACTIONS[
                     veto(values[:N_META_ACTIONS], values[N_META_ACTIONS:], threshold=self.safety_threshold)
-                )
-            return MetaAction(int(np.argmax(out[:N_META_ACTIONS])))
+                ]
+            return META_ACTIONS[int(np.argmax(out[:N_META_ACTIONS]))]
         return unit_to_action(np.tanh(out[:2]), self.action)
 
     def __post_init__(self) -> None:

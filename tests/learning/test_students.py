@@ -16,6 +16,7 @@ from drive_il.learning.students import Student
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import Dataset
 from drive_il.sensors import make_sensor
+from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import World
 
 
@@ -95,7 +96,9 @@ def test_a_driving_student_vetoes_like_its_batch_decisions(student):
     expected = safe.decisions(frames, previous)
     assert (expected != safe.forward(frames, previous).argmax(axis=1)).any(), "some decisions are vetoes"
     safe.reset(seed=0)
-    assert [int(safe.act(f)) for f in frames] == expected.tolist()
+    actions = [safe.act(f) for f in frames]
+    assert [int(a) for a in actions] == expected.tolist()
+    assert all(type(a) is MetaAction and a is MetaAction(int(a)) for a in actions)
 
 
 def test_a_different_sensor_is_refused(student):
