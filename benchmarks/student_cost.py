@@ -1,10 +1,14 @@
 """Decision cost at test time: a student against the expert, side by side, batch size 1, CPU.
 
-Both decide on the same recorded states (the student from its sensor's array, the expert
-from the privileged world), interleaved in blocks so machine noise hits both; the ratio is
-the point (bars: student <= 0.2 ms per decision, >= 1000x cheaper than the expert).
+Measured as the run report measures it (drive_il.evaluation.decision_time): each drives the same
+evaluation seeds in turn, episode by episode in this process, and the runner times one act() per
+decision (the student from its sensor's array, features and safety veto included; the expert from
+the privileged world; the simulator excluded). The ratio is the point (bars: student <= 0.2 ms per
+decision, >= 1000x cheaper than the expert). For reference it also prints what 200 back-to-back
+repeats of one recorded state cost the student, how this script used to time it: warm caches that no
+decision made while driving finds, 7-10x cheaper.
 
-    python benchmarks/student_cost.py [--states 60] [--student RUN_DIR/policy_4]
+    python benchmarks/student_cost.py [--episodes 5] [--student RUN_DIR/policy_4]
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import time
 from pathlib import Path
 
 from drive_il.config import load_scenario
+from drive_il.evaluation.decision_time import time_decisions
 from drive_il.evaluation.runner import Recording, run_episode
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
@@ -37,9 +42,10 @@ from drive_il.sim.factory import make_backend
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="highway")
-    parser.add_argument("--states", type=int, default=60)
+    parser.add_argument("--episodes", type=int, default=5, help="evaluation seeds each policy drives")
     parser.add_argument("--student", help="a student folder (default: train a small one here)")
-    parser.add_argument("--repeats", type=int, default=200, help="student decisions per state")
+    parser.add_argument("--states", type=int, default=60, help="recorded states (training, reference)")
+    parser.add_argument("--repeats", type=int, default=200, help="back-to-back repeats per state (reference)")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     expert = Expert.for_scenario(scenario)
@@ -62,22 +68,25 @@ def main() -> None:
             if args.student
             else train_student(load_dataset([log_path]), scenario=scenario, name="bench").student
         )
-    worlds, observations = worlds[: args.states], observations[: args.states]
-    expert_s = student_s = 0.0
-    for world, obs in zip(worlds, observations, strict=True):
-        start = time.perf_counter()
-        expert.act(world)
-        expert_s += time.perf_counter() - start
-        start = time.perf_counter()
+    seeds = scenario.seeds.eval.seeds(args.episodes)
+    timing = time_decisions(scenario, {"expert": expert, "student": student}, seeds)
+    e, s = timing["expert"], timing["student"]
+    print(
+        f"{args.episodes} episodes of {scenario.name} (seeds {seeds[0]}..{seeds[-1]}), batch 1, CPU, serial"
+    )
+    print(f"expert  {e.decision_ms_mean:9.3f} ms per decision (p95 {e.decision_ms_p95:.3f}, {e.steps} decisions,"
+          f" {expert.planner.candidates} candidates)")  # fmt: skip
+    print(f"student {s.decision_ms_mean:9.4f} ms per decision (p95 {s.decision_ms_p95:.4f}, {s.steps} decisions,"
+          f" MLP {student.hidden}, numpy)")  # fmt: skip
+    print(f"student is {e.decision_ms_mean / s.decision_ms_mean:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x)")
+    student.reset(seed=0)
+    start = time.perf_counter()
+    for obs in observations[: args.states]:
         for _ in range(args.repeats):
             student.act(obs)
-        student_s += (time.perf_counter() - start) / args.repeats
-    n = len(worlds)
-    expert_ms, student_ms = 1e3 * expert_s / n, 1e3 * student_s / n
-    print(f"{n} states of {scenario.name}, batch 1, CPU, interleaved")
-    print(f"expert  {expert_ms:9.3f} ms per decision ({expert.planner.candidates} candidates)")
-    print(f"student {student_ms:9.4f} ms per decision (MLP {student.hidden}, numpy)")
-    print(f"student is {expert_ms / student_ms:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x)")
+    warm_ms = 1e3 * (time.perf_counter() - start) / (args.repeats * min(args.states, len(observations)))
+    print(f"reference: {args.repeats} back-to-back repeats of each of {min(args.states, len(observations))} recorded "
+          f"states, {warm_ms:.4f} ms per call (warm caches: not a decision's cost)")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
 """Report of one finished ``drive-il run`` folder: ``report.html``, ``metrics.json`` and ``summary.md``.
 
 The folder holds per-policy evaluations (``eval/<policy>.json``), the DAgger
-round log (``rounds.json``) and optional GIFs. Everything printed is computed
-from those numbers; in particular every "finding" is a sentence a small
-function derives from them, so a rerun with worse numbers says worse things.
+round log (``rounds.json``), the expert's and the final student's decision time
+measured alone (``decision_time.json``, see :mod:`.decision_time`) and optional
+GIFs. Everything printed is computed from those numbers; in particular every
+"finding" is a sentence a small function derives from them, so a rerun with
+worse numbers says worse things.
 The HTML is self-contained (figures and GIFs are base64 data URIs, inline CSS)
 so it can be mailed or archived without its folder.
 """
@@ -70,6 +72,7 @@ class Run:
     policies: dict[str, PolicyResult]  # report order: expert, autopilot, bc_N by N, dagger rounds by K
     rounds: list[dict]
     gifs: dict[str, bytes]  # "<policy>_best" / "<policy>_worst" -> GIF bytes
+    decision_time: dict | None = None  # decision_time.json; None in folders written before it
 
     def bc_by_labels(self) -> dict[int, PolicyResult]:
         return {int(m[1]): p for n, p in self.policies.items() if (m := _BC.fullmatch(n))}
@@ -132,7 +135,11 @@ def load_run(run_dir: Path) -> Run:
         ci = episode_ci95(episodes, rng=np.random.default_rng(0))
         policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes))
     gifs = {f.stem: f.read_bytes() for f in sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem)}
-    return Run(meta, policies, rounds, gifs)
+    timing_file = run_dir / "decision_time.json"
+    timing = _read_json(timing_file) if timing_file.exists() else None
+    if timing is not None and not (isinstance(timing, dict) and isinstance(timing.get("policies"), dict)):
+        raise RunFolderError(f"{timing_file}: expected an object with a 'policies' object")
+    return Run(meta, policies, rounds, gifs, timing)
 
 
 def _ok(*values: float | None) -> bool:
@@ -261,16 +268,36 @@ def _takeovers(run: Run) -> str | None:
     )
 
 
-def _decision_time(run: Run) -> str | None:
+def _timings(run: Run) -> tuple[str, dict[str, float], dict[str, float], bool] | None:
+    """(final student's name, expert's and student's decision_ms_mean/_p95, measured alone?).
+
+    ``decision_time.json`` times both alone, serially; the fallback, for folders written before it,
+    is the eval summaries, taken while the evaluation workers shared the cores.
+    """
     e, s = run.policies.get("expert"), run.dagger or run.bc
-    if e is None or s is None or not _ok(e.num("decision_ms_mean"), s.num("decision_ms_mean")):
+    if e is None or s is None:
         return None
-    ratio = safe_ratio(e.num("decision_ms_mean"), s.num("decision_ms_mean"))
+    keys = ("decision_ms_mean", "decision_ms_p95")
+    alone = (run.decision_time or {}).get("policies", {})
+    if isinstance(alone.get("expert"), dict) and isinstance(alone.get(s.name), dict):
+        e_ms, s_ms = ({k: math.nan if d.get(k) is None else float(d[k]) for k in keys}
+                      for d in (alone["expert"], alone[s.name]))  # fmt: skip
+        return s.name, e_ms, s_ms, True
+    return s.name, {k: e.num(k) for k in keys}, {k: s.num(k) for k in keys}, False
+
+
+def _decision_time(run: Run) -> str | None:
+    timings = _timings(run)
+    if timings is None or not _ok(timings[1]["decision_ms_mean"], timings[2]["decision_ms_mean"]):
+        return None
+    name, e, s, alone = timings
+    ratio = safe_ratio(e["decision_ms_mean"], s["decision_ms_mean"])
     speed = f"{ratio:.1f}x faster" if ratio >= 1 else f"{1 / ratio:.1f}x slower"
     return (
-        f"The final student ({s.name}) decides in {_num(s.num('decision_ms_mean'), 3)} ms on average "
-        f"(p95 {_num(s.num('decision_ms_p95'), 3)} ms) vs the expert's {_num(e.num('decision_ms_mean'), 1)} ms "
-        f"(p95 {_num(e.num('decision_ms_p95'), 1)} ms): {speed}."
+        f"The final student ({name}) decides in {_num(s['decision_ms_mean'], 3)} ms on average "
+        f"(p95 {_num(s['decision_ms_p95'], 3)} ms) vs the expert's {_num(e['decision_ms_mean'], 1)} ms "
+        f"(p95 {_num(e['decision_ms_p95'], 1)} ms): {speed}"
+        + (" (each measured alone, serially)." if alone else ".")
     )
 
 
@@ -422,11 +449,13 @@ def _rounds_table(rounds: list[dict], columns: dict[str, tuple[str, Callable]]) 
 
 
 def _decision_table(run: Run) -> str | None:
-    e, s = run.policies.get("expert"), run.dagger or run.bc
-    if e is None or s is None:
+    timings = _timings(run)
+    if timings is None:
         return None
-    rows = [[p.name, _num(p.num("decision_ms_mean"), 3), _num(p.num("decision_ms_p95"), 3)] for p in (e, s)]
-    ratios = [safe_ratio(e.num(k), s.num(k)) for k in ("decision_ms_mean", "decision_ms_p95")]
+    name, e, s, _ = timings
+    keys = ("decision_ms_mean", "decision_ms_p95")
+    rows = [[who, *(_num(t[k], 3) for k in keys)] for who, t in (("expert", e), (name, s))]
+    ratios = [safe_ratio(e[k], s[k]) for k in keys]
     rows.append(["expert / student", *(f"{r:.1f}x" if _ok(r) else "-" for r in ratios)])
     return _html_table(("policy", "decision ms mean", "decision ms p95"), rows)
 
@@ -461,6 +490,13 @@ def _html(run: Run, found: list[str]) -> str:
     else:
         parts.append("<p>No DAgger rounds in this run.</p>")
     parts += ["<h2>Decision time</h2>", _decision_table(run) or "<p>No expert or student to compare.</p>"]
+    if run.decision_time:
+        parts.append(
+            "<p>One timed decision per step, from the sensor array to the action (a student's features and "
+            "safety veto included, the simulator excluded), each policy driving alone on evaluation seeds "
+            f"{esc(str(run.decision_time.get('seeds')))}; the policy table's decide ms come from the pooled "
+            "evaluations, where the workers share the cores.</p>"
+        )
     if run.gifs:
         parts.append("<h2>Episodes</h2>")
         parts += [
@@ -481,7 +517,10 @@ def metrics_document(run: Run) -> dict:
     for alias, p in (("bc", run.bc), ("dagger", run.dagger)):
         if p is not None:
             policies[alias] = entry(p)
-    return nan_to_none({"scenario": run.meta.get("scenario"), "policies": policies})
+    doc = {"scenario": run.meta.get("scenario"), "policies": policies}
+    if run.decision_time is not None:
+        doc["decision_time"] = run.decision_time
+    return nan_to_none(doc)
 
 
 def write_report(run_dir: Path) -> ReportPaths:

@@ -8,7 +8,9 @@
    so the report compares the two at the same number of expert queries.
 4. Every policy (expert, autopilot, each BC, each DAgger round) drives the same evaluation
    seeds, never used in training, without takeover; per-episode numbers go to ``eval/``.
-5. Animated images of the final student's best and worst evaluation episodes; the report.
+5. The expert's and the final student's decision time, measured alone (serially, episode by episode,
+   :mod:`drive_il.evaluation.decision_time`): the pooled evaluations share the cores.
+6. Animated images of the final student's best and worst evaluation episodes; the report.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.config import Scenario
+from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.evaluation.runner import rollout_pool, run_episode, run_episodes
@@ -169,6 +172,14 @@ def _run_job(
     mark = lap("evaluation", mark)
     final = dagger.students[-1]
     final_name = f"dagger_round_{dagger.rounds[-1].round}"
+    timed = seeds[:DECISION_TIME_EPISODES]
+    timing = time_decisions(
+        scenario, {"expert": policy_factory("expert")(scenario), final_name: final}, timed
+    )
+    (out_dir / "decision_time.json").write_text(
+        json.dumps(decision_time_document(timing, timed), indent=1) + "\n"
+    )
+    mark = lap("decision time", mark)
     ranked = sorted(final_records, key=lambda r: (r.collided, -path_length_m(r.position_m)))
     animate(scenario, final, ranked[0].seed, out_dir / "eval" / f"{final_name}_best.gif")
     animate(scenario, final, ranked[-1].seed, out_dir / "eval" / f"{final_name}_worst.gif")

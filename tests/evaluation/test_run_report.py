@@ -307,3 +307,39 @@ def test_a_near_miss_shows_enough_digits_and_the_nearest_bc_budget(tmp_path):
         in text
     )
     assert "is NOT met (speed 23.421 m/s < 23.424 m/s)" in text and "(89.99% of the expert's speed)" in text
+
+
+def _timed_alone(run_dir: Path, expert_ms: float, student_ms: float, student: str = "dagger_round_2") -> None:
+    doc = {"method": "serial", "seeds": [1000, 1001, 1002], "policies": {
+        "expert": {"decision_ms_mean": expert_ms, "decision_ms_p95": 2 * expert_ms, "decisions": 90},
+        student: {"decision_ms_mean": student_ms, "decision_ms_p95": 2 * student_ms, "decisions": 90},
+    }}  # fmt: skip
+    (run_dir / "decision_time.json").write_text(json.dumps(doc))
+
+
+def test_decision_time_measured_alone_is_what_the_report_says(tmp_path):
+    run_dir = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, gifs=False)
+    _timed_alone(run_dir, 20.0, 0.08)
+    paths = write_report(run_dir)
+    assert (
+        "The final student (dagger_round_2) decides in 0.080 ms on average (p95 0.160 ms) vs the expert's "
+        "20.0 ms (p95 40.0 ms): 250.0x faster (each measured alone, serially)." in _findings(run_dir)
+    )
+    assert "250.0x" in paths.html.read_text() and "1000, 1001, 1002" in paths.html.read_text()
+    doc = json.loads(paths.metrics_json.read_text())
+    assert doc["decision_time"]["policies"]["expert"]["decision_ms_mean"] == 20.0
+    assert doc["policies"]["expert"]["decision_ms_mean"] == 40.0  # the pooled evaluation's, unchanged
+
+
+def test_decision_time_of_another_student_falls_back_to_the_evaluations(tmp_path):
+    run_dir = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, gifs=False)
+    _timed_alone(run_dir, 20.0, 0.08, student="dagger_round_1")
+    write_report(run_dir)
+    assert "decides in 0.200 ms" in _findings(run_dir) and "200.0x faster." in _findings(run_dir)
+
+
+def test_malformed_decision_time_json_is_a_user_error(tmp_path):
+    run_dir = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, gifs=False)
+    (run_dir / "decision_time.json").write_text("[]")
+    with pytest.raises(RunFolderError, match=r"decision_time\.json"):
+        write_report(run_dir)
