@@ -17,6 +17,7 @@ from drive_il.rollout.decision import Driver
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
+from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import World
 
 from .conftest import first_state, random_labels
@@ -72,7 +73,9 @@ def test_a_driving_student_vetoes_like_its_batch_decisions(student):
     expected = safe.decisions(frames, previous)
     assert (expected != safe.forward(frames, previous).argmax(axis=1)).any(), "some decisions are vetoes"
     safe.reset(seed=0)
-    assert [int(safe.act(f)) for f in frames] == expected.tolist()
+    actions = [safe.act(f) for f in frames]
+    assert [int(a) for a in actions] == expected.tolist()
+    assert all(type(a) is MetaAction and a is MetaAction(int(a)) for a in actions)
 
 
 def test_a_different_sensor_is_refused(student):
