@@ -346,6 +346,25 @@ class DAggerConfig(_Frozen):
         default=2, ge=1, le=1000, description="safe steps in a row before handing back"
     )
     eval_episodes: int = Field(default=50, ge=1, le=100000, description="evaluation episodes per policy")
+    final_eval_episodes: int | None = Field(
+        default=None,
+        ge=1,
+        le=100000,
+        description="episodes for the expert, the autopilot and the final BC and DAgger students "
+        "(default: eval_episodes); the figures the report's findings rest on",
+    )
+
+    @property
+    def final_episodes(self) -> int:
+        return self.final_eval_episodes if self.final_eval_episodes is not None else self.eval_episodes
+
+    @model_validator(mode="after")
+    def _final_at_least_every(self) -> DAggerConfig:
+        if self.final_eval_episodes is not None and self.final_eval_episodes < self.eval_episodes:
+            raise ValueError(
+                f"final_eval_episodes ({self.final_eval_episodes}) must be at least eval_episodes ({self.eval_episodes})"
+            )
+        return self
 
     @model_validator(mode="after")
     def _hysteresis(self) -> DAggerConfig:

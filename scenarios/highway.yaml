@@ -35,3 +35,5 @@ dagger:                     # the main job's budget (drive-il run); BC gets the 
   demo_episodes: 40         # round 0: expert demonstrations
   rounds: 6
   episodes_per_round: 70    # the student drives, the expert labels every state and takes over when unsafe
+  eval_episodes: 50         # every policy in the report (each BC budget, each DAgger round)
+  final_eval_episodes: 200  # the expert, the autopilot, the final BC and DAgger: what the findings rest on

@@ -8,7 +8,7 @@ data; :func:`summarize` aggregates a list of :class:`EpisodeRecord` into the
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -59,6 +59,48 @@ def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float
     centre = (p + z**2 / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class PairedOutcomes:
+    """Two policies' collisions on the seeds both drove: the discordant pairs a paired test uses.
+
+    Attributes:
+        n: shared seeds.
+        only_a: seeds where only policy A collided (McNemar's b).
+        only_b: seeds where only policy B collided (McNemar's c).
+        p_value: two-sided exact McNemar p, ``min(1, 2 P(X <= min(b, c)))`` for X ~ Bin(b + c, 1/2);
+            1 when there are no discordant pairs.
+    """
+
+    n: int
+    only_a: int
+    only_b: int
+    p_value: float
+
+
+def mcnemar_exact_p(b: int, c: int) -> float:
+    """Two-sided exact McNemar p-value from the discordant counts ``b`` and ``c``.
+
+    5 vs 0 discordant pairs give p = 2 / 2**5 = 0.0625: five seeds cannot show a difference at 5%.
+    """
+    if b < 0 or c < 0:
+        raise ValueError(f"discordant counts must be non-negative, got {b} and {c}")
+    n = b + c
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1)) / 2.0**n
+    return min(1.0, 2.0 * tail)
+
+
+def paired_collisions(a: Mapping[int, bool], b: Mapping[int, bool]) -> PairedOutcomes:
+    """Pair two policies' per-seed collision flags on their shared seeds."""
+    shared = sorted(set(a) & set(b))
+    only_a = sum(1 for s in shared if a[s] and not b[s])
+    only_b = sum(1 for s in shared if b[s] and not a[s])
+    return PairedOutcomes(
+        n=len(shared), only_a=only_a, only_b=only_b, p_value=mcnemar_exact_p(only_a, only_b)
+    )
 
 
 def mean_ci95(values: Sequence[float]) -> tuple[float, float]:

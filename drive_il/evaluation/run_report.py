@@ -19,7 +19,7 @@ import json
 import math
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,7 @@ from drive_il.evaluation.bootstrap import (
     nan_to_none,
     safe_ratio,
 )
+from drive_il.evaluation.metrics import paired_collisions
 
 _BC = re.compile(r"bc_(\d+)")
 _DAGGER = re.compile(r"dagger_round_(\d+)")
@@ -59,6 +60,8 @@ class PolicyResult:
     summary: dict
     ci95: dict[str, tuple[float, float]]
     episodes: int
+    collided_by_seed: dict[int, bool] = field(default_factory=dict)
+    """Per evaluation seed, whether the episode ended in a collision (for paired comparisons)."""
 
     def num(self, key: str) -> float:
         """A summary value as a float; null (e.g. simulator-decided timing) becomes NaN."""
@@ -133,7 +136,8 @@ def load_run(run_dir: Path) -> Run:
         if labels is None:  # a student's budget is implied by its name (BC) or its round (DAgger)
             labels = int(m[1]) if (m := _BC.fullmatch(name)) else round_labels.get(name)
         ci = episode_ci95(episodes, rng=np.random.default_rng(0))
-        policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes))
+        collided = {int(e["seed"]): bool(e["collided"]) for e in episodes if "seed" in e and "collided" in e}
+        policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes), collided)
     gifs = {f.stem: f.read_bytes() for f in sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem)}
     timing_file = run_dir / "decision_time.json"
     timing = _read_json(timing_file) if timing_file.exists() else None
@@ -217,6 +221,13 @@ def _dagger_vs_bc(run: Run) -> str | None:
     text += f" Mean speed {_num(d.num('mean_speed_mps'), 1)} vs {_num(b.num('mean_speed_mps'), 1)} m/s."
     if intervals_overlap(d.ci95["collision_rate"], b.ci95["collision_rate"]) and cd != cb:
         text += f" The 95% intervals overlap, so with {d.episodes} and {b.episodes} episodes the collision difference is not conclusive."
+    paired = paired_collisions(d.collided_by_seed, b.collided_by_seed)
+    if paired.n:
+        verdict = "significant at 5%" if paired.p_value < 0.05 else "not significant at 5%"
+        text += (
+            f" Paired on the {paired.n} seeds both drove: only DAgger collided on {paired.only_a}, only BC on"
+            f" {paired.only_b}; exact McNemar p = {paired.p_value:.3g} ({verdict})."
+        )
     return text
 
 

@@ -148,8 +148,8 @@ def _run_job(
         on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
 
     mark = lap("BC at every budget", mark)
-    seeds = scenario.seeds.eval.seeds(cfg.eval_episodes)
-    quick = seeds[: max(1, cfg.eval_episodes * 2 // 5)]  # intermediate budgets: fewer episodes, same seeds
+    seeds = scenario.seeds.eval.seeds(cfg.final_episodes)
+    quick = seeds[: cfg.eval_episodes]  # intermediate budgets: fewer episodes, the same first seeds
     jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
     jobs += [(name, partial(load_student_policy, str(out_dir / name)), labels) for name, labels in bc_names]
     jobs += [

@@ -96,3 +96,24 @@ def test_native_decisions_are_reported_as_missing():
 def test_record_shapes_are_validated():
     with pytest.raises(ValueError, match="expected 6 rows, got 3"):
         EpisodeRecord(**{**record([1, 2, 3]).__dict__, "reward": np.ones(5)})
+
+
+def test_exact_mcnemar_matches_the_binomial_tail():
+    from drive_il.evaluation.metrics import mcnemar_exact_p
+
+    assert mcnemar_exact_p(5, 0) == pytest.approx(0.0625)
+    assert mcnemar_exact_p(0, 5) == pytest.approx(0.0625)
+    assert mcnemar_exact_p(3, 3) == 1.0
+    assert mcnemar_exact_p(0, 0) == 1.0
+    assert mcnemar_exact_p(10, 1) == pytest.approx(2 * (1 + 11) / 2**11)
+    with pytest.raises(ValueError):
+        mcnemar_exact_p(-1, 2)
+
+
+def test_paired_collisions_count_only_shared_seeds():
+    from drive_il.evaluation.metrics import paired_collisions
+
+    a = {1: True, 2: False, 3: True, 4: False, 9: True}
+    b = {1: True, 2: True, 3: False, 4: False, 7: True}
+    p = paired_collisions(a, b)
+    assert (p.n, p.only_a, p.only_b) == (4, 1, 1) and p.p_value == 1.0

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drive_il.evaluation.metrics import Summary, mean_ci95, wilson_interval
+from drive_il.evaluation.metrics import Summary, mcnemar_exact_p, mean_ci95, wilson_interval
 from drive_il.evaluation.run_report import RunFolderError, findings, load_run, write_report
 
 EPISODES = 20
@@ -187,6 +187,12 @@ def test_dagger_better_than_bc(good):
         in text
     )
     assert "does not beat BC" not in text
+    only_bc = round(0.05 * EPISODES)  # BC 10% and DAgger 5% of the same seeds, DAgger's a subset of BC's
+    p = mcnemar_exact_p(0, only_bc)
+    assert (
+        f"Paired on the {EPISODES} seeds both drove: only DAgger collided on 0, only BC on {only_bc}; "
+        f"exact McNemar p = {p:.3g}" in text
+    )
 
 
 def test_dagger_worse_than_bc_says_so(bad):
