@@ -42,16 +42,29 @@ def tiny_highway(
 
 
 def random_labels(
-    spec, rng: np.random.Generator, *, n: int = 300, collides: bool = False, present: bool = False
+    spec,
+    rng: np.random.Generator,
+    *,
+    n: int = 300,
+    collides: bool = False,
+    present: bool = False,
+    continuous: bool = False,
 ) -> Dataset:
-    """``n`` random sensor arrays with random expert labels (and random collision flags)."""
+    """``n`` random sensor arrays with random expert labels (and random collision flags).
+
+    ``continuous``: labels are (acceleration [m/s^2], steering [rad]) pairs instead of meta-actions.
+    """
     obs = rng.normal(size=(n, *spec.shape)).astype(np.float32)
     if present:
         obs[:, 1:, 0] = 1.0
     return Dataset(
         observations=obs,
-        label_meta=rng.integers(0, 5, n).astype(np.int8),
-        label_continuous=np.full((n, 2), np.nan, np.float32),
+        label_meta=np.full(n, -1, np.int8) if continuous else rng.integers(0, 5, n).astype(np.int8),
+        label_continuous=(
+            rng.uniform(-0.5, 0.5, (n, 2)).astype(np.float32)
+            if continuous
+            else np.full((n, 2), np.nan, np.float32)
+        ),
         executed_meta=np.zeros(n, np.int8),
         executed_continuous=np.zeros((n, 2), np.float32),
         expert_drove=np.ones(n, bool),
@@ -61,7 +74,7 @@ def random_labels(
         round=np.zeros(n, np.int32),
         seed=np.zeros(n, np.int64),
         spec=spec,
-        action_space="discrete_meta",
+        action_space="continuous" if continuous else "discrete_meta",
         sources=(("synthetic", "0" * 64),),
         label_collides=(rng.random((n, 5)) < 0.5).astype(np.int8) if collides else None,
     )

@@ -13,12 +13,12 @@ from functools import cache
 
 import numpy as np
 import pytest
+from learning.conftest import random_labels
 
 from drive_il.config import Engine, Scenario
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
 from drive_il.policies.autopilot import Autopilot
-from drive_il.recording.dataset import Dataset
 from drive_il.rollout.engine_check import trace_episode, with_engine
 from drive_il.scenarios import load_scenario, shipped_scenarios
 from drive_il.sensors import make_sensor
@@ -38,27 +38,9 @@ def short(name: str, duration_s: float = 6.0) -> Scenario:
 def random_student(name: str):
     """A student trained on random labels: it changes lanes and speeds erratically, which is the point."""
     scenario = load_scenario(name)
-    spec = make_sensor(scenario.sensor).spec
-    rng = np.random.default_rng(0)
-    n = 200
-    discrete = scenario.action.space.value == "discrete_meta"
-    data = Dataset(
-        observations=rng.normal(size=(n, *spec.shape)).astype(np.float32),
-        label_meta=rng.integers(0, 5, n).astype(np.int8) if discrete else np.full(n, -1, np.int8),
-        label_continuous=(
-            np.full((n, 2), np.nan, np.float32) if discrete else rng.uniform(-3, 3, (n, 2)).astype(np.float32)
-        ),
-        executed_meta=np.zeros(n, np.int8),
-        executed_continuous=np.zeros((n, 2), np.float32),
-        expert_drove=np.ones(n, bool),
-        weight=np.ones(n, np.float32),
-        episode=np.arange(n) // 20,
-        step=np.zeros(n, np.int32),
-        round=np.zeros(n, np.int32),
-        seed=np.zeros(n, np.int64),
-        spec=spec,
-        action_space=scenario.action.space.value,
-        sources=(("synthetic", "0" * 64),),
+    continuous = scenario.action.space.value == "continuous"
+    data = random_labels(
+        make_sensor(scenario.sensor).spec, np.random.default_rng(0), n=200, continuous=continuous
     )
     student = scenario.student.model_copy(update={"epochs": 2, "hidden": (8,)})
     return train_student(
