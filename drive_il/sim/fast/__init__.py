@@ -9,17 +9,21 @@ contact, each test paying a numpy norm before it can say "far apart".
 This engine keeps every model, rule and floating-point operation and changes only how often
 the same values are computed:
 
-* **Neighbours**: while vehicles decide (``Road.act``) nothing moves, so each vehicle's lane
-  coordinates on a lane are computed once per decision phase and shared by every query on
-  that lane. The leader/follower scan then runs over those cached values in the stock order,
-  with the stock comparisons, so ties resolve exactly as stock does.
-* **Contacts**: a conservative broad phase (all pair distances at once in numpy) skips the
+* **Neighbours**: between a vehicle's move and the next simulation step nothing moves it, so
+  its lane coordinates on a lane are computed once (its own closest-lane search records them)
+  and shared by every query; each lane's on-lane set is built once per decision phase. The
+  leader/follower scan runs over those values in the stock order, with the stock
+  comparisons, so ties resolve exactly as stock does.
+* **Contacts**: a conservative broad phase (pair distances in plain floats or numpy) skips the
   pairs that stock's own spherical pre-check would reject, with a margin far above rounding
   error; every remaining pair goes through highway-env's own ``handle_collisions`` in the
   stock order (impacts overwrite, so order matters).
 * **Lanes**: ``get_closest_lane_index`` skips lanes whose bounding box is farther than the best
   distance found so far (a lower bound of highway-env's lane distance), and evaluates the
-  others with highway-env's own ``distance_with_heading``, first minimum winning as in stock.
+  others with highway-env's own ``distance_with_heading`` formula, first minimum winning as in
+  stock; a vehicle certainly off a lane is not projected onto it (:mod:`.geometry`).
+* **Numpy scalar overhead**: the IDM/MOBIL and ego vehicles call ``np.clip``'s ufunc without its
+  Python wrappers (:mod:`.vehicles`); transcendentals and dot products stay numpy's.
 
 The requirement is identical trajectories - every vehicle's position, heading and speed,
 bit for bit, at every simulation step - against stock highway-env 1.12.1. Tests check it on
