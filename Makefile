@@ -33,6 +33,7 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/expert_budget.py --episodes 10
 	$(PY) benchmarks/logging.py
 	$(PY) benchmarks/student_cost.py
+	$(PY) benchmarks/rollout_scaling.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -26,6 +26,7 @@ from functools import partial
 from drive_il.config import Scenario
 from drive_il.evaluation.metrics import summarize
 from drive_il.experts.expert import Expert
+from drive_il.rollout.executors import ExecutorKind, open_executor
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 
@@ -53,12 +54,12 @@ def main() -> None:
     base = load_scenario(args.scenario)
     seeds = base.seeds.eval.seeds(args.episodes)
     rows = []
-    for depth, horizon in itertools.product(
-        map(int, args.depths.split(",")), map(float, args.horizons.split(","))
-    ):
-        scenario = _with_budget(base, depth=depth, horizon_s=horizon, step_s=args.step)
-        summary = summarize(run_episodes(scenario, partial(_expert), seeds, workers=args.workers))
-        rows.append((depth, horizon, summary))
+    budgets = itertools.product(map(int, args.depths.split(",")), map(float, args.horizons.split(",")))
+    with open_executor(ExecutorKind.POOL, workers=args.workers) as pool:
+        for depth, horizon in budgets:
+            scenario = _with_budget(base, depth=depth, horizon_s=horizon, step_s=args.step)
+            summary = summarize(run_episodes(scenario, partial(_expert), seeds, executor=pool))
+            rows.append((depth, horizon, summary))
     cheapest = min(s.decision_ms_mean for _, _, s in rows)
     print(f"{args.scenario}, {args.episodes} episodes, prediction step {args.step} s")
     header = f"{'depth':>5} {'candidates':>10} {'horizon [s]':>11} {'collisions':>10} {'speed [m/s]':>11}"

@@ -45,6 +45,7 @@ from drive_il.config import Scenario
 from drive_il.errors import DriveILError, PolicyError
 from drive_il.evaluation.metrics import Summary, summarize
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.executors import Executor, ExecutorKind, open_executor
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 
@@ -169,7 +170,7 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
 
 
 def evaluate(
-    scenario: Scenario, policies: list[str], args: argparse.Namespace
+    scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
     seeds = scenario.seeds.eval.seeds(args.episodes)
@@ -183,7 +184,7 @@ def evaluate(
             continue
         run_seeds = seeds[: args.lookahead_episodes] if name == "lookahead" else seeds
         start = time.perf_counter()
-        records = run_episodes(scenario, factory, run_seeds, workers=args.workers)
+        records = run_episodes(scenario, factory, run_seeds, executor=pool)
         print(
             f"  {scenario.name}: {name} drove {len(records)} episodes in {time.perf_counter() - start:.1f} s",
             file=sys.stderr,
@@ -197,7 +198,7 @@ def main() -> int:
     parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
-    parser.add_argument("--workers", type=int, default=2, help="processes per run_episodes call")
+    parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
         "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
     )
@@ -213,10 +214,11 @@ def main() -> int:
         return 2
 
     results = []
-    for scenario in scenarios:
-        rows, skipped = evaluate(scenario, policies, args)
-        print_table(scenario.name, rows, skipped)
-        results.append((scenario.name, rows, skipped))
+    with open_executor(ExecutorKind.POOL, workers=args.workers) as pool:
+        for scenario in scenarios:
+            rows, skipped = evaluate(scenario, policies, args, pool)
+            print_table(scenario.name, rows, skipped)
+            results.append((scenario.name, rows, skipped))
 
     print("\nquality bar")
     verdicts = []

@@ -50,3 +50,7 @@ class BackendError(DriveILError):
 
 class PolicyError(DriveILError):
     """A policy cannot be built or does not fit the scenario it is asked to drive."""
+
+
+class ExecutorError(DriveILError):
+    """The roll-out executor cannot start: Ray is not installed, its address is wrong or out of reach."""

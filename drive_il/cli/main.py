@@ -18,6 +18,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from drive_il import __version__
 from drive_il.cli import theory
+from drive_il.cli.options import add_executor_options, executor_of
 from drive_il.errors import ConfigError, DriveILError, Problem
 
 EXIT_USER_ERROR = 2
@@ -81,10 +82,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         raise ConfigError(
             [Problem("--episodes", "", f"{scenario.name} has {scenario.seeds.eval.count} evaluation seeds")]
         )
-    with _progress() as progress:
+    with executor_of(args) as executor, _progress() as progress:
         task = progress.add_task(f"{scenario.name} / {args.policy}", total=len(seeds))
         records = run_episodes(
-            scenario, factory, seeds, workers=args.workers, on_episode=lambda r: progress.advance(task)
+            scenario, factory, seeds, executor=executor, on_episode=lambda r: progress.advance(task)
         )
     summary = summarize(records)
     _out.print(summary_table([summary]))
@@ -101,16 +102,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
-    from drive_il.experts.expert import Expert
     from drive_il.policies.registry import policy_factory
-    from drive_il.recording.writer import LogWriter
-    from drive_il.rollout.episode import Recording, run_episode
+    from drive_il.rollout.collection import record_episodes
     from drive_il.scenarios import load_scenario
-    from drive_il.sensors import make_sensor
-    from drive_il.sim.factory import make_backend
 
     scenario = load_scenario(args.scenario)
-    policy = policy_factory(args.policy)(scenario)
+    factory = policy_factory(args.policy)
     if args.episodes < 1:
         raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {args.episodes}")])
     if args.seed is not None and args.seed < 0:
@@ -120,20 +117,14 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         if args.seed is not None
         else scenario.seeds.train.seeds(args.episodes)
     )
-    labeler = policy if isinstance(policy, Expert) else Expert.for_scenario(scenario)
-    collisions = 0
-    with make_backend(scenario) as backend, LogWriter(
-        args.out, scenario=scenario, sensor_spec=make_sensor(scenario.sensor).spec, backend_version=backend.version,
-        scene=not args.no_scene,
-    ) as log, _progress() as progress:  # fmt: skip
-        task = progress.add_task(f"{scenario.name} / {policy.name} -> {args.out}", total=len(seeds))
-        for seed in seeds:
-            record = run_episode(
-                backend, scenario, policy, seed, recording=Recording(log=log, labeler=labeler)
-            )
-            collisions += record.collided
-            progress.advance(task)
-    print(f"wrote {args.out}: {len(seeds)} episodes, {collisions} collisions")
+    with executor_of(args) as executor, _progress() as progress:
+        task = progress.add_task(f"{scenario.name} / {args.policy} -> {args.out}", total=len(seeds))
+        chunks = record_episodes(
+            scenario, factory, seeds, Path(args.out), executor=executor, scene=not args.no_scene,
+            whole=True, on_episode=lambda r: progress.advance(task),
+        )  # fmt: skip
+    collisions = sum(r.collided for c in chunks for r in c.records)
+    print(f"wrote {', '.join(str(c.path) for c in chunks)}: {len(seeds)} episodes, {collisions} collisions")
     return 0
 
 
@@ -251,11 +242,14 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
         option = "--" + str(first["loc"][0]).replace("_", "-")
         raise ConfigError([Problem(option, "", first["msg"])]) from None
     scenario = scenario.model_copy(update={"dagger": dagger})
-    if args.learner != "ftl" or args.pool:
-        from drive_il.cli.theory import run_learner
-
-        return run_learner(args, scenario)
-    run_dagger(scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], on_event=print)
+    theory.check_learner(args)
+    with executor_of(args) as executor:
+        if args.learner != "ftl":
+            return theory.run_learner(args, scenario, executor)
+        run_dagger(
+            scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], executor=executor,
+            on_event=print,
+        )  # fmt: skip
     print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
     return 0
 
@@ -265,7 +259,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
-    run_job(scenario, Path(args.out), workers=args.workers, on_event=lambda m: print(m, flush=True))
+    with executor_of(args) as executor:
+        run_job(scenario, Path(args.out), executor=executor, on_event=lambda m: print(m, flush=True))
     return 0
 
 
@@ -314,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--seed", type=int, default=None, help="first seed; default: the scenario's evaluation seeds"
     )
-    evaluate.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    add_executor_options(evaluate, workers=1)
     evaluate.add_argument("--json", metavar="OUT", help="also write the metrics as JSON")
     evaluate.set_defaults(run=_cmd_eval)
 
@@ -329,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument(
         "--no-scene", action="store_true", help="skip the /foxglove/scene topic (smaller logs)"
     )
+    add_executor_options(collect, workers=1)
     collect.set_defaults(run=_cmd_collect)
 
     logs = commands.add_parser("logs", help="inspect and repair MCAP logs")
@@ -373,12 +369,13 @@ def build_parser() -> argparse.ArgumentParser:
     dagger.add_argument("--episodes-per-round", type=int, default=None)
     dagger.add_argument("--out", required=True, metavar="RUN_DIR")
     theory.add_dagger_options(dagger)
+    add_executor_options(dagger, workers=2)
     dagger.set_defaults(run=_cmd_dagger)
 
     run = commands.add_parser("run", help="the main job: demonstrations, BC, DAgger, evaluation, report")
     run.add_argument("scenario", metavar="SCENARIO")
     run.add_argument("--out", required=True, metavar="RUN_DIR")
-    run.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
+    add_executor_options(run, workers=2)
     run.set_defaults(run=_cmd_run)
 
     report = commands.add_parser("report", help="(re)write report.html, metrics.json, summary.md of a run")

@@ -11,6 +11,7 @@ import json
 import math
 from pathlib import Path
 
+from drive_il.cli.options import add_executor_options, executor_of
 from drive_il.errors import ConfigError, Problem
 
 LEARNERS = ("ftl", "exp-weights", "aggrevate")
@@ -29,16 +30,22 @@ def add_dagger_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def run_learner(args: argparse.Namespace, scenario) -> int:
-    """``drive-il dagger`` with a learner other than FTL."""
-    demos = [Path(p) for p in args.demos]
-    out = Path(args.out)
+def check_learner(args: argparse.Namespace) -> None:
+    """Refuse learner options that do not go together, before any worker starts."""
     if args.pool and args.learner != "exp-weights":
         raise ConfigError([Problem("--pool", "", "only --learner exp-weights takes a pool")])
+
+
+def run_learner(args: argparse.Namespace, scenario, executor) -> int:
+    """``drive-il dagger`` with a learner other than FTL, its roll-outs on ``executor``."""
+    demos = [Path(p) for p in args.demos]
+    out = Path(args.out)
     if args.learner == "exp-weights":
         from drive_il.learning.exp_weights import run_exp_weights
 
-        summary = run_exp_weights(scenario, out_dir=out, demos=demos, pool=args.pool, on_event=print)
+        summary = run_exp_weights(
+            scenario, out_dir=out, demos=demos, pool=args.pool, executor=executor, on_event=print
+        )
         chosen = summary["chosen"]
         print(
             f"K={summary['k']} T={summary['rounds']} eta={summary['eta']:.3f}: average 0/1 loss "
@@ -53,7 +60,12 @@ def run_learner(args: argparse.Namespace, scenario) -> int:
     from drive_il.learning.dagger import run_dagger
 
     result = run_dagger(
-        scenario, out_dir=out, demos=demos, on_event=print, learner=aggrevate_learner(scenario)
+        scenario,
+        out_dir=out,
+        demos=demos,
+        executor=executor,
+        on_event=print,
+        learner=aggrevate_learner(scenario),
     )
     steps = sum(r.rollout_steps for r in result.rounds)
     print(f"roll-out price: {steps} simulator steps on clones, {result.rounds[-1].labels} labels")
@@ -73,16 +85,17 @@ def _cmd_select(args: argparse.Namespace) -> int:
         if not Path(folder).is_dir():
             raise ConfigError([Problem(folder, "", "not a student folder")])
     out = Path(args.out)
-    result = select(
-        scenario,
-        candidates=[Path(c) for c in args.candidates],
-        demos=[Path(d) for d in args.demos],
-        out_dir=out,
-        episodes=args.episodes,
-        eval_episodes=args.eval_episodes,
-        workers=args.workers,
-        on_event=print,
-    )
+    with executor_of(args) as executor:
+        result = select(
+            scenario,
+            candidates=[Path(c) for c in args.candidates],
+            demos=[Path(d) for d in args.demos],
+            out_dir=out,
+            episodes=args.episodes,
+            eval_episodes=args.eval_episodes,
+            executor=executor,
+            on_event=print,
+        )
     print(f"{'candidate':<40} {'TV gap':>7} {'plug-in TV':>10} {'val loss':>8} {'disagree':>8} "
           f"{'J eval':>7} {'collide':>7}  rank TV/val/J")  # fmt: skip
     for k, c in enumerate(result["candidates"]):
@@ -124,18 +137,19 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
         raise ConfigError(
             [Problem("--horizons", "", f"expected integers like 10,20,40, got {args.horizons!r}")]
         ) from None
-    result = run_horizon(
-        scenario,
-        horizons=horizons,
-        out_dir=Path(args.out),
-        labels=args.labels,
-        rounds=args.rounds,
-        eval_episodes=args.eval_episodes,
-        advantage_episodes=args.advantage_episodes,
-        workers=args.workers,
-        seed=args.seed,
-        on_event=print,
-    )
+    with executor_of(args) as executor:
+        result = run_horizon(
+            scenario,
+            horizons=horizons,
+            out_dir=Path(args.out),
+            labels=args.labels,
+            rounds=args.rounds,
+            eval_episodes=args.eval_episodes,
+            advantage_episodes=args.advantage_episodes,
+            executor=executor,
+            seed=args.seed,
+            on_event=print,
+        )
     for name in ("bc", "dagger"):
         fit = result["fits"][name]
         ci = fit["exponent_ci95"]
@@ -166,7 +180,7 @@ def add_commands(commands) -> None:
     sel.add_argument("--scenario", required=True, metavar="SCENARIO")
     sel.add_argument("--episodes", type=int, default=10, help="roll-outs per candidate (default 10)")
     sel.add_argument("--eval-episodes", type=int, default=20, help="true evaluation episodes (default 20)")
-    sel.add_argument("--workers", type=int, default=2)
+    add_executor_options(sel, workers=2)
     sel.add_argument("--out", default="logs/select", metavar="DIR", help="roll-out logs and select.json")
     sel.set_defaults(run=_cmd_select)
 
@@ -183,7 +197,7 @@ def add_commands(commands) -> None:
     horizon.add_argument("--rounds", type=int, default=2, help="DAgger rounds (default 2)")
     horizon.add_argument("--eval-episodes", type=int, default=20, help="per policy and H (default 20)")
     horizon.add_argument("--advantage-episodes", type=int, default=2, help="BC episodes probed for sup|A*|")
-    horizon.add_argument("--workers", type=int, default=2)
+    add_executor_options(horizon, workers=2)
     horizon.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     horizon.add_argument("--out", required=True, metavar="DIR")
     horizon.set_defaults(run=_cmd_horizon)

@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -39,11 +38,12 @@ from drive_il.learning.aggrevate import cost_to_go
 from drive_il.learning.bc import train_student
 from drive_il.learning.cost import episode_cost
 from drive_il.learning.dagger import run_dagger
-from drive_il.learning.students import Student, load_student_policy
+from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
+from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
 from drive_il.sim.factory import make_backend
 
@@ -140,7 +140,7 @@ def run_horizon(
     advantage_episodes: int = 2,
     advantage_every_steps: int = 5,
     advantage_rollout_steps: int = 8,
-    workers: int = 2,
+    executor: Executor | None = None,
     seed: int = 0,
     on_event: Callable[[str], None] = lambda message: None,
 ) -> dict:
@@ -156,7 +156,7 @@ def run_horizon(
     for h in horizons:
         row, h_costs = _one_horizon(
             with_horizon(scenario, h), h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
-            eval_episodes=eval_episodes, workers=workers,
+            eval_episodes=eval_episodes, executor=executor,
         )  # fmt: skip
         row["advantage"] = advantage_range(
             with_horizon(scenario, h),
@@ -190,7 +190,14 @@ def run_horizon(
 
 
 def _one_horizon(
-    scenario: Scenario, h: int, *, out_dir: Path, labels: int, rounds: int, eval_episodes: int, workers: int
+    scenario: Scenario,
+    h: int,
+    *,
+    out_dir: Path,
+    labels: int,
+    rounds: int,
+    eval_episodes: int,
+    executor: Executor | None,
 ) -> tuple[dict, dict[str, np.ndarray]]:
     """BC and DAgger at one horizon with the same label budget, and their evaluation costs."""
     demo_episodes = math.ceil(labels / h)
@@ -208,7 +215,7 @@ def _one_horizon(
         )
     demo_seeds = scenario.seeds.train.seeds(demo_episodes)
     chunks = record_episodes(
-        scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers
+        scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
     )
     demos = [c.path for c in chunks]
     data = load_dataset(demos, world_hash=scenario.world_hash())
@@ -221,17 +228,17 @@ def _one_horizon(
         out_dir=out_dir / "dagger",
         demos=demos,
         demo_seeds=demo_seeds[:dagger_demos],
-        workers=workers,
+        executor=executor,
     )
     factories = {
         "expert": policy_factory("expert"),
-        "bc": partial(load_student_policy, str(out_dir / "bc")),
-        "dagger": partial(load_student_policy, str(out_dir / "dagger" / f"policy_{rounds}")),
+        "bc": student_factory(out_dir / "bc"),
+        "dagger": student_factory(out_dir / "dagger" / f"policy_{rounds}"),
     }
     seeds = scenario.seeds.eval.seeds(eval_episodes)
     costs, collisions = {}, {}
     for name, factory in factories.items():
-        records = run_episodes(scenario, factory, seeds, workers=workers)
+        records = run_episodes(scenario, factory, seeds, executor=executor)
         costs[name] = np.array([episode_cost(r, horizon_steps=h) for r in records])
         collisions[name] = float(np.mean([r.collided for r in records]))
     row = {

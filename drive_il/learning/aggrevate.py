@@ -37,6 +37,7 @@ from drive_il.experts.expert import Expert
 from drive_il.learning.bc import Objective
 from drive_il.learning.cost import step_costs
 from drive_il.learning.dagger import Learner, MixedDriver, make_mixed
+from drive_il.learning.students import StudentFiles
 from drive_il.policies.base import Observes
 from drive_il.recording.dataset import Dataset
 from drive_il.rollout.decision import CostToGo, Decision, Tally
@@ -158,9 +159,9 @@ class AggreVaTeDriver(MixedDriver):
         return replace(super().tally(), rollout_steps=self._rollout_steps)
 
 
-def make_aggrevate(student_folder: str, beta: float, scenario: Scenario) -> AggreVaTeDriver:
+def make_aggrevate(student: StudentFiles, beta: float, scenario: Scenario) -> AggreVaTeDriver:
     """Picklable factory body: the roll-in mixture plus a second expert that drives the roll-outs."""
-    mixed = make_mixed(student_folder, beta, scenario)
+    mixed = make_mixed(student, beta, scenario)
     return AggreVaTeDriver(
         student=mixed.student,
         expert=mixed.expert,
@@ -172,8 +173,8 @@ def make_aggrevate(student_folder: str, beta: float, scenario: Scenario) -> Aggr
     )
 
 
-def _driver(student_folder: str, beta: float):
-    return partial(make_aggrevate, student_folder, beta)
+def _driver(student: StudentFiles, beta: float):
+    return partial(make_aggrevate, student, beta)
 
 
 def aggrevate_learner(scenario: Scenario) -> Learner:

@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Collection
-from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -31,11 +30,12 @@ from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
-from drive_il.learning.students import Student, action_to_unit
+from drive_il.learning.students import Student, StudentFiles, action_to_unit
 from drive_il.policies.base import Observes, Policy
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.decision import Decision, Driver, Tally
+from drive_il.rollout.executors import Executor
 from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
@@ -125,12 +125,12 @@ class MixedDriver(Policy):
 class Learner:
     """What a DAgger variant changes in the loop: who drives the roll-outs and what the student minimises.
 
-    ``driver(student_folder, beta)`` is a picklable policy factory; ``objective`` None is the
+    ``driver(student, beta)`` is a picklable policy factory; ``objective`` None is the
     likelihood (FTL on the aggregated labels). AggreVaTe is the one variant so far.
     """
 
     name: str
-    driver: Callable[[str, float], Callable]
+    driver: Callable[[StudentFiles, float], Callable]
     objective: Objective | None = None
 
 
@@ -178,10 +178,10 @@ def _load(demos: list[Path], rounds: list[Path], scenario: Scenario, mode: Label
     return Dataset.concatenate(parts)
 
 
-def make_mixed(student_folder: str, beta: float, scenario: Scenario) -> MixedDriver:
+def make_mixed(student: StudentFiles, beta: float, scenario: Scenario) -> MixedDriver:
     """Picklable factory body: the mixture of a saved student and a fresh expert, for one worker."""
     return MixedDriver(
-        student=Student.load(student_folder, scenario=scenario),
+        student=student.load(scenario=scenario),
         expert=Expert.for_scenario(scenario),
         gate=TakeoverGate.from_config(scenario.dagger),
         beta=beta,
@@ -195,14 +195,13 @@ def run_dagger(
     demos: list[Path],
     demo_seeds: Collection[int] | None = None,
     holdout: Dataset | None = None,
-    workers: int = 2,
+    executor: Executor | None = None,
     on_event: Callable[[str], None] = lambda message: None,
     learner: Learner | None = None,
-    pool: Executor | None = None,
 ) -> DaggerResult:
     """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring).
 
-    ``pool``: a process pool shared with the caller's other roll-outs (see ``rollout_pool``).
+    ``executor``: where the rounds' roll-outs run (one part file per worker; default: this process).
     """
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -230,17 +229,16 @@ def run_dagger(
         seeds = list(
             range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
         )
-        folder = str(out_dir / f"policy_{k - 1}")
-        factory = learner.driver(folder, beta) if learner is not None else partial(make_mixed, folder, beta)
+        student = StudentFiles.read(out_dir / f"policy_{k - 1}")
+        factory = learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
         chunks = record_episodes(
             scenario,
             factory,
             seeds,
             out_dir / f"round_{k}.mcap",
-            workers=workers,
+            executor=executor,
             round_=k,
             beta=beta,
-            pool=pool,
         )
         rounds += [c.path for c in chunks]
         data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
@@ -282,16 +280,17 @@ def _stats(
         return RoundStats(**common, episodes=len(data.episodes), takeovers_per_min=0.0, expert_share=1.0,
                           agreement_on_own=None, collisions=0)  # fmt: skip
     records = [r for c in chunks for r in c.records]
-    steps = max(sum(c.tally.steps for c in chunks), 1)
+    tally = sum((c.tally for c in chunks), Tally())
+    steps = max(tally.steps, 1)
     minutes = max(sum(float(r.time_s[-1] - r.time_s[0]) for r in records) / 60, 1e-9)
     return RoundStats(
         **common,
         episodes=len(records),
-        takeovers_per_min=sum(c.tally.takeovers for c in chunks) / minutes,
-        expert_share=sum(c.tally.expert_steps for c in chunks) / steps,
-        agreement_on_own=sum(c.tally.agreements for c in chunks) / steps,
+        takeovers_per_min=tally.takeovers / minutes,
+        expert_share=tally.expert_steps / steps,
+        agreement_on_own=tally.agreements / steps,
         collisions=sum(r.collided for r in records),
-        rollout_steps=sum(c.tally.rollout_steps for c in chunks),
+        rollout_steps=tally.rollout_steps,
     )
 
 

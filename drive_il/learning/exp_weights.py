@@ -35,9 +35,10 @@ from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import agreement_on, make_mixed
-from drive_il.learning.students import Student
+from drive_il.learning.students import Student, StudentFiles
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.executors import Executor
 
 
 def hedge_rate(*, k: int, rounds: int) -> float:
@@ -111,7 +112,7 @@ def run_exp_weights(
     out_dir: Path,
     demos: list[Path],
     pool: Sequence[Path] = (),
-    workers: int = 2,
+    executor: Executor | None = None,
     on_event: Callable[[str], None] = lambda message: None,
 ) -> dict:
     """T rounds of Hedge over the pool (see module docstring); writes and returns ``exp_weights.json``."""
@@ -139,9 +140,9 @@ def run_exp_weights(
         seeds = list(
             range(first_seed + (t - 1) * cfg.episodes_per_round, first_seed + t * cfg.episodes_per_round)
         )
-        factory = partial(make_mixed, str(folders[drawn]), 0.0)
+        factory = partial(make_mixed, StudentFiles.read(folders[drawn]), 0.0)
         chunks = record_episodes(
-            scenario, factory, seeds, out_dir / f"round_{t}.mcap", workers=workers, round_=t, beta=0.0
+            scenario, factory, seeds, out_dir / f"round_{t}.mcap", executor=executor, round_=t, beta=0.0
         )
         data = load_dataset([c.path for c in chunks], world_hash=world)
         losses = np.array([1.0 - agreement_on(s, data, scenario) for s in students])

@@ -16,8 +16,6 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +25,13 @@ from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import run_dagger
-from drive_il.learning.students import Student, load_student_policy
+from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
-from drive_il.rollout.runner import rollout_pool, run_episodes
+from drive_il.rollout.executors import Executor, InProcess
+from drive_il.rollout.runner import run_episodes
 from drive_il.sim.factory import make_backend
 
 HOLDOUT_EPISODES = 4
@@ -62,10 +61,9 @@ def evaluate(
     labels: int | None,
     seeds: list[int],
     out: Path,
-    workers: int,
-    pool: Executor | None = None,
+    executor: Executor | None = None,
 ):
-    records = run_episodes(scenario, factory, seeds, workers=workers, pool=pool)
+    records = run_episodes(scenario, factory, seeds, executor=executor)
     summary = summarize(records).to_json() | {"policy": name}
     (out / f"{name}.json").write_text(
         json.dumps(
@@ -88,16 +86,14 @@ def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None
 
 
 def run_job(
-    scenario: Scenario, out_dir: Path, *, workers: int = 2, on_event: Callable[[str], None] = print
+    scenario: Scenario,
+    out_dir: Path,
+    *,
+    executor: Executor | None = None,
+    on_event: Callable[[str], None] = print,
 ) -> Path:
-    """The whole job in one process pool, so that workers start once (see ``rollout_pool``)."""
-    with rollout_pool(workers) as pool:
-        return _run_job(scenario, out_dir, workers=workers, on_event=on_event, pool=pool)
-
-
-def _run_job(
-    scenario: Scenario, out_dir: Path, *, workers: int, on_event: Callable[[str], None], pool: Executor
-) -> Path:
+    """The whole job on one ``executor`` (default: this process), so that its workers start once."""
+    executor = executor if executor is not None else InProcess()
     start = time.perf_counter()
     phases: dict[str, float] = {}
 
@@ -112,11 +108,11 @@ def _run_job(
     budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
     total = budget_episodes[-1] + HOLDOUT_EPISODES
     demo_seeds = scenario.seeds.train.seeds(total)
-    on_event(f"demonstrations: the expert drives {total} episodes ({workers} processes)")
+    on_event(f"demonstrations: the expert drives {total} episodes ({executor})")
     demos = [
         c.path
         for c in record_episodes(
-            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", workers=workers, pool=pool
+            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
         )
     ]
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
@@ -128,9 +124,8 @@ def _run_job(
         demos=demos,
         demo_seeds=set(demo_seeds[: cfg.demo_episodes]),
         holdout=holdout,
-        workers=workers,
+        executor=executor,
         on_event=on_event,
-        pool=pool,
     )
     mark = lap("DAgger rounds", mark)
     bc_names = []
@@ -148,11 +143,11 @@ def _run_job(
     seeds = scenario.seeds.eval.seeds(cfg.eval_episodes)
     quick = seeds[: max(1, cfg.eval_episodes * 2 // 5)]  # intermediate budgets: fewer episodes, same seeds
     jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
-    jobs += [(name, partial(load_student_policy, str(out_dir / name)), labels) for name, labels in bc_names]
+    jobs += [(name, student_factory(out_dir / name), labels) for name, labels in bc_names]
     jobs += [
         (
             f"dagger_round_{s.round}",
-            partial(load_student_policy, str(out_dir / f"policy_{s.round}")),
+            student_factory(out_dir / f"policy_{s.round}"),
             s.labels,
         )
         for s in dagger.rounds
@@ -161,7 +156,7 @@ def _run_job(
     full = {"expert", "autopilot", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}
     for name, factory, labels in jobs:
         records = evaluate(
-            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", workers, pool
+            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor
         )
         s = summarize(records)
         on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")

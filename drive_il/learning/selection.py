@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +26,10 @@ import numpy as np
 from drive_il.config import Scenario, SensorKind
 from drive_il.errors import ConfigError, Problem
 from drive_il.learning.cost import episode_cost
-from drive_il.learning.students import Student, load_student_policy
+from drive_il.learning.students import Student, student_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
+from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
 from drive_il.sensors.kinematics import EGO_COLUMNS, OTHER_COLUMNS
 from drive_il.sim.actions import MetaAction
@@ -151,7 +151,7 @@ def select(
     out_dir: Path,
     episodes: int,
     eval_episodes: int,
-    workers: int = 2,
+    executor: Executor | None = None,
     on_event: Callable[[str], None] = lambda message: None,
 ) -> dict:
     """Run the tournament and the comparison rankings; returns the JSON-ready result."""
@@ -169,8 +169,8 @@ def select(
     eval_seeds = scenario.seeds.eval.seeds(eval_episodes)
     occupancies, rows = [], []
     for k, (folder, student) in enumerate(zip(candidates, students, strict=True)):
-        factory = partial(load_student_policy, str(folder))
-        chunks = record_episodes(scenario, factory, seeds, out_dir / f"candidate_{k}.mcap", workers=workers)
+        factory = student_factory(folder)
+        chunks = record_episodes(scenario, factory, seeds, out_dir / f"candidate_{k}.mcap", executor=executor)
         data = load_dataset([c.path for c in chunks], world_hash=scenario.world_hash(), labelled_only=False)
         occupancies.append(
             occupancy(
@@ -181,7 +181,7 @@ def select(
             )
         )
         disagreement = float((data.executed_meta != data.label_meta).mean()) if len(data) else float("nan")
-        records = run_episodes(scenario, factory, eval_seeds, workers=workers)
+        records = run_episodes(scenario, factory, eval_seeds, executor=executor)
         costs = np.array([episode_cost(r, horizon_steps=horizon) for r in records])
         rows.append((folder, student, disagreement, costs, np.mean([r.collided for r in records])))
         on_event(f"{folder}: rolled out {episodes} episodes, evaluated {eval_episodes}")

@@ -20,11 +20,13 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.numpy import load_file, save_file
+from safetensors.numpy import load as load_tensors
+from safetensors.numpy import save_file
 from torch import nn
 
 from drive_il import __version__
@@ -295,49 +297,8 @@ class Student(Policy):
 
     @classmethod
     def load(cls, folder: str | Path, *, scenario: Scenario | None = None) -> Student:
-        folder = Path(folder)
-        card_path, weights_path = folder / "card.json", folder / "weights.safetensors"
-        if not card_path.is_file() or not weights_path.is_file():
-            raise PolicyError(f"{folder}: not a student folder (needs card.json and weights.safetensors)")
-        try:
-            card = json.loads(card_path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise PolicyError(f"{card_path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
-        except UnicodeDecodeError:
-            raise PolicyError(f"{card_path}: not UTF-8 text") from None
-        if not isinstance(card, dict) or not isinstance(card.get("card_version", 0), int):
-            raise PolicyError(f"{card_path}: expected a JSON object with an integer card_version")
-        if card.get("card_version", 0) > CARD_VERSION:
-            raise PolicyError(
-                f"{card_path}: card_version {card['card_version']} is newer than this drive-il reads"
-            )
-        try:
-            spec = FeatureSpec.from_json(card["sensor_spec"])
-            action = ActionConfig.model_validate(card["action"])
-            hidden = tuple(card["architecture"]["hidden"])
-            feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
-            threshold = card.get("safety_threshold")
-            if threshold is not None and not 0.0 < float(threshold) < 1.0:
-                raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
-        except (KeyError, ValueError, TypeError) as exc:
-            raise PolicyError(f"{card_path}: malformed card ({exc})") from None
-        try:
-            tensors = load_file(str(weights_path))
-        except Exception as exc:
-            raise PolicyError(f"{weights_path}: unreadable weights ({exc})") from None
-        layers = len(hidden) + 1
-        try:
-            weights = [(tensors[f"layer{k}.weight"], tensors[f"layer{k}.bias"]) for k in range(layers)]
-            normalizer = Normalizer(mean=tensors["norm.mean"], std=tensors["norm.std"])
-        except KeyError as exc:
-            raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
-        student = cls(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
-                      name=card.get("name", folder.name), card=card, feature_map=feature_map,
-                      safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
-        student.check_shapes(source=str(weights_path))
-        if scenario is not None:
-            student.check_fits(scenario, source=str(folder))
-        return student
+        """The student saved in ``folder``; with ``scenario``, refused unless it fits that scenario."""
+        return StudentFiles.read(folder).load(scenario=scenario)
 
     def check_shapes(self, *, source: str) -> None:
         """Refuse weights that do not chain from the feature size to the action head."""
@@ -396,6 +357,76 @@ def _finite(value):
     return value
 
 
-def load_student_policy(folder: str, scenario: Scenario) -> Student:
-    """Module-level (picklable) factory body for ``--policy PATH``."""
-    return Student.load(folder, scenario=scenario)
+@dataclass(frozen=True, kw_only=True)
+class StudentFiles:
+    """A saved student's two files, read into memory.
+
+    What a policy factory carries to its workers instead of a folder path: a worker on another
+    machine (a Ray cluster) builds the student from these bytes, with no shared filesystem.
+    """
+
+    folder: str
+    card: bytes
+    weights: bytes
+
+    @classmethod
+    def read(cls, folder: str | Path) -> StudentFiles:
+        folder = Path(folder)
+        card_path, weights_path = folder / "card.json", folder / "weights.safetensors"
+        if not card_path.is_file() or not weights_path.is_file():
+            raise PolicyError(f"{folder}: not a student folder (needs card.json and weights.safetensors)")
+        return cls(folder=str(folder), card=card_path.read_bytes(), weights=weights_path.read_bytes())
+
+    def load(self, *, scenario: Scenario | None = None) -> Student:
+        """The student; with ``scenario``, refused unless its sensor and action space are the scenario's."""
+        folder = Path(self.folder)
+        card_path, weights_path = folder / "card.json", folder / "weights.safetensors"
+        try:
+            card = json.loads(self.card.decode("utf-8"))
+        except json.JSONDecodeError as exc:
+            raise PolicyError(f"{card_path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+        except UnicodeDecodeError:
+            raise PolicyError(f"{card_path}: not UTF-8 text") from None
+        if not isinstance(card, dict) or not isinstance(card.get("card_version", 0), int):
+            raise PolicyError(f"{card_path}: expected a JSON object with an integer card_version")
+        if card.get("card_version", 0) > CARD_VERSION:
+            raise PolicyError(
+                f"{card_path}: card_version {card['card_version']} is newer than this drive-il reads"
+            )
+        try:
+            spec = FeatureSpec.from_json(card["sensor_spec"])
+            action = ActionConfig.model_validate(card["action"])
+            hidden = tuple(card["architecture"]["hidden"])
+            feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
+            threshold = card.get("safety_threshold")
+            if threshold is not None and not 0.0 < float(threshold) < 1.0:
+                raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
+        except (KeyError, ValueError, TypeError) as exc:
+            raise PolicyError(f"{card_path}: malformed card ({exc})") from None
+        try:
+            tensors = load_tensors(self.weights)
+        except Exception as exc:
+            raise PolicyError(f"{weights_path}: unreadable weights ({exc})") from None
+        layers = len(hidden) + 1
+        try:
+            weights = [(tensors[f"layer{k}.weight"], tensors[f"layer{k}.bias"]) for k in range(layers)]
+            normalizer = Normalizer(mean=tensors["norm.mean"], std=tensors["norm.std"])
+        except KeyError as exc:
+            raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
+        student = Student(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
+                          name=card.get("name", folder.name), card=card, feature_map=feature_map,
+                          safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
+        student.check_shapes(source=str(weights_path))
+        if scenario is not None:
+            student.check_fits(scenario, source=str(folder))
+        return student
+
+
+def load_student_policy(files: StudentFiles, scenario: Scenario) -> Student:
+    """Module-level (picklable) factory body for a saved student (``--policy PATH``)."""
+    return files.load(scenario=scenario)
+
+
+def student_factory(folder: str | Path) -> partial[Student]:
+    """A picklable policy factory for the student in ``folder``, read now, so that it drives anywhere."""
+    return partial(load_student_policy, StudentFiles.read(folder))

@@ -37,9 +37,9 @@ def policy_factory(name: str) -> PolicyFactory:
     Unknown names are a :class:`PolicyError`.
     """
     if Path(name).is_dir():
-        from drive_il.learning.students import load_student_policy
+        from drive_il.learning.students import student_factory
 
-        return partial(load_student_policy, name)
+        return student_factory(name)
     if name not in _BUILTIN:
         close = difflib.get_close_matches(name, list(_BUILTIN), n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""

@@ -1,87 +1,66 @@
-"""The recording loop: labelled episodes to MCAP, split over workers (one simulator and one file each).
+"""The recording loop: labelled episodes to MCAP, one part file per worker.
 
 Each worker drives a contiguous chunk of the seeds into its own ``<stem>_part<k>.mcap``;
-every episode depends only on its seed, so the data equal a serial run's, and a crash of one
-worker loses at most the episode it was driving.
+every episode depends only on its seed, so the data equal a serial run's. Workers on this
+machine write their part files themselves, each episode durable before the next starts (a
+crash loses at most the episode in progress); Ray actors ship theirs back whole and the
+driver writes them, each file atomically.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import Executor
-from dataclasses import dataclass
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.experts.expert import Expert
 from drive_il.policies.registry import PolicyFactory
-from drive_il.recording.writer import LogWriter
-from drive_il.rollout.decision import Tally
-from drive_il.rollout.episode import Recording, run_episode
-from drive_il.rollout.runner import executor
-from drive_il.sensors import make_sensor
-from drive_il.sim.factory import make_backend
-
-
-@dataclass(frozen=True)
-class Chunk:
-    """What one worker drove and counted."""
-
-    path: Path
-    records: list[EpisodeRecord]
-    tally: Tally
-    """The driving policy's counts; for a policy that counts nothing, just its steps."""
-
-
-def _record(
-    scenario: Scenario, factory: PolicyFactory, seeds: list[int], path: Path, round_: int, beta: float
-) -> Chunk:
-    policy = factory(scenario)
-    # Asked only for states whose decision carries no label: the expert and DAgger's mixtures label their own.
-    labeler = Expert.for_scenario(scenario)
-    records = []
-    spec = make_sensor(scenario.sensor).spec
-    with (
-        make_backend(scenario) as backend,
-        LogWriter(
-            path, scenario=scenario, sensor_spec=spec, backend_version=backend.version, scene=False
-        ) as log,
-    ):
-        for seed in seeds:
-            recording = Recording(log=log, labeler=labeler, round=round_, beta=beta)
-            records.append(run_episode(backend, scenario, policy, seed, recording=recording))
-    tally = policy.tally()
-    return Chunk(
-        path=path,
-        records=records,
-        tally=tally if tally is not None else Tally(steps=sum(r.steps for r in records)),
-    )
+from drive_il.rollout.chunk import Chunk, ChunkJob, LogTarget, write_shipped
+from drive_il.rollout.executors import Executor, InProcess
 
 
 def record_episodes(
     scenario: Scenario,
     factory: PolicyFactory,
-    seeds: list[int],
+    seeds: Sequence[int],
     stem: Path,
     *,
-    workers: int = 2,
+    executor: Executor | None = None,
     round_: int = 0,
     beta: float = 1.0,
-    pool: Executor | None = None,
+    scene: bool = False,
+    whole: bool = False,
+    on_episode: Callable[[EpisodeRecord], None] | None = None,
 ) -> list[Chunk]:
-    """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state.
+    """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state; chunks in seed order.
 
-    With several workers each writes its own part file, in ``pool`` when the caller shares one.
+    One chunk per worker of ``executor`` (default: this process), each into
+    ``<stem>_part<k>.mcap``; with ``whole`` a single chunk writes ``stem`` itself (``drive-il collect --out``).
     """
-    workers = max(1, min(workers, len(seeds)))
+    executor = executor if executor is not None else InProcess()
+    seeds = [int(s) for s in seeds]
+    workers = max(1, min(executor.workers, len(seeds)))
     size = -(-len(seeds) // workers)
-    chunks = [seeds[i : i + size] for i in range(0, len(seeds), size)]
-    paths = [stem.with_name(f"{stem.stem}_part{k}.mcap") for k in range(len(chunks))]
-    if workers == 1:
-        return [_record(scenario, factory, chunks[0], paths[0], round_, beta)]
-    with executor(pool, workers) as pool:
-        futures = [
-            pool.submit(_record, scenario, factory, c, p, round_, beta)
-            for c, p in zip(chunks, paths, strict=True)
-        ]
-        return [f.result() for f in futures]
+    parts = [tuple(seeds[i : i + size]) for i in range(0, len(seeds), size)]
+    paths = (
+        [stem]
+        if whole and len(parts) == 1
+        else [stem.with_name(f"{stem.stem}_part{k}.mcap") for k in range(len(parts))]
+    )
+    command = " ".join(sys.argv)
+    jobs = [
+        ChunkJob(
+            scenario=scenario,
+            factory=factory,
+            seeds=part,
+            log=LogTarget(
+                path=path, ship=executor.ships_logs, command=command, round=round_, beta=beta, scene=scene
+            ),
+        )
+        for part, path in zip(parts, paths, strict=True)
+    ]
+    chunks: dict[int, Chunk] = {}
+    for index, chunk in executor.drive(jobs, on_episode):
+        chunks[index] = write_shipped(chunk)
+    return [chunks[k] for k in range(len(jobs))]

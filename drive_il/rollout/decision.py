@@ -103,3 +103,13 @@ class Tally:
     agreements: int = 0
     takeovers: int = 0
     rollout_steps: int = 0
+
+    def __add__(self, other: Tally) -> Tally:
+        """Counts of both chunks: every count is a sum over episodes, so chunks add up."""
+        return Tally(
+            steps=self.steps + other.steps,
+            expert_steps=self.expert_steps + other.expert_steps,
+            agreements=self.agreements + other.agreements,
+            takeovers=self.takeovers + other.takeovers,
+            rollout_steps=self.rollout_steps + other.rollout_steps,
+        )

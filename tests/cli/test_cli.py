@@ -178,3 +178,30 @@ def test_bad_arguments_are_refused_before_any_file_is_touched(tmp_path: Path):
         "dagger", "highway", "--demos", str(keep), "--rounds", "0", "--out", str(tmp_path / "d")
     )
     assert result.returncode == 2 and result.stderr.strip().startswith("--rounds: ")
+
+
+@pytest.mark.parametrize(
+    "options, expected",
+    [
+        (
+            ("--executor", "ray", "--address", "127.0.0.1:1"),
+            "--address 127.0.0.1:1: no Ray cluster answers there",
+        ),
+        (("--executor", "ray", "--address", "nowhere"), "--address nowhere: expected auto, HOST:PORT"),
+        (("--address", "auto"), "--address: only with --executor ray"),
+        (("--workers", "0"), "--workers: must be at least 1, got 0"),
+    ],
+)
+def test_executor_mistakes_are_one_line(options, expected):
+    result = drive_il("eval", "highway", "--policy", "expert", "--episodes", "1", *options)
+    assert result.returncode == 2, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith(expected)
+
+
+def test_ray_missing_is_one_line(tmp_path: Path):
+    # A real process in which ``import ray`` fails, as it does where the ray extra is not installed.
+    code = "import sys; sys.modules['ray'] = None; from drive_il.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    args = ("collect", "highway", "--episodes", "1", "--executor", "ray", "--out", str(tmp_path / "x.mcap"))
+    result = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stderr.strip().startswith("--executor ray: Ray is not installed")
+    assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.mcap").exists()

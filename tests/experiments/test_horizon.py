@@ -46,7 +46,7 @@ def test_a_tiny_horizon_run(tmp_path):
     scenario = s.model_copy(update={"student": s.student.model_copy(update={"epochs": 2, "hidden": (8,)})})
     result = run_horizon(
         scenario, horizons=[3, 6], out_dir=tmp_path, labels=12, rounds=1, eval_episodes=2,
-        advantage_episodes=1, advantage_every_steps=2, advantage_rollout_steps=2, workers=1,
+        advantage_episodes=1, advantage_every_steps=2, advantage_rollout_steps=2,
     )  # fmt: skip
     assert [r["H"] for r in result["per_horizon"]] == [3, 6]
     assert set(result["fits"]) == {"bc", "dagger"}

@@ -23,6 +23,7 @@ from drive_il.learning.aggrevate import (
 )
 from drive_il.learning.cost import horizon_cost
 from drive_il.learning.dagger import run_dagger
+from drive_il.learning.students import StudentFiles
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
@@ -102,10 +103,8 @@ def test_aggrevate_logs_its_costs_and_counts_the_rollouts(tmp_path):
         dagger={"rounds": 1, "episodes_per_round": 1, "gate": Gate.NONE},
         aggrevate={"rollout_steps": 2, "query_every_steps": 2},
     )
-    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "demos.mcap", workers=1)
-    result = run_dagger(
-        scenario, out_dir=tmp_path, demos=[chunk.path], workers=1, learner=aggrevate_learner(scenario)
-    )
+    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "demos.mcap")
+    result = run_dagger(scenario, out_dir=tmp_path, demos=[chunk.path], learner=aggrevate_learner(scenario))
     rounds = json.loads((tmp_path / "rounds.json").read_text())
     assert rounds[1]["rollout_steps"] == result.rounds[1].rollout_steps > 0
     data = load_dataset(sorted(tmp_path.glob("round_1_part*.mcap")))
@@ -125,7 +124,7 @@ def test_its_decisions_carry_the_cost_to_go_at_every_queried_step(tmp_path):
     scenario = tiny_highway(
         duration_s=5, dagger={"gate": Gate.NONE}, aggrevate={"rollout_steps": 2, "query_every_steps": 2}
     )
-    driver = make_aggrevate(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    driver = make_aggrevate(StudentFiles.read(random_student(scenario, tmp_path / "s")), 0.0, scenario)
     with first_state(scenario, 6) as (backend, vector):
         driver.reset(seed=6)
         queried, skipped = driver.decide((vector, backend)), driver.decide((vector, backend))

@@ -11,12 +11,14 @@ import pytest
 from drive_il.config import Gate
 from drive_il.learning.dagger import beta_for, make_mixed, run_dagger
 from drive_il.learning.gates import TakeoverReason
+from drive_il.learning.students import StudentFiles
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.reader import iter_messages
 from drive_il.recording.writer import Topic
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.decision import Driver
+from drive_il.rollout.executors import ProcessPool
 from drive_il.sim.safety import TTC_CAP_S
 
 from .conftest import first_state, random_student, tiny_highway
@@ -39,8 +41,9 @@ def tiny(gate: Gate = Gate.SAFETY):
 def run(tmp_path_factory) -> tuple[Path, object]:
     scenario = tiny()
     out = tmp_path_factory.mktemp("dagger")
-    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], out / "demos.mcap", workers=1)
-    result = run_dagger(scenario, out_dir=out, demos=[chunk.path], workers=2)
+    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], out / "demos.mcap")
+    with ProcessPool(workers=2) as pool:
+        result = run_dagger(scenario, out_dir=out, demos=[chunk.path], executor=pool)
     return out, result
 
 
@@ -93,7 +96,7 @@ def test_a_takeover_decision_names_the_expert_and_why_and_carries_its_label(tmp_
     scenario = tiny_highway(
         duration_s=4, dagger={"takeover_ttc_s": TTC_CAP_S + 5, "handback_ttc_s": TTC_CAP_S + 10}
     )
-    mixed = make_mixed(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    mixed = make_mixed(StudentFiles.read(random_student(scenario, tmp_path / "s")), 0.0, scenario)
     with first_state(scenario, 4) as (backend, vector):
         mixed.reset(seed=4)
         proposal = mixed.student.act(vector)
@@ -108,7 +111,7 @@ def test_a_takeover_decision_names_the_expert_and_why_and_carries_its_label(tmp_
 
 def test_without_takeover_the_student_drives_and_the_expert_still_labels(tmp_path):
     scenario = tiny_highway(duration_s=4, dagger={"gate": Gate.NONE})
-    mixed = make_mixed(str(random_student(scenario, tmp_path / "s")), 0.0, scenario)
+    mixed = make_mixed(StudentFiles.read(random_student(scenario, tmp_path / "s")), 0.0, scenario)
     with first_state(scenario, 4) as (backend, vector):
         mixed.reset(seed=4)
         decision = mixed.decide((vector, backend.world()))

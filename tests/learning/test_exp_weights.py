@@ -55,8 +55,8 @@ def test_a_tiny_run_reports_weights_losses_and_the_chosen_policy(tmp_path):
         dagger={"rounds": 3, "episodes_per_round": 1, "gate": Gate.NONE},
         exp_weights={"pool_size": 2},
     )
-    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], tmp_path / "d.mcap", workers=1)
-    summary = run_exp_weights(scenario, out_dir=tmp_path / "run", demos=[chunk.path], workers=1)
+    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1, 2], tmp_path / "d.mcap")
+    summary = run_exp_weights(scenario, out_dir=tmp_path / "run", demos=[chunk.path])
     assert json.loads((tmp_path / "run" / "exp_weights.json").read_text()) == summary
     assert [h["round"] for h in summary["history"]] == [1, 2, 3]
     for h in summary["history"]:

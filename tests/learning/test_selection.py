@@ -62,7 +62,7 @@ def test_ranks():
 
 def test_select_on_highway(tmp_path):
     scenario = tiny_highway(duration_s=4, epochs=2, hidden=(8,), dagger={"gate": Gate.NONE})
-    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "d.mcap", workers=1)
+    (chunk,) = record_episodes(scenario, policy_factory("expert"), [0, 1], tmp_path / "d.mcap")
     data = load_dataset([chunk.path])
     folders = [
         train_student(data, scenario=scenario, name=f"c{k}").save(tmp_path / f"c{k}") for k in range(2)
@@ -74,7 +74,6 @@ def test_select_on_highway(tmp_path):
         out_dir=tmp_path,
         episodes=1,
         eval_episodes=1,
-        workers=1,
     )
     assert sorted(result["rank_by_tv"]) == [1, 2] and result["chosen"] in {str(f) for f in folders}
     assert all(0 <= c["tv_gap"] <= c["plug_in_tv"] + 1e-12 for c in result["candidates"])

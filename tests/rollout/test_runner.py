@@ -12,11 +12,14 @@ from drive_il.evaluation.records import Outcome
 from drive_il.policies.base import Observes, Policy
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.decision import Decision, Driver
+from drive_il.rollout.executors import ProcessPool
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import World
+
+from .conftest import same_episode
 
 
 class Constant(Policy):
@@ -51,13 +54,6 @@ def scenario() -> Scenario:
     return load_scenario("highway")
 
 
-def _same(a, b) -> bool:
-    return all(
-        np.array_equal(getattr(a, f), getattr(b, f))
-        for f in ("time_s", "position_m", "speed_mps", "lane_index", "ttc_s", "reward")
-    ) and (a.outcome, a.seed) == (b.outcome, b.seed)
-
-
 def test_autopilot_records(scenario):
     records = run_episodes(scenario, policy_factory("autopilot"), [100000, 100001])
     assert [r.seed for r in records] == [100000, 100001]
@@ -72,7 +68,7 @@ def test_autopilot_records(scenario):
 def test_same_seeds_same_records(scenario):
     first = run_episodes(scenario, policy_factory("autopilot"), [3, 4])
     second = run_episodes(scenario, policy_factory("autopilot"), [3, 4])
-    assert all(_same(a, b) for a, b in zip(first, second, strict=True))
+    assert all(same_episode(a, b) for a, b in zip(first, second, strict=True))
 
 
 def test_student_policies_get_the_scenario_sensor_array(scenario):
@@ -109,5 +105,6 @@ def test_process_pool_gives_the_serial_records(scenario):
     seeds = [20, 21, 22]
     factory = partial(_constant, MetaAction.FASTER)
     serial = run_episodes(scenario, factory, seeds)
-    pooled = run_episodes(scenario, factory, seeds, workers=2)
-    assert all(_same(a, b) for a, b in zip(serial, pooled, strict=True))
+    with ProcessPool(workers=2) as pool:
+        pooled = run_episodes(scenario, factory, seeds, executor=pool)
+    assert all(same_episode(a, b) for a, b in zip(serial, pooled, strict=True))

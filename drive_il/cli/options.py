@@ -1,0 +1,38 @@
+"""The options every command that drives episodes shares: how many workers, and where they run."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from drive_il.rollout.executors import Executor
+
+EXECUTORS = ("pool", "ray")
+"""The values of :class:`~drive_il.rollout.executors.ExecutorKind` (spelled out: the parser is built before anything heavy is imported)."""
+
+
+def add_executor_options(parser: argparse.ArgumentParser, *, workers: int) -> None:
+    parser.add_argument(
+        "--workers", type=int, default=workers, help=f"workers: processes or Ray actors (default {workers})"
+    )
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="pool",
+        help="pool: processes on this machine, one worker runs in this process (default); "
+        "ray: long-lived Ray actors, on a local Ray or the cluster at --address",
+    )
+    parser.add_argument(
+        "--address",
+        metavar="ADDR",
+        default=None,
+        help="with --executor ray: a running cluster (auto, HOST:PORT, ray://HOST:PORT); default: a local Ray",
+    )
+
+
+def executor_of(args: argparse.Namespace) -> Executor:
+    """The executor the options ask for (a context manager); a wrong choice is a one-line user error."""
+    from drive_il.rollout.executors import ExecutorKind, open_executor
+
+    return open_executor(ExecutorKind(args.executor), workers=args.workers, address=args.address)

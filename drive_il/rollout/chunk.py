@@ -1,0 +1,150 @@
+"""A chunk of episodes: the one unit of work every executor runs, here, in a worker process or in a Ray actor.
+
+A :class:`ChunkJob` says everything a chunk depends on (scenario, a picklable policy factory,
+seeds, and where its log goes), so the chunk's records and log are the same wherever it runs.
+A chunk driven on another machine cannot write the driver's files: with ``LogTarget.ship``
+it writes its MCAP file to a private temporary file and returns the bytes in the
+:class:`Chunk`, for the driver to put at ``LogTarget.path`` (:func:`write_shipped`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from drive_il.config import Scenario
+from drive_il.evaluation.records import EpisodeRecord
+from drive_il.experts.expert import Expert
+from drive_il.policies.base import Policy
+from drive_il.policies.registry import PolicyFactory
+from drive_il.recording.writer import LogWriteError, LogWriter
+from drive_il.rollout.decision import Tally
+from drive_il.rollout.episode import Recording, run_episode
+from drive_il.sensors import make_sensor
+from drive_il.sim.backend import Backend
+from drive_il.sim.factory import make_backend
+
+OnRecord = Callable[[EpisodeRecord], None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LogTarget:
+    """Where and how a chunk records its episodes (expert-labelled) to MCAP.
+
+    Attributes:
+        path: the part file's path on the driver's machine.
+        ship: write to a temporary file and return the bytes instead of writing ``path`` (remote workers).
+        command: the command line recorded in the log's metadata (the driver's, wherever the chunk runs).
+        round, beta: the DAgger round and mixing probability recorded with every episode.
+        scene: also write the ``/foxglove/scene`` topic.
+    """
+
+    path: Path
+    ship: bool
+    command: str
+    round: int = 0
+    beta: float = 1.0
+    scene: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChunkJob:
+    """Drive ``seeds`` in order with one policy from ``factory`` on one backend; record them to ``log`` if set."""
+
+    scenario: Scenario
+    factory: PolicyFactory
+    seeds: tuple[int, ...]
+    log: LogTarget | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Chunk:
+    """What one chunk drove and counted.
+
+    Attributes:
+        records: one per seed, in the job's seed order.
+        tally: the driving policy's counts; for a policy that counts nothing, just its steps.
+        path: the chunk's MCAP file (None when it was not recorded).
+        shipped: the file's bytes while they travel to the driver (None once written, or when not shipped).
+    """
+
+    records: list[EpisodeRecord]
+    tally: Tally
+    path: Path | None = None
+    shipped: bytes | None = field(default=None, repr=False)
+
+
+def drive_chunk(job: ChunkJob, on_record: OnRecord | None = None) -> Chunk:
+    """Run ``job``; ``on_record`` sees each record as soon as its episode ends (in-process runs only)."""
+    policy = job.factory(job.scenario)
+    with make_backend(job.scenario) as backend:
+        if job.log is None:
+            records = [_drive(backend, job, policy, seed, None, on_record) for seed in job.seeds]
+            return Chunk(records=records, tally=_tally(policy, records))
+        if not job.log.ship:
+            records = _record(backend, job, policy, job.log.path, on_record)
+            return Chunk(records=records, tally=_tally(policy, records), path=job.log.path)
+        with tempfile.TemporaryDirectory(prefix="drive_il_chunk_") as folder:
+            local = Path(folder) / job.log.path.name
+            records = _record(backend, job, policy, local, on_record)
+            shipped = local.read_bytes()
+    return Chunk(records=records, tally=_tally(policy, records), path=job.log.path, shipped=shipped)
+
+
+def _record(
+    backend: Backend, job: ChunkJob, policy: Policy, path: Path, on_record: OnRecord | None
+) -> list[EpisodeRecord]:
+    target = job.log
+    # Asked only for states whose decision carries no label: the expert and DAgger's mixtures label their own.
+    labeler = Expert.for_scenario(job.scenario)
+    spec = make_sensor(job.scenario.sensor).spec
+    with LogWriter(
+        path,
+        scenario=job.scenario,
+        sensor_spec=spec,
+        backend_version=backend.version,
+        command=target.command,
+        scene=target.scene,
+    ) as log:
+        recording = Recording(log=log, labeler=labeler, round=target.round, beta=target.beta)
+        return [_drive(backend, job, policy, seed, recording, on_record) for seed in job.seeds]
+
+
+def _drive(
+    backend: Backend,
+    job: ChunkJob,
+    policy: Policy,
+    seed: int,
+    recording: Recording | None,
+    on_record: OnRecord | None,
+) -> EpisodeRecord:
+    record = run_episode(backend, job.scenario, policy, seed, recording=recording)
+    if on_record is not None:
+        on_record(record)
+    return record
+
+
+def _tally(policy: Policy, records: list[EpisodeRecord]) -> Tally:
+    tally = policy.tally()
+    return tally if tally is not None else Tally(steps=sum(r.steps for r in records))
+
+
+def write_shipped(chunk: Chunk) -> Chunk:
+    """Put a shipped chunk's log at its path, atomically (a temporary file, fsynced, then renamed); drop the bytes."""
+    if chunk.shipped is None:
+        return chunk
+    path = chunk.path
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(partial, "wb") as f:
+            f.write(chunk.shipped)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(partial, path)
+    except OSError as exc:
+        raise LogWriteError(f"{path}: cannot write: {exc.strerror}") from None
+    return replace(chunk, shipped=None)
