@@ -4,9 +4,12 @@ Each executor is opened once and warmed up (every worker drives one episode, imp
 and the simulator), then drives the same evaluation seeds; the configurations take turns,
 round after round, and each keeps its best round, so that a noisy shared machine slows them
 alike. The in-process run is the reference every ratio is read against. Bar: 2 workers reach
-at least 1.8x the episodes per second of 1, on each executor.
+at least 1.8x the episodes per second of 1, on each executor. Each episode is a job of its own,
+so the last episodes of a round may leave one worker idle; Ray runs its workers at nice 15
+(Ray's ``worker_niceness``), so on a busy machine they yield to other work where pool workers
+do not (``RAY_worker_niceness=0`` makes them compete alike).
 
-    python benchmarks/rollout_scaling.py [--episodes 12] [--rounds 2] [--scenario highway] [--policy expert]
+    python benchmarks/rollout_scaling.py [--episodes 24] [--rounds 2] [--scenario highway] [--policy expert]
 """
 
 from __future__ import annotations
@@ -52,12 +55,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="highway")
     parser.add_argument("--policy", default="expert")
-    parser.add_argument("--episodes", type=int, default=12, help="episodes per configuration and round")
+    parser.add_argument("--episodes", type=int, default=24, help="episodes per configuration and round")
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     factory = policy_factory(args.policy)
     seeds = scenario.seeds.eval.seeds(args.episodes)
+    load_before = os.getloadavg()[0]
 
     import ray
 
@@ -86,7 +90,8 @@ def main() -> int:
     reference = best["in-process"]
     print(
         f"{scenario.name} / {args.policy}: {len(seeds)} episodes per round, best of {args.rounds} rounds, "
-        f"{os.cpu_count()} CPUs"
+        f"{os.cpu_count()} CPUs, load average {load_before:.1f} before and {os.getloadavg()[0]:.1f} after"
+        " (other work on these CPUs caps what 2 workers can gain)"
     )
     print(f"{'executor':<12} {'start [s]':>9} {'episodes/s':>10} {'vs in-process':>13}")
     for name, rate in best.items():
