@@ -350,8 +350,8 @@ class DAggerConfig(_Frozen):
         default=None,
         ge=1,
         le=100000,
-        description="episodes for the expert, the autopilot and the final BC and DAgger students "
-        "(default: eval_episodes); the figures the report's findings rest on",
+        description="episodes for the expert and the final BC and DAgger students (default: "
+        "eval_episodes); the figures the report's findings rest on",
     )
 
     @property

@@ -158,3 +158,16 @@ def test_expert_budget_is_typed_and_checked():
     (problem,) = _problems(doc)
     assert "step_s (2.0) must not exceed horizon_s (1.0)" in problem
     assert load_scenario("highway").expert.budget.steps == 32
+
+
+def test_final_evaluations_cannot_be_fewer_than_every_policys():
+    import pydantic
+
+    from drive_il.config import DAggerConfig
+
+    assert DAggerConfig(eval_episodes=50).final_episodes == 50
+    assert DAggerConfig(eval_episodes=50, final_eval_episodes=200).final_episodes == 200
+    with pytest.raises(
+        pydantic.ValidationError, match="final_eval_episodes .20. must be at least eval_episodes .50."
+    ):
+        DAggerConfig(eval_episodes=50, final_eval_episodes=20)

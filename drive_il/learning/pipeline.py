@@ -156,7 +156,7 @@ def run_job(
         for s in dagger.rounds
     ]
     final_records = None
-    full = {"expert", "autopilot", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}
+    full = {"expert", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}  # what the findings rest on
     for name, factory, labels in jobs:
         records = evaluate(
             scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor

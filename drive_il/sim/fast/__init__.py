@@ -40,7 +40,7 @@ from __future__ import annotations
 
 from highway_env.road.road import Road, RoadNetwork
 
-from drive_il.sim.fast.road import FastRoad, FastRoadNetwork
+from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
 from drive_il.sim.fast.vehicles import FAST_VEHICLE_CLASSES
 
 
@@ -71,4 +71,4 @@ def is_fast(env) -> bool:
     return isinstance(env.road, FastRoad)
 
 
-__all__ = ["FastRoad", "FastRoadNetwork", "accelerate", "is_fast"]
+__all__ = ["FastRoad", "FastRoadNetwork", "accelerate", "is_fast", "lane_coordinates"]

@@ -78,6 +78,13 @@ class FastRoadNetwork(RoadNetwork):
         return best_index
 
 
+def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
+    """``lane.local_coordinates(obj.position)``: from the fast road's cache when ``road`` is one."""
+    if isinstance(road, FastRoad):
+        return road.lane_coordinates(lane, obj)
+    return lane.local_coordinates(obj.position)
+
+
 _OBJECTS, _ON_LANE, _PIN = "objects", "on_lane", "pin"
 """Keys of :attr:`FastRoad._matched` beside the query lane indexes (tuples)."""
 

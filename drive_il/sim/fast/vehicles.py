@@ -25,22 +25,16 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from drive_il.sim.fast.road import FastRoad, FastRoadNetwork
+from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
 
 _clip = np._core.umath.clip
 """The ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
 
 
-def _lane_coordinates(road, lane, obj) -> tuple:
-    if isinstance(road, FastRoad):
-        return road.lane_coordinates(lane, obj)
-    return lane.local_coordinates(obj.position)
-
-
 def _steering_control(self, target_lane_index) -> float:
     """``ControlledVehicle.steering_control``, with the cached projection and the bare clip."""
     target_lane = self.road.network.get_lane(target_lane_index)
-    lane_coords = _lane_coordinates(self.road, target_lane, self)
+    lane_coords = lane_coordinates(self.road, target_lane, self)
     lane_next_coords = lane_coords[0] + self.speed * self.TAU_PURSUIT
     lane_future_heading = target_lane.heading_at(lane_next_coords)
     lateral_speed_command = -self.KP_LATERAL * lane_coords[1]
@@ -72,7 +66,7 @@ def _on_state_update(self) -> None:
 def _follow_road(self) -> None:
     """``ControlledVehicle.follow_road``, with the cached projection (``after_end`` takes it as given)."""
     lane = self.road.network.get_lane(self.target_lane_index)
-    if lane.after_end(self.position, *_lane_coordinates(self.road, lane, self)):
+    if lane.after_end(self.position, *lane_coordinates(self.road, lane, self)):
         self.target_lane_index = self.road.network.next_lane(
             self.target_lane_index,
             route=self.route,
@@ -133,10 +127,7 @@ class FastIDMVehicle(IDMVehicle):
         )
         if front_vehicle:
             road = self.road
-            d = (
-                _lane_coordinates(road, lane, front_vehicle)[0]
-                - _lane_coordinates(road, lane, ego_vehicle)[0]
-            )
+            d = lane_coordinates(road, lane, front_vehicle)[0] - lane_coordinates(road, lane, ego_vehicle)[0]
             acceleration -= self.COMFORT_ACC_MAX * np.power(
                 self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2
             )
