@@ -168,6 +168,6 @@ def test_final_evaluations_cannot_be_fewer_than_every_policys():
     assert DAggerConfig(eval_episodes=50).final_episodes == 50
     assert DAggerConfig(eval_episodes=50, final_eval_episodes=200).final_episodes == 200
     with pytest.raises(
-        pydantic.ValidationError, match="final_eval_episodes .20. must be at least eval_episodes .50."
+        pydantic.ValidationError, match=r"final_eval_episodes \(20\) must be at least eval_episodes \(50\)"
     ):
         DAggerConfig(eval_episodes=50, final_eval_episodes=20)
