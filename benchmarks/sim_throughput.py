@@ -4,11 +4,12 @@ Both engines run side by side in one process, interleaved episode by episode (wh
 first alternates), on the same seeds and the same fixed action sequence, through drive-il's
 backend, so the printed speed-up is meaningful on a noisy machine even when the absolute
 rates are not. Times are the process's CPU time, and each episode counts its best of
-``--repeats`` runs per engine, so other work on the machine counts less. Then the same episodes (and ``--verify-seeds`` more) are re-driven with every
-vehicle's state recorded after every simulation step, and the two engines' traces must be
-equal byte for byte: a speed-up with different trajectories would not count.
+``--repeats`` runs per engine, so other work on the machine counts less. Then the same
+episodes (and ``--verify-seeds`` more) are re-driven with every vehicle's state recorded after
+every simulation step, and the two engines' traces must be equal byte for byte: a speed-up
+with different trajectories would not count.
 
-    python benchmarks/sim_throughput.py [--episodes 6] [--verify-seeds 20] [--scenarios highway,merge]
+    python benchmarks/sim_throughput.py [--episodes 6] [--repeats 3] [--verify-seeds 20] [--scenarios highway,merge]
 
 Bars (issue 12): at least 5x stock on highway-dense and 3x on highway, merge and roundabout.
 """
@@ -74,6 +75,9 @@ def _drive(backend, seed: int, actions: list) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=6, help="timed episodes per engine and scenario")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="each episode's time is its best of this many runs"
+    )
     parser.add_argument(
         "--verify-seeds", type=int, default=20, help="further seeds whose traces are compared"
     )
