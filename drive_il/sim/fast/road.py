@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 from highway_env.road.road import Road, RoadNetwork
@@ -42,20 +41,22 @@ class FastRoadNetwork(RoadNetwork):
         heading: float | None = None,
         *,
         hint=None,
-        local: Callable | None = None,
+        road: FastRoad | None = None,
+        obj=None,
     ):
         """Stock's ``indexes[argmin(distances)]`` over every lane in graph order (first minimum wins).
 
         A lane whose box is farther than the best exact distance so far cannot be that minimum,
         so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
-        best small. ``local(lane)`` supplies the lane coordinates of ``position`` (a cache).
+        best small. With ``road`` and ``obj`` (the vehicle at ``position``, just moved), the
+        projections come from and go to ``road``'s cache.
         """
         rows, by_index = self.geometry()
         px, py = float(position[0]), float(position[1])
 
         def exact(g: LaneGeometry) -> float:
-            if local is not None and g.stock_distance:
-                s, r = local(g.lane)
+            if road is not None and g.stock_distance:
+                s, r = road.note(g.lane, obj)
                 return distance_with_heading(g.lane, s, r, heading)
             return g.lane.distance_with_heading(position, heading)
 
@@ -79,9 +80,17 @@ class FastRoadNetwork(RoadNetwork):
 
 
 def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
-    """``lane.local_coordinates(obj.position)``: from the fast road's cache when ``road`` is one."""
-    if isinstance(road, FastRoad):
-        return road.lane_coordinates(lane, obj)
+    """``lane.local_coordinates(obj.position)``: from the fast road's cache when ``road`` is one.
+
+    The hot path of every IDM and steering computation, so the cache hit is read here directly.
+    """
+    if isinstance(road, FastRoad) and not road._moving:
+        coords = road._coords
+        if coords is not None:
+            hit = coords.get((id(lane), id(obj)))
+            if hit is not None:
+                return hit
+        return road._local(lane, obj)
     return lane.local_coordinates(obj.position)
 
 

@@ -54,7 +54,7 @@ def _on_state_update(self) -> None:
         road, network = self.road, self.road.network
         if isinstance(road, FastRoad) and isinstance(network, FastRoadNetwork):
             self.lane_index = network.get_closest_lane_index(
-                self.position, self.heading, hint=self.lane_index, local=lambda lane: road.note(lane, self)
+                self.position, self.heading, hint=self.lane_index, road=road, obj=self
             )
         else:
             self.lane_index = network.get_closest_lane_index(self.position, self.heading)
