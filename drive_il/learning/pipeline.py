@@ -6,8 +6,10 @@
 2. DAgger (:mod:`.dagger`) from the first ``demo_episodes`` demonstrations.
 3. BC at equal label budgets: trained on the first N demonstrations for each DAgger round's N,
    so the report compares the two at the same number of expert queries.
-4. Every policy (expert, autopilot, each BC, each DAgger round) drives the same evaluation
-   seeds, never used in training, without takeover; per-episode numbers go to ``eval/``.
+4. Every policy (expert, autopilot, each BC, each DAgger round) drives the first
+   ``dagger.eval_episodes`` evaluation seeds, and the expert and the final BC and DAgger
+   students the first ``dagger.final_eval_episodes``: seeds never used in training, shared, so
+   that comparisons are paired; no takeover; per-episode numbers go to ``eval/``.
 5. The expert's and the final student's decision time, measured alone (serially, episode by episode,
    :mod:`drive_il.evaluation.decision_time`): the pooled evaluations share the cores.
 6. Animated images of the final student's best and worst evaluation episodes; the report.

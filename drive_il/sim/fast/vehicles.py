@@ -27,8 +27,11 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
 
-_clip = np._core.umath.clip
-"""The ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
+try:  # numpy >= 2 moved its internals to numpy._core; pyproject admits numpy 1.26 too
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover
+    from numpy.core.umath import clip as _clip
+"""``_clip``: the ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
 
 
 def _steering_control(self, target_lane_index) -> float:
