@@ -77,7 +77,7 @@ def main() -> None:
     print(f"expert  {e.decision_ms_mean:9.3f} ms per decision (p95 {e.decision_ms_p95:.3f}, {e.steps} decisions,"
           f" {expert.planner.candidates} candidates)")  # fmt: skip
     print(f"student {s.decision_ms_mean:9.4f} ms per decision (p95 {s.decision_ms_p95:.4f}, {s.steps} decisions,"
-          f" MLP {student.hidden}, numpy)")  # fmt: skip
+          f" MLP {student.hidden}, compiled)")  # fmt: skip
     print(f"student is {e.decision_ms_mean / s.decision_ms_mean:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x)")
     student.reset(seed=0)
     start = time.perf_counter()

@@ -17,7 +17,6 @@ lanes beside it, the nearest vehicle ahead and behind, their gaps and closing sp
 from __future__ import annotations
 
 import enum
-import math
 
 import numpy as np
 
@@ -99,47 +98,6 @@ def lane_slots(observations: np.ndarray) -> np.ndarray:
     return np.concatenate(out, axis=1).astype(np.float32)
 
 
-def lane_slots_one(observation: np.ndarray) -> list[float]:
-    """:func:`lane_slots` of a single ``(1+K, 5)`` observation in plain Python.
-
-    At batch size 1 a loop over K rows costs a few microseconds where the vectorised version
-    pays numpy's per-call overhead some forty times; the student decides one state at a time.
-    Slot ``k`` is band ``BANDS[k // 2]``, ahead when ``k`` is even.
-    """
-    rows = observation.tolist()
-    centre = [math.inf] * SLOTS
-    closing = [0.0] * SLOTS
-    for presence, dx, dy, dvx, _ in rows[1:]:
-        if presence <= 0.5:
-            continue
-        b = round(dy / LANE_WIDTH_M)
-        if b < -1 or b > 1:
-            continue
-        if dx > 0:
-            k, distance, closes = 2 * b + 2, dx, -dvx
-        else:
-            k, distance, closes = 2 * b + 3, -dx, dvx
-        if distance < centre[k]:
-            centre[k], closing[k] = distance, closes
-    out = rows[0]
-    for k in range(SLOTS):
-        if centre[k] == math.inf:
-            out += _EMPTY_SLOT
-            continue
-        gap, closes = centre[k] - CAR_LENGTH_M, closing[k]
-        out += (
-            gap,
-            closes,
-            (closes if closes > 0.0 else 0.0) / (gap if gap > 0.5 else 0.5),
-            1.0 / (1.0 + gap) if gap > 0.0 else 1.0,
-            0.0 if gap >= 0.0 else (1.0 if gap <= -CAR_LENGTH_M else -gap / CAR_LENGTH_M),
-        )
-    return out
-
-
-_EMPTY_SLOT = (NO_GAP_M, 0.0, 0.0, 0.0, 0.0)
-
-
 def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """Per slot, the reading of whichever frame saw the closer car: ``(B, F)`` slot features each.
 
@@ -155,15 +113,6 @@ def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
         cols = slice(EGO_FEATURES + PER_SLOT * slot, EGO_FEATURES + PER_SLOT * (slot + 1))
         closer = prev[:, cols.start] < out[:, cols.start]
         out[closer, cols] = prev[closer, cols]
-    return out
-
-
-def hold_one(current: list[float], previous: list[float]) -> list[float]:
-    """:func:`hold` of one sample's slot features in plain Python (the driving student's path)."""
-    out = list(current)
-    for start in range(EGO_FEATURES, EGO_FEATURES + PER_SLOT * SLOTS, PER_SLOT):
-        if previous[start] < out[start]:
-            out[start : start + PER_SLOT] = previous[start : start + PER_SLOT]
     return out
 
 

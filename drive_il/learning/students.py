@@ -1,12 +1,13 @@
-"""Cheap-sensor students: torch networks to train, numpy forward passes to drive, folders to share.
+"""Cheap-sensor students: torch networks to train, compiled forward passes to drive, folders to share.
 
 A student sees only its sensor's float32 array (``observes = SENSOR``); the
 roll-out loop never hands it the World. Observation normalisation is part of the
 policy, so a saved student drives exactly as it was validated.
 
-Training uses torch; driving uses a numpy copy of the weights, because at batch
-size 1 a few small matrix products in numpy cost microseconds while a torch call
-costs tens of them, and cheapness at test time is the point of a student.
+Training uses torch; driving uses a float32 copy of the weights in one compiled call
+(:mod:`drive_il.learning.kernels`), because at batch size 1 a torch call costs tens of
+microseconds and even numpy's per-call overhead dominates, and cheapness at test time is
+the point of a student. Batch methods (:meth:`Student.decisions`) stay in numpy.
 
 Saved as a folder: ``weights.safetensors`` (no pickle) and ``card.json`` (sensor
 spec, action spec, normalisation, architecture, training data with hashes,
@@ -32,7 +33,8 @@ from torch import nn
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
-from drive_il.learning.features import FeatureMap, featurize, hold_one, lane_slots_one
+from drive_il.learning import kernels
+from drive_il.learning.features import FeatureMap, featurize
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
@@ -131,7 +133,7 @@ def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
 
 @dataclass
 class Student(Policy):
-    """A trained student: normalisation + MLP weights, driving in numpy."""
+    """A trained student: normalisation + MLP weights, driving through :mod:`drive_il.learning.kernels`."""
 
     spec: FeatureSpec
     action: ActionConfig
@@ -150,26 +152,27 @@ class Student(Policy):
         return Decision(action=self.act(observation), driver=Driver.STUDENT)
 
     def act(self, observation: np.ndarray) -> Action:
-        """The action alone, without building a :class:`Decision`: the hot path benchmarks time."""
+        """The action alone, without building a :class:`Decision`: one call into :mod:`.kernels`."""
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
-        if self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS):
-            slots = lane_slots_one(observation)
-            x = slots
-            if self.feature_map is FeatureMap.HELD_LANE_SLOTS:
-                previous = self._previous_slots
-                x = slots if previous is None else hold_one(slots, previous)
-                self._previous_slots = slots
-            out = self._mlp_one(x)
-        else:
-            out = self._mlp(featurize(observation[None], self.feature_map))[0]
-        if self.action.space is ActionSpace.DISCRETE_META:
-            if self.safety_threshold is not None:
-                values = out.tolist()
+        if self._slots:
+            if self._meta:
                 return META_ACTIONS[
-                    veto(values[:N_META_ACTIONS], values[N_META_ACTIONS:], threshold=self.safety_threshold)
+                    kernels.slot_meta_action(
+                        observation,
+                        self._memory,
+                        self._held,
+                        self._flat,
+                        self._dims,
+                        N_META_ACTIONS,
+                        self._risk_limit,
+                    )
                 ]
-            return META_ACTIONS[int(np.argmax(out[:N_META_ACTIONS]))]
+            out = kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
+        else:
+            out = kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
+        if self._meta:
+            return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)]
         return unit_to_action(np.tanh(out[:2]), self.action)
 
     def __post_init__(self) -> None:
@@ -182,11 +185,18 @@ class Student(Policy):
             (fused_w, fused_b),
             *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
         ]
-        self._previous_slots: list[float] | None = None
-        self._buffers = [np.empty(b.shape[0], np.float32) for _, b in self._layers]
+        self._flat, self._dims = kernels.pack_layers(self._layers)
+        self._slots = self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS)
+        self._held = self.feature_map is FeatureMap.HELD_LANE_SLOTS
+        self._meta = self.action.space is ActionSpace.DISCRETE_META
+        self._risk_limit = kernels.risk_limit(self.safety_threshold)
+        self._memory = np.zeros(kernels.SLOT_INPUTS + 1)
+        # Compile (or load the compiled kernels from numba's cache) now, not inside the first timed decision.
+        self.act(np.zeros(self.spec.shape, np.float32))
+        self._memory[:] = 0.0
 
     def reset(self, *, seed: int) -> None:
-        self._previous_slots = None
+        self._memory[:] = 0.0
 
     def forward(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
         """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh.
@@ -217,19 +227,6 @@ class Student(Policy):
         if self.safety_threshold is None:
             raise PolicyError(f"{self.name}: this student has no safety head")
         return self._mlp(featurize(observations, self.feature_map, previous))[:, N_META_ACTIONS:]
-
-    def _mlp_one(self, x: list[float]) -> np.ndarray:
-        """:meth:`_mlp` of one 1-D sample into preallocated buffers (overwritten by the next call)."""
-        h = np.array(x, np.float32)
-        last = len(self._layers) - 1
-        for k, (w, b) in enumerate(self._layers):
-            out = self._buffers[k]
-            np.dot(h, w, out=out)
-            out += b
-            if k < last:
-                np.tanh(out, out=out)
-            h = out
-        return h
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1

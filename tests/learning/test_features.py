@@ -10,10 +10,9 @@ from drive_il.learning.features import (
     FeatureMap,
     featurize,
     hold,
-    hold_one,
     lane_slots,
-    lane_slots_one,
 )
+from drive_il.learning.kernels import SLOT_INPUTS, lane_slots_into
 
 
 def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarray:
@@ -23,6 +22,13 @@ def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarra
     for i, (dx, dy, dvx) in enumerate(rows, start=1):
         obs[i] = [1, dx, dy, dvx, 0.0]
     return obs
+
+
+def driving_slots(frame: np.ndarray, memory: np.ndarray, *, held: bool) -> np.ndarray:
+    """The driving student's compiled lane slots of one frame (``memory`` carries the last frame)."""
+    x = np.empty(SLOT_INPUTS, np.float32)
+    lane_slots_into(frame, memory, held, x)
+    return x
 
 
 def test_slots_pick_the_nearest_ahead_and_behind_in_each_band():
@@ -59,7 +65,8 @@ def test_absent_rows_are_ignored_and_the_scalar_path_agrees():
         [observation([tuple(rng.uniform([-50, -6, -5], [50, 6, 5])) for _ in range(3)]) for _ in range(50)]
     )
     batch[::3, 2, 0] = 0.0  # missed detections
-    np.testing.assert_allclose(lane_slots(batch), np.array([lane_slots_one(o) for o in batch]), rtol=1e-6)
+    singles = [driving_slots(o, np.zeros(SLOT_INPUTS + 1), held=False) for o in batch]
+    np.testing.assert_allclose(lane_slots(batch), np.array(singles), rtol=1e-6)
 
 
 def test_hold_keeps_a_car_missed_for_one_frame():
@@ -80,9 +87,6 @@ def test_a_driving_student_holds_like_the_training_features():
     )
     previous = np.concatenate([frames[:1], frames[:-1]])
     batch = featurize(frames, FeatureMap.HELD_LANE_SLOTS, previous)
-    scalar, last = [], None
-    for frame in frames:
-        slots = lane_slots_one(frame)
-        scalar.append(hold_one(slots, slots if last is None else last))
-        last = slots
+    memory = np.zeros(SLOT_INPUTS + 1)
+    scalar = [driving_slots(frame, memory, held=True) for frame in frames]
     np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)
