@@ -54,3 +54,7 @@ class PolicyError(DriveILError):
 
 class ExecutorError(DriveILError):
     """The roll-out executor cannot start: Ray is not installed, its address is wrong or out of reach."""
+
+
+class OutputError(DriveILError):
+    """An output cannot be written where asked: it exists (no ``--resume``/``--force``), is in use, or the OS refused."""

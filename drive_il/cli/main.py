@@ -7,7 +7,6 @@ problem on stderr and exit with code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections.abc import Sequence
@@ -18,8 +17,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from drive_il import __version__
 from drive_il.cli import theory
-from drive_il.cli.options import add_executor_options, executor_of
+from drive_il.cli.options import add_executor_options, add_output_options, claim_output, executor_of
 from drive_il.errors import ConfigError, DriveILError, Problem
+from drive_il.jobs import files
 
 EXIT_USER_ERROR = 2
 
@@ -92,11 +92,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     if args.json:
         out = Path(args.json)
         payload = summary.to_json() | {"seeds": seeds, "drive_il_version": __version__}
-        try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(json.dumps(payload, indent=2) + "\n")
-        except OSError as exc:
-            raise ConfigError([Problem(str(out), "", f"cannot write: {exc.strerror}")]) from None
+        files.write_json(out, payload, indent=2)
         _out.print(f"wrote {out}")
     return 0
 
@@ -245,12 +241,16 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
         raise ConfigError([Problem(option, "", first["msg"])]) from None
     scenario = scenario.model_copy(update={"dagger": dagger})
     theory.check_learner(args)
-    with executor_of(args) as executor:
+    settings = f"{scenario.content_hash()} demos={sorted(str(Path(p).resolve()) for p in args.demos)}"
+    with (
+        claim_output(args, kind=f"dagger-{args.learner}", scenario_hash=settings) as job,
+        executor_of(args) as executor,
+    ):
         if args.learner != "ftl":
-            return theory.run_learner(args, scenario, executor)
+            return theory.run_learner(args, scenario, executor, job)
         run_dagger(
             scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], executor=executor,
-            on_event=print,
+            on_event=print, job=job,
         )  # fmt: skip
     print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
     return 0
@@ -262,7 +262,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     with executor_of(args) as executor:
-        run_job(scenario, Path(args.out), executor=executor, on_event=lambda m: print(m, flush=True))
+        run_job(
+            scenario, Path(args.out), executor=executor, on_event=lambda m: print(m, flush=True),
+            resume=args.resume, force=args.force,
+        )  # fmt: skip
     return 0
 
 
@@ -375,6 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     dagger.add_argument("--rounds", type=int, default=None)
     dagger.add_argument("--episodes-per-round", type=int, default=None)
     dagger.add_argument("--out", required=True, metavar="RUN_DIR")
+    add_output_options(dagger)
     theory.add_dagger_options(dagger)
     add_executor_options(dagger, workers=2)
     dagger.set_defaults(run=_cmd_dagger)
@@ -382,6 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="the main job: demonstrations, BC, DAgger, evaluation, report")
     run.add_argument("scenario", metavar="SCENARIO")
     run.add_argument("--out", required=True, metavar="RUN_DIR")
+    add_output_options(run)
     add_executor_options(run, workers=2)
     run.set_defaults(run=_cmd_run)
 

@@ -36,3 +36,30 @@ def executor_of(args: argparse.Namespace) -> Executor:
     from drive_il.rollout.executors import ExecutorKind, open_executor
 
     return open_executor(ExecutorKind(args.executor), workers=args.workers, address=args.address)
+
+
+def add_output_options(parser: argparse.ArgumentParser) -> None:
+    """``--resume`` / ``--force``: what to do with an ``--out`` folder that already holds something."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the job recorded in --out, reusing every finished step",
+    )
+    group.add_argument("--force", action="store_true", help="replace what --out holds")
+
+
+def claim_output(args: argparse.Namespace, *, kind: str, scenario_hash: str):
+    """The :class:`~drive_il.jobs.folder.JobFolder` for ``args.out`` (a context manager holding its lock)."""
+    import sys
+
+    from drive_il.jobs.folder import JobFolder
+
+    return JobFolder(
+        args.out,
+        kind=kind,
+        scenario_hash=scenario_hash,
+        command=" ".join(sys.argv),
+        resume=args.resume,
+        force=args.force,
+    )

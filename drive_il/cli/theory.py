@@ -7,12 +7,12 @@ numbers and writes them as JSON beside its logs.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
-from drive_il.cli.options import add_executor_options, executor_of
+from drive_il.cli.options import add_executor_options, add_output_options, claim_output, executor_of
 from drive_il.errors import ConfigError, Problem
+from drive_il.jobs import files
 
 LEARNERS = ("ftl", "exp-weights", "aggrevate")
 
@@ -36,7 +36,7 @@ def check_learner(args: argparse.Namespace) -> None:
         raise ConfigError([Problem("--pool", "", "only --learner exp-weights takes a pool")])
 
 
-def run_learner(args: argparse.Namespace, scenario, executor) -> int:
+def run_learner(args: argparse.Namespace, scenario, executor, job) -> int:
     """``drive-il dagger`` with a learner other than FTL, its roll-outs on ``executor``."""
     demos = [Path(p) for p in args.demos]
     out = Path(args.out)
@@ -66,6 +66,7 @@ def run_learner(args: argparse.Namespace, scenario, executor) -> int:
         executor=executor,
         on_event=print,
         learner=aggrevate_learner(scenario),
+        job=job,
     )
     steps = sum(r.rollout_steps for r in result.rounds)
     print(f"roll-out price: {steps} simulator steps on clones, {result.rounds[-1].labels} labels")
@@ -111,7 +112,7 @@ def _cmd_select(args: argparse.Namespace) -> int:
         f"validation loss {_f(result['spearman_val_loss_vs_eval_cost'])}"
     )
     out.mkdir(parents=True, exist_ok=True)
-    (out / "select.json").write_text(json.dumps(result, indent=1) + "\n")
+    files.write_json(out / "select.json", result)
     print(f"wrote {out / 'select.json'}")
     return 0
 
@@ -137,7 +138,12 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
         raise ConfigError(
             [Problem("--horizons", "", f"expected integers like 10,20,40, got {args.horizons!r}")]
         ) from None
-    with executor_of(args) as executor:
+    settings = f"{scenario.content_hash()} H={horizons} labels={args.labels} rounds={args.rounds} "
+    settings += f"eval={args.eval_episodes} advantage={args.advantage_episodes}"
+    with (
+        claim_output(args, kind="experiment-horizon", scenario_hash=settings) as job,
+        executor_of(args) as executor,
+    ):
         result = run_horizon(
             scenario,
             horizons=horizons,
@@ -149,6 +155,7 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
             executor=executor,
             seed=args.seed,
             on_event=print,
+            job=job,
         )
     for name in ("bc", "dagger"):
         fit = result["fits"][name]
@@ -200,4 +207,5 @@ def add_commands(commands) -> None:
     add_executor_options(horizon, workers=2)
     horizon.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     horizon.add_argument("--out", required=True, metavar="DIR")
+    add_output_options(horizon)
     horizon.set_defaults(run=_cmd_horizon)

@@ -33,6 +33,7 @@ from drive_il.evaluation.bootstrap import (
     safe_ratio,
 )
 from drive_il.evaluation.metrics import paired_collisions
+from drive_il.jobs import files
 
 _BC = re.compile(r"bc_(\d+)")
 _DAGGER = re.compile(r"dagger_round_(\d+)")
@@ -112,12 +113,36 @@ def _order(name: str) -> tuple:
     return ({"expert": 0, "autopilot": 1}.get(name, 4), 0, name)
 
 
+def _listed(run_dir: Path, meta: dict) -> tuple[list[Path], list[Path]]:
+    """The evaluation files and animations the run's manifest (``run.json``) lists, in report order.
+
+    Nothing else in the folder is read: a leftover ``eval/dagger_round_7.json`` of an earlier job
+    must not become this run's final result. Folders written before the manifest listed its files
+    fall back to every ``eval/*.json`` and ``eval/*.gif``.
+    """
+    if "evaluations" not in meta:
+        return (
+            sorted((run_dir / "eval").glob("*.json"), key=lambda f: _order(f.stem)),
+            sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem),
+        )
+    listed = meta.get("evaluations"), meta.get("animations", [])
+    if not all(isinstance(v, list) and all(isinstance(p, str) for p in v) for v in listed):
+        raise RunFolderError(f"{run_dir / 'run.json'}: evaluations, animations: expected lists of file names")
+    for name in (*listed[0], *listed[1]):
+        if Path(name).is_absolute() or ".." in Path(name).parts:
+            raise RunFolderError(
+                f"{run_dir / 'run.json'}: {name}: listed files must lie inside the run folder"
+            )
+    evaluations = sorted((run_dir / p for p in listed[0]), key=lambda f: _order(f.stem))
+    return evaluations, sorted((run_dir / p for p in listed[1]), key=lambda f: f.stem)
+
+
 def load_run(run_dir: Path) -> Run:
     """Read a run folder; bootstrap intervals use ``default_rng(0)`` per policy, so they are reproducible."""
     run_dir = Path(run_dir)
     meta = _read_json(run_dir / "run.json")
-    files = sorted((run_dir / "eval").glob("*.json"), key=lambda f: _order(f.stem))
-    if not files:
+    evaluations, animations = _listed(run_dir, meta)
+    if not evaluations:
         raise RunFolderError(f"{run_dir / 'eval'}: no policy evaluations (eval/<policy>.json)")
     rounds_file = run_dir / "rounds.json"
     rounds = _read_json(rounds_file) if rounds_file.exists() else []
@@ -126,7 +151,7 @@ def load_run(run_dir: Path) -> Run:
     rounds = sorted(rounds, key=lambda r: r["round"])
     round_labels = {f"dagger_round_{r['round']}": r.get("labels") for r in rounds}
     policies = {}
-    for file in files:
+    for file in evaluations:
         doc = _read_json(file)
         if not isinstance(doc, dict) or not isinstance(doc.get("summary"), dict):
             raise RunFolderError(f"{file}: not a policy evaluation (no 'summary' object)")
@@ -138,7 +163,12 @@ def load_run(run_dir: Path) -> Run:
         ci = episode_ci95(episodes, rng=np.random.default_rng(0))
         collided = {int(e["seed"]): bool(e["collided"]) for e in episodes if "seed" in e and "collided" in e}
         policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes), collided)
-    gifs = {f.stem: f.read_bytes() for f in sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem)}
+    try:
+        gifs = {f.stem: f.read_bytes() for f in animations}
+    except OSError as exc:
+        raise RunFolderError(
+            f"{exc.filename}: listed in run.json but cannot be read: {exc.strerror}"
+        ) from None
     timing_file = run_dir / "decision_time.json"
     timing = _read_json(timing_file) if timing_file.exists() else None
     if timing is not None and not (isinstance(timing, dict) and isinstance(timing.get("policies"), dict)):
@@ -540,9 +570,9 @@ def write_report(run_dir: Path) -> ReportPaths:
     run = load_run(run_dir)
     found = findings(run)
     paths = ReportPaths(run_dir / "report.html", run_dir / "metrics.json", run_dir / "summary.md")
-    paths.metrics_json.write_text(json.dumps(metrics_document(run), indent=2, allow_nan=False) + "\n")
-    paths.html.write_text(_html(run, found), encoding="utf-8")
+    files.write_json(paths.metrics_json, metrics_document(run), indent=2, allow_nan=False)
+    files.write_text(paths.html, _html(run, found))
     md = [f"# drive-il run: {run.meta.get('scenario')}", "", _md_table(TABLE_HEADER, policy_rows(run)), ""]
     md += ["## Findings", "", *(f"- {t}" for t in found), ""]
-    paths.summary_md.write_text("\n".join(md), encoding="utf-8")
+    files.write_text(paths.summary_md, "\n".join(md))
     return paths

@@ -24,7 +24,6 @@ H). Replicates where a gap is not positive drop that H (log undefined) and are c
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -34,6 +33,8 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
+from drive_il.jobs import files
+from drive_il.jobs.folder import JobFolder
 from drive_il.learning.aggrevate import cost_to_go
 from drive_il.learning.bc import train_student
 from drive_il.learning.cost import episode_cost
@@ -143,8 +144,12 @@ def run_horizon(
     executor: Executor | None = None,
     seed: int = 0,
     on_event: Callable[[str], None] = lambda message: None,
+    job: JobFolder | None = None,
 ) -> dict:
-    """The experiment at every H in ``horizons``; writes ``horizon.json`` and ``horizon.png``."""
+    """The experiment at every H in ``horizons``; writes ``horizon.json`` and ``horizon.png``.
+
+    ``job``: the claimed output folder; an H it records as finished is reused (``--resume``).
+    """
     if len(horizons) < 2 or min(horizons) < 2:
         raise ConfigError([Problem("--horizons", "", "give at least two horizons of 2 or more decisions")])
     if labels < 2 * max(horizons):
@@ -154,17 +159,23 @@ def run_horizon(
     out_dir.mkdir(parents=True, exist_ok=True)
     per_h, costs = [], {p: [] for p in ("expert", *POLICIES)}
     for h in horizons:
-        row, h_costs = _one_horizon(
-            with_horizon(scenario, h), h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
-            eval_episodes=eval_episodes, executor=executor,
-        )  # fmt: skip
-        row["advantage"] = advantage_range(
-            with_horizon(scenario, h),
-            Student.load(out_dir / f"H{h}" / "bc", scenario=with_horizon(scenario, h)),
-            with_horizon(scenario, h).seeds.eval.seeds(advantage_episodes),
-            every_steps=advantage_every_steps,
-            rollout_steps=advantage_rollout_steps,
-        )
+        if job is not None and (done := job.done(f"H{h}")) is not None:
+            row, h_costs = done["row"], {p: np.asarray(c) for p, c in done["costs"].items()}
+        else:
+            row, h_costs = _one_horizon(
+                with_horizon(scenario, h), h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
+                eval_episodes=eval_episodes, executor=executor,
+            )  # fmt: skip
+            row["advantage"] = advantage_range(
+                with_horizon(scenario, h),
+                Student.load(out_dir / f"H{h}" / "bc", scenario=with_horizon(scenario, h)),
+                with_horizon(scenario, h).seeds.eval.seeds(advantage_episodes),
+                every_steps=advantage_every_steps,
+                rollout_steps=advantage_rollout_steps,
+            )
+            if job is not None:
+                costs_json = {p: c.tolist() for p, c in h_costs.items()}
+                job.complete(f"H{h}", outputs=[out_dir / f"H{h}"], data={"row": row, "costs": costs_json})
         for p, c in h_costs.items():
             costs[p].append(c)
         per_h.append(row)
@@ -184,7 +195,7 @@ def run_horizon(
         "fits": fits,
         "theory": "BC up to H^2; DAgger about H x sup|A*| (lecture, Theorems 2 and 4)",
     }
-    (out_dir / "horizon.json").write_text(json.dumps(result, indent=1) + "\n")
+    files.write_json(out_dir / "horizon.json", result)
     plot(result, out_dir / "horizon.png")
     return result
 

@@ -9,7 +9,6 @@ DAgger calls the same function on the aggregated data of all rounds
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ import torch
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
+from drive_il.jobs import files
 from drive_il.learning.features import default_feature_map, featurize
 from drive_il.learning.students import (
     LOG_STD_RANGE,
@@ -112,9 +112,11 @@ class TrainResult:
     train_samples: int
 
     def save(self, folder: str | Path) -> Path:
-        folder = self.student.save(folder)
-        (folder / "curves.json").write_text(json.dumps(self.curves, indent=1) + "\n")
-        return folder
+        """The student folder with its training curves, written atomically as one folder."""
+        with files.folder(folder) as partial:
+            self.student.write_into(partial)
+            files.write_json(partial / "curves.json", self.curves)
+        return Path(folder)
 
 
 def decisive_weights(data: Dataset, extra: float) -> np.ndarray:

@@ -16,7 +16,6 @@ Each later round k:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Collection
 from dataclasses import asdict, dataclass, field
@@ -28,6 +27,8 @@ import numpy as np
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.experts.expert import Expert
+from drive_il.jobs import files
+from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.students import Student, StudentFiles, action_to_unit
@@ -198,61 +199,78 @@ def run_dagger(
     executor: Executor | None = None,
     on_event: Callable[[str], None] = lambda message: None,
     learner: Learner | None = None,
+    job: JobFolder | None = None,
 ) -> DaggerResult:
     """Rounds 0..K of DAgger from the expert demonstrations in ``demos`` (see module docstring).
 
     ``executor``: where the rounds' roll-outs run (one part file per worker; default: this process).
+    ``job``: the claimed output folder; every round it records as finished (its student, its logs and
+    its numbers) is reused, the first unfinished one is driven again from its start.
     """
     cfg = scenario.dagger
     out_dir.mkdir(parents=True, exist_ok=True)
-    rounds: list[Path] = []
-    data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
     objective = learner.objective if learner is not None else None
-    first = train_student(data, scenario=scenario, name="dagger_round_0", objective=objective)
-    first.save(out_dir / "policy_0")
-    students = [first.student]
-    stats = [_stats(0, 1.0, data, first, holdout, scenario)]
-    on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
     # The last training seeds: the main job's demonstrations and holdout take the first ones.
     first_seed = scenario.seeds.train.stop - cfg.rounds * cfg.episodes_per_round
     if demo_seeds is not None and first_seed <= max(demo_seeds):
         raise ConfigError(
             [Problem(scenario.name, "seeds.train", "too few training seeds for demonstrations and rounds")]
         )
-    for k in range(1, cfg.rounds + 1):
+    rounds: list[Path] = []
+    students: list[Student] = []
+    stats: list[RoundStats] = []
+    for k in range(cfg.rounds + 1):
+        step = f"dagger_round_{k}"
+        if job is not None and (done := job.done(step)) is not None:
+            rounds += [out_dir / p for p in done["logs"]]
+            students.append(Student.load(out_dir / f"policy_{k}"))
+            stats.append(RoundStats(**done["stats"]))
+            on_event(f"round {k}: finished before, reused")
+            continue
         # HG-DAgger learns from takeovers only: random beta-mixing would add expert steps that are not.
         beta = (
             0.0
-            if cfg.label is LabelMode.TAKEOVER_ONLY
+            if cfg.label is LabelMode.TAKEOVER_ONLY or k == 0
             else beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
         )
-        seeds = list(
-            range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
-        )
-        student = StudentFiles.read(out_dir / f"policy_{k - 1}")
-        factory = learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
-        chunks = record_episodes(
-            scenario,
-            factory,
-            seeds,
-            out_dir / f"round_{k}.mcap",
-            executor=executor,
-            round_=k,
-            beta=beta,
-        )
-        rounds += [c.path for c in chunks]
+        chunks = None
+        if k > 0:
+            seeds = list(
+                range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
+            )
+            student = StudentFiles.read(out_dir / f"policy_{k - 1}")
+            factory = (
+                learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
+            )
+            chunks = record_episodes(
+                scenario, factory, seeds, out_dir / f"round_{k}.mcap", executor=executor, round_=k, beta=beta
+            )
+            rounds += [c.path for c in chunks]
         data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
-        stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
+        stats.append(_stats(k, 1.0 if k == 0 else beta, data, result, holdout, scenario, chunks))
         students.append(result.student)
-        on_event(
-            f"round {k}: beta {beta:.2f}, {stats[-1].takeovers_per_min:.1f} takeovers/min, expert drove "
-            f"{stats[-1].expert_share:.0%}, student agreed with the expert on {stats[-1].agreement_on_own:.0%} of its own states, "
-            f"{len(data)} labels"
-        )
-    (out_dir / "rounds.json").write_text(json.dumps([_json(asdict(s)) for s in stats], indent=1) + "\n")
+        files.write_json(out_dir / "rounds.json", [_json(asdict(s)) for s in stats])
+        if job is not None:
+            logs = [c.path for c in chunks] if chunks else []
+            job.complete(
+                step,
+                outputs=[out_dir / f"policy_{k}", *logs],
+                data={"stats": _json(asdict(stats[-1])), "logs": [job.relative(p) for p in logs]},
+            )
+        on_event(_round_message(stats[-1], result, len(data)))
     return DaggerResult(students=students, rounds=stats, logs=[*demos, *rounds])
+
+
+def _round_message(s: RoundStats, result: TrainResult, labels: int) -> str:
+    if s.round == 0:
+        return f"round 0: BC on {labels} expert labels, validation agreement {result.val_agreement:.1%}"
+    return (
+        f"round {s.round}: beta {s.beta:.2f}, {s.takeovers_per_min:.1f} takeovers/min, expert drove "
+        f"{s.expert_share:.0%}, student agreed with the expert on {s.agreement_on_own:.0%} of its own states, "
+        f"{labels} labels"
+    )
 
 
 def _stats(

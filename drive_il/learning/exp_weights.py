@@ -21,7 +21,6 @@ sqrt(ln K / T) term, so a reader sees how loose the bound is at this T.
 
 from __future__ import annotations
 
-import json
 import math
 import shutil
 from collections.abc import Callable, Sequence
@@ -33,6 +32,7 @@ import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
+from drive_il.jobs import files
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import agreement_on, make_mixed
 from drive_il.learning.students import Student, StudentFiles
@@ -166,7 +166,7 @@ def run_exp_weights(
     summary = summarize(history, folders=folders, eta=eta, final=probabilities(log_w))
     chosen = Path(summary["chosen"]["folder"])
     shutil.copytree(chosen, out_dir / "policy_chosen", dirs_exist_ok=True)
-    (out_dir / "exp_weights.json").write_text(json.dumps(summary, indent=1) + "\n")
+    files.write_json(out_dir / "exp_weights.json", summary)
     return summary
 
 

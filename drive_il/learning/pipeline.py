@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +29,8 @@ from drive_il.config import Scenario
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
 from drive_il.evaluation.metrics import path_length_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
+from drive_il.jobs import files
+from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, student_factory
@@ -67,17 +70,13 @@ def evaluate(
     seeds: list[int],
     out: Path,
     executor: Executor | None = None,
-):
+) -> dict:
+    """Drive ``seeds`` with the policy; write and return its ``eval/<name>.json`` document."""
     records = run_episodes(scenario, factory, seeds, executor=executor)
     summary = summarize(records).to_json() | {"policy": name}
-    (out / f"{name}.json").write_text(
-        json.dumps(
-            {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)},
-            indent=1,
-        )
-        + "\n"
-    )
-    return records
+    doc = {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)}
+    files.write_json(out / f"{name}.json", doc)
+    return doc
 
 
 def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None:
@@ -87,7 +86,10 @@ def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None
     frames: list[np.ndarray] = []
     with make_backend(scenario) as backend:
         run_episode(backend, scenario, student, seed, on_state=lambda b: frames.append(b.render()))
-    iio.imwrite(path, frames, duration=1000 / scenario.timing.decision_hz, loop=0)
+    files.write_bytes(
+        path,
+        iio.imwrite("<bytes>", frames, extension=".gif", duration=1000 / scenario.timing.decision_hz, loop=0),
+    )
 
 
 def run_job(
@@ -96,9 +98,27 @@ def run_job(
     *,
     executor: Executor | None = None,
     on_event: Callable[[str], None] = print,
+    resume: bool = False,
+    force: bool = False,
 ) -> Path:
-    """The whole job on one ``executor`` (default: this process), so that its workers start once."""
-    executor = executor if executor is not None else InProcess()
+    """The whole job on one ``executor`` (default: this process), so that its workers start once.
+
+    ``out_dir`` is claimed as a :class:`~drive_il.jobs.folder.JobFolder`: with ``resume`` every step a
+    killed job finished (demonstrations, each DAgger round, each BC budget, each evaluation) is
+    reused, and the job ends with the figures an uninterrupted one would have.
+    """
+    with JobFolder(
+        out_dir,
+        kind="run",
+        scenario_hash=scenario.content_hash(),
+        command=" ".join(sys.argv),
+        resume=resume,
+        force=force,
+    ) as job:
+        return _run(scenario, out_dir, job, executor if executor is not None else InProcess(), on_event)
+
+
+def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, on_event) -> Path:
     start = time.perf_counter()
     phases: dict[str, float] = {}
 
@@ -107,19 +127,22 @@ def run_job(
         on_event(f"{phase}: {phases[phase]:.0f} s")
         return time.perf_counter()
 
+    if job.resumed_steps:
+        on_event(f"resuming {out_dir}: {job.resumed_steps} finished steps are reused")
     cfg = scenario.dagger
-    out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval").mkdir(exist_ok=True)
     budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
     total = budget_episodes[-1] + HOLDOUT_EPISODES
     demo_seeds = scenario.seeds.train.seeds(total)
-    on_event(f"demonstrations: the expert drives {total} episodes ({executor})")
-    demos = [
-        c.path
-        for c in record_episodes(
+    if (done := job.done("demonstrations")) is not None:
+        demos = [out_dir / p for p in done["logs"]]
+    else:
+        on_event(f"demonstrations: the expert drives {total} episodes ({executor})")
+        chunks = record_episodes(
             scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
         )
-    ]
+        demos = [c.path for c in chunks]
+        job.complete("demonstrations", outputs=demos, data={"logs": [job.relative(p) for p in demos]})
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
     mark = lap("demonstrations", start)
 
@@ -131,73 +154,84 @@ def run_job(
         holdout=holdout,
         executor=executor,
         on_event=on_event,
+        job=job,
     )
     mark = lap("DAgger rounds", mark)
     bc_names = []
     for k, episodes in enumerate(budget_episodes):
-        data = load_dataset(demos, seeds=set(demo_seeds[:episodes]))
-        name = f"bc_{len(data)}"
-        if k == 0:  # BC on the round-0 demonstrations is DAgger's round 0
-            Student.load(out_dir / "policy_0").save(out_dir / name)
-        else:
-            train_student(data, scenario=scenario, name=name).save(out_dir / name)
-        bc_names.append((name, len(data)))
-        on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
+        step = f"bc_budget_{k}"
+        if (done := job.done(step)) is None:
+            data = load_dataset(demos, seeds=set(demo_seeds[:episodes]))
+            name = f"bc_{len(data)}"
+            if k == 0:  # BC on the round-0 demonstrations is DAgger's round 0
+                Student.load(out_dir / "policy_0").save(out_dir / name)
+            else:
+                train_student(data, scenario=scenario, name=name).save(out_dir / name)
+            done = {"name": name, "labels": len(data)}
+            job.complete(step, outputs=[out_dir / name], data=done)
+            on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
+        bc_names.append((done["name"], done["labels"]))
 
     mark = lap("BC at every budget", mark)
     seeds = scenario.seeds.eval.seeds(cfg.final_episodes)
     quick = seeds[: cfg.eval_episodes]  # intermediate budgets: fewer episodes, the same first seeds
+    final_name = f"dagger_round_{dagger.rounds[-1].round}"
     jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
     jobs += [(name, student_factory(out_dir / name), labels) for name, labels in bc_names]
     jobs += [
-        (
-            f"dagger_round_{s.round}",
-            student_factory(out_dir / f"policy_{s.round}"),
-            s.labels,
-        )
+        (f"dagger_round_{s.round}", student_factory(out_dir / f"policy_{s.round}"), s.labels)
         for s in dagger.rounds
     ]
-    final_records = None
-    full = {"expert", bc_names[-1][0], f"dagger_round_{dagger.rounds[-1].round}"}  # what the findings rest on
+    full = {"expert", bc_names[-1][0], final_name}  # what the findings rest on
+    evaluations = {}
     for name, factory, labels in jobs:
-        records = evaluate(
-            scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor
-        )
-        s = summarize(records)
-        on_event(f"evaluated {name}: {s.collision_rate:.1%} collisions, {s.mean_speed_mps:.1f} m/s")
-        if name == f"dagger_round_{dagger.rounds[-1].round}":
-            final_records = records
+        step, path = f"eval_{name}", out_dir / "eval" / f"{name}.json"
+        if job.done(step) is None:
+            doc = evaluate(
+                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor
+            )
+            job.complete(step, outputs=[path])
+            s = doc["summary"]
+            on_event(f"evaluated {name}: {s['collision_rate']:.1%} collisions, {s['mean_speed_mps']:.1f} m/s")
+        evaluations[name] = path
     mark = lap("evaluation", mark)
     final = dagger.students[-1]
-    final_name = f"dagger_round_{dagger.rounds[-1].round}"
     timed = seeds[:DECISION_TIME_EPISODES]
-    timing = time_decisions(
-        scenario, {"expert": policy_factory("expert")(scenario), final_name: final}, timed
-    )
-    (out_dir / "decision_time.json").write_text(
-        json.dumps(decision_time_document(timing, timed), indent=1) + "\n"
-    )
-    mark = lap("decision time", mark)
-    ranked = sorted(final_records, key=lambda r: (r.collided, -path_length_m(r.position_m)))
-    animate(scenario, final, ranked[0].seed, out_dir / "eval" / f"{final_name}_best.gif")
-    animate(scenario, final, ranked[-1].seed, out_dir / "eval" / f"{final_name}_worst.gif")
-
-    (out_dir / "run.json").write_text(
-        json.dumps(
-            {
-                "scenario": scenario.name,
-                "scenario_hash": scenario.content_hash(),
-                "action_space": scenario.action.space.value,
-                "sensor": scenario.sensor.type.value,
-                "eval_seeds": seeds,
-                "label_budgets": [labels for _, labels in bc_names],
-                "wall_time_s": time.perf_counter() - start,
-                "phase_time_s": phases,
-                "command": "drive-il run",
-            },
-            indent=1,
+    timing_path = out_dir / "decision_time.json"
+    if job.done("decision_time") is None:
+        timing = time_decisions(
+            scenario, {"expert": policy_factory("expert")(scenario), final_name: final}, timed
         )
-        + "\n"
+        files.write_json(timing_path, decision_time_document(timing, timed))
+        job.complete("decision_time", outputs=[timing_path])
+    mark = lap("decision time", mark)
+    episodes = json.loads(evaluations[final_name].read_text())["episodes"]
+    ranked = sorted(episodes, key=lambda e: (e["collided"], -e["progress_m"]))
+    gifs = [out_dir / "eval" / f"{final_name}_{which}.gif" for which in ("best", "worst")]
+    if job.done("animations") is None:
+        for gif, episode in zip(gifs, (ranked[0], ranked[-1]), strict=True):
+            animate(scenario, final, int(episode["seed"]), gif)
+        job.complete("animations", outputs=gifs)
+
+    files.write_json(
+        out_dir / "run.json",
+        {
+            "scenario": scenario.name,
+            "scenario_hash": scenario.content_hash(),
+            "action_space": scenario.action.space.value,
+            "sensor": scenario.sensor.type.value,
+            "eval_seeds": seeds,
+            "label_budgets": [labels for _, labels in bc_names],
+            "wall_time_s": time.perf_counter() - start,
+            "phase_time_s": phases,
+            "resumed_steps": job.resumed_steps,
+            "command": "drive-il run",
+            # the report reads these and nothing else in the folder
+            "evaluations": [job.relative(p) for p in evaluations.values()],
+            "animations": [job.relative(p) for p in gifs],
+            "rounds": "rounds.json",
+            "decision_time": job.relative(timing_path),
+        },
     )
     from drive_il.evaluation.run_report import write_report
 

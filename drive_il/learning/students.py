@@ -27,12 +27,13 @@ from pathlib import Path
 import numpy as np
 import torch
 from safetensors.numpy import load as load_tensors
-from safetensors.numpy import save_file
+from safetensors.numpy import save as save_tensors
 from torch import nn
 
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
+from drive_il.jobs import files
 from drive_il.learning import kernels
 from drive_il.learning.features import FeatureMap, featurize
 from drive_il.policies.base import Observes, Policy
@@ -270,16 +271,18 @@ class Student(Policy):
     # ------------------------------------------------------------------ saving and loading
 
     def save(self, folder: str | Path) -> Path:
-        folder = Path(folder)
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise PolicyError(f"{folder}: cannot create the student folder: {exc.strerror}") from None
+        """Write the student folder atomically (built under a hidden name, then renamed into place)."""
+        with files.folder(folder) as partial:
+            self.write_into(partial)
+        return Path(folder)
+
+    def write_into(self, folder: Path) -> None:
+        """``weights.safetensors`` and ``card.json`` into an existing folder (:meth:`save` makes it atomic)."""
         tensors = {"norm.mean": self.normalizer.mean, "norm.std": self.normalizer.std}
         for k, (w, b) in enumerate(self.weights):
             tensors[f"layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
             tensors[f"layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
-        save_file(tensors, str(folder / "weights.safetensors"))
+        files.write_bytes(folder / "weights.safetensors", save_tensors(tensors))
         card = {
             **self.card,
             "card_version": CARD_VERSION,
@@ -291,8 +294,7 @@ class Student(Policy):
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
-        (folder / "card.json").write_text(json.dumps(_finite(card), indent=2, sort_keys=True) + "\n")
-        return folder
+        files.write_json(folder / "card.json", _finite(card), indent=2, sort_keys=True)
 
     @classmethod
     def load(cls, folder: str | Path, *, scenario: Scenario | None = None) -> Student:

@@ -9,6 +9,7 @@ copy with every intact, complete episode.
 
 from __future__ import annotations
 
+import io
 import json
 from collections import Counter
 from collections.abc import Iterable, Iterator
@@ -22,6 +23,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
 from drive_il.errors import DriveILError
+from drive_il.jobs import files
 from drive_il.recording.schema import PACKAGE, SCHEMA_VERSION, message_class
 from drive_il.recording.writer import METADATA_NAME, PROFILE, Topic
 from drive_il.sensors.spec import FeatureSpec
@@ -329,7 +331,8 @@ def recover(source: str | Path, target: str | Path) -> RecoverReport:
         open(target, "ab").close()
     except OSError as exc:
         raise LogError(target, f"cannot write: {exc.strerror}") from None
-    with open(target, "wb") as f:
+    buffer = io.BytesIO()
+    with buffer as f:
         writer = McapWriter(f, compression=CompressionType.ZSTD)
         writer.start(profile=PROFILE, library="drive-il recover")
         writer.add_metadata(METADATA_NAME, found.metadata)
@@ -357,6 +360,7 @@ def recover(source: str | Path, target: str | Path) -> RecoverReport:
                 )
             writer.add_message(channel_ids[channel.id], message.log_time, message.data, message.publish_time)
         writer.finish()
+        files.write_bytes(target, buffer.getvalue())
     return RecoverReport(
         episodes_kept=len(keep),
         episodes_lost=len(all_started - keep),

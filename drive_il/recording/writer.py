@@ -32,6 +32,7 @@ from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import path_length_m
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
+from drive_il.jobs import files
 from drive_il.recording import codec
 from drive_il.recording.scene import scene_update
 from drive_il.recording.schema import SCHEMA_VERSION, message_class
@@ -123,9 +124,10 @@ class LogWriter:
         scene: bool = True,
     ) -> None:
         self.path = Path(path)
+        self._partial = files.partial_path(self.path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "wb")  # noqa: SIM115  (closed in close())
+            self._file = open(self._partial, "wb")  # noqa: SIM115  (closed in close())
         except OSError as exc:
             raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
         self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD)
@@ -283,19 +285,30 @@ class LogWriter:
         self._next_start_ns = t + EPISODE_GAP_NS
         self._info = None
 
-    def close(self) -> None:
+    def close(self, *, complete: bool = True) -> None:
+        """Finish the MCAP file; when ``complete``, rename it from its hidden partial name to :attr:`path`.
+
+        Until then the log lives at ``.NAME.partial``: episode by episode durable (each one is fsynced
+        as it ends, so ``drive-il logs recover`` can save them after a kill) but never read as a log.
+        """
         if self._file.closed:
             return
-        self._mcap.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
+        try:
+            self._mcap.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            if complete:
+                os.replace(self._partial, self.path)
+                files.fsync_folder(self.path.parent)
+        except OSError as exc:
+            raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
 
     def __enter__(self) -> LogWriter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc: object) -> None:
+        self.close(complete=exc_type is None)
 
     # ------------------------------------------------------------------ helpers
 

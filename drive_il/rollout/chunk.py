@@ -9,7 +9,6 @@ it writes its MCAP file to a private temporary file and returns the bytes in the
 
 from __future__ import annotations
 
-import os
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -18,9 +17,10 @@ from pathlib import Path
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.expert import Expert
+from drive_il.jobs import files
 from drive_il.policies.base import Policy
 from drive_il.policies.registry import PolicyFactory
-from drive_il.recording.writer import LogWriteError, LogWriter
+from drive_il.recording.writer import LogWriter
 from drive_il.rollout.decision import Tally
 from drive_il.rollout.episode import Recording, run_episode
 from drive_il.sensors import make_sensor
@@ -136,15 +136,5 @@ def write_shipped(chunk: Chunk) -> Chunk:
     """Put a shipped chunk's log at its path, atomically (a temporary file, fsynced, then renamed); drop the bytes."""
     if chunk.shipped is None:
         return chunk
-    path = chunk.path
-    partial = path.with_name(f".{path.name}.partial")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(partial, "wb") as f:
-            f.write(chunk.shipped)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(partial, path)
-    except OSError as exc:
-        raise LogWriteError(f"{path}: cannot write: {exc.strerror}") from None
+    files.write_bytes(chunk.path, chunk.shipped)
     return replace(chunk, shipped=None)
