@@ -44,6 +44,8 @@ def fsync_folder(folder: Path) -> None:
 def write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically; an OS refusal is an :class:`OutputError`."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{path}: exists and is not a regular file; name a file to write")
     partial = partial_path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
