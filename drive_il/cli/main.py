@@ -18,8 +18,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from drive_il import __version__
 from drive_il.cli import theory
 from drive_il.cli.options import add_executor_options, add_output_options, claim_output, executor_of
-from drive_il.errors import ConfigError, DriveILError, Problem
+from drive_il.errors import ConfigError, DriveILError, OutputError, Problem
 from drive_il.jobs import files
+from drive_il.jobs.folder import claimed_file, claimed_folder
 
 EXIT_USER_ERROR = 2
 
@@ -113,7 +114,11 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         if args.seed is not None
         else scenario.seeds.train.seeds(args.episodes)
     )
-    with executor_of(args) as executor, _progress() as progress:
+    out = Path(args.out)
+    parts = sorted(out.parent.glob(f"{out.stem}_part*.mcap")) if out.parent.is_dir() else []
+    if parts and not args.force:
+        raise OutputError(f"{parts[0]}: exists (a part of an earlier --out {out}); --force replaces it")
+    with claimed_file(out, force=args.force), executor_of(args) as executor, _progress() as progress:
         task = progress.add_task(f"{scenario.name} / {args.policy} -> {args.out}", total=len(seeds))
         chunks = record_episodes(
             scenario, factory, seeds, Path(args.out), executor=executor, scene=not args.no_scene,
@@ -154,7 +159,8 @@ def _cmd_logs_info(args: argparse.Namespace) -> int:
 def _cmd_logs_recover(args: argparse.Namespace) -> int:
     from drive_il.recording.reader import recover
 
-    report = recover(args.file, args.out)
+    with claimed_file(args.out, force=args.force):
+        report = recover(args.file, args.out)
     damage = []
     if report.truncated:
         damage.append("the file was cut off")
@@ -211,8 +217,9 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
                 ),
             )
 
-        result = train_student(data, scenario=scenario, name=Path(args.out).name, on_epoch=on_epoch)
-    result.save(args.out)
+        with claimed_folder(args.out, force=args.force):
+            result = train_student(data, scenario=scenario, name=Path(args.out).name, on_epoch=on_epoch)
+            result.save(args.out)
     print(
         f"wrote {args.out}: {len(data)} labels from {len(data.episodes)} episodes, best epoch {result.best_epoch}, "
         f"validation loss {result.val_loss:.3f}, agreement {result.val_agreement:.1%}"
@@ -326,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=int, default=None, help="first seed; default: the scenario's train seeds"
     )
     collect.add_argument("--out", required=True, metavar="FILE.mcap")
+    collect.add_argument("--force", action="store_true", help="replace an existing --out log")
     collect.add_argument(
         "--no-scene", action="store_true", help="skip the /foxglove/scene topic (smaller logs)"
     )
@@ -342,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     log_recover.add_argument("file", metavar="FILE")
     log_recover.add_argument("--out", required=True, metavar="FIXED.mcap")
+    log_recover.add_argument("--force", action="store_true", help="replace an existing --out log")
     log_recover.set_defaults(run=_cmd_logs_recover)
 
     replay = commands.add_parser("replay", help="re-simulate a logged episode (and check it, or film it)")
@@ -363,6 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     bc = train_commands.add_parser("bc", help="behaviour cloning: maximum likelihood on the expert's labels")
     bc.add_argument("logs", nargs="+", metavar="LOG")
     bc.add_argument("--out", required=True, metavar="DIR")
+    bc.add_argument("--force", action="store_true", help="replace an existing student folder")
     bc.add_argument("--scenario", help="scenario for the student settings (default: the first log's)")
     bc.set_defaults(run=_cmd_train_bc)
 

@@ -19,6 +19,7 @@ import json
 import os
 import shutil
 import socket
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,87 @@ def _alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+class Lock:
+    """A lock file naming its owner's host and PID: one writer per output; a dead owner's lock is taken over."""
+
+    def __init__(self, path: Path, *, what: str) -> None:
+        self.path, self._what = path, what
+
+    def acquire(self) -> None:
+        host = socket.gethostname()
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                self._take_over_stale(host)
+                continue
+            except OSError as exc:
+                raise files.cannot_write(self.path, exc) from None
+            with os.fdopen(fd, "w") as f:
+                json.dump({"pid": os.getpid(), "host": host}, f)
+            return
+        raise OutputError(f"{self.path}: cannot take the lock")
+
+    def _take_over_stale(self, host: str) -> None:
+        """Remove the lock if its owner is dead on this host; otherwise refuse with who holds it."""
+        try:
+            owner = json.loads(self.path.read_text())
+            pid, owner_host = int(owner["pid"]), str(owner["host"])
+        except (OSError, ValueError, KeyError, TypeError):
+            pid, owner_host = -1, host  # unreadable: its writer died between creating and writing it
+        if owner_host != host:
+            raise OutputError(
+                f"{self._what}: in use by a job on {owner_host} (delete {self.path} if it is gone)"
+            )
+        if pid > 0 and _alive(pid):
+            raise OutputError(f"{self._what}: in use by another job (process {pid})")
+        with contextlib.suppress(FileNotFoundError):
+            self.path.unlink()
+
+    def release(self) -> None:
+        with contextlib.suppress(OSError, ValueError):
+            if json.loads(self.path.read_text()).get("pid") == os.getpid():
+                self.path.unlink()
+
+    def __enter__(self) -> Lock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+@contextlib.contextmanager
+def claimed_file(path: str | Path, *, force: bool) -> Iterator[Path]:
+    """Own the output file ``path`` for a block: refused if it exists (unless ``force``) or another job writes it."""
+    path = Path(path)
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{path}: exists and is not a file")
+    if path.exists() and not force:
+        raise OutputError(f"{path}: exists; --force replaces it")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise files.cannot_write(path.parent, exc) from None
+    with Lock(path.with_name(f".{path.name}.lock"), what=str(path)):
+        yield path
+
+
+@contextlib.contextmanager
+def claimed_folder(path: str | Path, *, force: bool) -> Iterator[Path]:
+    """Own an output folder written whole (a student): refused if it holds anything, unless ``force``."""
+    path = Path(path)
+    if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not force)):
+        what = "is not a folder" if not path.is_dir() else "exists and is not empty; --force replaces it"
+        raise OutputError(f"{path}: {what}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise files.cannot_write(path.parent, exc) from None
+    with Lock(path.with_name(f".{path.name}.lock"), what=str(path)):
+        yield path
 
 
 class JobFolder:
@@ -60,7 +142,7 @@ class JobFolder:
             raise OutputError("--resume and --force: choose one (continue the job, or replace it)")
         self.path = Path(path)
         self.kind = kind
-        self._lock = self.path / LOCK
+        self._owner = Lock(self.path / LOCK, what=str(self.path))
         self._check_target(resume=resume, force=force)
         self._acquire()
         try:
@@ -107,39 +189,11 @@ class JobFolder:
             )
 
     def _acquire(self) -> None:
-        host = socket.gethostname()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise files.cannot_write(self.path, exc) from None
-        for _ in range(2):
-            try:
-                fd = os.open(self._lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                self._take_over_stale(host)
-                continue
-            except OSError as exc:
-                raise files.cannot_write(self._lock, exc) from None
-            with os.fdopen(fd, "w") as f:
-                json.dump({"pid": os.getpid(), "host": host}, f)
-            return
-        raise OutputError(f"{self._lock}: cannot take the lock")
-
-    def _take_over_stale(self, host: str) -> None:
-        """Remove the lock if its owner is dead on this host; otherwise refuse with who holds it."""
-        try:
-            owner = json.loads(self._lock.read_text())
-            pid, owner_host = int(owner["pid"]), str(owner["host"])
-        except (OSError, ValueError, KeyError, TypeError):
-            pid, owner_host = -1, host  # unreadable: its writer died between creating and writing it
-        if owner_host != host:
-            raise OutputError(
-                f"{self.path}: in use by a job on {owner_host} (delete {self._lock} if it is gone)"
-            )
-        if pid > 0 and _alive(pid):
-            raise OutputError(f"{self.path}: in use by another job (process {pid})")
-        with contextlib.suppress(FileNotFoundError):
-            self._lock.unlink()
+        self._owner.acquire()
 
     def _read_manifest(self, scenario_hash: str) -> dict[str, dict]:
         manifest_path = self.path / MANIFEST
@@ -177,10 +231,7 @@ class JobFolder:
         files.write_json(self.path / MANIFEST, {**self._manifest, "steps": self._steps})
 
     def release(self) -> None:
-        with contextlib.suppress(OSError):
-            owner = json.loads(self._lock.read_text())
-            if owner.get("pid") == os.getpid():
-                self._lock.unlink()
+        self._owner.release()
 
     def __enter__(self) -> JobFolder:
         return self

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from drive_il.experts.expert import Expert
+from drive_il.jobs.files import partial_path
 from drive_il.policies.autopilot import Autopilot
 from drive_il.recording import writer as writer_module
 from drive_il.recording.dataset import load_dataset
@@ -242,12 +243,13 @@ def test_a_killed_collection_loses_at_most_the_episode_in_progress(tmp_path: Pat
         stderr=subprocess.DEVNULL,
         cwd=ROOT,
     )
+    partial = partial_path(out)  # where the log grows until it is complete: no command reads it as a log
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline:
             time.sleep(1.0)
-            if out.exists() and out.stat().st_size > 0:
-                found = scan(out)
+            if partial.exists() and partial.stat().st_size > 0:
+                found = scan(partial)
                 ends = [m for m in found.messages if found.channels[m.channel_id].topic == Topic.EPISODE_END]
                 if len(ends) >= 2:
                     break
@@ -255,7 +257,8 @@ def test_a_killed_collection_loses_at_most_the_episode_in_progress(tmp_path: Pat
     finally:
         proc.wait(timeout=30)
     survived = len(ends)
-    report = recover(out, tmp_path / "saved.mcap")
+    assert not out.exists(), "a log cut short never appears under its final name"
+    report = recover(partial, tmp_path / "saved.mcap")
     assert report.episodes_kept >= survived >= 2
     assert report.episodes_lost <= 1
     saved = episodes(tmp_path / "saved.mcap")
