@@ -33,12 +33,9 @@ def test_collect_refuses_an_existing_log_and_force_replaces_it(tmp_path: Path):
 
 def test_a_second_writer_of_one_output_is_refused_while_the_first_lives(tmp_path: Path):
     log = tmp_path / "demo.mcap"
-    with (
-        claimed_file(log, force=False),
-        pytest.raises(OutputError, match=rf"{log}: in use by another job \(process {os.getpid()}\)"),
-    ):
-        with claimed_file(log, force=False):
-            pass
+    refused = pytest.raises(OutputError, match=rf"{log}: in use by another job \(process {os.getpid()}\)")
+    with claimed_file(log, force=False), refused, claimed_file(log, force=False):
+        pass
     assert not (tmp_path / ".demo.mcap.lock").exists()
 
 
