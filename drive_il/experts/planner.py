@@ -117,6 +117,14 @@ class Plan:
         """(best cost, predicted collision) of plans that start with ``action``: the takeover gate's view."""
         return self.action_costs[int(action)], self.action_collides[int(action)]
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every field as an array by name, each cost term on its own: what two plans are compared by."""
+        out = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self) if f.name != "costs"}
+        out["sequence"] = np.array([int(a) for a in self.sequence], dtype=int)
+        out.update({f"costs.{name}": np.asarray(value) for name, value in self.costs.terms})
+        out["costs.total"] = np.asarray(self.costs.total)
+        return out
+
 
 # --------------------------------------------------------------------------- candidates
 
