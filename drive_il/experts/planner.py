@@ -15,13 +15,13 @@ Only the first action is executed; the next decision plans again from the new wo
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from drive_il.config import CostWeights, ExpertConfig
+from drive_il.experts.candidates import MetaActionController, meta_action_sequences, speed_index
 from drive_il.experts.frame import LaneFrame, lane_frame
 from drive_il.experts.prediction import (
     EgoTrajectories,
@@ -39,15 +39,6 @@ ACCEL_LIMIT_MPS2 = 10.0
 MIN_MANOEUVRE_S = 1.0
 """Shortest time a planned meta-action is held [s]: at a 5 Hz control rate three 0.2 s
 manoeuvres would not look far enough ahead, so each spans at least a second."""
-
-_PREFERENCE = (
-    MetaAction.IDLE,
-    MetaAction.FASTER,
-    MetaAction.SLOWER,
-    MetaAction.LANE_LEFT,
-    MetaAction.LANE_RIGHT,
-)
-"""Candidate order: among equal costs the earliest wins, so keeping the lane is preferred."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,86 +115,6 @@ class Plan:
         out.update({f"costs.{name}": np.asarray(value) for name, value in self.costs.terms})
         out["costs.total"] = np.asarray(self.costs.total)
         return out
-
-
-# --------------------------------------------------------------------------- candidates
-
-
-def speed_index(v_mps: np.ndarray, speeds: np.ndarray) -> np.ndarray:
-    """Index of the nearest target speed: highway-env's ``speed_to_index`` on its uniform grids."""
-    return np.abs(np.asarray(v_mps, float)[..., None] - speeds).argmin(axis=-1)
-
-
-def meta_action_sequences(depth: int) -> np.ndarray:
-    """Every sequence of ``depth`` meta-actions, ``(5**depth, depth)`` int, in preference order."""
-    return np.array(list(itertools.product([int(a) for a in _PREFERENCE], repeat=depth)), dtype=int)
-
-
-class MetaActionController:
-    """Candidate egos driven the way highway-env's ``MDPVehicle`` executes meta-actions.
-
-    At each manoeuvre boundary a candidate applies the next action of its sequence; past the
-    sequence it follows a reactive tail (SLOWER when its headway is short, back to its cruise
-    speed when the road clears), a stand-in for the replanning that will really happen.
-    Between boundaries the speed tracks the target with a first-order lag, ignoring leaders,
-    exactly as the simulated vehicle does.
-    """
-
-    def __init__(
-        self,
-        frame: LaneFrame,
-        sequences: np.ndarray,
-        *,
-        target_speeds: np.ndarray,
-        current_target_speed: float,
-        current_target_lane: int,
-        boundary_every: int,
-        accel_limit_mps2: float,
-        tail_floor_mps: float,
-        config: ExpertConfig,
-    ) -> None:
-        c = sequences.shape[0]
-        self.tail_floor = tail_floor_mps
-        self.sequences = sequences
-        self.speeds = target_speeds
-        self.v_target = np.full(c, current_target_speed, dtype=float)
-        self.cruise = self.v_target.copy()
-        self.lane = np.full(c, current_target_lane, dtype=int)
-        self.lanes = frame.lanes
-        self.every = max(1, boundary_every)
-        self.accel_limit = accel_limit_mps2
-        self.config = config
-
-    def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
-        if k % self.every == 0:
-            j = k // self.every
-            if j < self.sequences.shape[1]:
-                self._apply(self.sequences[:, j], v)
-                self.cruise = self.v_target.copy()
-            else:
-                self._tail(v, gap_m)
-        return np.clip((self.v_target - v) / self.config.speed_tau_s, -self.accel_limit, self.accel_limit)
-
-    def _apply(self, act: np.ndarray, v: np.ndarray) -> None:
-        idx = speed_index(v, self.speeds)
-        top = len(self.speeds) - 1
-        faster, slower = self.speeds[np.minimum(idx + 1, top)], self.speeds[np.maximum(idx - 1, 0)]
-        self.v_target = np.where(act == MetaAction.FASTER, faster, self.v_target)
-        self.v_target = np.where(act == MetaAction.SLOWER, slower, self.v_target)
-        self.lane = np.where(act == MetaAction.LANE_LEFT, np.maximum(self.lane - 1, 0), self.lane)
-        self.lane = np.where(
-            act == MetaAction.LANE_RIGHT, np.minimum(self.lane + 1, self.lanes - 1), self.lane
-        )
-
-    def _tail(self, v: np.ndarray, gap_m: np.ndarray) -> None:
-        headway = self.config.min_gap_m + v * self.config.safe_time_headway_s
-        # Below the floor (the lowest cruise speed) the tail only brakes in an emergency: a
-        # replanner would change lanes first, and a pessimistic tail would undervalue every plan.
-        slower = (gap_m < 1.5 * headway) & ((self.v_target > self.tail_floor) | (gap_m < 0.5 * headway))
-        faster = (gap_m > 3.0 * headway) & (self.v_target < self.cruise)
-        idle = int(MetaAction.IDLE)
-        act = np.where(slower, int(MetaAction.SLOWER), np.where(faster, int(MetaAction.FASTER), idle))
-        self._apply(act, v)
 
 
 # --------------------------------------------------------------------------- costs
@@ -346,7 +257,7 @@ class Planner:
         lane = int(np.clip(lane, 0, frame.lanes - 1))
         controller = MetaActionController(
             frame,
-            self._sequences,
+            budget.depth,
             target_speeds=target_speeds,
             current_target_speed=current,
             current_target_lane=lane,
@@ -372,32 +283,34 @@ class Planner:
             steps=budget.steps,
             dt_s=budget.step_s,
             lateral_tau_s=self.config.lateral_tau_s,
-            candidates=self.candidates,
         )
-        starts = np.concatenate([np.full((self.candidates, 1), lane), ego.lane], axis=1)
+        # Rows of the roll-out, not candidates: ``rows`` says which row each candidate is.
+        starts = np.concatenate([np.full((ego.shape[0], 1), lane), ego.lane], axis=1)
         changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
         v_des = self.config.desired_speed_mps or float(target_speeds[-1])
         terms = cost_terms(
             frame, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
         )
-        totals = terms.total(self.config.weights)
+        rows = controller.rows
+        totals = terms.total(self.config.weights)[rows]
         b = decide(totals, self._sequences[:, 0], margin=self.config.decision_margin)
+        r = rows[b]
         weighted = terms.weighted(self.config.weights)
         return Plan(
             times_s=np.arange(ego.shape[1]) * budget.step_s,
-            path_m=frame.to_world(ego.x_m[b], ego.y_m[b]),
-            speed_mps=ego.v_mps[b].copy(),
-            target_lane=int(ego.lane[b, 0]),
-            target_speed_mps=float(ego.v_target_mps[b, 0]),
-            first_accel_mps2=float(ego.accel_mps2[b, 0]),
+            path_m=frame.to_world(ego.x_m[r], ego.y_m[r]),
+            speed_mps=ego.v_mps[r].copy(),
+            target_lane=int(ego.lane[r, 0]),
+            target_speed_mps=float(ego.v_target_mps[r, 0]),
+            first_accel_mps2=float(ego.accel_mps2[r, 0]),
             sequence=tuple(MetaAction(int(a)) for a in self._sequences[b]),
             costs=CostBreakdown(
-                terms=tuple((name, float(value[b])) for name, value in weighted.items()),
+                terms=tuple((name, float(value[r])) for name, value in weighted.items()),
                 total=float(totals[b]),
             ),
             candidates=self.candidates,
-            predicted_collision=bool(terms.collision[b] > 0),
-            **self._per_first_action(totals, terms.collision),
+            predicted_collision=bool(terms.collision[r] > 0),
+            **self._per_first_action(totals, terms.collision[rows]),
         )
 
     def _per_first_action(self, totals: np.ndarray, collision: np.ndarray) -> dict:

@@ -15,6 +15,7 @@ horizon, not with Python loops.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Protocol
 
@@ -58,6 +59,34 @@ class Traffic:
     v_mps: np.ndarray
 
 
+def idm_model(
+    p: IDMParameters, speed_limit_mps: float, desired_speed_mps: np.ndarray | None = None
+) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """:func:`idm_acceleration` as a function of ``(v, gap_m, v_lead)``, the parameters' share done once.
+
+    A roll-out evaluates the model at every step with the same parameters; what depends on them
+    alone (the capped desired speed, ``2 sqrt(a b)``) is computed here, each number as before.
+    """
+    v0 = p.desired_speed_mps if desired_speed_mps is None else desired_speed_mps
+    if np.isfinite(speed_limit_mps):
+        v0 = np.minimum(v0, speed_limit_mps)
+    a = p.comfort_accel_mps2
+    v0_safe = np.maximum(np.abs(v0), 1e-3)
+    sqrt_ab = 2.0 * np.sqrt(a * p.comfort_decel_mps2)
+    low, high = -p.max_accel_mps2, p.max_accel_mps2
+
+    def acceleration(v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
+        free = a * (1.0 - np.power(np.maximum(v, 0.0) / v0_safe, p.delta))
+        desired = p.min_gap_m + v * p.time_headway_s + v * (v - v_lead) / sqrt_ab
+        with np.errstate(divide="ignore", invalid="ignore"):
+            interaction = np.where(np.isfinite(gap_m), a * (desired / np.maximum(gap_m, 1e-3)) ** 2, 0.0)
+        # np.minimum/np.maximum: np.clip's numbers at a fraction of its call overhead.
+        accel = np.minimum(np.maximum(free - interaction, low), high)
+        return np.where(np.isfinite(accel), accel, 0.0)
+
+    return acceleration
+
+
 def idm_acceleration(
     v: np.ndarray,
     gap_m: np.ndarray,
@@ -72,29 +101,27 @@ def idm_acceleration(
     NaN parameters give 0 (constant velocity). ``desired_speed_mps`` overrides the parameters'
     own (MOBIL applies one driver's model to another driver's speed).
     """
-    v0 = p.desired_speed_mps if desired_speed_mps is None else desired_speed_mps
-    if np.isfinite(speed_limit_mps):
-        v0 = np.minimum(v0, speed_limit_mps)
-    a = p.comfort_accel_mps2
-    free = a * (1.0 - np.power(np.maximum(v, 0.0) / np.maximum(np.abs(v0), 1e-3), p.delta))
-    sqrt_ab = 2.0 * np.sqrt(a * p.comfort_decel_mps2)
-    desired = p.min_gap_m + v * p.time_headway_s + v * (v - v_lead) / sqrt_ab
-    with np.errstate(divide="ignore", invalid="ignore"):
-        interaction = np.where(np.isfinite(gap_m), a * (desired / np.maximum(gap_m, 1e-3)) ** 2, 0.0)
-    accel = np.clip(free - interaction, -p.max_accel_mps2, p.max_accel_mps2)
-    return np.where(np.isfinite(accel), accel, 0.0)
+    return idm_model(p, speed_limit_mps, desired_speed_mps)(v, gap_m, v_lead)
 
 
 class EgoController(Protocol):
-    """How each candidate ego chooses its targets and acceleration during a roll-out (vectorised over C)."""
+    """How the candidate egos choose their targets and acceleration during a roll-out.
+
+    The roll-out has one row per distinct candidate, not one per sequence: the controller starts
+    it with one and may fork the rows at any step (see :mod:`drive_il.experts.candidates`).
+    """
 
     lane: np.ndarray
-    """``(C,)`` int, lane index each candidate steers to now."""
+    """``(R,)`` int, lane index each row steers to now."""
     v_target: np.ndarray
-    """``(C,)`` speed each candidate tracks now [m/s]."""
+    """``(R,)`` speed each row tracks now [m/s]."""
+
+    def fork(self, k: int, v: np.ndarray) -> np.ndarray | None:
+        """At step ``k``, given each row's speed: the parent row of every new row, or None to keep them."""
+        ...
 
     def accelerate(self, k: int, v: np.ndarray, gap_m: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
-        """Acceleration ``(C,)`` [m/s^2] at step ``k`` given the ego's speed and bumper gap to its leader."""
+        """Acceleration ``(R,)`` [m/s^2] at step ``k`` given the ego's speed and bumper gap to its leader."""
         ...
 
 
@@ -236,46 +263,43 @@ def simulate(
     steps: int,
     dt_s: float,
     lateral_tau_s: float,
-    candidates: int,
 ) -> tuple[EgoTrajectories, Traffic]:
     """Roll ego candidates and traffic forward together for ``steps`` steps of ``dt_s``.
 
     The ego reacts to its predicted leader through ``controller``; every other vehicle follows
-    IDM behind whatever leads it in its lane band, the candidate ego included.
+    IDM behind whatever leads it in its lane band, the candidate ego included. The rows start as
+    one; where the controller forks them, every array is re-indexed by the parents, history and
+    all, so each row ends up with the whole trajectory of its candidates.
     """
-    c, n, t_len = candidates, frame.x_m.shape[0], steps + 1
+    n, t_len = frame.x_m.shape[0], steps + 1
     decay = np.exp(-np.arange(t_len) * dt_s / lateral_tau_s)[:, None]
     y_others = target_centre_m + (frame.y_m - target_centre_m) * decay  # (T+1, N)
-    x, y, v = (
-        np.empty((c, t_len, n)),
-        np.broadcast_to(y_others, (c, t_len, n)).copy(),
-        np.empty((c, t_len, n)),
-    )
+    # Only the ego moves sideways differently from row to row: which pairs of other vehicles share
+    # a lane band is known for every step before the loop.
+    shared_band = (np.abs(y_others[:, None, :] - y_others[:, :, None]) < band_m) & ~np.eye(n, dtype=bool)
+    x, y, v = np.empty((1, t_len, n)), y_others[None].copy(), np.empty((1, t_len, n))
     x[:, 0, :] = frame.x_m
     v[:, 0, :] = np.maximum(frame.vx_mps, 0.0)
-    lane = np.empty((c, t_len), dtype=int)
-    v_target = np.empty((c, t_len))
-    accel_ego = np.zeros((c, t_len))
+    lane = np.empty((1, t_len), dtype=int)
+    v_target = np.empty((1, t_len))
+    accel_ego = np.zeros((1, t_len))
     alpha = 1.0 - math.exp(-dt_s / lateral_tau_s)
     half_lengths = 0.5 * (frame.length_m[EGO_INDEX] + frame.length_m)
-    band = band_m
-    not_self = ~np.eye(n, dtype=bool)
-    rows = np.arange(c)[:, None]
+    traffic_accel = idm_model(idm, frame.speed_limit_mps)
     for k in range(t_len):
+        parents = controller.fork(k, v[:, k, EGO_INDEX])
+        if parents is not None:
+            x, y, v, lane, v_target, accel_ego = (a[parents] for a in (x, y, v, lane, v_target, accel_ego))
         xk, vk, yk = x[:, k, :], v[:, k, :], y[:, k, :]
-        dx = xk[:, None, :] - xk[:, :, None]  # (C, i, j): j ahead of i when > 0
-        same_band = np.abs(yk[:, None, :] - yk[:, :, None]) < band
-        ahead = np.where((dx > 0) & same_band & not_self, dx, np.inf)
-        leader = np.argmin(ahead, axis=2)
-        gap = np.take_along_axis(ahead, leader[:, :, None], axis=2)[:, :, 0]
-        v_lead = vk[rows, leader]
+        leader, gap = _leaders(xk, yk, shared_band[k], band_m)
+        v_lead = vk[np.arange(vk.shape[0])[:, None], leader]
         ego_gap = gap[:, EGO_INDEX] - half_lengths[leader[:, EGO_INDEX]]
         accel_ego[:, k] = controller.accelerate(k, vk[:, EGO_INDEX], ego_gap, v_lead[:, EGO_INDEX])
         lane[:, k] = controller.lane
         v_target[:, k] = controller.v_target
         if k == t_len - 1:
             break
-        accel = idm_acceleration(vk, gap, v_lead, idm, frame.speed_limit_mps)
+        accel = traffic_accel(vk, gap, v_lead)
         accel[:, EGO_INDEX] = accel_ego[:, k]
         x[:, k + 1] = xk + vk * dt_s
         v[:, k + 1] = np.maximum(vk + accel * dt_s, 0.0)
@@ -291,3 +315,24 @@ def simulate(
         v_target_mps=v_target,
     )
     return ego, Traffic(x_m=x, y_m=y, v_mps=v)
+
+
+def _leaders(
+    x: np.ndarray, y: np.ndarray, shared_band: np.ndarray, band_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each vehicle's leader in every row: the nearest vehicle ahead within its lane band.
+
+    ``x``, ``y`` are ``(R, N)``, ``shared_band`` ``(N, N)`` says which other vehicles share a band
+    (the ego's entries are filled in per row). Returns the leader's index and its centre distance,
+    ``(R, N)`` each; ``inf`` (and index 0) where nothing is ahead.
+    """
+    rows, n = x.shape
+    same_band = np.empty((rows, n, n), dtype=bool)
+    same_band[:] = shared_band
+    ego = np.abs(y - y[:, EGO_INDEX, None]) < band_m  # |y_j - y_ego| is |y_ego - y_j|, to the bit
+    same_band[:, EGO_INDEX, :] = ego
+    same_band[:, :, EGO_INDEX] = ego
+    same_band[:, EGO_INDEX, EGO_INDEX] = False
+    dx = x[:, None, :] - x[:, :, None]  # (R, i, j): j ahead of i when > 0
+    ahead = np.where(same_band & (dx > 0), dx, np.inf)
+    return ahead.argmin(axis=2), ahead.min(axis=2)
