@@ -4,10 +4,10 @@ Each decision, top to bottom:
 
 1. project the :class:`~drive_il.sim.world.World` into the ego's lane frame (:mod:`.frame`);
 2. generate candidate ego motions: every sequence of ``depth`` meta-actions, driven by a model
-   of how the ego's controllers execute them (:class:`MetaActionController`);
+   of how the ego's controllers execute them (:mod:`.candidates`);
 3. predict the traffic around every candidate at once with IDM, plus a second hypothesis for
    every vehicle MOBIL expects to change lane (:mod:`.prediction`);
-4. score each candidate with normalised cost terms (:func:`cost_terms`) and their weights;
+4. score each candidate with normalised cost terms (:mod:`.costs`) and their weights;
 5. return the cheapest candidate's first action, its predicted path and the cost breakdown.
 
 Only the first action is executed; the next decision plans again from the new world.
@@ -20,12 +20,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from drive_il.config import CostWeights, ExpertConfig
+from drive_il.config import ExpertConfig
 from drive_il.experts.candidates import MetaActionController, meta_action_sequences, speed_index
-from drive_il.experts.frame import LaneFrame, lane_frame
+from drive_il.experts.costs import cost_terms
+from drive_il.experts.frame import lane_frame
 from drive_il.experts.prediction import (
-    EgoTrajectories,
-    Traffic,
     mobil_targets,
     simulate,
     with_lane_change_hypotheses,
@@ -39,26 +38,6 @@ ACCEL_LIMIT_MPS2 = 10.0
 MIN_MANOEUVRE_S = 1.0
 """Shortest time a planned meta-action is held [s]: at a 5 Hz control rate three 0.2 s
 manoeuvres would not look far enough ahead, so each spans at least a second."""
-
-
-@dataclass(frozen=True, eq=False)
-class CostTerms:
-    """Normalised cost terms of C candidates, ``(C,)`` each; names match :class:`CostWeights`."""
-
-    collision: np.ndarray
-    headway: np.ndarray
-    rear_headway: np.ndarray
-    speed: np.ndarray
-    right_lane: np.ndarray
-    lane_change: np.ndarray
-    comfort: np.ndarray
-    lane_end: np.ndarray
-
-    def weighted(self, weights: CostWeights) -> dict[str, np.ndarray]:
-        return {f.name: getattr(weights, f.name) * getattr(self, f.name) for f in fields(self)}
-
-    def total(self, weights: CostWeights) -> np.ndarray:
-        return sum(self.weighted(weights).values())
 
 
 @dataclass(frozen=True)
@@ -115,87 +94,6 @@ class Plan:
         out.update({f"costs.{name}": np.asarray(value) for name, value in self.costs.terms})
         out["costs.total"] = np.asarray(self.costs.total)
         return out
-
-
-# --------------------------------------------------------------------------- costs
-
-
-def cost_terms(
-    frame: LaneFrame,
-    ego: EgoTrajectories,
-    traffic: Traffic,
-    *,
-    desired_speed_mps: float,
-    config: ExpertConfig,
-    lane_changes: np.ndarray,
-) -> CostTerms:
-    """Score every candidate; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
-    c, steps = ego.shape
-    others = slice(1, None)
-    ex, ey, ev = ego.x_m[:, :, None], ego.y_m[:, :, None], ego.v_mps[:, :, None]
-    dx = traffic.x_m[:, :, others] - ex
-    dy = traffic.y_m[:, :, others] - ey
-    length, width = frame.length_m[others], frame.width_m[others]
-    ego_length, ego_width = frame.length_m[EGO_INDEX], frame.width_m[EGO_INDEX]
-
-    # Collision: inflated boxes overlap; the ego's footprint widens with its heading while changing lanes.
-    vy = np.gradient(ego.y_m, config.budget.step_s, axis=1) if steps > 1 else np.zeros_like(ego.y_m)
-    theta = np.arctan2(np.abs(vy), np.maximum(ego.v_mps, 1.0))[:, :, None]
-    half_w = 0.5 * (ego_width * np.cos(theta) + ego_length * np.sin(theta) + width)
-    half_l = 0.5 * (ego_length + length)
-    # Predictions drift in proportion to how far a vehicle is predicted to travel; a stopped one does not.
-    travelled = np.abs(traffic.x_m[:, :, others] - traffic.x_m[:, :1, others])
-    margin_long = config.collision_margin_m[0] + config.margin_growth[0] * travelled
-    margin_lat = config.collision_margin_m[1] + config.margin_growth[1] * travelled
-    overlap = (np.abs(dx) < half_l + margin_long) & (np.abs(dy) < half_w + margin_lat)
-    hit = overlap.any(axis=2)
-    first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)
-    collision = np.where(first < steps, 1.0 + (steps - first) / steps, 0.0)
-
-    # Headway: bumper gap to vehicles ahead in the ego's band against min_gap + v * headway.
-    band = 0.5 * frame.lane_width_m
-    in_band = np.abs(dy) < band
-    gap = np.abs(dx) - half_l
-    ahead = in_band & (dx > 0)
-    required = config.min_gap_m + ev * config.safe_time_headway_s
-    shortfall = np.where(ahead, np.clip((required - gap) / np.maximum(required, 1e-6), 0.0, 1.0), 0.0)
-    headway = (shortfall.max(axis=2, initial=0.0) ** 2).mean(axis=1)
-
-    # Rear headway: faster followers the ego's presence forces to close in.
-    behind = in_band & (dx < 0)
-    vf = traffic.v_mps[:, :, others]
-    required_rear = config.min_gap_m + np.maximum(vf - ev, 0.0) * 2.0 * config.safe_time_headway_s
-    rear_short = np.where(
-        behind, np.clip((required_rear - gap) / np.maximum(required_rear, 1e-6), 0.0, 1.0), 0.0
-    )
-    rear_headway = (rear_short.max(axis=2, initial=0.0) ** 2).mean(axis=1)
-
-    speed = (np.maximum(desired_speed_mps - ego.v_mps, 0.0) / desired_speed_mps).mean(axis=1)
-
-    centres = frame.lane_centres_m
-    span = centres.max() - centres.min()
-    right_lane = ((centres.max() - ego.y_m) / span).clip(0, 1).mean(axis=1) if span > 0 else np.zeros(c)
-
-    comfort = (ego.accel_mps2**2).mean(axis=1) / 9.0
-
-    # Lane end: time spent in a lane that stops before the segment's longest one.
-    ends = frame.lane_ends_m
-    longest = ends.max()
-    nearest = np.abs(ego.y_m[:, :, None] - centres[None, None, :]).argmin(axis=2)
-    lane_ends_here = ends[nearest]
-    early = (lane_ends_here < longest) & (ego.x_m > lane_ends_here - 2.0 * frame.length_m[EGO_INDEX])
-    lane_end = early.mean(axis=1)
-
-    return CostTerms(
-        collision=collision,
-        headway=headway,
-        rear_headway=rear_headway,
-        speed=speed,
-        right_lane=right_lane,
-        lane_change=lane_changes.astype(float),
-        comfort=comfort,
-        lane_end=lane_end,
-    )
 
 
 # --------------------------------------------------------------------------- the planner

@@ -334,5 +334,7 @@ def _leaders(
     same_band[:, :, EGO_INDEX] = ego
     same_band[:, EGO_INDEX, EGO_INDEX] = False
     dx = x[:, None, :] - x[:, :, None]  # (R, i, j): j ahead of i when > 0
-    ahead = np.where(same_band & (dx > 0), dx, np.inf)
-    return ahead.argmin(axis=2), ahead.min(axis=2)
+    ahead = np.where(same_band & (dx > 0), dx, np.inf).reshape(rows * n, n)
+    leader = ahead.argmin(axis=1)
+    # The minimum itself, picked by index: several times cheaper than a second reduction.
+    return leader.reshape(rows, n), ahead[np.arange(rows * n), leader].reshape(rows, n)
