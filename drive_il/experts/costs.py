@@ -46,7 +46,7 @@ def cost_terms(
 ) -> CostTerms:
     """Score every candidate; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
     c, steps = ego.shape
-    others = slice(1, None)
+    others = 1 + np.flatnonzero(_within_cost_reach(frame, ego, traffic, config))
     ex, ey, ev = ego.x_m[:, :, None], ego.y_m[:, :, None], ego.v_mps[:, :, None]
     dx = traffic.x_m[:, :, others] - ex
     dy = traffic.y_m[:, :, others] - ey
@@ -73,16 +73,14 @@ def cost_terms(
     gap = np.abs(dx) - half_l
     ahead = in_band & (dx > 0)
     required = config.min_gap_m + ev * config.safe_time_headway_s
-    shortfall = np.where(ahead, np.clip((required - gap) / np.maximum(required, 1e-6), 0.0, 1.0), 0.0)
+    shortfall = np.where(ahead, _unit((required - gap) / np.maximum(required, 1e-6)), 0.0)
     headway = (shortfall.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
     # Rear headway: faster followers the ego's presence forces to close in.
     behind = in_band & (dx < 0)
     vf = traffic.v_mps[:, :, others]
     required_rear = config.min_gap_m + np.maximum(vf - ev, 0.0) * 2.0 * config.safe_time_headway_s
-    rear_short = np.where(
-        behind, np.clip((required_rear - gap) / np.maximum(required_rear, 1e-6), 0.0, 1.0), 0.0
-    )
+    rear_short = np.where(behind, _unit((required_rear - gap) / np.maximum(required_rear, 1e-6)), 0.0)
     rear_headway = (rear_short.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
     speed = (np.maximum(desired_speed_mps - ego.v_mps, 0.0) / desired_speed_mps).mean(axis=1)
@@ -111,3 +109,32 @@ def cost_terms(
         comfort=comfort,
         lane_end=lane_end,
     )
+
+
+def _within_cost_reach(frame: LaneFrame, ego: EgoTrajectories, traffic: Traffic, config: ExpertConfig):
+    """``(N-1,)`` whether each other vehicle comes near enough to some candidate for a term to see it.
+
+    A vehicle farther from every candidate, at every step, than the longest reach of a term (the
+    collision margin grown over the farthest travel, the headway at the fastest ego speed, the rear
+    headway to the fastest follower), plus a metre, overlaps no box and falls short of no headway:
+    its entries are exactly 0 or False, and dropping it changes no number. The bound compares the
+    candidates' range of positions at each step with the vehicle's, so it costs two reductions.
+    """
+    x = traffic.x_m[:, :, 1:]
+    lo, hi = x.min(axis=0), x.max(axis=0)  # (T+1, N-1)
+    distance = np.maximum(lo - ego.x_m.max(axis=0)[:, None], ego.x_m.min(axis=0)[:, None] - hi)
+    travel = np.maximum(hi - x[0, :1], x[0, :1] - lo).max(initial=0.0)
+    ev, vf = ego.v_mps, traffic.v_mps[:, :, 1:]
+    headway = config.safe_time_headway_s
+    reach = max(
+        config.collision_margin_m[0] + config.margin_growth[0] * travel,
+        config.min_gap_m + ev.max() * headway,
+        config.min_gap_m + max(vf.max(initial=0.0) - ev.min(), 0.0) * 2.0 * headway,
+    )
+    half_l = 0.5 * (frame.length_m[EGO_INDEX] + frame.length_m[1:])
+    return (distance < half_l + reach + 1.0).any(axis=0)
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    """``x`` clipped to [0, 1]: np.clip's numbers at a fraction of its call overhead."""
+    return np.minimum(np.maximum(x, 0.0), 1.0)
