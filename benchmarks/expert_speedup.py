@@ -124,8 +124,13 @@ class Pair(Policy):
         return decisions["new"]
 
 
-def compare(scenario_name: str, episodes: int, rounds: int, old_expert: type) -> dict:
+def compare(scenario_name: str, episodes: int, rounds: int, old_expert: type, budget: dict) -> dict:
     scenario = load_scenario(scenario_name)
+    if budget:
+        expert = scenario.expert.model_copy(
+            update={"budget": scenario.expert.budget.model_copy(update=budget)}
+        )
+        scenario = scenario.model_copy(update={"expert": expert})
     seeds = scenario.seeds.eval.seeds(episodes)
     best = {"old": float("inf"), "new": float("inf")}
     with make_backend(scenario) as backend:
@@ -156,13 +161,18 @@ def main() -> None:
         "--rounds", type=int, default=1, help="drive the seeds this often; keep the best CPU time"
     )
     parser.add_argument("--base", default="main", help="git revision of the old expert")
+    parser.add_argument("--depth", type=int, help="planner budget override: meta-actions planned ahead")
+    parser.add_argument("--horizon", type=float, help="planner budget override: look-ahead [s]")
+    parser.add_argument("--step", type=float, help="planner budget override: prediction step [s]")
     args = parser.parse_args()
     failed = False
     with tempfile.TemporaryDirectory() as tmp:
         old_expert = base_experts(args.base, Path(tmp))
         print(f"{'scenario':<20} {'decisions':>9} {'old ms':>7} {'new ms':>7} {'old/new':>7}  outputs")
         for name in args.scenarios.split(","):
-            r = compare(name, args.episodes, args.rounds, old_expert)
+            overrides = {"depth": args.depth, "horizon_s": args.horizon, "step_s": args.step}
+            budget = {k: v for k, v in overrides.items() if v is not None}
+            r = compare(name, args.episodes, args.rounds, old_expert, budget)
             same = "all bit-identical" if not r["not_identical"] else f"differ: {r['not_identical']}"
             if r["max_abs_diff"]:
                 same += f" max |diff| {r['max_abs_diff']}"
