@@ -17,7 +17,7 @@ from drive_il.sim.world import EGO_INDEX
 
 @dataclass(frozen=True, eq=False)
 class CostTerms:
-    """Normalised cost terms of C candidates, ``(C,)`` each; names match :class:`CostWeights`."""
+    """Normalised cost terms of R roll-out rows, ``(R,)`` each; names match :class:`CostWeights`."""
 
     collision: np.ndarray
     headway: np.ndarray
@@ -44,7 +44,7 @@ def cost_terms(
     config: ExpertConfig,
     lane_changes: np.ndarray,
 ) -> CostTerms:
-    """Score every candidate; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
+    """Score every row; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
     c, steps = ego.shape
     others = 1 + np.flatnonzero(_within_cost_reach(frame, ego, traffic, config))
     ex, ey, ev = ego.x_m[:, :, None], ego.y_m[:, :, None], ego.v_mps[:, :, None]

@@ -7,9 +7,9 @@ cuts in sees its new follower brake. Vehicles whose parameters the simulator
 does not expose keep their speed (constant-velocity fallback). Lateral motion
 converges to the lane each vehicle is steering to.
 
-All arrays carry a leading candidate axis ``C``; one numpy pass per time step
-serves every candidate, so the planner's cost grows with candidates and
-horizon, not with Python loops.
+All arrays carry a leading axis of rows ``R``, one per distinct candidate (candidates
+that drive alike share a row: :mod:`.candidates`); one numpy pass per time step serves
+every row, so the planner's cost grows with rows and horizon, not with Python loops.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from drive_il.sim.world import EGO_INDEX, IDMParameters
 
 @dataclass(frozen=True, eq=False)
 class EgoTrajectories:
-    """Candidate ego motions in the lane frame, ``(C, T+1)`` each, step ``dt_s``.
+    """Candidate ego motions in the lane frame, ``(R, T+1)`` each (a row per distinct candidate), step ``dt_s``.
 
-    ``lane`` and ``v_target_mps`` are the lane index and speed each candidate aims for at each step.
+    ``lane`` and ``v_target_mps`` are the lane index and speed each row aims for at each step.
     """
 
     x_m: np.ndarray
@@ -50,8 +50,8 @@ class Traffic:
     """Predicted traffic, ego included as column 0.
 
     Attributes:
-        x_m, v_mps: ``(C, T+1, N)`` longitudinal position [m] and speed [m/s].
-        y_m: ``(C, T+1, N)`` lateral position [m].
+        x_m, v_mps: ``(R, T+1, N)`` longitudinal position [m] and speed [m/s].
+        y_m: ``(R, T+1, N)`` lateral position [m].
     """
 
     x_m: np.ndarray
