@@ -17,8 +17,15 @@ Every chunk depends only on its job, so all three give the same records and logs
 from __future__ import annotations
 
 import abc
+import contextlib
+import ctypes
 import enum
 import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -84,7 +91,12 @@ class ProcessPool(Executor):
 
     def __init__(self, *, workers: int) -> None:
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        )
 
     def drive(
         self, jobs: Sequence[ChunkJob], on_record: OnRecord | None = None
@@ -104,6 +116,37 @@ class ProcessPool(Executor):
 
     def __str__(self) -> str:
         return f"{self.workers} processes"
+
+
+PARENT_POLL_S = 1.0
+"""How often a worker checks that its parent still lives, where the OS cannot be asked to tell it [s]."""
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this process when ``parent_pid`` dies, however it dies (kill -9 included).
+
+    Without it, pool workers outlived a killed job under PID 1 and went on writing its round logs.
+    On Linux the kernel sends SIGKILL on the parent's death (``PR_SET_PDEATHSIG``); everywhere a daemon
+    thread also polls the parent's PID. The multiprocessing resource tracker exits by itself once
+    its last client (the parent and these workers) is gone.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the parent died before the request was in place
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+PR_SET_PDEATHSIG = 1
+"""``prctl`` option: the signal the kernel sends a process when its parent dies (linux/prctl.h)."""
 
 
 def _report(chunk: Chunk, on_record: OnRecord | None) -> None:
