@@ -22,6 +22,7 @@ from typing import Any
 from drive_il.errors import DriveILError, ExecutorError
 from drive_il.rollout.chunk import Chunk, ChunkJob, OnRecord, drive_chunk
 from drive_il.rollout.executors import Executor, _report
+from drive_il.rollout.reaper import start_reaper
 
 CONNECT_TIMEOUT_S = 5.0
 """How long to wait for a TCP answer from ``--address`` before calling it unreachable [s] (Ray itself retries for minutes)."""
@@ -107,6 +108,7 @@ def _init(ray: Any, *, address: str | None, workers: int) -> None:
     }
     if address is None:
         options["num_cpus"] = max(workers, os.cpu_count() or 1)
+        start_reaper()  # a local Ray's agents outlive a killed driver; the reaper ends them
     else:
         _check_reachable(address)
         options["address"] = address
