@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/drive-il run highway --out logs/demo
+	$(VENV)/bin/drive-il run highway --out logs/demo --resume
 
 test: $(VENV)/.installed
 	$(PY) -m pytest
