@@ -21,12 +21,22 @@ import enum
 import hashlib
 import itertools
 import json
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
+from drive_il.config_seeds import MAX_SEED, Seeds
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
 
@@ -221,6 +231,12 @@ class CostWeights(_Frozen):
     lane_end: float = Field(default=200.0, ge=0, description="being in a lane that ends before the others")
 
 
+Margin = Annotated[float, Field(ge=0, le=20)]
+"""A safety margin [m]: a negative one would shrink the boxes and hide contacts from the planner."""
+Growth = Annotated[float, Field(ge=0, le=1)]
+"""Margin growth per metre travelled: a negative one would shrink far predictions to nothing."""
+
+
 class ExpertConfig(_Frozen):
     """The privileged planner expert: compute budget, cost weights, safety margins, ego model."""
 
@@ -231,10 +247,10 @@ class ExpertConfig(_Frozen):
     )
     safe_time_headway_s: float = Field(default=1.0, ge=0, le=5, description="headway kept to the leader [s]")
     min_gap_m: float = Field(default=3.0, ge=0, le=50, description="bumper-to-bumper gap at standstill [m]")
-    collision_margin_m: tuple[float, float] = Field(
+    collision_margin_m: tuple[Margin, Margin] = Field(
         default=(1.0, 0.3), description="(longitudinal, lateral) margin added to boxes in the check [m]"
     )
-    margin_growth: tuple[float, float] = Field(
+    margin_growth: tuple[Growth, Growth] = Field(
         default=(0.04, 0.004),
         description="margin growth per metre the other vehicle is predicted to travel (longitudinal, lateral)",
     )
@@ -266,8 +282,8 @@ class StudentConfig(_Frozen):
         default=8, ge=1, le=1000, description="epochs without validation improvement before stopping"
     )
     validation_fraction: float = Field(default=0.2, ge=0, lt=1, description="share of episodes held out")
-    seed: int = Field(default=0, ge=0)
-    device: str = Field(default="cpu", description="torch device: cpu or cuda")
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
+    device: str = Field(default="cpu", description="torch device: cpu, cuda, cuda:N or mps")
     safety_head: bool = Field(
         default=True,
         description="meta-actions: also learn which actions the expert predicts to collide, and veto them",
@@ -293,6 +309,14 @@ class StudentConfig(_Frozen):
         description="extra likelihood weight on decisive states, where the expert's plans say some actions "
         "collide and others do not: the decisions a crash comes from",
     )
+
+    @field_validator("device")
+    @classmethod
+    def _torch_device(cls, v: str) -> str:
+        """Checked here, not when training starts: torch's own refusal is a traceback listing 20 device kinds."""
+        if not re.fullmatch(r"cpu|cuda(:[0-9]+)?|mps", v):
+            raise ValueError(f"{v!r} is not a torch device: cpu, cuda, cuda:N or mps")
+        return v
 
     @field_validator("hidden")
     @classmethod
@@ -384,7 +408,9 @@ class ExpWeightsConfig(_Frozen):
     learning_rate: float | None = Field(
         default=None, gt=0, le=100, description="eta; default sqrt(8 ln K / T), Hedge's regret-bound rate"
     )
-    seed: int = Field(default=0, ge=0, description="seeds the policy draws and the bootstrap resamples")
+    seed: int = Field(
+        default=0, ge=0, le=MAX_SEED, description="seeds the policy draws and the bootstrap resamples"
+    )
 
 
 class AggreVaTeLoss(enum.StrEnum):
@@ -409,42 +435,6 @@ class AggreVaTeConfig(_Frozen):
     )
 
 
-class SeedRange(_Frozen):
-    """Seeds ``start, start+1, ..., start+count-1``."""
-
-    start: int = Field(ge=0)
-    count: int = Field(ge=1)
-
-    @property
-    def stop(self) -> int:
-        return self.start + self.count
-
-    def seeds(self, n: int | None = None) -> list[int]:
-        """The first ``n`` seeds of the range (all of them when ``n`` is None)."""
-        if n is not None and n > self.count:
-            raise ConfigError([Problem("<seeds>", "", f"asked for {n} seeds, the range holds {self.count}")])
-        return list(range(self.start, self.start + (self.count if n is None else n)))
-
-    def overlaps(self, other: SeedRange) -> bool:
-        return self.start < other.stop and other.start < self.stop
-
-
-class Seeds(_Frozen):
-    """Disjoint seed ranges: training never sees an evaluation world."""
-
-    train: SeedRange
-    eval: SeedRange
-
-    @model_validator(mode="after")
-    def _disjoint(self) -> Seeds:
-        if self.train.overlaps(self.eval):
-            raise ValueError(
-                f"train seeds [{self.train.start}, {self.train.stop}) overlap eval seeds "
-                f"[{self.eval.start}, {self.eval.stop})"
-            )
-        return self
-
-
 class Scenario(_Frozen):
     """One experiment world: simulator, traffic, action space, student sensor, expert, seeds."""
 
@@ -461,6 +451,18 @@ class Scenario(_Frozen):
     exp_weights: ExpWeightsConfig = Field(default_factory=ExpWeightsConfig)
     aggrevate: AggreVaTeConfig = Field(default_factory=AggreVaTeConfig)
     seeds: Seeds
+    max_consecutive_errors: int = Field(
+        default=3,
+        ge=1,
+        le=100000,
+        description="a job stops when this many episodes in a row (in seed order) end in a simulator error",
+    )
+    _source: str = PrivateAttr(default="")
+
+    @property
+    def source(self) -> str:
+        """The file this scenario was read from (its name when it was built in code), for error messages."""
+        return self._source or self.name
 
     @model_validator(mode="after")
     def _backend_section(self) -> Scenario:
@@ -520,9 +522,11 @@ def parse_scenario(text: str, *, source: str) -> Scenario:
             [Problem(source, "", f"expected a mapping of scenario fields, got a {type(document).__name__}")]
         )
     try:
-        return Scenario.model_validate(document, context={"base_dir": str(Path(source).parent)})
+        scenario = Scenario.model_validate(document, context={"base_dir": str(Path(source).parent)})
     except ValidationError as exc:
         raise ConfigError(_problems_from(exc, source, document)) from None
+    scenario._source = source
+    return scenario
 
 
 def did_you_mean(word: str, choices: list[str]) -> str:

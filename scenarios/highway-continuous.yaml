@@ -30,3 +30,4 @@ expert:                     # the privileged planner (sees every vehicle and its
 seeds:
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}
+  validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval

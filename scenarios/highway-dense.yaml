@@ -35,3 +35,4 @@ dagger:                     # a smaller budget than the default: a dense episode
 seeds:
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}
+  validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval

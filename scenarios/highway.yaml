@@ -31,6 +31,7 @@ expert:                     # the privileged planner (sees every vehicle and its
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
   eval: {start: 100000, count: 1000}
+  validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
   rounds: 6

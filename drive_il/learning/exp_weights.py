@@ -39,6 +39,7 @@ from drive_il.learning.students import Student, StudentFiles
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.executors import Executor
+from drive_il.seed_plan import check_plan, dagger_rollouts, demonstrations, round_seeds
 
 
 def hedge_rate(*, k: int, rounds: int) -> float:
@@ -117,29 +118,29 @@ def run_exp_weights(
 ) -> dict:
     """T rounds of Hedge over the pool (see module docstring); writes and returns ``exp_weights.json``."""
     cfg, hedge = scenario.dagger, scenario.exp_weights
-    out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(hedge.seed)
     world = scenario.world_hash()
-    if pool:
+    rollouts = dagger_rollouts(scenario.seeds, cfg)
+    if pool and len(pool) < 2:
+        raise ConfigError([Problem("--pool", "", "exponential weights needs at least 2 students")])
+    demo_data = None if pool else load_dataset(demos, world_hash=world)
+    used = [rollouts] if demo_data is None else [demonstrations(np.unique(demo_data.seed).tolist()), rollouts]
+    check_plan(used, scenario.seeds, source=scenario.source)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if demo_data is None:
         folders = [Path(p) for p in pool]
-        if len(folders) < 2:
-            raise ConfigError([Problem("--pool", "", "exponential weights needs at least 2 students")])
     else:
-        demo_data = load_dataset(demos, world_hash=world)
         folders = bootstrap_pool(demo_data, scenario, k=hedge.pool_size, out_dir=out_dir, rng=rng)
         on_event(f"pool: {len(folders)} bootstrap students on {len(demo_data)} demonstration labels")
     students = [Student.load(f, scenario=scenario) for f in folders]
     k, rounds = len(students), cfg.rounds
     eta = hedge.learning_rate or hedge_rate(k=k, rounds=rounds)
     log_w = np.full(k, -math.log(k))
-    first_seed = scenario.seeds.train.stop - rounds * cfg.episodes_per_round
     history: list[HedgeRound] = []
     for t in range(1, rounds + 1):
         p = probabilities(log_w)
         drawn = int(rng.choice(k, p=p))
-        seeds = list(
-            range(first_seed + (t - 1) * cfg.episodes_per_round, first_seed + t * cfg.episodes_per_round)
-        )
+        seeds = round_seeds(rollouts, t, cfg.episodes_per_round)
         factory = partial(make_mixed, StudentFiles.read(folders[drawn]), 0.0)
         chunks = record_episodes(
             scenario, factory, seeds, out_dir / f"round_{t}.mcap", executor=executor, round_=t, beta=0.0

@@ -37,10 +37,8 @@ from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor, InProcess
 from drive_il.rollout.runner import run_episodes
+from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
 from drive_il.sim.factory import make_backend
-
-HOLDOUT_EPISODES = 4
-"""Expert demonstrations never trained on: the states on which the realizability gap is measured."""
 
 
 def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
@@ -54,6 +52,7 @@ def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
             "return": float(r.reward.sum()),
             "min_ttc_s": float(r.ttc_s.min()),
             "steps": r.steps,
+            "error": r.error,
         }
         for r in records
     ]
@@ -108,6 +107,7 @@ def run_job(
         return time.perf_counter()
 
     cfg = scenario.dagger
+    check_plan(main_job_plan(scenario.seeds, cfg), scenario.seeds, source=scenario.source)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval").mkdir(exist_ok=True)
     budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
