@@ -1,8 +1,10 @@
 """One exception family for everything drive-il raises on purpose.
 
 User errors (a bad scenario file, an unknown policy name) are ``DriveILError``
-subclasses; the CLI prints them as one line and exits with code 2. Anything
-else escaping is a bug and keeps its traceback.
+subclasses; the CLI prints them as one line each and exits with code 2. An OSError
+(disk full, permission denied) is a user error too, printed with its path. Anything
+else escaping is a bug: the CLI saves its traceback to a file and prints one line
+that points to it.
 """
 
 from __future__ import annotations
@@ -43,9 +45,21 @@ class ConfigError(DriveILError):
         self.problems = tuple(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
 
+    def __reduce__(self):
+        """Pickled by its problems, so that one raised in a worker process reaches the driver whole."""
+        return (type(self), (list(self.problems),))
+
 
 class BackendError(DriveILError):
-    """The simulator refused an operation or failed in a way the user can act on."""
+    """The simulator refused an operation or failed in a way the user can act on.
+
+    Raised at an episode's reset or step, it ends that episode as an error episode and the job
+    goes on (:mod:`drive_il.rollout.episode`).
+    """
+
+
+class TooManyErrors(DriveILError):
+    """A job met ``max_consecutive_errors`` error episodes in a row and stopped (:mod:`drive_il.rollout.faults`)."""
 
 
 class PolicyError(DriveILError):

@@ -1,11 +1,15 @@
-"""Shared test helpers: hand-built worlds (no simulator, every array filled, one straight lane)."""
+"""Shared test helpers: hand-built worlds (no simulator, every array filled, one straight lane), and a tiny
+real SUMO road written into a temporary folder."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
@@ -80,3 +84,60 @@ def build_world(
 def make_world() -> Callable[..., World]:
     """:func:`build_world`, for tests: ``make_world(positions, headings=None, speeds=None, ...)``."""
     return build_world
+
+
+NODES = '<nodes><node id="A" x="0" y="0"/><node id="B" x="300" y="0"/><node id="C" x="600" y="0"/></nodes>'
+EDGES = """<edges>
+  <edge id="AB" from="A" to="B" numLanes="2" speed="25" width="3.5"/>
+  <edge id="BC" from="B" to="C" numLanes="2" speed="25" width="3.5"/>
+</edges>"""
+TYPES = """<vType id="car" carFollowModel="IDM" accel="2" decel="4.5" tau="1.2" minGap="2.5" length="4.8"
+               width="1.8" speedFactor="normc(0.9,0.1,0.6,1.2)"/>
+  <vType id="ego" carFollowModel="IDM" accel="2" decel="4.5" tau="1.2" minGap="2.5" length="4.8" width="1.8"/>
+  <route id="main" edges="AB BC"/>"""
+FLOWS = '<flow id="f" type="car" route="main" begin="0" end="600" probability="0.3" departLane="random"/>'
+
+
+def write_sumo_scenario(tmp: Path, *, demand: str = FLOWS, space: str = "discrete_meta", **ego) -> Path:
+    """A two-lane, 600 m SUMO road built from plain XML in ``tmp`` (quick to load), and its scenario file."""
+    (tmp / "road.nod.xml").write_text(NODES)
+    (tmp / "road.edg.xml").write_text(EDGES)
+    (tmp / "road.rou.xml").write_text(f"<routes>\n  {TYPES}\n  {demand}\n</routes>")
+    doc = {
+        "name": "tiny",
+        "description": "two lanes, 600 m",
+        "backend": "sumo",
+        "sumo": {
+            "network": "road.nod.xml",
+            "edges": "road.edg.xml",
+            "routes": ["road.rou.xml"],
+            "cache_dir": str(tmp / "cache"),
+            "duration_s": 6,
+            "decision_hz": 1,
+            "ego": {
+                "route": ["AB", "BC"],
+                "depart_time_s": 10,
+                "depart_pos": "60",
+                "depart_lane": "1",
+                **ego,
+            },
+        },
+        "action": {
+            "space": space,
+            **({"target_speeds_mps": [15, 20, 25]} if space == "discrete_meta" else {}),
+        },
+        "seeds": {
+            "train": {"start": 0, "count": 10},
+            "eval": {"start": 100, "count": 10},
+            "validation": {"start": 200, "count": 10},
+        },
+    }
+    path = tmp / "tiny.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.fixture
+def sumo_scenario_file(tmp_path: Path) -> Callable[..., Path]:
+    """:func:`write_sumo_scenario` into ``tmp_path``: ``sumo_scenario_file(demand=..., space=..., **ego)``."""
+    return partial(write_sumo_scenario, tmp_path)

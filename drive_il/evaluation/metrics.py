@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from drive_il.evaluation.records import EpisodeRecord, Outcome
+from drive_il.evaluation.records import EpisodeRecord, Outcome, completed
 
 
 def path_length_m(position_m: np.ndarray) -> float:
@@ -121,14 +121,17 @@ def _nan_stat(values: np.ndarray, fn) -> float:
 class Summary:
     """Aggregate metrics of a set of episodes; the JSON keys of ``drive-il eval --json``.
 
-    Speeds and progress are means over episodes of per-episode values; decision
-    times are over every decision step of every episode. ``min_ttc_s`` is the
-    median over episodes of each episode's minimum time-to-collision (capped).
+    ``episodes`` counts every episode driven, ``errors`` those the simulator refused (their
+    own column: an error episode is neither safe nor a crash). Every rate and mean is over
+    the other ``episodes - errors``, and is NaN when there are none. Speeds and progress are
+    means over episodes of per-episode values; decision times are over every decision step.
+    ``min_ttc_s`` is the median over episodes of each episode's minimum time-to-collision (capped).
     """
 
     scenario: str
     policy: str
     episodes: int
+    errors: int
     steps: int
     collision_rate: float
     collision_rate_ci95: tuple[float, float]
@@ -149,39 +152,42 @@ class Summary:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
 
 
+def _mean(values: Sequence[float]) -> float:
+    return float(np.mean(values)) if len(values) else math.nan
+
+
 def summarize(records: Sequence[EpisodeRecord]) -> Summary:
+    """The :class:`Summary` of ``records``: error episodes counted apart, left out of every rate."""
     if not records:
         raise ValueError("summarize() needs at least one episode")
-    n = len(records)
-    collisions = sum(r.outcome is Outcome.COLLISION for r in records)
-    speeds = [float(r.speed_mps.mean()) for r in records]
-    mean_speed, speed_half = mean_ci95(speeds)
-    durations = [float(r.time_s[-1] - r.time_s[0]) for r in records]
-    decision_ms = np.concatenate([r.decision_ms for r in records])
+    driven = completed(records)
+    n = len(driven)
+    collisions = sum(r.outcome is Outcome.COLLISION for r in driven)
+    mean_speed, speed_half = mean_ci95([float(r.speed_mps.mean()) for r in driven])
+    decision_ms = np.concatenate([r.decision_ms for r in driven]) if driven else np.zeros(0)
     return Summary(
         scenario=records[0].scenario,
         policy=records[0].policy,
-        episodes=n,
+        episodes=len(records),
+        errors=len(records) - n,
         steps=int(sum(r.steps for r in records)),
-        collision_rate=collisions / n,
+        collision_rate=collisions / n if n else math.nan,
         collision_rate_ci95=wilson_interval(collisions, n),
-        offroad_rate=sum(bool(r.offroad.any()) for r in records) / n,
-        error_rate=sum(r.outcome is Outcome.ERROR for r in records) / n,
+        offroad_rate=_mean([bool(r.offroad.any()) for r in driven]),
+        error_rate=(len(records) - n) / len(records),
         mean_speed_mps=mean_speed,
         mean_speed_ci95_mps=speed_half,
-        progress_m=float(np.mean([path_length_m(r.position_m) for r in records])),
-        mean_return=float(np.mean([r.reward.sum() for r in records])),
-        min_ttc_s=float(np.median([r.ttc_s.min() for r in records])),
+        progress_m=_mean([path_length_m(r.position_m) for r in driven]),
+        mean_return=_mean([r.reward.sum() for r in driven]),
+        min_ttc_s=float(np.median([r.ttc_s.min() for r in driven])) if driven else math.nan,
         jerk_mps3=_nan_stat(
-            np.array([mean_abs_jerk_mps3(r.speed_mps, r.decision_dt_s) for r in records]), np.mean
+            np.array([mean_abs_jerk_mps3(r.speed_mps, r.decision_dt_s) for r in driven]), np.mean
         ),
-        lane_changes_per_min=float(
-            np.mean(
-                [
-                    lane_changes_per_min(r.lane_segment, r.lane_index, d)
-                    for r, d in zip(records, durations, strict=True)
-                ]
-            )
+        lane_changes_per_min=_mean(
+            [
+                lane_changes_per_min(r.lane_segment, r.lane_index, float(r.time_s[-1] - r.time_s[0]))
+                for r in driven
+            ]
         ),
         decision_ms_mean=_nan_stat(decision_ms, np.mean),
         decision_ms_p95=_nan_stat(decision_ms, lambda x: np.percentile(x, 95)),

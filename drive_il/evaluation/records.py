@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -17,7 +18,8 @@ class Outcome(enum.StrEnum):
     TIME_LIMIT = "time_limit"
     TASK_END = "task_end"
     ERROR = "error"
-    """The simulator failed; the episode is kept with the reason so a run is never lost to one crash."""
+    """The simulator refused (a BackendError); the episode is kept with the reason so a run is never lost
+    to one failure. It says nothing about driving: every rate leaves it out (:func:`completed`)."""
 
 
 def outcome_of(events: tuple[Event, ...]) -> Outcome:
@@ -89,3 +91,43 @@ class EpisodeRecord:
     @property
     def collided(self) -> bool:
         return self.outcome is Outcome.COLLISION
+
+    @property
+    def started(self) -> bool:
+        """False for an episode whose reset failed (:func:`failed_at_reset`): it has no world and no log entry."""
+        return not (self.outcome is Outcome.ERROR and bool(np.isnan(self.position_m[0]).all()))
+
+
+def completed(records: Sequence[EpisodeRecord]) -> list[EpisodeRecord]:
+    """The episodes that were driven to an end: what every rate and mean is over (error episodes are not)."""
+    return [r for r in records if r.outcome is not Outcome.ERROR]
+
+
+def error_reason(exc: BaseException) -> str:
+    """The one-line reason an error episode keeps: the exception's kind and its first line."""
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0] if lines else '(no message)'}"
+
+
+def failed_at_reset(
+    scenario: str, policy: str, seed: int, decision_dt_s: float, exc: BaseException
+) -> EpisodeRecord:
+    """An error episode that never started: no world, so one row of NaN keeps the record's shape."""
+    nan = np.full(1, np.nan)
+    return EpisodeRecord(
+        scenario=scenario,
+        policy=policy,
+        seed=seed,
+        decision_dt_s=decision_dt_s,
+        outcome=Outcome.ERROR,
+        time_s=np.zeros(1),
+        position_m=np.full((1, 2), np.nan),
+        speed_mps=nan,
+        lane_segment=np.full(1, -1, np.int32),
+        lane_index=np.full(1, -1, np.int32),
+        ttc_s=nan.copy(),
+        offroad=np.zeros(1, bool),
+        reward=np.zeros(0),
+        decision_ms=np.zeros(0),
+        error=error_reason(exc),
+    )

@@ -16,14 +16,19 @@ def _num(value: float, digits: int = 2) -> str:
 
 
 def _rate(rate: float, ci: tuple[float, float]) -> str:
+    if not math.isfinite(rate):
+        return "-"
     return f"{100 * rate:.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
 
 
 def summary_table(rows: Sequence[Summary], *, title: str = "") -> Table:
-    """One row per (scenario, policy). Decision time '-' means the simulator's own model decided."""
+    """One row per (scenario, policy). Decision time '-' means the simulator's own model decided.
+
+    ``errors`` counts the episodes the simulator refused; every other column is over the rest.
+    """
     table = Table(title=title or None)
     for column in (
-        "scenario", "policy", "episodes", "collisions (95% CI)", "off-road", "speed [m/s]",
+        "scenario", "policy", "episodes", "errors", "collisions (95% CI)", "off-road", "speed [m/s]",
         "progress [m]", "return", "min TTC [s]", "jerk [m/s^3]", "lane ch./min", "decide ms (mean/p95)",
     ):  # fmt: skip
         table.add_column(escape(column), justify="left" if column in ("scenario", "policy") else "right")
@@ -32,6 +37,7 @@ def summary_table(rows: Sequence[Summary], *, title: str = "") -> Table:
             escape(s.scenario),
             escape(s.policy),
             str(s.episodes),
+            str(s.errors),
             escape(_rate(s.collision_rate, s.collision_rate_ci95)),
             f"{100 * s.offroad_rate:.1f}%",
             f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",

@@ -135,8 +135,9 @@ def load_run(run_dir: Path) -> Run:
         labels = doc.get("labels")
         if labels is None:  # a student's budget is implied by its name (BC) or its round (DAgger)
             labels = int(m[1]) if (m := _BC.fullmatch(name)) else round_labels.get(name)
-        ci = episode_ci95(episodes, rng=np.random.default_rng(0))
-        collided = {int(e["seed"]): bool(e["collided"]) for e in episodes if "seed" in e and "collided" in e}
+        driven = driven_rows(episodes)
+        ci = episode_ci95(driven, rng=np.random.default_rng(0))
+        collided = {int(e["seed"]): bool(e["collided"]) for e in driven if "seed" in e and "collided" in e}
         policies[name] = PolicyResult(name, labels, doc["summary"], ci, len(episodes), collided)
     gifs = {f.stem: f.read_bytes() for f in sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem)}
     timing_file = run_dir / "decision_time.json"
@@ -144,6 +145,19 @@ def load_run(run_dir: Path) -> Run:
     if timing is not None and not (isinstance(timing, dict) and isinstance(timing.get("policies"), dict)):
         raise RunFolderError(f"{timing_file}: expected an object with a 'policies' object")
     return Run(meta, policies, rounds, gifs, timing)
+
+
+def driven_rows(episodes: list) -> list:
+    """The episode rows that were driven to an end: error episodes are in no interval and no pairing."""
+    return [e for e in episodes if isinstance(e, dict) and not e.get("error")]
+
+
+def error_count(p: PolicyResult) -> str:
+    """The errors column: the summary's count, or (older folders) its error rate times its episodes."""
+    if p.summary.get("errors") is not None:
+        return str(p.summary["errors"])
+    rate, episodes = p.num("error_rate"), p.summary.get("episodes", p.episodes)
+    return str(round(rate * episodes)) if _ok(rate) else "-"
 
 
 def _ok(*values: float | None) -> bool:
@@ -183,7 +197,7 @@ def policy_rows(run: Run) -> list[list[str]]:
 
     return [
         [p.name, _str(p.labels), str(p.summary.get("episodes", p.episodes)), ci(p, "collision_rate", None),
-         _pct(p.num("offroad_rate")), _pct(p.num("error_rate")), ci(p, "mean_speed_mps", 1), ci(p, "progress_m", 0),
+         _pct(p.num("offroad_rate")), error_count(p), ci(p, "mean_speed_mps", 1), ci(p, "progress_m", 0),
          ci(p, "mean_return", 1), ci(p, "min_ttc_s", 2), _num(p.num("jerk_mps3")), _num(p.num("lane_changes_per_min")),
          f"{_num(p.num('decision_ms_mean'), 3)} / {_num(p.num('decision_ms_p95'), 3)}"]
         for p in run.policies.values()
@@ -439,7 +453,7 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 
 _ROUND_COLUMNS = {  # rounds.json key -> (column, format)
     "round": ("round", _str), "beta": ("beta", _num), "labels": ("labels", _str), "episodes": ("episodes", _str),
-    "takeovers_per_min": ("takeovers/min", _num), "expert_share": ("expert share", _pct),
+    "errors": ("errors", _str), "takeovers_per_min": ("takeovers/min", _num), "expert_share": ("expert share", _pct),
     "val_loss": ("val loss", lambda x: _num(x, 4)), "train_samples": ("train samples", _str),
 }  # fmt: skip
 _AGREEMENT_COLUMNS = {

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
-from drive_il.errors import ConfigError, Problem
+from drive_il.evaluation.records import completed
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
@@ -36,6 +36,7 @@ from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.decision import Decision, Driver, Tally
 from drive_il.rollout.executors import Executor
+from drive_il.seed_plan import check_plan, dagger_rollouts, demonstrations, round_seeds
 from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
@@ -149,6 +150,8 @@ class RoundStats:
     collisions: int
     rollout_steps: int = 0
     """Simulator steps on clones (AggreVaTe's roll-outs): the price of its cost-to-go labels."""
+    errors: int = 0
+    """Roll-outs the simulator refused (error episodes): neither safe nor collisions."""
 
 
 @dataclass(frozen=True)
@@ -204,21 +207,19 @@ def run_dagger(
     ``executor``: where the rounds' roll-outs run (one part file per worker; default: this process).
     """
     cfg = scenario.dagger
-    out_dir.mkdir(parents=True, exist_ok=True)
     rounds: list[Path] = []
     data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
+    rollouts = dagger_rollouts(scenario.seeds, cfg)
+    check_plan(
+        [demonstrations(np.unique(data.seed).tolist()), rollouts], scenario.seeds, source=scenario.source
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
     objective = learner.objective if learner is not None else None
     first = train_student(data, scenario=scenario, name="dagger_round_0", objective=objective)
     first.save(out_dir / "policy_0")
     students = [first.student]
     stats = [_stats(0, 1.0, data, first, holdout, scenario)]
     on_event(f"round 0: BC on {len(data)} expert labels, validation agreement {first.val_agreement:.1%}")
-    # The last training seeds: the main job's demonstrations and holdout take the first ones.
-    first_seed = scenario.seeds.train.stop - cfg.rounds * cfg.episodes_per_round
-    if demo_seeds is not None and first_seed <= max(demo_seeds):
-        raise ConfigError(
-            [Problem(scenario.name, "seeds.train", "too few training seeds for demonstrations and rounds")]
-        )
     for k in range(1, cfg.rounds + 1):
         # HG-DAgger learns from takeovers only: random beta-mixing would add expert steps that are not.
         beta = (
@@ -226,9 +227,7 @@ def run_dagger(
             if cfg.label is LabelMode.TAKEOVER_ONLY
             else beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
         )
-        seeds = list(
-            range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
-        )
+        seeds = round_seeds(rollouts, k, cfg.episodes_per_round)
         student = StudentFiles.read(out_dir / f"policy_{k - 1}")
         factory = learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
         chunks = record_episodes(
@@ -291,6 +290,7 @@ def _stats(
         agreement_on_own=tally.agreements / steps,
         collisions=sum(r.collided for r in records),
         rollout_steps=tally.rollout_steps,
+        errors=len(records) - len(completed(records)),
     )
 
 

@@ -25,12 +25,14 @@ import numpy as np
 
 from drive_il.config import Scenario, SensorKind
 from drive_il.errors import ConfigError, Problem
+from drive_il.evaluation.records import completed
 from drive_il.learning.cost import episode_cost
 from drive_il.learning.students import Student, student_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
+from drive_il.seed_plan import check_plan, demonstrations, first
 from drive_il.sensors.kinematics import EGO_COLUMNS, OTHER_COLUMNS
 from drive_il.sim.actions import MetaAction
 
@@ -133,14 +135,18 @@ class Candidate:
 
 def _crashed(chunks) -> set[int]:
     """Episode ids (in load order) that ended in a collision."""
-    records = [r for c in chunks for r in c.records]
+    records = [r for c in chunks for r in c.records if r.started]  # as numbered in the log
     return {i for i, r in enumerate(records) if r.collided}
 
 
-def _expert_occupancy(demos: Sequence[Path], scenario: Scenario, horizon: int) -> tuple[np.ndarray, int]:
+def _expert_occupancy(
+    demos: Sequence[Path], scenario: Scenario, horizon: int
+) -> tuple[np.ndarray, int, list[int]]:
+    """The demonstrations' occupancy, their episode count and their seeds."""
     data = load_dataset(demos, world_hash=scenario.world_hash(), labelled_only=False)
     cells = discretise(data.observations, data.executed_meta)
-    return occupancy(cells, data.episode, horizon_steps=horizon, crashed=set()), len(data.episodes)
+    seeds = np.unique(data.seed).tolist()
+    return occupancy(cells, data.episode, horizon_steps=horizon, crashed=set()), len(data.episodes), seeds
 
 
 def select(
@@ -161,12 +167,15 @@ def select(
         )
     if len(candidates) < 2:
         raise ConfigError([Problem("CANDIDATE", "", "give at least 2 candidate student folders")])
+    # Choosing a candidate is tuning: its roll-outs drive validation seeds, never training or evaluation ones.
+    rollouts = first(scenario.seeds, "validation", episodes, "candidate roll-outs", "--episodes")
+    evaluations = first(scenario.seeds, "eval", eval_episodes, "evaluations", "--eval-episodes")
     students = [Student.load(c, scenario=scenario) for c in candidates]
-    horizon = scenario.road.decisions_per_episode
-    expert, demo_episodes = _expert_occupancy(demos, scenario, horizon)
-    middle = scenario.seeds.train.start + scenario.seeds.train.count // 2
-    seeds = list(range(middle, middle + episodes))
-    eval_seeds = scenario.seeds.eval.seeds(eval_episodes)
+    horizon = scenario.timing.decisions_per_episode
+    expert, demo_episodes, demo_seeds = _expert_occupancy(demos, scenario, horizon)
+    check_plan([demonstrations(demo_seeds, sized_by="--demos"), rollouts, evaluations], scenario.seeds,
+               source=scenario.source)  # fmt: skip
+    seeds, eval_seeds = list(rollouts.seeds), list(evaluations.seeds)
     occupancies, rows = [], []
     for k, (folder, student) in enumerate(zip(candidates, students, strict=True)):
         factory = student_factory(folder)
@@ -181,7 +190,7 @@ def select(
             )
         )
         disagreement = float((data.executed_meta != data.label_meta).mean()) if len(data) else float("nan")
-        records = run_episodes(scenario, factory, eval_seeds, executor=executor)
+        records = completed(run_episodes(scenario, factory, eval_seeds, executor=executor))
         costs = np.array([episode_cost(r, horizon_steps=horizon) for r in records])
         rows.append((folder, student, disagreement, costs, np.mean([r.collided for r in records])))
         on_event(f"{folder}: rolled out {episodes} episodes, evaluated {eval_episodes}")

@@ -18,6 +18,7 @@ from drive_il.evaluation.records import EpisodeRecord
 from drive_il.policies.registry import PolicyFactory
 from drive_il.rollout.chunk import Chunk, ChunkJob, LogTarget, write_shipped
 from drive_il.rollout.executors import Executor, InProcess
+from drive_il.rollout.faults import guarded
 
 
 def record_episodes(
@@ -37,6 +38,7 @@ def record_episodes(
 
     One chunk per worker of ``executor`` (default: this process), each into
     ``<stem>_part<k>.mcap``; with ``whole`` a single chunk writes ``stem`` itself (``drive-il collect --out``).
+    Stops after ``scenario.max_consecutive_errors`` error episodes in a row (:mod:`.faults`).
     """
     executor = executor if executor is not None else InProcess()
     seeds = [int(s) for s in seeds]
@@ -61,6 +63,6 @@ def record_episodes(
         for part, path in zip(parts, paths, strict=True)
     ]
     chunks: dict[int, Chunk] = {}
-    for index, chunk in executor.drive(jobs, on_episode):
+    for index, chunk in executor.drive(jobs, guarded(scenario, seeds, on_episode)):
         chunks[index] = write_shipped(chunk)
     return [chunks[k] for k in range(len(jobs))]

@@ -4,6 +4,12 @@ No hidden state: everything an episode depends on is an argument and the RNGs ar
 from the episode seed, which is what lets a process pool or a Ray actor drive any seed and
 get the records a serial run gets. Each step the loop asks the policy for its
 :class:`~drive_il.rollout.decision.Decision` and reads everything it records from it.
+
+Faults are told apart by their kind. A :class:`~drive_il.errors.BackendError` (the simulator
+refused: SUMO could not load the episode, the ego found no gap to enter) at the reset or at a
+step ends *that* episode as ``Outcome.ERROR`` with its reason, and the job goes on (the
+runner stops it after ``max_consecutive_errors`` in a row, :mod:`.faults`). Anything else
+is a bug and propagates: a bug turned into an error episode would read as a quiet world.
 """
 
 from __future__ import annotations
@@ -14,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.config import Scenario
-from drive_il.evaluation.records import EpisodeRecord, Outcome, outcome_of
+from drive_il.errors import BackendError
+from drive_il.evaluation.records import EpisodeRecord, Outcome, error_reason, failed_at_reset, outcome_of
 from drive_il.policies.base import Observes, Policy
 from drive_il.recording.writer import EpisodeInfo, LogWriter, StepLog
 from drive_il.rollout.decision import Decision, Label
@@ -97,7 +104,10 @@ def run_episode(
     labeler = recording.labeler if recording is not None else None
     if labeler is not None and labeler is not policy:
         labeler.reset(seed=seed)
-    world = backend.reset(seed, ego_driver=policy.driver)
+    try:
+        world = backend.reset(seed, ego_driver=policy.driver)
+    except BackendError as exc:
+        return failed_at_reset(scenario.name, policy.name, int(seed), backend.decision_dt_s, exc)
     if on_state is not None:
         on_state(backend)
     if recording is not None:
@@ -125,14 +135,12 @@ def run_episode(
             Observes.SENSOR_AND_SIMULATOR: (vector, backend),
             Observes.NOTHING: None,
         }.get(policy.observes, world)
-        decision = policy.decide(observation)
-        label = _label(decision, labeler, world)
-        try:
+        try:  # a planner on a clone meets the simulator too
+            decision = policy.decide(observation)
+            label = _label(decision, labeler, world)
             result: StepResult = backend.step(decision.action)
-        except TypeError:  # a policy returned the wrong kind of action: a bug, not a simulator failure
-            raise
-        except Exception as exc:  # a simulator failure ends this episode, not the run
-            outcome, error = Outcome.ERROR, f"{type(exc).__name__}: {exc}"
+        except BackendError as exc:  # the simulator refused: this episode ends, the run goes on
+            outcome, error = Outcome.ERROR, error_reason(exc)
             break
         if recording is not None:
             recording.log.step(_step_log(world, vector, decision, label, result))

@@ -13,6 +13,7 @@ from drive_il.evaluation.records import EpisodeRecord
 from drive_il.policies.registry import PolicyFactory
 from drive_il.rollout.chunk import ChunkJob
 from drive_il.rollout.executors import Executor, InProcess
+from drive_il.rollout.faults import guarded
 
 
 def run_episodes(
@@ -26,12 +27,13 @@ def run_episodes(
     """Drive one episode per seed on ``executor`` (default: this process) and return the records in seed order.
 
     ``policy_factory`` must be picklable for an executor with workers elsewhere; ``on_episode``
-    sees each record as it arrives.
+    sees each record as it arrives. Error episodes come back as records; after
+    ``scenario.max_consecutive_errors`` of them in a row the run stops (:mod:`.faults`).
     """
     executor = executor if executor is not None else InProcess()
     seeds = [int(s) for s in seeds]
     jobs = [ChunkJob(scenario=scenario, factory=policy_factory, seeds=s) for s in executor.split(seeds)]
     by_seed: dict[int, EpisodeRecord] = {}
-    for _, chunk in executor.drive(jobs, on_episode):
+    for _, chunk in executor.drive(jobs, guarded(scenario, seeds, on_episode)):
         by_seed |= {record.seed: record for record in chunk.records}
     return [by_seed[seed] for seed in seeds]

@@ -33,7 +33,7 @@ from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.sumo_ego import EgoState, MetaTargets, boxes_overlap, nearest_speed_index, track
-from drive_il.sim.sumo_net import RoadNetwork, mirror, network_file, read_network
+from drive_il.sim.sumo_net import RoadNetwork, mirror, network_file, read_network, sumo_reason, sumo_stderr
 from drive_il.sim.sumo_world import VehicleCache, idm_deltas, render_world, vehicle_states
 from drive_il.sim.world import World
 
@@ -134,13 +134,15 @@ class SumoBackend(Backend):
         return self._start(int(seed), ego_driver)
 
     def _start(self, seed: int, ego_driver: EgoDriver) -> World:
+        printed: list[str] = []
         try:
-            _Simulation.load(self._args(seed))
+            with sumo_stderr() as printed:
+                _Simulation.load(self._args(seed))
             _Simulation.owner = weakref.ref(self)
             self._cache = VehicleCache(deltas=self._deltas)
             self._enter_ego()
         except _TRACI_ERRORS as exc:
-            raise BackendError(f"libsumo: {exc}") from None
+            raise BackendError(f"libsumo: {sumo_reason(exc, printed)}") from None
         self._driver = ego_driver
         self._step, self._crashed, self._on_road = 0, False, True
         self._t0_s = libsumo.simulation.getTime()

@@ -12,11 +12,15 @@ are positive to the right of travel.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import hashlib
 import itertools
 import math
 import os
 import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +77,40 @@ def network_file(config: SumoConfig) -> Path:
         raise BackendError(f"netconvert failed on {Path(config.network).name}: {(errors or ['?'])[0]}")
     partial.replace(target)  # atomic: parallel workers never read a half-written network
     return target
+
+
+@contextlib.contextmanager
+def sumo_stderr() -> Iterator[list[str]]:
+    """The lines SUMO prints on the process's stderr meanwhile, collected instead of shown.
+
+    libsumo's exception for a failed load says only "Process Error"; SUMO writes the reason
+    (an unknown edge in a route file, say) straight to file descriptor 2. Collected, it becomes
+    the reason of the error episode, and the user's terminal gets one line instead of SUMO's.
+    What SUMO prints during a load that succeeds is passed on to stderr unchanged.
+    """
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 2)
+        failed = True
+        try:
+            yield lines
+            failed = False
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            text = capture.read().decode("utf-8", errors="replace")
+            lines += text.splitlines()
+            if text and not failed:
+                sys.stderr.write(text)
+
+
+def sumo_reason(exc: Exception, printed: list[str]) -> str:
+    """SUMO's first error line when it printed one (see :func:`sumo_stderr`), else the exception's text."""
+    errors = [line.strip() for line in printed if line.startswith("Error")]
+    return errors[0] if errors else str(exc)
 
 
 def sumo_env() -> dict[str, str]:

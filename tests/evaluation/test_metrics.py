@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from drive_il.errors import BackendError
 from drive_il.evaluation.metrics import (
     lane_changes,
     lane_changes_per_min,
@@ -16,7 +17,7 @@ from drive_il.evaluation.metrics import (
     summarize,
     wilson_interval,
 )
-from drive_il.evaluation.records import EpisodeRecord, Outcome
+from drive_il.evaluation.records import EpisodeRecord, Outcome, failed_at_reset
 
 
 def record(speeds, *, outcome=Outcome.TIME_LIMIT, dt=1.0, policy="p", offroad=None, decision_ms=None):
@@ -117,3 +118,20 @@ def test_paired_collisions_count_only_shared_seeds():
     b = {1: True, 2: True, 3: False, 4: False, 7: True}
     p = paired_collisions(a, b)
     assert (p.n, p.only_a, p.only_b) == (4, 1, 1) and p.p_value == 1.0
+
+
+def test_error_episodes_are_counted_apart_and_left_out_of_every_rate():
+    crash = record([10.0, 10.0], outcome=Outcome.COLLISION)
+    calm = record([20.0, 20.0, 20.0])
+    errors = [
+        record([0.0, 0.0], outcome=Outcome.ERROR),
+        failed_at_reset("s", "p", 9, 1.0, BackendError("no gap")),
+    ]
+    s = summarize([crash, calm, *errors])
+    assert (s.episodes, s.errors) == (4, 2) and s.error_rate == pytest.approx(0.5)
+    assert s.collision_rate == pytest.approx(0.5), "1 collision in the 2 driven episodes, not 1 in 4"
+    assert s.mean_speed_mps == pytest.approx(15.0) and s.offroad_rate == 0.0
+    assert s.decision_ms_mean == pytest.approx(2.0)
+    only_errors = summarize(errors)
+    assert only_errors.errors == 2 and math.isnan(only_errors.collision_rate), "no driving: no rate, not 0%"
+    assert math.isnan(only_errors.mean_speed_mps) and math.isnan(only_errors.min_ttc_s)

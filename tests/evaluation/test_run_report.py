@@ -44,6 +44,7 @@ def _policy(name: str, collision_rate: float, speed_mps: float, labels: int | No
         "scenario": "highway",
         "policy": name,
         "episodes": EPISODES,
+        "errors": 0,
         "steps": 40 * EPISODES,
         "collision_rate": collisions / EPISODES,
         "collision_rate_ci95": list(wilson_interval(collisions, EPISODES)),
@@ -349,3 +350,23 @@ def test_malformed_decision_time_json_is_a_user_error(tmp_path):
     (run_dir / "decision_time.json").write_text("[]")
     with pytest.raises(RunFolderError, match=r"decision_time\.json"):
         write_report(run_dir)
+
+
+def test_error_episodes_have_their_own_column_and_stay_out_of_intervals_and_pairings(tmp_path):
+    run_dir = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, gifs=False)
+    file = run_dir / "eval" / "dagger_round_2.json"
+    before = load_run(run_dir).policies["dagger_round_2"].ci95
+    doc = json.loads(file.read_text())
+    # Two extra episodes the simulator refused: they "collided" nowhere and must not look safe either.
+    refused = {"seed": 5000, "collided": False, "offroad": False, "mean_speed_mps": None, "progress_m": None,
+               "return": None, "min_ttc_s": None, "steps": 0, "error": "BackendError: no gap"}  # fmt: skip
+    doc["episodes"] += [refused, {**refused, "seed": 5001}]
+    doc["summary"] |= {"episodes": EPISODES + 2, "errors": 2}
+    file.write_text(json.dumps(doc))
+    run = load_run(run_dir)
+    dagger = run.policies["dagger_round_2"]
+    assert 5000 not in dagger.collided_by_seed and len(dagger.collided_by_seed) == EPISODES
+    assert dagger.ci95 == before, "the intervals are over the driven episodes only"
+    write_report(run_dir)
+    md = (run_dir / "summary.md").read_text()
+    assert "| dagger_round_2 | 2400 | 22 | 5.0% [" in md and "| 0.0% | 2 |" in md

@@ -20,57 +20,13 @@ from drive_il.sim.actions import ContinuousAction, MetaAction
 from drive_il.sim.backend import EgoDriver, EventKind
 from drive_il.sim.factory import make_backend
 
-NODES = '<nodes><node id="A" x="0" y="0"/><node id="B" x="300" y="0"/><node id="C" x="600" y="0"/></nodes>'
-EDGES = """<edges>
-  <edge id="AB" from="A" to="B" numLanes="2" speed="25" width="3.5"/>
-  <edge id="BC" from="B" to="C" numLanes="2" speed="25" width="3.5"/>
-</edges>"""
-TYPES = """<vType id="car" carFollowModel="IDM" accel="2" decel="4.5" tau="1.2" minGap="2.5" length="4.8"
-               width="1.8" speedFactor="normc(0.9,0.1,0.6,1.2)"/>
-  <vType id="ego" carFollowModel="IDM" accel="2" decel="4.5" tau="1.2" minGap="2.5" length="4.8" width="1.8"/>
-  <route id="main" edges="AB BC"/>"""
-FLOWS = '<flow id="f" type="car" route="main" begin="0" end="600" probability="0.3" departLane="random"/>'
 BLOCKER = """<vehicle id="blocker" type="car" route="main" depart="0" departLane="0" departPos="120">
     <stop lane="AB_0" endPos="125" duration="1000"/></vehicle>"""
 
 
-def _scenario(tmp: Path, *, demand: str = FLOWS, space: str = "discrete_meta", **ego) -> Path:
-    (tmp / "road.nod.xml").write_text(NODES)
-    (tmp / "road.edg.xml").write_text(EDGES)
-    (tmp / "road.rou.xml").write_text(f"<routes>\n  {TYPES}\n  {demand}\n</routes>")
-    doc = {
-        "name": "tiny",
-        "description": "two lanes, 600 m",
-        "backend": "sumo",
-        "sumo": {
-            "network": "road.nod.xml",
-            "edges": "road.edg.xml",
-            "routes": ["road.rou.xml"],
-            "cache_dir": str(tmp / "cache"),
-            "duration_s": 6,
-            "decision_hz": 1,
-            "ego": {
-                "route": ["AB", "BC"],
-                "depart_time_s": 10,
-                "depart_pos": "60",
-                "depart_lane": "1",
-                **ego,
-            },
-        },
-        "action": {
-            "space": space,
-            **({"target_speeds_mps": [15, 20, 25]} if space == "discrete_meta" else {}),
-        },
-        "seeds": {"train": {"start": 0, "count": 10}, "eval": {"start": 100, "count": 10}},
-    }
-    path = tmp / "tiny.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return path
-
-
 @pytest.fixture
-def tiny(tmp_path: Path):
-    return load_scenario(_scenario(tmp_path))
+def tiny(sumo_scenario_file):
+    return load_scenario(sumo_scenario_file())
 
 
 def _drive(scenario, seed: int, actions) -> list:
@@ -121,8 +77,8 @@ def test_meta_actions_change_lane_and_speed(tiny):
         assert v.target_speed_mps[0] == 25
 
 
-def test_continuous_steering_moves_the_ego_sideways(tmp_path):
-    scenario = load_scenario(_scenario(tmp_path, space="continuous"))
+def test_continuous_steering_moves_the_ego_sideways(sumo_scenario_file):
+    scenario = load_scenario(sumo_scenario_file(space="continuous"))
     with make_backend(scenario) as backend:
         start = backend.reset(1).vehicles
         result = backend.step(ContinuousAction(acceleration_mps2=1.0, steering_rad=0.02))
@@ -132,9 +88,9 @@ def test_continuous_steering_moves_the_ego_sideways(tmp_path):
         assert result.executed == ContinuousAction(1.0, 0.02)
 
 
-def test_driving_into_a_stopped_car_is_a_collision(tmp_path):
+def test_driving_into_a_stopped_car_is_a_collision(sumo_scenario_file):
     scenario = load_scenario(
-        _scenario(tmp_path, demand=BLOCKER, space="continuous", depart_lane="0", depart_speed="10")
+        sumo_scenario_file(demand=BLOCKER, space="continuous", depart_lane="0", depart_speed="10")
     )
     with make_backend(scenario) as backend:
         backend.reset(0)
@@ -203,8 +159,8 @@ def test_a_recorded_episode_replays_bit_for_bit(tiny, tmp_path):
         (lambda d: d.pop("sumo"), "sumo: required when backend is sumo"),
     ],
 )
-def test_bad_files_are_one_line_problems(tmp_path, change, expected):
-    path = _scenario(tmp_path)
+def test_bad_files_are_one_line_problems(tmp_path, sumo_scenario_file, change, expected):
+    path = sumo_scenario_file()
     doc = yaml.safe_load(path.read_text())
     doc["_dir"] = str(tmp_path)
     change(doc)
@@ -216,8 +172,8 @@ def test_bad_files_are_one_line_problems(tmp_path, change, expected):
     assert len(lines) == 1 and lines[0].startswith(f"{path}: ") and expected in lines[0], lines
 
 
-def test_a_network_netconvert_rejects_is_a_backend_error(tmp_path):
-    scenario = load_scenario(_scenario(tmp_path))
+def test_a_network_netconvert_rejects_is_a_backend_error(tmp_path, sumo_scenario_file):
+    scenario = load_scenario(sumo_scenario_file())
     Path(tmp_path, "road.edg.xml").write_text('<edges><edge id="AB" from="A" to="Z" numLanes="2"/></edges>')
     with pytest.raises(BackendError, match=r"netconvert failed on road\.nod\.xml"):
         make_backend(scenario)
