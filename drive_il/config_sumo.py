@@ -3,7 +3,11 @@
 Kept apart from :mod:`drive_il.config` so the SUMO-specific fields live next to
 each other. File paths are resolved against the scenario file's folder while the
 scenario is parsed (``load_scenario`` passes it as validation context), and
-stored absolute, so a scenario copied into a log replays from the same files.
+stored absolute. A relative path stays inside that folder: ``../`` that climbs out
+of it is refused, so a scenario someone hands you reads only the files beside it,
+unless it spells out an absolute path (your own file's choice, in plain sight).
+A log carries its SUMO files' contents, and replaying it never uses the paths or
+the cache folder its embedded copy names (:mod:`drive_il.recording.sumo_inputs`).
 Whether the files exist and parse is the backend's check (``check_sumo``), so
 that every problem comes back as one ``FILE: field: what is wrong`` line.
 """
@@ -12,11 +16,16 @@ from __future__ import annotations
 
 import enum
 import hashlib
+import os
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from drive_il.config_seeds import MAX_SEED
+
 NETWORK_SUFFIXES = (".net.xml", ".nod.xml")
+DEFAULT_CACHE_DIR = "logs/sumo-cache"
+"""Where built networks (and a replayed log's SUMO files) are kept, relative to the working folder."""
 
 
 class _Frozen(BaseModel):
@@ -24,11 +33,17 @@ class _Frozen(BaseModel):
 
 
 def _resolve(value: str, info: ValidationInfo) -> str:
-    """``value`` made absolute against the scenario file's folder (the cwd without one)."""
+    """``value`` made absolute against the scenario file's folder (the cwd without one), never above it."""
     path = Path(value).expanduser()
     if not path.is_absolute():
-        base = (info.context or {}).get("base_dir")
-        path = Path(base) / path if base else Path.cwd() / path
+        base = Path((info.context or {}).get("base_dir") or Path.cwd()).absolute()
+        inside = Path(os.path.normpath(base / path))
+        if not inside.is_relative_to(os.path.normpath(base)):
+            raise ValueError(
+                f"{value!r} leaves the scenario's folder {base}; keep the file beside the scenario "
+                "or give its absolute path"
+            )
+        path = inside
     return str(path.resolve())
 
 
@@ -67,15 +82,20 @@ class SumoConfig(_Frozen):
     edges: str | None = Field(default=None, description=".edg.xml (plain network only)")
     connections: str | None = Field(default=None, description=".con.xml (plain network only, optional)")
     routes: tuple[str, ...] = Field(min_length=1, description="route/flow .rou.xml files: types and demand")
-    cache_dir: str = Field(default="logs/sumo-cache", description="where built networks are kept")
+    cache_dir: str = Field(default=DEFAULT_CACHE_DIR, description="where built networks are kept")
     step_length_s: float = Field(default=0.1, gt=0, le=1, description="SUMO's simulation step [s]")
-    seed: int = Field(default=0, ge=0, description="mixed with the episode seed into SUMO's --seed")
+    seed: int = Field(
+        default=0, ge=0, le=MAX_SEED, description="mixed with the episode seed into SUMO's --seed"
+    )
     demand_scale: float = Field(default=1.0, gt=0, le=20, description="SUMO --scale: multiplies the demand")
     duration_s: float = Field(gt=0, le=3600, description="episode length after the ego enters [s]")
     decision_hz: int = Field(gt=0, le=100, description="policy decisions per second [Hz]")
     collision_action: CollisionAction = CollisionAction.WARN
     time_to_teleport_s: float = Field(
-        default=-1.0, description="SUMO --time-to-teleport: jammed vehicles jump ahead (-1: never)"
+        default=-1.0,
+        ge=-1,
+        le=36000,
+        description="SUMO --time-to-teleport: jammed vehicles jump ahead (-1: never)",
     )
     emergency_decel_margin_mps2: float = Field(
         default=0.5, ge=0, le=20, description="braking harder than decel + this counts as emergency braking"

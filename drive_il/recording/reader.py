@@ -23,6 +23,7 @@ from mcap.writer import Writer as McapWriter
 
 from drive_il.errors import DriveILError
 from drive_il.recording.schema import PACKAGE, SCHEMA_VERSION, message_class
+from drive_il.recording.sumo_inputs import METADATA_KEY
 from drive_il.recording.writer import METADATA_NAME, PROFILE, Topic
 from drive_il.sensors.spec import FeatureSpec
 
@@ -52,6 +53,8 @@ class LogMetadata:
     action_space: str
     sensor_spec: FeatureSpec
     command: str
+    sumo_inputs: dict | None = None
+    """A SUMO log's input files by field (:mod:`.sumo_inputs`); None in other logs and older ones."""
 
     @classmethod
     def parse(cls, path: Path, data: dict[str, str]) -> LogMetadata:
@@ -78,6 +81,7 @@ class LogMetadata:
                 action_space=data["action_space"],
                 sensor_spec=FeatureSpec.from_json(json.loads(data["sensor_spec"])),
                 command=data.get("command", ""),
+                sumo_inputs=json.loads(data[METADATA_KEY]) if METADATA_KEY in data else None,
             )
         except (KeyError, ValueError) as exc:
             raise LogError(path, f"drive_il metadata is malformed ({exc})") from None

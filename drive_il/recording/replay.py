@@ -13,7 +13,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from drive_il.config import Engine, Scenario
-from drive_il.recording import codec
+from drive_il.recording import codec, sumo_inputs
 from drive_il.recording.reader import LogError, episodes, iter_messages, read_metadata
 from drive_il.recording.writer import Topic
 from drive_il.sim.backend import EgoDriver
@@ -31,11 +31,25 @@ class ReplayResult:
 
 
 def scenario_of(path: Path) -> Scenario:
-    config = read_metadata(path).scenario_config
+    """The scenario a log was recorded with; a SUMO one reads the files the log carries (:mod:`.sumo_inputs`)."""
+    meta = read_metadata(path)
+    config = meta.scenario_config
+    sumo = isinstance(config, dict) and isinstance(config.get("sumo"), dict)
     try:
-        return Scenario.model_validate(config)
+        if sumo:
+            inputs = meta.sumo_inputs
+            config = sumo_inputs.own_cache(config) if inputs is None else sumo_inputs.relocate(config, inputs)
+        scenario = Scenario.model_validate(config)
     except ValidationError as exc:
         raise LogError(path, f"its scenario no longer validates ({exc.error_count()} problems)") from None
+    except (ValueError, TypeError, KeyError) as exc:
+        raise LogError(path, f"its embedded SUMO files are unusable ({exc})") from None
+    if sumo and meta.sumo_inputs is None:
+        why = sumo_inputs.check_named_files(scenario, meta.world_hash)
+        if why is not None:
+            raise LogError(path, f"{why}; it was written before logs carried their SUMO files, so it replays "
+                                 "only from the very files it was recorded with")  # fmt: skip
+    return scenario
 
 
 def replay(

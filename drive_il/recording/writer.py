@@ -32,7 +32,7 @@ from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import path_length_m
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
-from drive_il.recording import codec
+from drive_il.recording import codec, sumo_inputs
 from drive_il.recording.scene import scene_update
 from drive_il.recording.schema import SCHEMA_VERSION, message_class
 from drive_il.rollout.decision import Driver
@@ -153,6 +153,8 @@ class LogWriter:
                 "action_space": scenario.action.space.value,
                 "sensor_spec": json.dumps(sensor_spec.to_json(), sort_keys=True),
                 "command": command if command is not None else " ".join(sys.argv),
+                # A SUMO log carries its input files: a replay never reads the paths it names.
+                **({sumo_inputs.METADATA_KEY: sumo_inputs.embedded(scenario.sumo)} if scenario.sumo else {}),
             },
         )
 
