@@ -27,7 +27,7 @@ import numpy as np
 from drive_il.config import Scenario
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
 from drive_il.evaluation.metrics import path_length_m, summarize
-from drive_il.evaluation.records import EpisodeRecord
+from drive_il.evaluation.records import EpisodeRecord, completed
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import Student, student_factory
@@ -178,7 +178,7 @@ def run_job(
         json.dumps(decision_time_document(timing, timed), indent=1) + "\n"
     )
     mark = lap("decision time", mark)
-    ranked = sorted(final_records, key=lambda r: (r.collided, -path_length_m(r.position_m)))
+    ranked = sorted(completed(final_records), key=lambda r: (r.collided, -path_length_m(r.position_m)))
     animate(scenario, final, ranked[0].seed, out_dir / "eval" / f"{final_name}_best.gif")
     animate(scenario, final, ranked[-1].seed, out_dir / "eval" / f"{final_name}_worst.gif")
 
