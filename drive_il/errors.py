@@ -29,8 +29,9 @@ class Problem:
     message: str
 
     def __str__(self) -> str:
+        """One line, always: a key or a value that holds a line break (YAML allows both) is shown escaped."""
         where = f"{self.file}: {self.field}" if self.field else self.file
-        return f"{where}: {self.message}"
+        return "\\n".join(f"{where}: {self.message}".splitlines())
 
 
 class ConfigError(DriveILError):

@@ -1,7 +1,10 @@
 """``drive-il``: the scenario runner.
 
-User errors (every :class:`~drive_il.errors.DriveILError`) print one line per
-problem on stderr and exit with code 2, never a traceback.
+User errors (every :class:`~drive_il.errors.DriveILError`, and an OSError such as a full
+disk or a folder it may not write, named by its path) print one line per problem on stderr
+and exit with code 2, never a traceback. Anything else is a bug in drive-il: its traceback
+goes to a file (``traceback-<time>.txt`` in the job's output folder, else ``logs/``) and
+stderr gets one line that points to it, exit code 1.
 """
 
 from __future__ import annotations
@@ -10,6 +13,9 @@ import argparse
 import json
 import os
 import sys
+import tempfile
+import time
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,10 +24,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from drive_il import __version__
 from drive_il.cli import theory
-from drive_il.cli.options import add_executor_options, executor_of
+from drive_il.cli.options import add_executor_options, executor_of, out_folder
 from drive_il.errors import ConfigError, DriveILError, Problem
 
 EXIT_USER_ERROR = 2
+EXIT_BUG = 1
 
 # Piped output (CI logs, files) gets wide tables instead of rich's 80-column default.
 _out = Console(width=None if sys.stdout.isatty() else 200, soft_wrap=True)
@@ -43,11 +50,17 @@ def _cmd_scenarios_list(args: argparse.Namespace) -> int:
 
 def _cmd_scenarios_check(args: argparse.Namespace) -> int:
     from drive_il.scenarios import load_scenario
+    from drive_il.seed_plan import main_job_plan, plan_problems
 
     failed = False
     for file in args.files:
         try:
             scenario = load_scenario(file)
+            problems = plan_problems(
+                main_job_plan(scenario.seeds, scenario.dagger), scenario.seeds, source=file
+            )
+            if problems:  # it loads, but `drive-il run` would refuse it: its budgets do not fit its seeds
+                raise ConfigError(problems)
         except ConfigError as exc:
             for problem in exc.problems:
                 print(problem, file=sys.stderr)
@@ -58,14 +71,24 @@ def _cmd_scenarios_check(args: argparse.Namespace) -> int:
     return EXIT_USER_ERROR if failed else 0
 
 
-def _seeds(scenario, episodes: int, seed: int | None) -> list[int]:
+def _seeds(scenario, episodes: int, seed: int | None, *, default: str, purpose: str) -> list[int]:
+    """``--seed`` onwards, or the first ``--episodes`` seeds of the scenario's ``default`` range."""
+    from drive_il.config_seeds import MAX_SEED
+    from drive_il.seed_plan import check_plan, first
+
     if episodes < 1:
         raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {episodes}")])
     if seed is not None and seed < 0:
         raise ConfigError([Problem("--seed", "", f"must be at least 0, got {seed}")])
-    if seed is None:
-        return scenario.seeds.eval.seeds(episodes) if episodes <= scenario.seeds.eval.count else []
-    return list(range(seed, seed + episodes))
+    if seed is not None and seed + episodes - 1 > MAX_SEED:
+        raise ConfigError(
+            [Problem("--seed", "", f"{seed} + {episodes} episodes runs past the largest seed {MAX_SEED}")]
+        )
+    if seed is not None:
+        return list(range(seed, seed + episodes))
+    use = first(scenario.seeds, default, episodes, purpose, "--episodes")
+    check_plan([use], scenario.seeds, source=scenario.source)
+    return list(use.seeds)
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
@@ -77,11 +100,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     factory = policy_factory(args.policy)
-    seeds = _seeds(scenario, args.episodes, args.seed)
-    if not seeds:
-        raise ConfigError(
-            [Problem("--episodes", "", f"{scenario.name} has {scenario.seeds.eval.count} evaluation seeds")]
-        )
+    seeds = _seeds(scenario, args.episodes, args.seed, default="eval", purpose="evaluations")
     with executor_of(args) as executor, _progress() as progress:
         task = progress.add_task(f"{scenario.name} / {args.policy}", total=len(seeds))
         records = run_episodes(
@@ -102,29 +121,31 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
+    from drive_il.evaluation.records import Outcome
     from drive_il.policies.registry import policy_factory
     from drive_il.rollout.collection import record_episodes
     from drive_il.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     factory = policy_factory(args.policy)
-    if args.episodes < 1:
-        raise ConfigError([Problem("--episodes", "", f"must be at least 1, got {args.episodes}")])
-    if args.seed is not None and args.seed < 0:
-        raise ConfigError([Problem("--seed", "", f"must be at least 0, got {args.seed}")])
-    seeds = (
-        list(range(args.seed, args.seed + args.episodes))
-        if args.seed is not None
-        else scenario.seeds.train.seeds(args.episodes)
-    )
+    seeds = _seeds(scenario, args.episodes, args.seed, default="train", purpose="demonstrations")
     with executor_of(args) as executor, _progress() as progress:
         task = progress.add_task(f"{scenario.name} / {args.policy} -> {args.out}", total=len(seeds))
         chunks = record_episodes(
             scenario, factory, seeds, Path(args.out), executor=executor, scene=not args.no_scene,
             whole=True, on_episode=lambda r: progress.advance(task),
         )  # fmt: skip
-    collisions = sum(r.collided for c in chunks for r in c.records)
-    print(f"wrote {', '.join(str(c.path) for c in chunks)}: {len(seeds)} episodes, {collisions} collisions")
+    records = [r for c in chunks for r in c.records]
+    errors = [r for r in records if r.outcome is Outcome.ERROR]
+    print(
+        f"wrote {', '.join(str(c.path) for c in chunks)}: {len(seeds)} episodes, "
+        f"{sum(r.collided for r in records)} collisions"
+        + (
+            f", {len(errors)} simulator errors (the first, seed {errors[0].seed}: {errors[0].error})"
+            if errors
+            else ""
+        )
+    )
     return 0
 
 
@@ -197,6 +218,7 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
     from drive_il.recording.replay import scenario_of
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario) if args.scenario else scenario_of(Path(args.logs[0]))
     data = load_dataset(args.logs, world_hash=scenario.world_hash())
     with _progress() as progress:
@@ -215,8 +237,8 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
                 ),
             )
 
-        result = train_student(data, scenario=scenario, name=Path(args.out).name, on_epoch=on_epoch)
-    result.save(args.out)
+        result = train_student(data, scenario=scenario, name=out.name, on_epoch=on_epoch)
+    result.save(out)
     print(
         f"wrote {args.out}: {len(data)} labels from {len(data.episodes)} episodes, best epoch {result.best_epoch}, "
         f"validation loss {result.val_loss:.3f}, agreement {result.val_agreement:.1%}"
@@ -231,6 +253,7 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
     from drive_il.learning.dagger import run_dagger
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     updates = {
         k: v
@@ -249,7 +272,7 @@ def _cmd_dagger(args: argparse.Namespace) -> int:
         if args.learner != "ftl":
             return theory.run_learner(args, scenario, executor)
         run_dagger(
-            scenario, out_dir=Path(args.out), demos=[Path(p) for p in args.demos], executor=executor,
+            scenario, out_dir=out, demos=[Path(p) for p in args.demos], executor=executor,
             on_event=print,
         )  # fmt: skip
     print(f"wrote {args.out}: policy_K/, round_K_part*.mcap, rounds.json")
@@ -260,9 +283,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from drive_il.learning.pipeline import run_job
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     with executor_of(args) as executor:
-        run_job(scenario, Path(args.out), executor=executor, on_event=lambda m: print(m, flush=True))
+        run_job(scenario, out, executor=executor, on_event=lambda m: print(m, flush=True))
     return 0
 
 
@@ -282,6 +306,7 @@ def _progress() -> Progress:
         TimeElapsedColumn(),
         console=_err,
         transient=True,
+        disable=not _err.is_terminal,  # piped, it would leave only an empty line before any error line
     )
 
 
@@ -392,13 +417,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def os_error_line(exc: OSError) -> str:
+    """One line for a failed file operation: the path, then what the system said (disk full, permission denied)."""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    line = f"{exc.filename}: {what}" if exc.filename else f"{type(exc).__name__}: {what}"
+    return "\\n".join(line.splitlines())
+
+
+def save_traceback(exc: BaseException, args: argparse.Namespace) -> Path | None:
+    """Write ``exc``'s traceback (worker tracebacks included) beside the job's output, else under ``logs/``."""
+    out = getattr(args, "out", None) or getattr(args, "run_dir", None)
+    folders = [Path(out)] if out and Path(out).is_dir() else []
+    folders += [Path("logs"), Path(tempfile.gettempdir())]
+    text = "".join(traceback.format_exception(exc))
+    name = f"traceback-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.txt"
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_text(f"drive-il {__version__}: {' '.join(sys.argv)}\n{text}")
+            return folder / name
+        except OSError:
+            continue
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except DriveILError as exc:
-        for line in str(exc).splitlines():
-            print(line, file=sys.stderr)
+    except DriveILError as exc:  # one line per problem of a file; any other user error is one line
+        lines = (
+            [str(p) for p in exc.problems]
+            if isinstance(exc, ConfigError)
+            else ["\\n".join(str(exc).splitlines())]
+        )
+        print("\n".join(lines), file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
@@ -406,6 +459,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed: not an error
         sys.stderr = open(os.devnull, "w")  # noqa: SIM115
         return 0
+    except OSError as exc:  # the disk is full, a folder may not be written: the user's to fix
+        print(os_error_line(exc), file=sys.stderr)
+        return EXIT_USER_ERROR
+    except Exception as exc:  # a bug: one line here, the whole story in a file
+        saved = save_traceback(exc, args)
+        first = (str(exc).strip().splitlines() or [""])[0]
+        where = f"traceback in {saved}" if saved is not None else "no traceback file could be written"
+        print(f"internal error (a bug in drive-il): {type(exc).__name__}: {first}; {where}", file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":

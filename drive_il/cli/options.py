@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
+
+from drive_il.errors import ConfigError, Problem
 
 if TYPE_CHECKING:
     from drive_il.rollout.executors import Executor
@@ -36,3 +39,11 @@ def executor_of(args: argparse.Namespace) -> Executor:
     from drive_il.rollout.executors import ExecutorKind, open_executor
 
     return open_executor(ExecutorKind(args.executor), workers=args.workers, address=args.address)
+
+
+def out_folder(out: str) -> Path:
+    """``--out`` of a command that writes a folder, refused up front when it names a file."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ConfigError([Problem("--out", "", f"{out} is a file; give a folder")])
+    return path

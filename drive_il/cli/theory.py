@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from drive_il.cli.options import add_executor_options, executor_of
+from drive_il.cli.options import add_executor_options, executor_of, out_folder
 from drive_il.errors import ConfigError, Problem
 
 LEARNERS = ("ftl", "exp-weights", "aggrevate")
@@ -77,6 +77,7 @@ def _cmd_select(args: argparse.Namespace) -> int:
     from drive_il.learning.selection import select
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     for name, value in (("--episodes", args.episodes), ("--eval-episodes", args.eval_episodes)):
         if value < 1:
@@ -84,7 +85,6 @@ def _cmd_select(args: argparse.Namespace) -> int:
     for folder in args.candidates:
         if not Path(folder).is_dir():
             raise ConfigError([Problem(folder, "", "not a student folder")])
-    out = Path(args.out)
     with executor_of(args) as executor:
         result = select(
             scenario,
@@ -130,6 +130,7 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
     from drive_il.experiments.horizon import run_horizon
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     try:
         horizons = [int(h) for h in args.horizons.split(",")]
@@ -141,7 +142,7 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
         result = run_horizon(
             scenario,
             horizons=horizons,
-            out_dir=Path(args.out),
+            out_dir=out,
             labels=args.labels,
             rounds=args.rounds,
             eval_episodes=args.eval_episodes,

@@ -27,12 +27,15 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
 from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
+from drive_il.evaluation.records import completed
 from drive_il.experts.expert import Expert
 from drive_il.learning.aggrevate import cost_to_go
 from drive_il.learning.bc import train_student
@@ -45,6 +48,7 @@ from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
+from drive_il.seed_plan import SeedUse, check_plan, dagger_rollouts, first
 from drive_il.sim.factory import make_backend
 
 POLICIES = ("bc", "dagger")
@@ -54,7 +58,87 @@ def with_horizon(scenario: Scenario, horizon_steps: int) -> Scenario:
     """A validated copy of ``scenario`` whose episodes last ``horizon_steps`` decisions."""
     document = scenario.model_dump(mode="json")
     document["road"]["duration_s"] = horizon_steps / scenario.road.decision_hz
-    return Scenario.model_validate(document)
+    try:
+        return Scenario.model_validate(document)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        field = ".".join(str(p) for p in first["loc"])
+        raise ConfigError(
+            [
+                Problem(
+                    "--horizons",
+                    "",
+                    f"H={horizon_steps}: {field}: {first['msg'].removeprefix('Value error, ')}",
+                )
+            ]
+        ) from None
+
+
+def horizon_budget(labels: int, h: int, rounds: int) -> tuple[int, int, int]:
+    """(demonstrations, DAgger episodes per round, DAgger's round-0 demonstrations) for ``labels`` at H=``h``.
+
+    BC gets ceil(labels / h) demonstrations; DAgger starts from the first of them and its rounds
+    make up about half the budget.
+    """
+    demo_episodes = math.ceil(labels / h)
+    per_round = max(1, demo_episodes // (2 * rounds))
+    dagger_demos = demo_episodes - rounds * per_round
+    if dagger_demos < 1:
+        raise ConfigError(
+            [
+                Problem(
+                    "--labels",
+                    "",
+                    f"{labels} labels at H={h} do not cover demonstrations and {rounds} rounds",
+                )
+            ]
+        )
+    return demo_episodes, per_round, dagger_demos
+
+
+def horizon_plan(scenario: Scenario, h: int, *, labels: int, rounds: int, eval_episodes: int,
+                 advantage_episodes: int) -> tuple[SeedUse, ...]:  # fmt: skip
+    """The seeds the experiment drives at H=``h``: demonstrations, DAgger's roll-outs, evaluations."""
+    demo_episodes, per_round, _ = horizon_budget(labels, h, rounds)
+    dagger = scenario.dagger.model_copy(update={"rounds": rounds, "episodes_per_round": per_round})
+    return (
+        first(scenario.seeds, "train", demo_episodes, "demonstrations", f"--labels / H at H={h}"),
+        replace(dagger_rollouts(scenario.seeds, dagger), sized_by=f"--rounds and --labels at H={h}"),
+        first(scenario.seeds, "eval", max(eval_episodes, advantage_episodes), "evaluations",
+              "--eval-episodes, --advantage-episodes"),
+    )  # fmt: skip
+
+
+def check_options(scenario: Scenario, *, horizons: Sequence[int], labels: int, rounds: int,
+                  eval_episodes: int, advantage_episodes: int) -> None:  # fmt: skip
+    """Refuse, before anything runs, options the experiment cannot run with: one line each."""
+    if scenario.road is None:
+        raise ConfigError(
+            [
+                Problem(
+                    scenario.source,
+                    "backend",
+                    "experiment horizon needs a highway-env scenario: on SUMO every sup|A*| probe "
+                    "re-simulates its episode from the seed (drive_il/sim/sumo.py), hours per horizon",
+                )
+            ]
+        )
+    for name, value, least in (("--rounds", rounds, 1), ("--eval-episodes", eval_episodes, 1),
+                               ("--advantage-episodes", advantage_episodes, 0)):  # fmt: skip
+        if value < least:
+            raise ConfigError([Problem(name, "", f"must be at least {least}, got {value}")])
+    if len(horizons) < 2 or min(horizons) < 2:
+        raise ConfigError([Problem("--horizons", "", "give at least two horizons of 2 or more decisions")])
+    for h in horizons:
+        with_horizon(scenario, h)
+    if labels < 2 * max(horizons):
+        raise ConfigError(
+            [Problem("--labels", "", f"{labels} labels is less than two episodes of H={max(horizons)}")]
+        )
+    for h in horizons:
+        plan = horizon_plan(scenario, h, labels=labels, rounds=rounds, eval_episodes=eval_episodes,
+                            advantage_episodes=advantage_episodes)  # fmt: skip
+        check_plan(plan, scenario.seeds, source=scenario.source)
 
 
 def fit_exponent(horizons: Sequence[float], gaps: Sequence[float]) -> tuple[float, float] | None:
@@ -145,12 +229,8 @@ def run_horizon(
     on_event: Callable[[str], None] = lambda message: None,
 ) -> dict:
     """The experiment at every H in ``horizons``; writes ``horizon.json`` and ``horizon.png``."""
-    if len(horizons) < 2 or min(horizons) < 2:
-        raise ConfigError([Problem("--horizons", "", "give at least two horizons of 2 or more decisions")])
-    if labels < 2 * max(horizons):
-        raise ConfigError(
-            [Problem("--labels", "", f"{labels} labels is less than two episodes of H={max(horizons)}")]
-        )
+    check_options(scenario, horizons=horizons, labels=labels, rounds=rounds, eval_episodes=eval_episodes,
+                  advantage_episodes=advantage_episodes)  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     per_h, costs = [], {p: [] for p in ("expert", *POLICIES)}
     for h in horizons:
@@ -200,19 +280,7 @@ def _one_horizon(
     executor: Executor | None,
 ) -> tuple[dict, dict[str, np.ndarray]]:
     """BC and DAgger at one horizon with the same label budget, and their evaluation costs."""
-    demo_episodes = math.ceil(labels / h)
-    per_round = max(1, demo_episodes // (2 * rounds))
-    dagger_demos = demo_episodes - rounds * per_round
-    if dagger_demos < 1:
-        raise ConfigError(
-            [
-                Problem(
-                    "--labels",
-                    "",
-                    f"{labels} labels at H={h} do not cover demonstrations and {rounds} rounds",
-                )
-            ]
-        )
+    demo_episodes, per_round, dagger_demos = horizon_budget(labels, h, rounds)
     demo_seeds = scenario.seeds.train.seeds(demo_episodes)
     chunks = record_episodes(
         scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
@@ -238,7 +306,7 @@ def _one_horizon(
     seeds = scenario.seeds.eval.seeds(eval_episodes)
     costs, collisions = {}, {}
     for name, factory in factories.items():
-        records = run_episodes(scenario, factory, seeds, executor=executor)
+        records = completed(run_episodes(scenario, factory, seeds, executor=executor))
         costs[name] = np.array([episode_cost(r, horizon_steps=h) for r in records])
         collisions[name] = float(np.mean([r.collided for r in records]))
     row = {

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydantic import ValidationError
+from safetensors import SafetensorError
 from safetensors.numpy import load as load_tensors
 from safetensors.numpy import save_file
 from torch import nn
@@ -279,7 +281,10 @@ class Student(Policy):
         for k, (w, b) in enumerate(self.weights):
             tensors[f"layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
             tensors[f"layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
-        save_file(tensors, str(folder / "weights.safetensors"))
+        try:
+            save_file(tensors, str(folder / "weights.safetensors"))
+        except SafetensorError as exc:  # its I/O failures (a full disk) are not OSErrors
+            raise PolicyError(f"{folder / 'weights.safetensors'}: cannot write ({exc})") from None
         card = {
             **self.card,
             "card_version": CARD_VERSION,
@@ -299,28 +304,6 @@ class Student(Policy):
         """The student saved in ``folder``; with ``scenario``, refused unless it fits that scenario."""
         return StudentFiles.read(folder).load(scenario=scenario)
 
-    def check_shapes(self, *, source: str) -> None:
-        """Refuse weights that do not chain from the feature size to the action head."""
-        probe = featurize(np.zeros((1, *self.spec.shape), np.float32), self.feature_map).shape[1]
-        head = head_width(self.action.space, safety_head=self.safety_threshold is not None)
-        widths = [probe, *self.hidden, head]
-        for k, (w, b) in enumerate(self.weights):
-            if w.shape != (widths[k], widths[k + 1]) or b.shape != (widths[k + 1],):
-                hint = (
-                    f" (this drive-il computes {probe} {self.feature_map.value} features from the sensor;"
-                    " a policy saved by a version with other features must be retrained)"
-                    if k == 0 and w.shape[1:] == (widths[1],)
-                    else ""
-                )
-                raise PolicyError(
-                    f"{source}: layer {k} has shape {w.shape}, the card's architecture needs "
-                    f"{(widths[k], widths[k + 1])}{hint}"
-                )
-        if self.normalizer.mean.shape != (probe,):
-            raise PolicyError(
-                f"{source}: normalisation has {self.normalizer.mean.shape[0]} features, needs {probe}"
-            )
-
     def check_fits(self, scenario: Scenario, *, source: str) -> None:
         """Refuse a scenario whose sensor or action space is not the one this student learned."""
         from drive_il.sensors import make_sensor
@@ -339,6 +322,52 @@ class Student(Policy):
                 f"{source}: trained for {self.action.space.value} actions, scenario {scenario.name} uses "
                 f"{scenario.action.space.value}"
             )
+
+
+def check_tensors(
+    weights: Sequence[tuple[np.ndarray, np.ndarray]],
+    normalizer: Normalizer,
+    *,
+    spec: FeatureSpec,
+    feature_map: FeatureMap,
+    hidden: tuple[int, ...],
+    head: int,
+    source: str,
+) -> None:
+    """Refuse tensors a student cannot drive with, before any arithmetic on them.
+
+    Every tensor float32 (as :meth:`Student.save` writes them: an int64 layer would be
+    multiplied without complaint and drive nonsense) and finite; the layers chaining from the
+    feature size through ``hidden`` to the ``head`` outputs; the normalisation one value per feature.
+    """
+    named = {"norm.mean": normalizer.mean, "norm.std": normalizer.std}
+    named |= {
+        f"layer{k}.{part}": t for k, (w, b) in enumerate(weights) for part, t in (("weight", w), ("bias", b))
+    }
+    for name, tensor in named.items():
+        if tensor.dtype != np.float32:
+            raise PolicyError(f"{source}: {name} is {tensor.dtype}, drive-il students are float32")
+        if not np.isfinite(tensor).all():
+            raise PolicyError(f"{source}: {name} holds NaN or infinite values")
+    probe = featurize(np.zeros((1, *spec.shape), np.float32), feature_map).shape[1]
+    widths = [probe, *hidden, head]
+    for k, (w, b) in enumerate(weights):
+        if w.shape != (widths[k], widths[k + 1]) or b.shape != (widths[k + 1],):
+            hint = (
+                f" (this drive-il computes {probe} {feature_map.value} features from the sensor;"
+                " a policy saved by a version with other features must be retrained)"
+                if k == 0 and w.shape[1:] == (widths[1],)
+                else ""
+            )
+            raise PolicyError(
+                f"{source}: layer {k} has shape {w.shape}, the card's architecture needs "
+                f"{(widths[k], widths[k + 1])}{hint}"
+            )
+    for name, tensor in (("norm.mean", normalizer.mean), ("norm.std", normalizer.std)):
+        if tensor.shape != (probe,):
+            raise PolicyError(f"{source}: {name} has shape {tensor.shape}, the sensor gives {probe} features")
+    if (normalizer.std <= 0).any():
+        raise PolicyError(f"{source}: norm.std has values <= 0")
 
 
 def _spec_summary(spec: FeatureSpec) -> str:
@@ -395,13 +424,17 @@ class StudentFiles:
         try:
             spec = FeatureSpec.from_json(card["sensor_spec"])
             action = ActionConfig.model_validate(card["action"])
-            hidden = tuple(card["architecture"]["hidden"])
+            hidden = tuple(int(h) for h in card["architecture"]["hidden"])
             feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
             threshold = card.get("safety_threshold")
             if threshold is not None and not 0.0 < float(threshold) < 1.0:
                 raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
-        except (KeyError, ValueError, TypeError) as exc:
-            raise PolicyError(f"{card_path}: malformed card ({exc})") from None
+        except ValidationError as exc:  # the card's action section: its first problem, on one line
+            first = exc.errors()[0]
+            where = ".".join(["action", *(str(p) for p in first["loc"])])
+            raise PolicyError(f"{card_path}: malformed card ({where}: {first['msg']})") from None
+        except (KeyError, ValueError, TypeError, AttributeError) as exc:
+            raise PolicyError(f"{card_path}: malformed card ({type(exc).__name__}: {exc})") from None
         try:
             tensors = load_tensors(self.weights)
         except Exception as exc:
@@ -412,10 +445,12 @@ class StudentFiles:
             normalizer = Normalizer(mean=tensors["norm.mean"], std=tensors["norm.std"])
         except KeyError as exc:
             raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
+        head = head_width(action.space, safety_head=threshold is not None)
+        check_tensors(weights, normalizer, spec=spec, feature_map=feature_map, hidden=hidden, head=head,
+                      source=str(weights_path))  # fmt: skip
         student = Student(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
-                          name=card.get("name", folder.name), card=card, feature_map=feature_map,
+                          name=str(card.get("name", folder.name)), card=card, feature_map=feature_map,
                           safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
-        student.check_shapes(source=str(weights_path))
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
         return student

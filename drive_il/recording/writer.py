@@ -109,6 +109,29 @@ class LogWriteError(DriveILError):
     pass
 
 
+class _NamedFile:
+    """A file whose failed writes name it: a disk that fills up mid-log is one line with the log's path."""
+
+    def __init__(self, file, path: Path) -> None:
+        self._file, self._path = file, path
+
+    def _named(self, call, *args):
+        try:
+            return call(*args)
+        except OSError as exc:
+            exc.filename = exc.filename or str(self._path)
+            raise
+
+    def write(self, data) -> int:
+        return self._named(self._file.write, data)
+
+    def flush(self) -> None:
+        self._named(self._file.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._file, name)
+
+
 class LogWriter:
     """An MCAP log of one run; use as a context manager, one episode at a time."""
 
@@ -125,7 +148,7 @@ class LogWriter:
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "wb")  # noqa: SIM115  (closed in close())
+            self._file = _NamedFile(open(self.path, "wb"), self.path)  # noqa: SIM115  (closed in close())
         except OSError as exc:
             raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
         self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD)

@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from drive_il.cli.main import main
-from drive_il.experiments.horizon import bootstrap_exponent, fit_exponent, run_horizon, with_horizon
+from drive_il.errors import ConfigError
+from drive_il.experiments.horizon import (
+    bootstrap_exponent,
+    fit_exponent,
+    horizon_budget,
+    horizon_plan,
+    run_horizon,
+    with_horizon,
+)
 from drive_il.scenarios import load_scenario
 
 
@@ -53,3 +61,15 @@ def test_a_tiny_horizon_run(tmp_path):
     assert json.loads((tmp_path / "horizon.json").read_text())["label_budget"] == 12
     assert (tmp_path / "horizon.png").stat().st_size > 0
     assert result["per_horizon"][0]["advantage"]["states"] >= 1
+
+
+def test_the_budget_and_seed_plan_at_one_horizon():
+    assert horizon_budget(400, 10, 2) == (40, 10, 20)
+    with pytest.raises(ConfigError, match="do not cover demonstrations and 3 rounds"):
+        horizon_budget(4, 2, 3)
+    demos, rollouts, evaluations = horizon_plan(load_scenario("highway"), 10, labels=400, rounds=2,
+                                                eval_episodes=20, advantage_episodes=30)  # fmt: skip
+    assert list(demos.seeds) == list(range(40)) and list(rollouts.seeds) == list(range(9980, 10000))
+    assert list(evaluations.seeds) == list(range(100000, 100030)), (
+        "the sup|A*| probes drive evaluation seeds too"
+    )

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from safetensors.numpy import load_file, save_file
 
 from drive_il.config import KinematicsSensorConfig
 from drive_il.errors import PolicyError
@@ -130,6 +131,40 @@ def test_malformed_cards_and_mismatched_weights_are_refused(tmp_path: Path, stud
     (wrong / "card.json").write_text(json.dumps(card))
     with pytest.raises(PolicyError, match="layer 0 has shape"):
         Student.load(wrong)
+
+
+def _with_tensors(folder: Path, out: Path, change) -> Path:
+    """A copy of the student in ``folder`` whose weights ``change`` rewrote (a dict of arrays in, one out)."""
+    out.mkdir()
+    (out / "card.json").write_bytes((folder / "card.json").read_bytes())
+    save_file(change(load_file(str(folder / "weights.safetensors"))), str(out / "weights.safetensors"))
+    return out
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            lambda t: t | {"norm.mean": np.zeros(3, np.float32)},
+            r"norm.mean has shape \(3,\), the sensor gives 35 features",
+        ),
+        (
+            lambda t: {k: v.astype(np.int64) for k, v in t.items()},
+            "norm.mean is int64, drive-il students are float32",
+        ),
+        (
+            lambda t: t | {"layer0.bias": t["layer0.bias"] * np.nan},
+            "layer0.bias holds NaN or infinite values",
+        ),
+        (lambda t: t | {"norm.std": -t["norm.std"]}, "norm.std has values <= 0"),
+    ],
+)
+def test_weights_a_student_cannot_drive_with_are_one_line(tmp_path: Path, student, change, message):
+    _, folder = student
+    broken = _with_tensors(folder, tmp_path / "broken", change)
+    with pytest.raises(PolicyError, match=message) as info:
+        Student.load(broken)
+    assert len(str(info.value).splitlines()) == 1
 
 
 def test_a_student_decides_alone_from_its_sensor_array(student):
