@@ -6,10 +6,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import strategies as st
 
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
@@ -141,3 +143,60 @@ def write_sumo_scenario(tmp: Path, *, demand: str = FLOWS, space: str = "discret
 def sumo_scenario_file(tmp_path: Path) -> Callable[..., Path]:
     """:func:`write_sumo_scenario` into ``tmp_path``: ``sumo_scenario_file(demand=..., space=..., **ego)``."""
     return partial(write_sumo_scenario, tmp_path)
+
+
+# --------------------------------------------------------------------------- mutations for property tests
+
+text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
+values = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(2**70), max_value=2**70),
+    st.integers(min_value=-3, max_value=100),
+    st.floats(allow_nan=True, allow_infinity=True),
+    text,
+    st.sampled_from(
+        ["highway", "sumo", "kinematics", "lidar", "discrete_meta", "continuous", "cuda:0", "../x"]
+    ),
+    st.lists(st.integers(min_value=-5, max_value=50), max_size=3),
+    st.dictionaries(text, st.integers(min_value=-5, max_value=5), max_size=2),
+)
+
+
+def key_paths(node, prefix=()) -> list[tuple]:
+    """Every key path into a YAML document (dict keys and list indices)."""
+    out = []
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, child in items:
+        out.append((*prefix, key))
+        out += key_paths(child, (*prefix, key))
+    return out
+
+
+def mutate(doc, path: tuple, op: str, value):
+    *parents, last = path
+    node = doc
+    for key in parents:
+        node = node[key]
+    if op == "drop":
+        del node[last]
+    elif op == "replace":
+        node[last] = value
+    else:  # retype: the same value spelled as a string, a list or a mapping
+        node[last] = {"str": str(node[last]), "list": [node[last]], "map": {"value": node[last]}}[op]
+
+
+def apply_mutations(doc, data, *, at_least: int = 0, at_most: int = 3) -> None:
+    """Mutate ``doc`` in place ``at_least`` to ``at_most`` times, each step drawn from hypothesis ``data``."""
+    for _ in range(data.draw(st.integers(min_value=at_least, max_value=at_most))):
+        candidates = key_paths(doc)
+        if not candidates:
+            return
+        op = data.draw(st.sampled_from(["drop", "replace", "replace", "str", "list", "map"]))
+        mutate(doc, data.draw(st.sampled_from(candidates)), op, data.draw(values))
+
+
+@pytest.fixture
+def mutations() -> SimpleNamespace:
+    """The document mutations of the property tests (dropped, replaced, retyped keys; out-of-range values)."""
+    return SimpleNamespace(apply=apply_mutations, mutate=mutate, values=values)
