@@ -10,7 +10,13 @@ import argparse
 import math
 from pathlib import Path
 
-from drive_il.cli.options import add_executor_options, add_output_options, claim_output, executor_of
+from drive_il.cli.options import (
+    add_executor_options,
+    add_output_options,
+    claim_output,
+    executor_of,
+    out_folder,
+)
 from drive_il.errors import ConfigError, Problem
 from drive_il.jobs import files
 
@@ -78,6 +84,7 @@ def _cmd_select(args: argparse.Namespace) -> int:
     from drive_il.learning.selection import select
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     for name, value in (("--episodes", args.episodes), ("--eval-episodes", args.eval_episodes)):
         if value < 1:
@@ -85,7 +92,6 @@ def _cmd_select(args: argparse.Namespace) -> int:
     for folder in args.candidates:
         if not Path(folder).is_dir():
             raise ConfigError([Problem(folder, "", "not a student folder")])
-    out = Path(args.out)
     with executor_of(args) as executor:
         result = select(
             scenario,
@@ -131,6 +137,7 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
     from drive_il.experiments.horizon import run_horizon
     from drive_il.scenarios import load_scenario
 
+    out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
     try:
         horizons = [int(h) for h in args.horizons.split(",")]
@@ -147,7 +154,7 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
         result = run_horizon(
             scenario,
             horizons=horizons,
-            out_dir=Path(args.out),
+            out_dir=out,
             labels=args.labels,
             rounds=args.rounds,
             eval_episodes=args.eval_episodes,

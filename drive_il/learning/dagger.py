@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
-from drive_il.errors import ConfigError, Problem
+from drive_il.evaluation.records import completed
 from drive_il.experts.expert import Expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
@@ -37,6 +37,7 @@ from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.decision import Decision, Driver, Tally
 from drive_il.rollout.executors import Executor
+from drive_il.seed_plan import check_plan, dagger_rollouts, demonstrations, round_seeds
 from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.safety import time_to_collision_s
 from drive_il.sim.world import World
@@ -150,6 +151,8 @@ class RoundStats:
     collisions: int
     rollout_steps: int = 0
     """Simulator steps on clones (AggreVaTe's roll-outs): the price of its cost-to-go labels."""
+    errors: int = 0
+    """Roll-outs the simulator refused (error episodes): neither safe nor collisions."""
 
 
 @dataclass(frozen=True)
@@ -208,14 +211,13 @@ def run_dagger(
     its numbers) is reused, the first unfinished one is driven again from its start.
     """
     cfg = scenario.dagger
+    rollouts = dagger_rollouts(scenario.seeds, cfg)
+    demo_data = _load(demos, [], scenario, cfg.label, demo_seeds)
+    check_plan(
+        [demonstrations(np.unique(demo_data.seed).tolist()), rollouts], scenario.seeds, source=scenario.source
+    )
     out_dir.mkdir(parents=True, exist_ok=True)
     objective = learner.objective if learner is not None else None
-    # The last training seeds: the main job's demonstrations and holdout take the first ones.
-    first_seed = scenario.seeds.train.stop - cfg.rounds * cfg.episodes_per_round
-    if demo_seeds is not None and first_seed <= max(demo_seeds):
-        raise ConfigError(
-            [Problem(scenario.name, "seeds.train", "too few training seeds for demonstrations and rounds")]
-        )
     rounds: list[Path] = []
     students: list[Student] = []
     stats: list[RoundStats] = []
@@ -235,9 +237,7 @@ def run_dagger(
         )
         chunks = None
         if k > 0:
-            seeds = list(
-                range(first_seed + (k - 1) * cfg.episodes_per_round, first_seed + k * cfg.episodes_per_round)
-            )
+            seeds = round_seeds(rollouts, k, cfg.episodes_per_round)
             student = StudentFiles.read(out_dir / f"policy_{k - 1}")
             factory = (
                 learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
@@ -246,7 +246,7 @@ def run_dagger(
                 scenario, factory, seeds, out_dir / f"round_{k}.mcap", executor=executor, round_=k, beta=beta
             )
             rounds += [c.path for c in chunks]
-        data = _load(demos, rounds, scenario, cfg.label, demo_seeds)
+        data = demo_data if k == 0 else _load(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, 1.0 if k == 0 else beta, data, result, holdout, scenario, chunks))
@@ -309,6 +309,7 @@ def _stats(
         agreement_on_own=tally.agreements / steps,
         collisions=sum(r.collided for r in records),
         rollout_steps=tally.rollout_steps,
+        errors=len(records) - len(completed(records)),
     )
 
 

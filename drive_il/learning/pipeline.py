@@ -40,10 +40,8 @@ from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor, InProcess
 from drive_il.rollout.runner import run_episodes
+from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
 from drive_il.sim.factory import make_backend
-
-HOLDOUT_EPISODES = 4
-"""Expert demonstrations never trained on: the states on which the realizability gap is measured."""
 
 
 def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
@@ -57,6 +55,7 @@ def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
             "return": float(r.reward.sum()),
             "min_ttc_s": float(r.ttc_s.min()),
             "steps": r.steps,
+            "error": r.error,
         }
         for r in records
     ]
@@ -107,6 +106,7 @@ def run_job(
     killed job finished (demonstrations, each DAgger round, each BC budget, each evaluation) is
     reused, and the job ends with the figures an uninterrupted one would have.
     """
+    check_plan(main_job_plan(scenario.seeds, scenario.dagger), scenario.seeds, source=scenario.source)
     with JobFolder(
         out_dir,
         kind="run",
@@ -206,8 +206,9 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         job.complete("decision_time", outputs=[timing_path])
     mark = lap("decision time", mark)
     episodes = json.loads(evaluations[final_name].read_text())["episodes"]
-    ranked = sorted(episodes, key=lambda e: (e["collided"], -e["progress_m"]))
-    gifs = [out_dir / "eval" / f"{final_name}_{which}.gif" for which in ("best", "worst")]
+    driven = [e for e in episodes if not e.get("error")]  # an error episode was never driven to an end
+    ranked = sorted(driven, key=lambda e: (e["collided"], -e["progress_m"]))
+    gifs = [out_dir / "eval" / f"{final_name}_{which}.gif" for which in ("best", "worst")] if ranked else []
     if job.done("animations") is None:
         for gif, episode in zip(gifs, (ranked[0], ranked[-1]), strict=True):
             animate(scenario, final, int(episode["seed"]), gif)

@@ -33,7 +33,7 @@ from drive_il.evaluation.metrics import path_length_m
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
 from drive_il.jobs import files
-from drive_il.recording import codec
+from drive_il.recording import codec, sumo_inputs
 from drive_il.recording.scene import scene_update
 from drive_il.recording.schema import SCHEMA_VERSION, message_class
 from drive_il.rollout.decision import Driver
@@ -110,6 +110,29 @@ class LogWriteError(DriveILError):
     pass
 
 
+class _NamedFile:
+    """A file whose failed writes name it: a disk that fills up mid-log is one line with the log's path."""
+
+    def __init__(self, file, path: Path) -> None:
+        self._file, self._path = file, path
+
+    def _named(self, call, *args):
+        try:
+            return call(*args)
+        except OSError as exc:
+            exc.filename = exc.filename or str(self._path)
+            raise
+
+    def write(self, data) -> int:
+        return self._named(self._file.write, data)
+
+    def flush(self) -> None:
+        self._named(self._file.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._file, name)
+
+
 class LogWriter:
     """An MCAP log of one run; use as a context manager, one episode at a time."""
 
@@ -127,7 +150,7 @@ class LogWriter:
         self._partial = files.partial_path(self.path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self._partial, "wb")  # noqa: SIM115  (closed in close())
+            self._file = _NamedFile(open(self._partial, "wb"), self.path)  # noqa: SIM115  (closed in close())
         except OSError as exc:
             raise LogWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
         self._mcap = McapWriter(self._file, compression=CompressionType.ZSTD)
@@ -155,6 +178,8 @@ class LogWriter:
                 "action_space": scenario.action.space.value,
                 "sensor_spec": json.dumps(sensor_spec.to_json(), sort_keys=True),
                 "command": command if command is not None else " ".join(sys.argv),
+                # A SUMO log carries its input files: a replay never reads the paths it names.
+                **({sumo_inputs.METADATA_KEY: sumo_inputs.embedded(scenario.sumo)} if scenario.sumo else {}),
             },
         )
 

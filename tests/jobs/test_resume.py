@@ -125,5 +125,5 @@ def test_an_existing_file_is_refused_as_out(tiny: Path, tmp_path: Path):
     target = tmp_path / "a-file"
     target.write_text("mine\n")
     code, _, err = finished(run(tiny, target))
-    assert code == 2 and err.strip().endswith("exists and is a file; --out names a folder"), err
+    assert code == 2 and err.strip() == f"--out: {target} is a file; give a folder", err
     assert target.read_text() == "mine\n"
