@@ -104,6 +104,9 @@ def folder(path: str | Path) -> Iterator[Path]:
     except OSError as exc:
         shutil.rmtree(partial, ignore_errors=True)
         raise cannot_write(path, exc) from None
+    except OutputError as exc:  # a file inside failed: name it where the user will look for it
+        shutil.rmtree(partial, ignore_errors=True)
+        raise OutputError(str(exc).replace(str(partial), str(path), 1)) from None
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise

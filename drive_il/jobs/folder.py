@@ -55,7 +55,7 @@ class Lock:
                 self._take_over_stale(host)
                 continue
             except OSError as exc:
-                raise files.cannot_write(self.path, exc) from None
+                raise files.cannot_write(Path(self._what), exc) from None
             with os.fdopen(fd, "w") as f:
                 json.dump({"pid": os.getpid(), "host": host}, f)
             return
@@ -143,6 +143,7 @@ class JobFolder:
         self.path = Path(path)
         self.kind = kind
         self._owner = Lock(self.path / LOCK, what=str(self.path))
+        self._created = not self.path.exists()
         self._check_target(resume=resume, force=force)
         self._acquire()
         try:
@@ -236,5 +237,10 @@ class JobFolder:
     def __enter__(self) -> JobFolder:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type, *exc: object) -> None:
+        if exc_type is not None and self._created and not self._steps:
+            # A job refused before its first step (a seed plan that does not fit) leaves no folder behind.
+            self.release()
+            shutil.rmtree(self.path, ignore_errors=True)
+            return
         self.release()
