@@ -1,4 +1,4 @@
-"""The fast engine's road and road network: cached neighbour queries, contact and lane broad phases."""
+"""The fast engine's road and road network: cached neighbour queries, lane broad phases, pruned contacts."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.objects import Landmark
 
+from drive_il.sim.fast.contacts import resolve_contacts
 from drive_il.sim.fast.geometry import (
     MARGIN_M,
     LaneGeometry,
@@ -143,11 +144,7 @@ class FastRoad(Road):
                 vehicle.step(dt)
         finally:
             self._moving = False
-        vehicles, objects = self.vehicles, self.objects
-        for i, j in _contact_candidates(vehicles, objects, dt):
-            vehicles[i].handle_collisions(
-                vehicles[j] if j < len(vehicles) else objects[j - len(vehicles)], dt
-            )
+        resolve_contacts(self.vehicles, self.objects, dt)
 
     def lane_coordinates(self, lane, obj) -> tuple[float, float]:
         """``lane.local_coordinates(obj.position)``, computed once between two moves."""
@@ -283,42 +280,3 @@ def _connected(network: RoadNetwork, lane_index, lane) -> list:
                 continue
             out.append((prev_lane, -prev_lane.length, (prev_from, _from, prev_id)))
     return out
-
-
-_SMALL = 12
-"""Up to this many objects the contact broad phase loops in Python instead of numpy."""
-
-
-def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[int, int]]:
-    """The (i, j) pairs stock ``Road.step`` tests, in its order, minus those its pre-check rejects.
-
-    Stock tests vehicle i against vehicles j > i, then against every object (index
-    ``len(vehicles) + k`` here). Its ``_is_colliding`` returns "no contact" at once when
-    ``|p_j - p_i| > (diag_i + diag_j) / 2 + speed_i dt``; a pair further apart than that plus
-    :data:`MARGIN_M` is skipped. Pairs stock would dismiss earlier (not
-    collidable) are kept: ``handle_collisions`` still dismisses them itself.
-    """
-    everything = vehicles + objects
-    n, m = len(vehicles), len(everything)
-    if n == 0 or m < 2:
-        return []
-    if m <= _SMALL:  # a few vehicles: plain floats beat numpy's per-call overhead
-        xy = [(float(o.position[0]), float(o.position[1])) for o in everything]
-        out = []
-        for i in range(n):
-            xi, yi = xy[i]
-            di = everything[i].diagonal
-            step_i = vehicles[i].speed * dt
-            for j in range(i + 1, m):
-                reach = (di + everything[j].diagonal) / 2 + step_i + MARGIN_M
-                if math.hypot(xy[j][0] - xi, xy[j][1] - yi) <= reach:
-                    out.append((i, j))
-        return out
-    position = np.array([o.position for o in everything], np.float64).reshape(m, 2)
-    diagonal = np.array([o.diagonal for o in everything], np.float64)
-    speed = np.array([o.speed for o in vehicles], np.float64)
-    gap = np.hypot(position[None, :, 0] - position[:n, None, 0], position[None, :, 1] - position[:n, None, 1])
-    reach = (diagonal[:n, None] + diagonal[None, :]) / 2 + speed[:, None] * dt + MARGIN_M
-    later = np.arange(m)[None, :] > np.arange(n)[:, None]  # only j > i, as stock; objects (j >= n) follow
-    i, j = np.nonzero((gap <= reach) & later)
-    return list(zip(i.tolist(), j.tolist(), strict=True))
