@@ -4,8 +4,11 @@ Each method here is highway-env 1.12.1's own, statement for statement, with two 
 change that cannot alter a single bit of the result:
 
 * ``np.clip`` on a scalar goes through three Python wrappers (``fromnumeric`` ->
-  ``_wrapit`` -> ``_methods._clip``) before it reaches the ``clip`` ufunc; :func:`_clip` calls that
-  ufunc directly, with the same arguments.
+  ``_wrapit`` -> ``_methods._clip``) before it reaches the ``clip`` ufunc, a microsecond in all;
+  :func:`_clip` answers the cases whose result every numpy version agrees on with two
+  comparisons, and hands the others (ties, NaN) to that ufunc.
+* Arithmetic that numpy does elementwise on a two-vector (``Vehicle.step``'s move) is done on
+  its two floats: IEEE addition and multiplication round the same in both.
 * A lane projection of a vehicle inside the decision phase comes from the road's cache
   (:meth:`FastRoad.lane_coordinates <drive_il.sim.fast_highway.FastRoad.lane_coordinates>`),
   the value highway-env's ``lane.local_coordinates`` returned for the same lane and position.
@@ -28,10 +31,27 @@ from highway_env.vehicle.kinematics import Vehicle
 from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
 
 try:  # numpy >= 2 moved its internals to numpy._core; pyproject admits numpy 1.26 too
-    from numpy._core.umath import clip as _clip
+    from numpy._core.umath import clip as _clip_ufunc
 except ImportError:  # pragma: no cover
-    from numpy.core.umath import clip as _clip
-"""``_clip``: the ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
+    from numpy.core.umath import clip as _clip_ufunc
+"""The ufunc behind ``np.clip``: same values and dtype, without its wrappers."""
+
+
+def _clip(x, low, high):
+    """``np.clip(x, low, high)`` of a scalar: the same value (a Python number where it is a bound).
+
+    Strictly inside the bounds it is ``x``, strictly beyond one it is that bound, whatever
+    numpy's tie rules (which changed between versions: which of two equal zeros survives);
+    ties, NaN and bounds out of order go to numpy's own ufunc.
+    """
+    if low < high:
+        if low < x < high:
+            return x
+        if x > high:
+            return high
+        if x < low:
+            return low
+    return _clip_ufunc(x, low, high)
 
 
 def _steering_control(self, target_lane_index) -> float:
@@ -48,6 +68,24 @@ def _steering_control(self, target_lane_index) -> float:
     steering_angle = np.arctan(2 * np.tan(slip_angle))
     steering_angle = _clip(steering_angle, -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
     return float(steering_angle)
+
+
+def _step(self, dt: float) -> None:
+    """``Vehicle.step``, the move added to the position's two floats in place (stock builds the
+    velocity as an array, scales it and adds it: the same products and sums, elementwise)."""
+    self.clip_actions()
+    delta_f = self.action["steering"]
+    beta = np.arctan(1 / 2 * np.tan(delta_f))
+    speed, position = self.speed, self.position
+    position[0] += speed * np.cos(self.heading + beta) * dt
+    position[1] += speed * np.sin(self.heading + beta) * dt
+    if self.impact is not None:
+        self.position += self.impact
+        self.crashed = True
+        self.impact = None
+    self.heading += self.speed * np.sin(beta) / (self.LENGTH / 2) * dt
+    self.speed += self.action["acceleration"] * dt
+    self.on_state_update()
 
 
 def _on_state_update(self) -> None:
@@ -85,6 +123,7 @@ class FastMDPVehicle(MDPVehicle):
     class with an extra base, even a slot-less one."""
 
     steering_control = _steering_control
+    step = _step
     on_state_update = _on_state_update
     follow_road = _follow_road
 
@@ -117,6 +156,10 @@ class FastIDMVehicle(IDMVehicle):
             action["acceleration"] = min(action["acceleration"], target_idm_acceleration)
         action["acceleration"] = _clip(action["acceleration"], -self.ACC_MAX, self.ACC_MAX)
         Vehicle.act(self, action)
+
+    def step(self, dt: float) -> None:
+        self.timer += dt
+        _step(self, dt)
 
     def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
         if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
