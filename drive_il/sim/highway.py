@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import types
 from importlib.metadata import version as _pkg_version
 
 import gymnasium as gym
@@ -103,11 +104,13 @@ def _from_unit(value: float, low: float, high: float) -> float:
     return low + (value + 1.0) * 0.5 * (high - low)
 
 
-def _skip_env_observation(env) -> None:
-    """Make the env's own observation free: sensors read the World, and highway-env's Kinematics
-    observation builds a pandas frame every step (a quarter of a step's time, profiled on the
-    default scenario). ``reset`` builds a new observation type, so this follows every reset."""
-    space = env.observation_type.space()
+def _define_spaces_unobserved(env) -> None:
+    """``define_spaces`` with the env's own observation made free: sensors read the World, and
+    highway-env's Kinematics observation builds a pandas frame at every step and reset (a quarter
+    of a step's time, and half a reset's, profiled on the default scenario). Every reset builds
+    a new observation type here, before it first observes, so this replaces the method itself."""
+    type(env).define_spaces(env)
+    space = env.observation_space
     blank = np.zeros(space.shape, space.dtype)
     env.observation_type.observe = lambda: blank
 
@@ -128,6 +131,8 @@ class HighwayBackend(Backend):
             ).unwrapped
         except Exception as exc:  # highway-env raises bare exceptions on bad configs
             raise BackendError(f"highway-env could not build {scenario.road.env_id}: {exc}") from exc
+        # bound to the env, so that deep copies (clones) rebind it to themselves
+        self._env.define_spaces = types.MethodType(_define_spaces_unobserved, self._env)
         self._driver = EgoDriver.EXTERNAL
         self._step = 0
         self._lanes: tuple[Lane, ...] = ()
@@ -151,7 +156,6 @@ class HighwayBackend(Backend):
     def reset(self, seed: int, *, ego_driver: EgoDriver = EgoDriver.EXTERNAL) -> World:
         self._env.reset(seed=int(seed))
         env = self._env
-        _skip_env_observation(env)
         setattr(env, _NEXT_ID_ATTR, 0)
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()
