@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane, SineLane, StraightLane
 
-from drive_il.sim.fast.geometry import LaneGeometry, box_distance, distance_with_heading, might_be_on
+from drive_il.sim.fast.geometry import LaneGeometry, box_distance, distance_with_heading, maybe_on
 
 LANES = {
     "straight": StraightLane([0.0, 0.0], [200.0, 0.0]),
@@ -33,12 +33,13 @@ def test_the_box_is_a_lower_bound_of_the_lane_distance(name: str, points: np.nda
 
 
 @pytest.mark.parametrize("name", sorted(LANES))
-def test_might_be_on_never_rules_out_a_vehicle_on_the_lane(name: str, points: np.ndarray):
+def test_maybe_on_never_rules_out_a_vehicle_on_the_lane(name: str, points: np.ndarray):
     lane = LANES[name]
     g = LaneGeometry.of(("a", "b", 0), lane)
+    kept = set(maybe_on(g.near, [(float(x), float(y)) for x, y in points], 1.0))
     ruled_out = 0
-    for p in points:
-        if not might_be_on(g.near, float(p[0]), float(p[1]), 1.0):
+    for k, p in enumerate(points):
+        if k not in kept:
             ruled_out += 1
             assert not lane.on_lane(p, margin=1)
     assert ruled_out > len(points) // 2, "the test must rule out most far points, or it saves nothing"

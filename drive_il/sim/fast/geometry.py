@@ -28,7 +28,7 @@ class LaneGeometry:
         lane: the lane itself.
         box: ``(xmin, ymin, xmax, ymax, pad)``: highway-env's ``lane.distance(p)`` is at least the
             max-norm distance from p to the box minus ``pad`` [m]; None for shapes not bounded here.
-        near: parameters of :func:`might_be_on` for this lane; None when it cannot tell.
+        near: parameters of :func:`maybe_on` for this lane; None when it cannot tell.
         stock_distance: the lane uses ``AbstractLane``'s own ``distance_with_heading`` (so
             :func:`distance_with_heading` may replay it from known coordinates).
     """
@@ -95,24 +95,29 @@ def _near(lane: AbstractLane) -> tuple | None:
     return None
 
 
-def might_be_on(near: tuple, px: float, py: float, margin_m: float) -> bool:
-    """False only if highway-env's ``lane.on_lane(p, margin=margin_m)`` is certainly False.
+def maybe_on(near: tuple, points: list[tuple[float, float]], margin_m: float) -> list[int]:
+    """The indexes of ``points`` for which highway-env's ``lane.on_lane(p, margin=margin_m)`` may
+    hold: a point left out certainly fails it.
 
     That test is |lateral| <= width / 2 + margin and -VEHICLE_LENGTH <= longitudinal < length +
     VEHICLE_LENGTH. Here the same projections in plain floats, loosened by :data:`MARGIN_M`; a sine
-    lane's lateral coordinate differs from its base line's by at most its amplitude.
+    lane's lateral coordinate differs from its base line's by at most its amplitude. One call per
+    lane and decision phase, so the loops are written out.
     """
     if near[0] == "line":
         _, sx, sy, dx, dy, lx, ly, length, half = near
-        ex, ey = px - sx, py - sy
-        lateral = ex * lx + ey * ly
-        if abs(lateral) > half + margin_m + MARGIN_M:
-            return False
-        s = ex * dx + ey * dy
+        across = half + margin_m + MARGIN_M
         reach = AbstractLane.VEHICLE_LENGTH + MARGIN_M
-        return -reach <= s <= length + reach
+        low, high = -reach, length + reach
+        return [
+            k
+            for k, (px, py) in enumerate(points)
+            if abs((px - sx) * lx + (py - sy) * ly) <= across
+            and low <= (px - sx) * dx + (py - sy) * dy <= high
+        ]
     _, cx, cy, radius, half = near
-    return abs(radius - math.hypot(px - cx, py - cy)) <= half + margin_m + MARGIN_M
+    across = half + margin_m + MARGIN_M
+    return [k for k, (px, py) in enumerate(points) if abs(radius - math.hypot(px - cx, py - cy)) <= across]
 
 
 def distance_with_heading(lane: AbstractLane, s: float, r: float, heading: float | None) -> float:

@@ -14,7 +14,7 @@ from drive_il.sim.fast.geometry import (
     LaneGeometry,
     box_distance,
     distance_with_heading,
-    might_be_on,
+    maybe_on,
 )
 
 
@@ -216,30 +216,29 @@ class FastRoad(Road):
         searches = [
             (self._on_lane(index, search_lane), offset) for search_lane, offset, index in lanes_offsets
         ]
-        matched = []
-        for k, v in enumerate(self._objects):
-            for on_lane, offset in searches:
-                s_v = on_lane.get(k)
-                if s_v is not None:
-                    matched.append((s_v + offset, v))
-                    break
-        self._matched[lane_index] = matched
+        found = {}
+        for on_lane, offset in reversed(searches):  # the first lane an object is on overwrites the others
+            for k, s_v in on_lane.items():
+                found[k] = s_v + offset
+        objects = self._objects[0]
+        matched = self._matched[lane_index] = [(found[k], objects[k]) for k in sorted(found)]
         return matched
 
     @property
-    def _objects(self) -> list:
-        """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock skips them)."""
+    def _objects(self) -> tuple[list, list[tuple[float, float]]]:
+        """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock
+        skips them); and their positions in floats, for the broad phase."""
         listed = self._matched.get(_OBJECTS)
         if listed is None:
-            listed = self._matched[_OBJECTS] = [
-                v for v in self.vehicles + self.objects if not isinstance(v, Landmark)
-            ]
+            objects = [v for v in self.vehicles + self.objects if not isinstance(v, Landmark)]
+            points = [(float(v.position[0]), float(v.position[1])) for v in objects]
+            listed = self._matched[_OBJECTS] = (objects, points)
         return listed
 
     def _on_lane(self, index, lane) -> dict[int, float]:
         """``{position in _objects: s}`` of the objects on ``lane`` by stock's test (margin 1 m).
 
-        An object that :func:`might_be_on` rules out is not projected onto the lane at all.
+        An object that :func:`maybe_on` rules out is not projected onto the lane at all.
         """
         key = (_ON_LANE, index)
         hit = self._matched.get(key)
@@ -248,11 +247,11 @@ class FastRoad(Road):
         geometry = (
             self.network.geometry()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
         )
+        objects, points = self._objects
         near = geometry.near if geometry is not None else None
         hit = {}
-        for k, v in enumerate(self._objects):
-            if near is not None and not might_be_on(near, float(v.position[0]), float(v.position[1]), 1.0):
-                continue
+        for k in range(len(objects)) if near is None else maybe_on(near, points, 1.0):
+            v = objects[k]
             s_v, lat_v = self._local(lane, v)
             if lane.on_lane(v.position, s_v, lat_v, margin=1):
                 hit[k] = s_v
