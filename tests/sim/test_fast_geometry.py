@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane, SineLane, StraightLane
 
-from drive_il.sim.fast.geometry import LaneGeometry, box_distance, distance_with_heading, maybe_on
+from drive_il.sim.fast.geometry import LaneGeometry, box_distance, box_reach, distance_with_heading, maybe_on
 
 LANES = {
     "straight": StraightLane([0.0, 0.0], [200.0, 0.0]),
@@ -54,3 +54,33 @@ def test_distance_from_known_coordinates_is_highway_envs(name: str, points: np.n
         s, r = lane.local_coordinates(p)
         assert distance_with_heading(lane, s, r, heading) == lane.distance_with_heading(p, heading)
         assert distance_with_heading(lane, s, r, None) == lane.distance_with_heading(p, None)
+
+
+@pytest.mark.parametrize("name", sorted(LANES))
+def test_a_point_near_a_lane_is_near_its_box(name: str, points: np.ndarray):
+    """What the closest-lane search's neighbourhoods rest on: lane distance d puts a point within
+    max-norm d + pad of the lane's box."""
+    lane = LANES[name]
+    xmin, ymin, xmax, ymax, pad = LaneGeometry.of(("a", "b", 0), lane).box
+    for p in points:
+        outside = max(xmin - p[0], p[0] - xmax, ymin - p[1], p[1] - ymax, 0.0)
+        assert outside <= lane.distance(p) + pad + 1e-9
+
+
+def test_box_reach_bounds_the_box_distance_around_a_box():
+    rng = np.random.default_rng(2)
+    for _ in range(300):
+        a, b = (tuple(np.sort(rng.uniform(-50, 50, 2))) for _ in range(2))
+        box = (a[0], b[0], a[1], b[1], 0.0)
+        other = (
+            *np.sort(rng.uniform(-50, 50, 2)),
+            *np.sort(rng.uniform(-50, 50, 2)),
+            float(rng.uniform(0, 3)),
+        )
+        other = (other[0], other[2], other[1], other[3], other[4])
+        grow = float(rng.uniform(0, 5))
+        reach = box_reach(box, grow, other)
+        for _ in range(20):
+            px = float(rng.uniform(box[0] - grow, box[2] + grow))
+            py = float(rng.uniform(box[1] - grow, box[3] + grow))
+            assert box_distance(other, px, py) >= reach - 1e-9

@@ -77,6 +77,16 @@ def box_distance(box: tuple, px: float, py: float) -> float:
     return max(xmin - px, px - xmax, ymin - py, py - ymax) - pad
 
 
+def box_reach(box: tuple, grow: float, other: tuple) -> float:
+    """A lower bound of ``box_distance(other, p)`` [m] for every point p within max-norm distance
+    ``grow`` of ``box`` (whose own pad is ignored: add it to ``grow``)."""
+    xmin, ymin, xmax, ymax, _ = box
+    oxmin, oymin, oxmax, oymax, pad = other
+    return (
+        max(oxmin - (xmax + grow), (xmin - grow) - oxmax, oymin - (ymax + grow), (ymin - grow) - oymax) - pad
+    )
+
+
 def _near(lane: AbstractLane) -> tuple | None:
     if type(lane) in (StraightLane, SineLane) and math.isfinite(lane.length):
         pad = abs(float(lane.amplitude)) if type(lane) is SineLane else 0.0

@@ -13,19 +13,26 @@ from drive_il.sim.fast.geometry import (
     MARGIN_M,
     LaneGeometry,
     box_distance,
+    box_reach,
     distance_with_heading,
     maybe_on,
 )
+
+CLOSE_M = 1.75
+"""How close to the lane it was on a vehicle must stay for the closest-lane search to look at that
+lane's neighbourhood only [m]: under half of highway-env's 4 m lane spacing, so that a vehicle
+well inside its lane looks at its lane alone; a vehicle farther off (mid lane change) scans all."""
 
 
 class FastRoadNetwork(RoadNetwork):
     """``RoadNetwork`` whose closest-lane query prunes lanes by a cheap lower bound."""
 
-    _geometry: tuple[list[LaneGeometry], dict] | None = None
-    """Every lane's :class:`LaneGeometry` in graph order, and by index; built on first use.
-    highway-env builds a new network at every reset and adds no lanes to one during an episode."""
+    _geometry: tuple[list[LaneGeometry], dict, dict] | None = None
+    """Every lane's :class:`LaneGeometry` in graph order, by index, and :meth:`_close_to`'s answers
+    by index (filled as asked); built on first use. highway-env builds a new network at every
+    reset and adds no lanes to one during an episode."""
 
-    def geometry(self) -> tuple[list[LaneGeometry], dict]:
+    def geometry(self) -> tuple[list[LaneGeometry], dict, dict]:
         if self._geometry is None:
             rows = [
                 LaneGeometry.of((_from, _to, _id), lane)
@@ -33,7 +40,7 @@ class FastRoadNetwork(RoadNetwork):
                 for _to, lanes in to_dict.items()
                 for _id, lane in enumerate(lanes)
             ]
-            self._geometry = (rows, {g.index: g for g in rows})
+            self._geometry = (rows, {g.index: g for g in rows}, {})
         return self._geometry
 
     def get_closest_lane_index(
@@ -49,10 +56,11 @@ class FastRoadNetwork(RoadNetwork):
 
         A lane whose box is farther than the best exact distance so far cannot be that minimum,
         so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
-        best small. With ``road`` and ``obj`` (the vehicle at ``position``, just moved), the
-        projections come from and go to ``road``'s cache.
+        best small, and when it is within :data:`CLOSE_M`, only the lanes that can come that close
+        to it are looked at (:meth:`_close_to`). With ``road`` and ``obj`` (the vehicle at
+        ``position``, just moved), the projections come from and go to ``road``'s cache.
         """
-        rows, by_index = self.geometry()
+        rows, by_index, _ = self.geometry()
         px, py = float(position[0]), float(position[1])
 
         def exact(g: LaneGeometry) -> float:
@@ -64,6 +72,8 @@ class FastRoadNetwork(RoadNetwork):
         hinted = by_index.get(hint)
         hint_d = exact(hinted) if hinted is not None else None
         bound = math.inf if hint_d is None else hint_d
+        if bound <= CLOSE_M and hinted.box is not None and hinted.stock_distance:
+            rows = self._close_to(hinted)
         best_index, best_d = None, math.inf
         for g in rows:
             if g is hinted:
@@ -78,6 +88,25 @@ class FastRoadNetwork(RoadNetwork):
                 best_index, best_d = g.index, d
                 bound = min(bound, d)
         return best_index
+
+    def _close_to(self, hinted: LaneGeometry) -> list[LaneGeometry]:
+        """The lanes, in graph order, that :meth:`get_closest_lane_index` may not skip at a point
+        within :data:`CLOSE_M` of ``hinted`` (by its lane distance); once per lane and network.
+
+        Such a point lies within ``CLOSE_M`` plus the lane's pad of its box (:func:`box_reach`), so
+        a lane whose box is farther than ``CLOSE_M`` from all of that region is skipped there anyway.
+        """
+        rows, _, answers = self.geometry()
+        close = answers.get(hinted.index)
+        if close is None:
+            close = answers[hinted.index] = [
+                g
+                for g in rows
+                if g is hinted
+                or g.box is None
+                or box_reach(hinted.box, CLOSE_M + hinted.box[4], g.box) <= CLOSE_M + 2 * MARGIN_M
+            ]
+        return close
 
 
 def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
