@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane, SineLane, StraightLane
 
-from drive_il.sim.fast.geometry import LaneGeometry, box_distance, box_reach, distance_with_heading, maybe_on
+from drive_il.sim.fast.geometry import (
+    LaneGeometry,
+    box_distance,
+    box_reach,
+    distance_with_heading,
+    maybe_on,
+    on_lane,
+)
 
 LANES = {
     "straight": StraightLane([0.0, 0.0], [200.0, 0.0]),
@@ -84,3 +91,14 @@ def test_box_reach_bounds_the_box_distance_around_a_box():
             px = float(rng.uniform(box[0] - grow, box[2] + grow))
             py = float(rng.uniform(box[1] - grow, box[3] + grow))
             assert box_distance(other, px, py) >= reach - 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(LANES))
+def test_on_lane_from_known_coordinates_is_highway_envs(name: str, points: np.ndarray):
+    lane = LANES[name]
+    g = LaneGeometry.of(("a", "b", 0), lane)
+    assert g.half_width is not None
+    for p in points:
+        s, r = lane.local_coordinates(p)
+        for margin in (0, 1):
+            assert on_lane(g, lane, p, s, r, margin) == lane.on_lane(p, s, r, margin=margin)

@@ -40,7 +40,8 @@ from __future__ import annotations
 
 from highway_env.road.road import Road, RoadNetwork
 
-from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
+from drive_il.sim.fast.network import FastRoadNetwork
+from drive_il.sim.fast.road import FastRoad, lane_coordinates
 from drive_il.sim.fast.vehicles import FAST_VEHICLE_CLASSES
 
 

@@ -31,6 +31,8 @@ class LaneGeometry:
         near: parameters of :func:`maybe_on` for this lane; None when it cannot tell.
         stock_distance: the lane uses ``AbstractLane``'s own ``distance_with_heading`` (so
             :func:`distance_with_heading` may replay it from known coordinates).
+        half_width: ``width / 2`` where the lane's width is one number and its ``on_lane`` is
+            ``AbstractLane``'s (so :func:`on_lane` may replay it); None otherwise.
     """
 
     index: tuple
@@ -38,6 +40,7 @@ class LaneGeometry:
     box: tuple[float, float, float, float, float] | None
     near: tuple | None
     stock_distance: bool
+    half_width: float | None
 
     @classmethod
     def of(cls, index: tuple, lane: AbstractLane) -> LaneGeometry:
@@ -46,7 +49,23 @@ class LaneGeometry:
             and type(lane).distance is AbstractLane.distance
             and type(lane).local_angle is AbstractLane.local_angle
         )
-        return cls(index=index, lane=lane, box=_box(lane), near=_near(lane), stock_distance=stock)
+        constant_width = (
+            type(lane).on_lane is AbstractLane.on_lane
+            and type(lane).width_at in _CONSTANT_WIDTH
+            and isinstance(lane.width, (int, float))
+        )
+        return cls(
+            index=index,
+            lane=lane,
+            box=_box(lane),
+            near=_near(lane),
+            stock_distance=stock,
+            half_width=lane.width / 2 if constant_width else None,
+        )
+
+
+_CONSTANT_WIDTH = (StraightLane.width_at, CircularLane.width_at)
+"""``width_at`` methods that return the lane's ``width`` whatever the coordinate."""
 
 
 def _box(lane: AbstractLane) -> tuple[float, float, float, float, float] | None:
@@ -128,6 +147,17 @@ def maybe_on(near: tuple, points: list[tuple[float, float]], margin_m: float) ->
     _, cx, cy, radius, half = near
     across = half + margin_m + MARGIN_M
     return [k for k, (px, py) in enumerate(points) if abs(radius - math.hypot(px - cx, py - cy)) <= across]
+
+
+def on_lane(
+    geometry: LaneGeometry | None, lane: AbstractLane, position, s: float, r: float, margin_m: float
+) -> bool:
+    """``lane.on_lane(position, s, r, margin=margin_m)``: replayed from ``geometry`` without the
+    method calls where it knows the lane's half width (the same comparisons of the same values)."""
+    half_width = geometry.half_width if geometry is not None else None
+    if half_width is None:
+        return lane.on_lane(position, s, r, margin=margin_m)
+    return abs(r) <= half_width + margin_m and -lane.VEHICLE_LENGTH <= s < lane.length + lane.VEHICLE_LENGTH
 
 
 def distance_with_heading(lane: AbstractLane, s: float, r: float, heading: float | None) -> float:

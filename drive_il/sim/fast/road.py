@@ -1,112 +1,14 @@
-"""The fast engine's road and road network: cached neighbour queries, lane broad phases, pruned contacts."""
+"""The fast engine's road: cached lane projections, neighbour queries over them, pruned contacts."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from highway_env.road.road import Road, RoadNetwork
+from highway_env.road.road import Road
 from highway_env.vehicle.objects import Landmark
 
 from drive_il.sim.fast.contacts import resolve_contacts
-from drive_il.sim.fast.geometry import (
-    MARGIN_M,
-    LaneGeometry,
-    box_distance,
-    box_reach,
-    distance_with_heading,
-    maybe_on,
-)
-
-CLOSE_M = 1.75
-"""How close to the lane it was on a vehicle must stay for the closest-lane search to look at that
-lane's neighbourhood only [m]: under half of highway-env's 4 m lane spacing, so that a vehicle
-well inside its lane looks at its lane alone; a vehicle farther off (mid lane change) scans all."""
-
-
-class FastRoadNetwork(RoadNetwork):
-    """``RoadNetwork`` whose closest-lane query prunes lanes by a cheap lower bound."""
-
-    _geometry: tuple[list[LaneGeometry], dict, dict] | None = None
-    """Every lane's :class:`LaneGeometry` in graph order, by index, and :meth:`_close_to`'s answers
-    by index (filled as asked); built on first use. highway-env builds a new network at every
-    reset and adds no lanes to one during an episode."""
-
-    def geometry(self) -> tuple[list[LaneGeometry], dict, dict]:
-        if self._geometry is None:
-            rows = [
-                LaneGeometry.of((_from, _to, _id), lane)
-                for _from, to_dict in self.graph.items()
-                for _to, lanes in to_dict.items()
-                for _id, lane in enumerate(lanes)
-            ]
-            self._geometry = (rows, {g.index: g for g in rows}, {})
-        return self._geometry
-
-    def get_closest_lane_index(
-        self,
-        position: np.ndarray,
-        heading: float | None = None,
-        *,
-        hint=None,
-        road: FastRoad | None = None,
-        obj=None,
-    ):
-        """Stock's ``indexes[argmin(distances)]`` over every lane in graph order (first minimum wins).
-
-        A lane whose box is farther than the best exact distance so far cannot be that minimum,
-        so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
-        best small, and when it is within :data:`CLOSE_M`, only the lanes that can come that close
-        to it are looked at (:meth:`_close_to`). With ``road`` and ``obj`` (the vehicle at
-        ``position``, just moved), the projections come from and go to ``road``'s cache.
-        """
-        rows, by_index, _ = self.geometry()
-        px, py = float(position[0]), float(position[1])
-
-        def exact(g: LaneGeometry) -> float:
-            if road is not None and g.stock_distance:
-                s, r = road.note(g.lane, obj)
-                return distance_with_heading(g.lane, s, r, heading)
-            return g.lane.distance_with_heading(position, heading)
-
-        hinted = by_index.get(hint)
-        hint_d = exact(hinted) if hinted is not None else None
-        bound = math.inf if hint_d is None else hint_d
-        if bound <= CLOSE_M and hinted.box is not None and hinted.stock_distance:
-            rows = self._close_to(hinted)
-        best_index, best_d = None, math.inf
-        for g in rows:
-            if g is hinted:
-                d = hint_d
-            elif g.box is not None and box_distance(g.box, px, py) > bound + MARGIN_M:
-                continue
-            else:
-                d = exact(g)
-            if d != d:  # NaN: argmin's rules, not ours
-                return super().get_closest_lane_index(position, heading)
-            if best_index is None or d < best_d:
-                best_index, best_d = g.index, d
-                bound = min(bound, d)
-        return best_index
-
-    def _close_to(self, hinted: LaneGeometry) -> list[LaneGeometry]:
-        """The lanes, in graph order, that :meth:`get_closest_lane_index` may not skip at a point
-        within :data:`CLOSE_M` of ``hinted`` (by its lane distance); once per lane and network.
-
-        Such a point lies within ``CLOSE_M`` plus the lane's pad of its box (:func:`box_reach`), so
-        a lane whose box is farther than ``CLOSE_M`` from all of that region is skipped there anyway.
-        """
-        rows, _, answers = self.geometry()
-        close = answers.get(hinted.index)
-        if close is None:
-            close = answers[hinted.index] = [
-                g
-                for g in rows
-                if g is hinted
-                or g.box is None
-                or box_reach(hinted.box, CLOSE_M + hinted.box[4], g.box) <= CLOSE_M + 2 * MARGIN_M
-            ]
-        return close
+from drive_il.sim.fast.geometry import maybe_on, on_lane
+from drive_il.sim.fast.network import FastRoadNetwork, connected_lanes
 
 
 def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
@@ -241,13 +143,17 @@ class FastRoad(Road):
             return matched
         lanes_offsets = [(lane, 0, lane_index)]
         if self.neighbour_vehicles_connected_lanes:
-            lanes_offsets += _connected(self.network, lane_index, lane)
+            lanes_offsets += (
+                self.network.connected(lane_index, lane)
+                if isinstance(self.network, FastRoadNetwork)
+                else connected_lanes(self.network.graph, lane_index, lane)
+            )
         searches = [
             (self._on_lane(index, search_lane), offset) for search_lane, offset, index in lanes_offsets
         ]
         found = {}
-        for on_lane, offset in reversed(searches):  # the first lane an object is on overwrites the others
-            for k, s_v in on_lane.items():
+        for members, offset in reversed(searches):  # the first lane an object is on overwrites the others
+            for k, s_v in members.items():
                 found[k] = s_v + offset
         objects = self._objects[0]
         matched = self._matched[lane_index] = [(found[k], objects[k]) for k in sorted(found)]
@@ -274,7 +180,7 @@ class FastRoad(Road):
         if hit is not None:
             return hit
         geometry = (
-            self.network.geometry()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
+            self.network.geometry().by_index.get(index) if isinstance(self.network, FastRoadNetwork) else None
         )
         objects, points = self._objects
         near = geometry.near if geometry is not None else None
@@ -282,29 +188,7 @@ class FastRoad(Road):
         for k in range(len(objects)) if near is None else maybe_on(near, points, 1.0):
             v = objects[k]
             s_v, lat_v = self._local(lane, v)
-            if lane.on_lane(v.position, s_v, lat_v, margin=1):
+            if on_lane(geometry, lane, v.position, s_v, lat_v, 1):
                 hit[k] = s_v
         self._matched[key] = hit
         return hit
-
-
-def _connected(network: RoadNetwork, lane_index, lane) -> list:
-    """The connected (lane, offset, index) of stock ``neighbour_vehicles`` (connected-lanes mode), in order."""
-    out = []
-    _from, _to, _id = lane_index
-    for next_to, next_lanes in network.graph.get(_to, {}).items():
-        if _id < len(next_lanes):
-            out.append((next_lanes[_id], lane.length, (_to, next_to, _id)))
-        elif next_lanes:
-            out.append((next_lanes[0], lane.length, (_to, next_to, 0)))
-    for prev_from, to_dict in network.graph.items():
-        if _from in to_dict:
-            prev_lanes = to_dict[_from]
-            if _id < len(prev_lanes):
-                prev_lane, prev_id = prev_lanes[_id], _id
-            elif prev_lanes:
-                prev_lane, prev_id = prev_lanes[0], 0
-            else:
-                continue
-            out.append((prev_lane, -prev_lane.length, (prev_from, _from, prev_id)))
-    return out

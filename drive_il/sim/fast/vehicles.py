@@ -28,7 +28,8 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from drive_il.sim.fast.road import FastRoad, FastRoadNetwork, lane_coordinates
+from drive_il.sim.fast.network import FastRoadNetwork
+from drive_il.sim.fast.road import FastRoad, lane_coordinates
 
 try:  # numpy >= 2 moved its internals to numpy._core; pyproject admits numpy 1.26 too
     from numpy._core.umath import clip as _clip_ufunc
