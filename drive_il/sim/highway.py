@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium.envs.registration import load_env_creator
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
+from highway_env.vehicle.objects import RoadObject
 
 from drive_il.config import ActionConfig, Engine, RoadConfig, Scenario
 from drive_il.errors import BackendError
@@ -31,6 +32,7 @@ _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
 _CENTERLINE_STEP_M = 2.0
 _CONTINUITY_M = 1.0
+_KNOWN_NETWORKS = 4
 
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
@@ -137,6 +139,7 @@ class HighwayBackend(Backend):
         self._step = 0
         self._lanes: tuple[Lane, ...] = ()
         self._lane_ids: dict[tuple, int] = {}
+        self._known_lanes: dict[tuple, tuple] = {}
         self._started = False
 
     # ------------------------------------------------------------------ interface
@@ -251,55 +254,37 @@ class HighwayBackend(Backend):
         env.action_type.controlled_vehicle = native
 
     def _build_lanes(self) -> None:
+        """The network's lanes as :class:`Lane` s and their ids; most environments build the same
+        network at every reset, so the answer is kept by the network's value (:func:`_network_key`)."""
         graph = self._env.road.network.graph
-        keyed = [
-            ((start, end, i), lane)
-            for start in graph
-            for end in graph[start]
-            for i, lane in enumerate(graph[start][end])
-        ]
-        ids = {key: n for n, (key, _) in enumerate(keyed)}
-        lanes = []
-        for n, ((start, end, i), lane) in enumerate(keyed):
-            tail = lane.position(lane.length, 0.0)
-            successors = tuple(
-                ids[(end, after, j)]
-                for after in graph.get(end, {})
-                for j, nxt in enumerate(graph[end][after])
-                if np.linalg.norm(nxt.position(0.0, 0.0) - tail) < _CONTINUITY_M
-            )
-            lanes.append(_lane(n, start, end, i, lane, successors))
-        self._lanes, self._lane_ids = tuple(lanes), ids
+        key = _network_key(graph)
+        known = self._known_lanes.get(key)
+        if known is None:
+            known = self._known_lanes[key] = _lanes_of(graph)
+            while len(self._known_lanes) > _KNOWN_NETWORKS:
+                self._known_lanes.pop(next(iter(self._known_lanes)))
+        self._lanes, self._lane_ids = known
 
     def _vehicle_states(self, vehicles: list) -> VehicleStates:
+        """Column by column from one pass over the vehicles, each projected on its lane once."""
         n = len(vehicles)
-        nan = np.full(n, np.nan)
-        idm = {k: nan.copy() for k in IDMParameters.__dataclass_fields__}
-        lane_id = np.empty(n, np.int32)
-        target_lane = np.full(n, -1, np.int32)
-        target_speed = nan.copy()
-        s_along = np.empty(n)
-        lateral = np.empty(n)
-        lane_heading = np.empty(n)
-        for i, v in enumerate(vehicles):
-            lane_id[i] = self._lane_ids.get(tuple(v.lane_index), -1)
-            s, r = v.lane.local_coordinates(v.position)
-            s_along[i], lateral[i] = s, r
-            lane_heading[i] = v.lane.heading_at(s)
-            if isinstance(v, ControlledVehicle):
-                target_lane[i] = self._lane_ids.get(tuple(v.target_lane_index), -1)
-                target_speed[i] = v.target_speed
-            if isinstance(v, IDMVehicle):
-                idm["desired_speed_mps"][i] = v.target_speed
-                idm["comfort_accel_mps2"][i] = v.COMFORT_ACC_MAX
-                idm["time_headway_s"][i] = v.TIME_WANTED
-                idm["min_gap_m"][i] = v.DISTANCE_WANTED
-                idm["max_accel_mps2"][i] = v.ACC_MAX
-                idm["comfort_decel_mps2"][i] = -v.COMFORT_ACC_MIN
-                idm["delta"][i] = v.DELTA
-                idm["politeness"][i] = v.POLITENESS
-                idm["lane_change_min_gain_mps2"][i] = v.LANE_CHANGE_MIN_ACC_GAIN
-                idm["lane_change_max_braking_mps2"][i] = v.LANE_CHANGE_MAX_BRAKING_IMPOSED
+        ids = self._lane_ids
+        lane_id, along, across, lane_heading, on_road = [], [], [], [], []
+        target_lane, target_speed, idm = [], [], []
+        for v in vehicles:
+            lane = v.lane
+            s, r = lane.local_coordinates(v.position)
+            lane_id.append(ids.get(tuple(v.lane_index), -1))
+            along.append(s)
+            across.append(r)
+            lane_heading.append(lane.heading_at(s))
+            # RoadObject.on_road is lane.on_lane(position), which projects again: same s and r
+            on_road.append(lane.on_lane(v.position, s, r) if type(v).on_road is _ON_ROAD else v.on_road)
+            controlled = isinstance(v, ControlledVehicle)
+            target_lane.append(ids.get(tuple(v.target_lane_index), -1) if controlled else -1)
+            target_speed.append(v.target_speed if controlled else math.nan)
+            idm.append(_idm_row(v) if isinstance(v, IDMVehicle) else _NO_IDM)
+        columns = zip(*idm, strict=True)
         return VehicleStates(
             id=np.array([getattr(v, _ID_ATTR) for v in vehicles], np.int64),
             position_m=np.array([v.position for v in vehicles], np.float64).reshape(n, 2),
@@ -307,15 +292,17 @@ class HighwayBackend(Backend):
             speed_mps=np.array([v.speed for v in vehicles], np.float64),
             length_m=np.array([v.LENGTH for v in vehicles], np.float64),
             width_m=np.array([v.WIDTH for v in vehicles], np.float64),
-            lane_id=lane_id,
-            lane_longitudinal_m=s_along,
-            lateral_offset_m=lateral,
-            lane_heading_rad=lane_heading,
-            target_lane_id=target_lane,
-            target_speed_mps=target_speed,
+            lane_id=np.array(lane_id, np.int32),
+            lane_longitudinal_m=np.array(along, np.float64),
+            lateral_offset_m=np.array(across, np.float64),
+            lane_heading_rad=np.array(lane_heading, np.float64),
+            target_lane_id=np.array(target_lane, np.int32),
+            target_speed_mps=np.array(target_speed, np.float64),
             crashed=np.array([v.crashed for v in vehicles], bool),
-            on_road=np.array([v.on_road for v in vehicles], bool),
-            idm=IDMParameters(**idm),
+            on_road=np.array(on_road, bool),
+            idm=IDMParameters(
+                **{name: np.array(c, np.float64) for name, c in zip(_IDM_FIELDS, columns, strict=True)}
+            ),
         )
 
     def _events(self, terminated: bool) -> tuple[Event, ...]:
@@ -344,6 +331,70 @@ class HighwayBackend(Backend):
             _from_unit(float(gym_action[0]), *a.acceleration_range_mps2),
             _from_unit(float(gym_action[1]), *a.steering_range_rad),
         )
+
+
+_IDM_FIELDS = tuple(IDMParameters.__dataclass_fields__)
+_NO_IDM = (math.nan,) * len(_IDM_FIELDS)
+_ON_ROAD = RoadObject.on_road
+
+
+def _idm_row(v: IDMVehicle) -> tuple[float, ...]:
+    """An IDM/MOBIL vehicle's parameters, in :class:`IDMParameters`' field order."""
+    return (
+        v.target_speed,
+        v.COMFORT_ACC_MAX,
+        v.TIME_WANTED,
+        v.DISTANCE_WANTED,
+        v.ACC_MAX,
+        -v.COMFORT_ACC_MIN,
+        v.DELTA,
+        v.POLITENESS,
+        v.LANE_CHANGE_MIN_ACC_GAIN,
+        v.LANE_CHANGE_MAX_BRAKING_IMPOSED,
+    )
+
+
+def _lanes_of(graph: dict) -> tuple[tuple[Lane, ...], dict[tuple, int]]:
+    """Every lane of a highway-env road graph as a :class:`Lane`, and the ids by lane index."""
+    keyed = [
+        ((start, end, i), lane)
+        for start in graph
+        for end in graph[start]
+        for i, lane in enumerate(graph[start][end])
+    ]
+    ids = {key: n for n, (key, _) in enumerate(keyed)}
+    lanes = []
+    for n, ((start, end, i), lane) in enumerate(keyed):
+        tail = lane.position(lane.length, 0.0)
+        successors = tuple(
+            ids[(end, after, j)]
+            for after in graph.get(end, {})
+            for j, nxt in enumerate(graph[end][after])
+            if np.linalg.norm(nxt.position(0.0, 0.0) - tail) < _CONTINUITY_M
+        )
+        lanes.append(_lane(n, start, end, i, lane, successors))
+    return tuple(lanes), ids
+
+
+def _network_key(graph: dict) -> tuple:
+    """A value two road graphs share exactly when their lanes are the same: the graph's keys and
+    every lane's class and attributes (arrays by dtype, shape and bytes)."""
+    return tuple(
+        (start, end, type(lane), _frozen(vars(lane)))
+        for start in graph
+        for end in graph[start]
+        for lane in graph[start][end]
+    )
+
+
+def _frozen(value):
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, dict):
+        return tuple((k, _frozen(v)) for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return value
 
 
 def _lane(lane_id: int, start: str, end: str, index: int, lane: object, successors: tuple[int, ...]) -> Lane:
