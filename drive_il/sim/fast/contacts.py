@@ -56,17 +56,11 @@ def contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[i
     if n == 0 or m < 2:
         return []
     if m <= _SMALL:  # a few vehicles: plain floats beat numpy's per-call overhead
-        xy = [(float(o.position[0]), float(o.position[1])) for o in everything]
-        out = []
-        for i in range(n):
-            xi, yi = xy[i]
-            di = everything[i].diagonal
-            step_i = vehicles[i].speed * dt
-            for j in range(i + 1, m):
-                reach = (di + everything[j].diagonal) / 2 + step_i + MARGIN_M
-                if math.hypot(xy[j][0] - xi, xy[j][1] - yi) <= reach:
-                    out.append((i, j))
-        return out
+        return _near_pairs(
+            [o.position.tolist() for o in everything],
+            [o.diagonal / 2 for o in everything],
+            [v.speed * dt + MARGIN_M for v in vehicles],
+        )
     position = np.array([o.position for o in everything], np.float64).reshape(m, 2)
     diagonal = np.array([o.diagonal for o in everything], np.float64)
     speed = np.array([o.speed for o in vehicles], np.float64)
@@ -75,6 +69,27 @@ def contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[i
     later = np.arange(m)[None, :] > np.arange(n)[:, None]  # only j > i, as stock; objects (j >= n) follow
     i, j = np.nonzero((gap <= reach) & later)
     return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
+def _near_pairs(xy: list, half_diagonal: list[float], slack: list[float]) -> list[tuple[int, int]]:
+    """The pairs i < j (i a vehicle) within ``half_diagonal[i] + half_diagonal[j] + slack[i]`` of
+    each other, in order: the x gap alone rules out most, then squared distances (both sides of
+    the comparison are positive, so squaring keeps it)."""
+    out = []
+    m = len(xy)
+    for i, step in enumerate(slack):
+        xi, yi = xy[i]
+        own = half_diagonal[i] + step
+        for j in range(i + 1, m):
+            reach = own + half_diagonal[j]
+            xj, yj = xy[j]
+            dx = xj - xi
+            if dx > reach or -dx > reach:
+                continue
+            dy = yj - yi
+            if dx * dx + dy * dy <= reach * reach:
+                out.append((i, j))
+    return out
 
 
 def surely_apart(a, b, dt: float) -> bool:
