@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 from highway_env.road.lane import AbstractLane, CircularLane, SineLane, StraightLane
 
 MARGIN_M = 1e-6
@@ -124,8 +123,8 @@ def _near(lane: AbstractLane) -> tuple | None:
     return None
 
 
-def maybe_on(near: tuple, points: list[tuple[float, float]], margin_m: float) -> list[int]:
-    """The indexes of ``points`` for which highway-env's ``lane.on_lane(p, margin=margin_m)`` may
+def maybe_on(near: tuple, points: list, margin_m: float) -> list[int]:
+    """The indexes of ``points`` (x, y pairs) for which highway-env's ``lane.on_lane(p, margin=margin_m)`` may
     hold: a point left out certainly fails it.
 
     That test is |lateral| <= width / 2 + margin and -VEHICLE_LENGTH <= longitudinal < length +
@@ -164,9 +163,10 @@ def distance_with_heading(lane: AbstractLane, s: float, r: float, heading: float
     """``AbstractLane.distance_with_heading`` (heading weight 1) from already known coordinates.
 
     Statement for statement highway-env's, minus the projection it would recompute; only for
-    lanes whose :attr:`LaneGeometry.stock_distance` holds.
+    lanes whose :attr:`LaneGeometry.stock_distance` holds. ``abs`` stands for ``np.abs``: the same
+    value (the sign bit cleared), as a Python float; the distances are only ever compared.
     """
     if heading is None:
         return abs(r) + max(s - lane.length, 0) + max(0 - s, 0)
-    angle = np.abs(lane.local_angle(heading, s))
+    angle = abs(lane.local_angle(heading, s))
     return abs(r) + max(s - lane.length, 0) + max(0 - s, 0) + 1.0 * angle

@@ -73,17 +73,10 @@ class FastRoadNetwork(RoadNetwork):
         ``position``, just moved), the projections come from and go to ``road``'s cache.
         """
         known = self.geometry()
-        rows, by_index = known.rows, known.by_index
+        rows = known.rows
         px, py = float(position[0]), float(position[1])
-
-        def exact(g: LaneGeometry) -> float:
-            if road is not None and g.stock_distance:
-                s, r = road.note(g.lane, obj)
-                return distance_with_heading(g.lane, s, r, heading)
-            return g.lane.distance_with_heading(position, heading)
-
-        hinted = by_index.get(hint)
-        hint_d = exact(hinted) if hinted is not None else None
+        hinted = known.by_index.get(hint)
+        hint_d = None if hinted is None else _distance(hinted, position, heading, road, obj)
         bound = math.inf if hint_d is None else hint_d
         if bound <= CLOSE_M and hinted.box is not None and hinted.stock_distance:
             rows = self._close_to(hinted)
@@ -94,7 +87,7 @@ class FastRoadNetwork(RoadNetwork):
             elif g.box is not None and box_distance(g.box, px, py) > bound + MARGIN_M:
                 continue
             else:
-                d = exact(g)
+                d = _distance(g, position, heading, road, obj)
             if d != d:  # NaN: argmin's rules, not ours
                 return super().get_closest_lane_index(position, heading)
             if best_index is None or d < best_d:
@@ -129,6 +122,15 @@ class FastRoadNetwork(RoadNetwork):
         if hit is None:
             hit = answers[lane_index] = connected_lanes(self.graph, lane_index, lane)
         return hit
+
+
+def _distance(g: LaneGeometry, position, heading, road: FastRoad | None, obj) -> float:
+    """``g.lane.distance_with_heading(position, heading)``; with ``road``, from (and into) its cache
+    of ``obj``'s projections (``obj`` being at ``position``)."""
+    if road is not None and g.stock_distance:
+        s, r = road.note(g.lane, obj)
+        return distance_with_heading(g.lane, s, r, heading)
+    return g.lane.distance_with_heading(position, heading)
 
 
 def connected_lanes(graph: dict, lane_index, lane) -> list:

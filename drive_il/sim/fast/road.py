@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from highway_env.road.road import Road
 from highway_env.vehicle.objects import Landmark
@@ -148,14 +150,12 @@ class FastRoad(Road):
                 if isinstance(self.network, FastRoadNetwork)
                 else connected_lanes(self.network.graph, lane_index, lane)
             )
-        searches = [
-            (self._on_lane(index, search_lane), offset) for search_lane, offset, index in lanes_offsets
-        ]
+        objects, points = self._objects
+        by_index = self.network.geometry().by_index if isinstance(self.network, FastRoadNetwork) else {}
         found = {}
-        for members, offset in reversed(searches):  # the first lane an object is on overwrites the others
-            for k, s_v in members.items():
+        for search_lane, offset, index in reversed(lanes_offsets):  # the first lane an object is on wins
+            for k, s_v in self._on_lane(index, search_lane, by_index.get(index), objects, points).items():
                 found[k] = s_v + offset
-        objects = self._objects[0]
         matched = self._matched[lane_index] = [(found[k], objects[k]) for k in sorted(found)]
         return matched
 
@@ -165,24 +165,21 @@ class FastRoad(Road):
         skips them); and their positions in floats, for the broad phase."""
         listed = self._matched.get(_OBJECTS)
         if listed is None:
-            objects = [v for v in self.vehicles + self.objects if not isinstance(v, Landmark)]
-            points = [(float(v.position[0]), float(v.position[1])) for v in objects]
+            objects = [v for v in self.vehicles + self.objects if not _is_landmark(type(v))]
+            points = [v.position.tolist() for v in objects]
             listed = self._matched[_OBJECTS] = (objects, points)
         return listed
 
-    def _on_lane(self, index, lane) -> dict[int, float]:
-        """``{position in _objects: s}`` of the objects on ``lane`` by stock's test (margin 1 m).
+    def _on_lane(self, index, lane, geometry, objects: list, points: list) -> dict[int, float]:
+        """``{position in objects: s}`` of the :attr:`_objects` on ``lane`` by stock's test (margin 1 m).
 
-        An object that :func:`maybe_on` rules out is not projected onto the lane at all.
+        An object that :func:`maybe_on` rules out with the lane's ``geometry`` is not projected onto
+        the lane at all.
         """
         key = (_ON_LANE, index)
         hit = self._matched.get(key)
         if hit is not None:
             return hit
-        geometry = (
-            self.network.geometry().by_index.get(index) if isinstance(self.network, FastRoadNetwork) else None
-        )
-        objects, points = self._objects
         near = geometry.near if geometry is not None else None
         hit = {}
         for k in range(len(objects)) if near is None else maybe_on(near, points, 1.0):
@@ -192,3 +189,9 @@ class FastRoad(Road):
                 hit[k] = s_v
         self._matched[key] = hit
         return hit
+
+
+@functools.cache
+def _is_landmark(cls: type) -> bool:
+    """``isinstance(v, Landmark)`` by class, once per class (an ABC's check is a slow path)."""
+    return issubclass(cls, Landmark)

@@ -163,7 +163,7 @@ class FastIDMVehicle(IDMVehicle):
         _step(self, dt)
 
     def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
-        if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
+        if not ego_vehicle or not _is_vehicle(type(ego_vehicle)):
             return 0
         ego_target_speed = getattr(ego_vehicle, "target_speed", 0)  # stock: any Vehicle may ask
         lane = ego_vehicle.lane
@@ -201,6 +201,12 @@ def _two_sqrt_ab(comfort_acc_max: float, comfort_acc_min: float) -> float:
     """``2 * np.sqrt(ab)`` of stock ``desired_gap``: a function of two class constants, computed once."""
     ab = -comfort_acc_max * comfort_acc_min
     return 2 * np.sqrt(ab)
+
+
+@functools.cache
+def _is_vehicle(cls: type) -> bool:
+    """``isinstance(v, Vehicle)`` by class, once per class (an ABC's check is a slow path)."""
+    return issubclass(cls, Vehicle)
 
 
 def _kinematics(road, obj) -> tuple[np.ndarray, np.ndarray]:
