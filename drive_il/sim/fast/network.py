@@ -28,13 +28,13 @@ class NetworkGeometry:
         rows: every lane's :class:`LaneGeometry`, in graph order.
         by_index: the same, by lane index.
         close: :meth:`FastRoadNetwork._close_to`'s answers, by lane index.
-        connected: :meth:`FastRoadNetwork.connected`'s answers, by lane index.
+        searches: :meth:`FastRoadNetwork.searches`' answers, by lane index and mode.
     """
 
     rows: list[LaneGeometry]
     by_index: dict
     close: dict = field(default_factory=dict)
-    connected: dict = field(default_factory=dict)
+    searches: dict = field(default_factory=dict)
 
 
 class FastRoadNetwork(RoadNetwork):
@@ -114,13 +114,20 @@ class FastRoadNetwork(RoadNetwork):
             ]
         return close
 
-    def connected(self, lane_index, lane) -> list:
-        """The connected (lane, offset, index) of stock ``neighbour_vehicles`` (connected-lanes mode),
-        in its order; once per lane and network."""
-        answers = self.geometry().connected
-        hit = answers.get(lane_index)
+    def searches(self, lane_index, lane, connected: bool) -> tuple:
+        """The (lane, offset, index, geometry) that stock ``neighbour_vehicles`` searches for
+        ``lane_index`` - that lane, then in connected-lanes mode its connected lanes - in *reverse*
+        order (the way :meth:`FastRoad._candidates` reads them); once per lane, mode and network."""
+        known = self.geometry()
+        hit = known.searches.get((lane_index, connected))
         if hit is None:
-            hit = answers[lane_index] = connected_lanes(self.graph, lane_index, lane)
+            lanes = [(lane, 0, lane_index)] + (
+                connected_lanes(self.graph, lane_index, lane) if connected else []
+            )
+            hit = known.searches[(lane_index, connected)] = tuple(
+                (search, offset, index, known.by_index.get(index))
+                for search, offset, index in reversed(lanes)
+            )
         return hit
 
 

@@ -28,8 +28,8 @@ def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
     return lane.local_coordinates(obj.position)
 
 
-_OBJECTS, _ON_LANE, _PIN = "objects", "on_lane", "pin"
-"""Keys of :attr:`FastRoad._matched` beside the query lane indexes (tuples)."""
+_PIN = "pin"
+"""Second half of the key of :attr:`FastRoad._coords`' pins."""
 
 
 class FastRoad(Road):
@@ -49,13 +49,17 @@ class FastRoad(Road):
     """True while vehicles move inside :meth:`step`: projections are not cached then."""
     _matched: dict | None = None
     """During :meth:`act`: per query lane index, the ``(s_v, object)`` pairs stock's scan would see."""
+    _members: dict | None = None
+    """During :meth:`act`: per lane index, :meth:`_on_lane`'s answer."""
+    _listed: tuple | None = None
+    """During :meth:`act`, once asked: :meth:`_list_objects`' answer."""
     _directions: dict | None = None
     """During :meth:`act`: ``{id(object): (direction, velocity)}`` (see :meth:`kinematics_of`)."""
 
     def __getstate__(self) -> dict:
         """Copies and pickles start with empty caches (their keys are the originals' ids)."""
         state = dict(self.__dict__)
-        for name in ("_coords", "_matched", "_directions", "_moving"):
+        for name in ("_coords", "_matched", "_members", "_listed", "_directions", "_moving"):
             state.pop(name, None)
         return state
 
@@ -64,11 +68,11 @@ class FastRoad(Road):
         self._coords = None
 
     def act(self) -> None:
-        self._matched, self._directions = {}, {}
+        self._matched, self._members, self._directions = {}, {}, {}
         try:
             super().act()
         finally:
-            self._matched = self._directions = None
+            self._matched = self._members = self._listed = self._directions = None
 
     def step(self, dt: float) -> None:
         self._coords, self._moving = None, True
@@ -143,51 +147,46 @@ class FastRoad(Road):
         matched = self._matched.get(lane_index)
         if matched is not None:
             return matched
-        lanes_offsets = [(lane, 0, lane_index)]
-        if self.neighbour_vehicles_connected_lanes:
-            lanes_offsets += (
-                self.network.connected(lane_index, lane)
-                if isinstance(self.network, FastRoadNetwork)
-                else connected_lanes(self.network.graph, lane_index, lane)
+        connected = self.neighbour_vehicles_connected_lanes
+        if isinstance(self.network, FastRoadNetwork):
+            searches = self.network.searches(lane_index, lane, connected)
+        else:
+            lanes = [(lane, 0, lane_index)] + (
+                connected_lanes(self.network.graph, lane_index, lane) if connected else []
             )
-        objects, points = self._objects
-        by_index = self.network.geometry().by_index if isinstance(self.network, FastRoadNetwork) else {}
+            searches = [(search, offset, index, None) for search, offset, index in reversed(lanes)]
+        objects, points = self._listed or self._list_objects()
         found = {}
-        for search_lane, offset, index in reversed(lanes_offsets):  # the first lane an object is on wins
-            for k, s_v in self._on_lane(index, search_lane, by_index.get(index), objects, points).items():
+        for search_lane, offset, index, geometry in searches:  # reversed: the first lane an object is on wins
+            for k, s_v in self._on_lane(index, search_lane, geometry, objects, points):
                 found[k] = s_v + offset
         matched = self._matched[lane_index] = [(found[k], objects[k]) for k in sorted(found)]
         return matched
 
-    @property
-    def _objects(self) -> tuple[list, list[tuple[float, float]]]:
+    def _list_objects(self) -> tuple[list, list]:
         """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock
-        skips them); and their positions in floats, for the broad phase."""
-        listed = self._matched.get(_OBJECTS)
-        if listed is None:
-            objects = [v for v in self.vehicles + self.objects if not _is_landmark(type(v))]
-            points = [v.position.tolist() for v in objects]
-            listed = self._matched[_OBJECTS] = (objects, points)
-        return listed
+        skips them); and their positions as float pairs, for the broad phase. Once per phase."""
+        objects = [v for v in self.vehicles + self.objects if not _is_landmark(type(v))]
+        self._listed = (objects, [v.position.tolist() for v in objects])
+        return self._listed
 
-    def _on_lane(self, index, lane, geometry, objects: list, points: list) -> dict[int, float]:
-        """``{position in objects: s}`` of the :attr:`_objects` on ``lane`` by stock's test (margin 1 m).
+    def _on_lane(self, index, lane, geometry, objects: list, points: list) -> list[tuple[int, float]]:
+        """``(position in objects, s)`` of the listed objects on ``lane`` by stock's test (margin 1 m),
+        once per lane and phase.
 
         An object that :func:`maybe_on` rules out with the lane's ``geometry`` is not projected onto
         the lane at all.
         """
-        key = (_ON_LANE, index)
-        hit = self._matched.get(key)
+        hit = self._members.get(index)
         if hit is not None:
             return hit
         near = geometry.near if geometry is not None else None
-        hit = {}
+        hit = self._members[index] = []
         for k in range(len(objects)) if near is None else maybe_on(near, points, 1.0):
             v = objects[k]
             s_v, lat_v = self._local(lane, v)
             if on_lane(geometry, lane, v.position, s_v, lat_v, 1):
-                hit[k] = s_v
-        self._matched[key] = hit
+                hit.append((k, s_v))
         return hit
 
 
