@@ -66,6 +66,15 @@ class FastRoadNetwork(RoadNetwork):
     ):
         """Stock's ``indexes[argmin(distances)]`` over every lane in graph order (first minimum wins).
 
+        With ``hint``, ``road`` and ``obj``, see :meth:`closest`; without, every lane is looked at.
+        """
+        g = self.closest(position, heading, hint, road, obj)
+        return super().get_closest_lane_index(position, heading) if g is None else g.index
+
+    def closest(self, position, heading, hint, road: FastRoad | None, obj) -> LaneGeometry | None:
+        """The closest lane's geometry as stock's ``get_closest_lane_index`` finds it; None where a
+        distance is NaN (stock's argmin rules then, not ours).
+
         A lane whose box is farther than the best exact distance so far cannot be that minimum,
         so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
         best small, and when it is within :data:`CLOSE_M`, only the lanes that can come that close
@@ -74,13 +83,15 @@ class FastRoadNetwork(RoadNetwork):
         """
         known = self.geometry()
         rows = known.rows
-        px, py = float(position[0]), float(position[1])
         hinted = known.by_index.get(hint)
         hint_d = None if hinted is None else _distance(hinted, position, heading, road, obj)
         bound = math.inf if hint_d is None else hint_d
         if bound <= CLOSE_M and hinted.box is not None and hinted.stock_distance:
             rows = self._close_to(hinted)
-        best_index, best_d = None, math.inf
+            if len(rows) == 1:  # hinted alone, and hint_d is no NaN
+                return hinted
+        px, py = float(position[0]), float(position[1])
+        best, best_d = None, math.inf
         for g in rows:
             if g is hinted:
                 d = hint_d
@@ -88,12 +99,12 @@ class FastRoadNetwork(RoadNetwork):
                 continue
             else:
                 d = _distance(g, position, heading, road, obj)
-            if d != d:  # NaN: argmin's rules, not ours
-                return super().get_closest_lane_index(position, heading)
-            if best_index is None or d < best_d:
-                best_index, best_d = g.index, d
+            if d != d:
+                return None
+            if best is None or d < best_d:
+                best, best_d = g, d
                 bound = min(bound, d)
-        return best_index
+        return best
 
     def _close_to(self, hinted: LaneGeometry) -> list[LaneGeometry]:
         """The lanes, in graph order, that :meth:`get_closest_lane_index` may not skip at a point

@@ -94,13 +94,14 @@ def _on_state_update(self) -> None:
     projections it computes after this move are kept for the decision phase."""
     if self.road:
         road, network = self.road, self.road.network
+        found = None
         if isinstance(road, FastRoad) and isinstance(network, FastRoadNetwork):
-            self.lane_index = network.get_closest_lane_index(
-                self.position, self.heading, hint=self.lane_index, road=road, obj=self
-            )
-        else:
+            found = network.closest(self.position, self.heading, self.lane_index, road, self)
+        if found is None:
             self.lane_index = network.get_closest_lane_index(self.position, self.heading)
-        self.lane = network.get_lane(self.lane_index)
+            self.lane = network.get_lane(self.lane_index)
+        else:  # the lane found is get_lane's answer for its index
+            self.lane_index, self.lane = found.index, found.lane
         if self.road.record_history:
             self.history.appendleft(self.create_from(self))
 
@@ -127,6 +128,20 @@ class FastMDPVehicle(MDPVehicle):
     step = _step
     on_state_update = _on_state_update
     follow_road = _follow_road
+
+    def act(self, action=None) -> None:
+        """``MDPVehicle.act``; with no action (the road's call at every simulation step) that is
+        ``ControlledVehicle.act(None)``, written out with the bare clip."""
+        if action is not None:
+            MDPVehicle.act(self, action)
+            return
+        self.follow_road()
+        action = {
+            "steering": self.steering_control(self.target_lane_index),
+            "acceleration": self.speed_control(self.target_speed),
+        }
+        action["steering"] = _clip(action["steering"], -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
+        Vehicle.act(self, action)
 
 
 class FastIDMVehicle(IDMVehicle):
