@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.objects import Obstacle
 
+from drive_il.sim.fast.collisions import handle_collisions
 from drive_il.sim.fast.contacts import surely_apart
 
 
@@ -46,3 +49,24 @@ def test_touching_rectangles_are_not_skipped():
     assert surely_apart(a, b, 0.2)
     a.speed = 1.0  # closes the millimetre within the step
     assert not surely_apart(a, b, 0.2)
+
+
+def test_the_collision_twin_is_stocks_bit_for_bit():
+    """Every outcome of ``handle_collisions`` - impacts, crashes - on pairs near enough to touch."""
+    rng = np.random.default_rng(3)
+    touching = 0
+    for a, b in _pairs(rng, 1500, 300.0):
+        dt = float(rng.choice([1 / 15, 0.2]))
+        b.position = a.position + rng.uniform(-3, 3, size=2)  # close: most of these touch
+        twins = [copy.deepcopy((a, b)) for _ in range(2)]
+        twins[0][0].handle_collisions(twins[0][1], dt)
+        handle_collisions(*twins[1], dt, {})
+        (sa, sb), (fa, fb) = twins
+        touching += bool(sa.crashed)
+        for stock, fast in ((sa, fa), (sb, fb)):
+            assert (stock.crashed, stock.hit) == (fast.crashed, fast.hit)
+            assert (
+                np.asarray(stock.impact, np.float64).tobytes()
+                == np.asarray(fast.impact, np.float64).tobytes()
+            )
+    assert touching > 300

@@ -21,6 +21,7 @@ import numpy as np
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import RoadObject
 
+from drive_il.sim.fast.collisions import handle_collisions
 from drive_il.sim.fast.geometry import MARGIN_M
 
 _SMALL = 12
@@ -34,12 +35,15 @@ the error of any of the few operations either side's projections take."""
 def resolve_contacts(vehicles: list, objects: list, dt: float) -> None:
     """Stock ``Road.step``'s contact loop: ``vehicles[i].handle_collisions(other, dt)`` for every
     vehicle and every later vehicle, then every object, in that order; the pairs that provably
-    do nothing are skipped."""
+    do nothing are skipped, and stock shapes go through :func:`.collisions.handle_collisions`."""
     n = len(vehicles)
+    shapes: dict = {}
     for i, j in contact_candidates(vehicles, objects, dt):
         vehicle, other = vehicles[i], (vehicles[j] if j < n else objects[j - n])
-        if not surely_apart(vehicle, other, dt):
+        if not (_stock_shape(type(vehicle)) and _stock_shape(type(other))):
             vehicle.handle_collisions(other, dt)
+        elif not surely_apart(vehicle, other, dt):
+            handle_collisions(vehicle, other, dt, shapes)
 
 
 def contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[int, int]]:
