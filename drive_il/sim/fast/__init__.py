@@ -15,15 +15,21 @@ the same values are computed:
   leader/follower scan runs over those values in the stock order, with the stock
   comparisons, so ties resolve exactly as stock does.
 * **Contacts**: a conservative broad phase (pair distances in plain floats or numpy) skips the
-  pairs that stock's own spherical pre-check would reject, with a margin far above rounding
-  error; every remaining pair goes through highway-env's own ``handle_collisions`` in the
-  stock order (impacts overwrite, so order matters).
+  pairs that stock's own spherical pre-check would reject, and a second one (the two rectangles'
+  separating axes, from centres and half extents) the pairs its rectangle test would find apart,
+  each with a margin far above rounding error; the remaining pairs go through a faithful copy of
+  highway-env's collision test that computes each rectangle once, in the stock order (impacts
+  overwrite, so order matters) (:mod:`.contacts`, :mod:`.collisions`).
 * **Lanes**: ``get_closest_lane_index`` skips lanes whose bounding box is farther than the best
   distance found so far (a lower bound of highway-env's lane distance), and evaluates the
   others with highway-env's own ``distance_with_heading`` formula, first minimum winning as in
-  stock; a vehicle certainly off a lane is not projected onto it (:mod:`.geometry`).
-* **Numpy scalar overhead**: the IDM/MOBIL and ego vehicles call ``np.clip``'s ufunc without its
-  Python wrappers (:mod:`.vehicles`); transcendentals and dot products stay numpy's.
+  stock; a vehicle still within 1.75 m of its previous lane looks only at the lanes that can
+  come that close to it (:mod:`.network`); a vehicle certainly off a lane is not projected onto
+  it (:mod:`.geometry`).
+* **Numpy scalar overhead**: ``np.clip`` on a scalar is answered by two comparisons where every
+  numpy version agrees (ties and NaN still go to its ufunc), a vehicle's move is added to its
+  position's two floats, and ABC ``isinstance`` checks are answered once per class
+  (:mod:`.vehicles`); transcendentals, ``np.power`` and dot products stay numpy's.
 
 The requirement is identical trajectories - every vehicle's position, heading and speed,
 bit for bit, at every simulation step - against stock highway-env 1.12.1. Tests check it on
@@ -32,8 +38,8 @@ every shipped highway-env scenario (``tests/rollout/test_engine_check.py``), and
 
 The engine is switched on per environment by :func:`accelerate`, after each reset and step: it
 re-classes the road, its network and highway-env's IDM and MDP vehicles to their fast twins
-(:mod:`drive_il.sim.fast.road`, :mod:`drive_il.sim.fast.vehicles`). Deep copies keep the
-classes, so simulator clones (lookahead, AggreVaTe) run fast too.
+(:mod:`drive_il.sim.fast.road`, :mod:`drive_il.sim.fast.network`, :mod:`drive_il.sim.fast.vehicles`).
+Deep copies keep the classes, so simulator clones (lookahead, AggreVaTe) run fast too.
 """
 
 from __future__ import annotations
