@@ -28,10 +28,6 @@ def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
     return lane.local_coordinates(obj.position)
 
 
-_PIN = "pin"
-"""Second half of the key of :attr:`FastRoad._coords`' pins."""
-
-
 class FastRoad(Road):
     """``Road`` with cached lane projections, neighbour queries over them and a contact broad phase.
 
@@ -44,7 +40,9 @@ class FastRoad(Road):
     """
 
     _coords: dict | None = None
-    """``{(id(lane), id(object)): (s, lateral)}``, beside a pin of the pair; cleared at every :meth:`step`."""
+    """``{(id(lane), id(object)): (s, lateral)}``; cleared at every :meth:`step`."""
+    _pins: list | None = None
+    """The ``(lane, object)`` of every :attr:`_coords` entry, alive while it is: their ids cannot be reused."""
     _moving: bool = False
     """True while vehicles move inside :meth:`step`: projections are not cached then."""
     _matched: dict | None = None
@@ -59,13 +57,13 @@ class FastRoad(Road):
     def __getstate__(self) -> dict:
         """Copies and pickles start with empty caches (their keys are the originals' ids)."""
         state = dict(self.__dict__)
-        for name in ("_coords", "_matched", "_members", "_listed", "_directions", "_moving"):
+        for name in ("_coords", "_pins", "_matched", "_members", "_listed", "_directions", "_moving"):
             state.pop(name, None)
         return state
 
     def forget(self) -> None:
         """Drop every cached projection: call it whenever positions may have changed outside :meth:`step`."""
-        self._coords = None
+        self._coords = self._pins = None
 
     def act(self) -> None:
         self._matched, self._members, self._directions = {}, {}, {}
@@ -75,7 +73,8 @@ class FastRoad(Road):
             self._matched = self._members = self._listed = self._directions = None
 
     def step(self, dt: float) -> None:
-        self._coords, self._moving = None, True
+        self._coords = self._pins = None
+        self._moving = True
         try:
             for vehicle in self.vehicles:
                 vehicle.step(dt)
@@ -97,11 +96,12 @@ class FastRoad(Road):
         coords = self._coords
         if coords is None:
             coords = self._coords = {}
+            self._pins = []
         key = (id(lane), id(obj))
         hit = coords.get(key)
         if hit is None:
             hit = coords[key] = lane.local_coordinates(obj.position)
-            coords[(key, _PIN)] = (lane, obj)  # alive while cached: their ids cannot be reused
+            self._pins.append((lane, obj))
         return hit
 
     def kinematics_of(self, obj) -> tuple[np.ndarray, np.ndarray]:
