@@ -1,82 +1,16 @@
-"""The fast engine's road and road network: cached neighbour queries, contact and lane broad phases."""
+"""The fast engine's road: cached lane projections, neighbour queries over them, pruned contacts."""
 
 from __future__ import annotations
 
-import math
+import functools
 
 import numpy as np
-from highway_env.road.road import Road, RoadNetwork
+from highway_env.road.road import Road
 from highway_env.vehicle.objects import Landmark
 
-from drive_il.sim.fast.geometry import (
-    MARGIN_M,
-    LaneGeometry,
-    box_distance,
-    distance_with_heading,
-    might_be_on,
-)
-
-
-class FastRoadNetwork(RoadNetwork):
-    """``RoadNetwork`` whose closest-lane query prunes lanes by a cheap lower bound."""
-
-    _geometry: tuple[list[LaneGeometry], dict] | None = None
-    """Every lane's :class:`LaneGeometry` in graph order, and by index; built on first use.
-    highway-env builds a new network at every reset and adds no lanes to one during an episode."""
-
-    def geometry(self) -> tuple[list[LaneGeometry], dict]:
-        if self._geometry is None:
-            rows = [
-                LaneGeometry.of((_from, _to, _id), lane)
-                for _from, to_dict in self.graph.items()
-                for _to, lanes in to_dict.items()
-                for _id, lane in enumerate(lanes)
-            ]
-            self._geometry = (rows, {g.index: g for g in rows})
-        return self._geometry
-
-    def get_closest_lane_index(
-        self,
-        position: np.ndarray,
-        heading: float | None = None,
-        *,
-        hint=None,
-        road: FastRoad | None = None,
-        obj=None,
-    ):
-        """Stock's ``indexes[argmin(distances)]`` over every lane in graph order (first minimum wins).
-
-        A lane whose box is farther than the best exact distance so far cannot be that minimum,
-        so it is skipped; ``hint`` (the lane the vehicle was on) is evaluated first to make the
-        best small. With ``road`` and ``obj`` (the vehicle at ``position``, just moved), the
-        projections come from and go to ``road``'s cache.
-        """
-        rows, by_index = self.geometry()
-        px, py = float(position[0]), float(position[1])
-
-        def exact(g: LaneGeometry) -> float:
-            if road is not None and g.stock_distance:
-                s, r = road.note(g.lane, obj)
-                return distance_with_heading(g.lane, s, r, heading)
-            return g.lane.distance_with_heading(position, heading)
-
-        hinted = by_index.get(hint)
-        hint_d = exact(hinted) if hinted is not None else None
-        bound = math.inf if hint_d is None else hint_d
-        best_index, best_d = None, math.inf
-        for g in rows:
-            if g is hinted:
-                d = hint_d
-            elif g.box is not None and box_distance(g.box, px, py) > bound + MARGIN_M:
-                continue
-            else:
-                d = exact(g)
-            if d != d:  # NaN: argmin's rules, not ours
-                return super().get_closest_lane_index(position, heading)
-            if best_index is None or d < best_d:
-                best_index, best_d = g.index, d
-                bound = min(bound, d)
-        return best_index
+from drive_il.sim.fast.contacts import resolve_contacts
+from drive_il.sim.fast.geometry import maybe_on, on_lane
+from drive_il.sim.fast.network import FastRoadNetwork, connected_lanes
 
 
 def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
@@ -94,10 +28,6 @@ def lane_coordinates(road: Road, lane, obj) -> tuple[float, float]:
     return lane.local_coordinates(obj.position)
 
 
-_OBJECTS, _ON_LANE, _PIN = "objects", "on_lane", "pin"
-"""Keys of :attr:`FastRoad._matched` beside the query lane indexes (tuples)."""
-
-
 class FastRoad(Road):
     """``Road`` with cached lane projections, neighbour queries over them and a contact broad phase.
 
@@ -110,44 +40,47 @@ class FastRoad(Road):
     """
 
     _coords: dict | None = None
-    """``{(id(lane), id(object)): (s, lateral)}``, beside a pin of the pair; cleared at every :meth:`step`."""
+    """``{(id(lane), id(object)): (s, lateral)}``; cleared at every :meth:`step`."""
+    _pins: list | None = None
+    """The ``(lane, object)`` of every :attr:`_coords` entry, alive while it is: their ids cannot be reused."""
     _moving: bool = False
     """True while vehicles move inside :meth:`step`: projections are not cached then."""
     _matched: dict | None = None
     """During :meth:`act`: per query lane index, the ``(s_v, object)`` pairs stock's scan would see."""
+    _members: dict | None = None
+    """During :meth:`act`: per lane index, :meth:`_on_lane`'s answer."""
+    _listed: tuple | None = None
+    """During :meth:`act`, once asked: :meth:`_list_objects`' answer."""
     _directions: dict | None = None
     """During :meth:`act`: ``{id(object): (direction, velocity)}`` (see :meth:`kinematics_of`)."""
 
     def __getstate__(self) -> dict:
         """Copies and pickles start with empty caches (their keys are the originals' ids)."""
         state = dict(self.__dict__)
-        for name in ("_coords", "_matched", "_directions", "_moving"):
+        for name in ("_coords", "_pins", "_matched", "_members", "_listed", "_directions", "_moving"):
             state.pop(name, None)
         return state
 
     def forget(self) -> None:
         """Drop every cached projection: call it whenever positions may have changed outside :meth:`step`."""
-        self._coords = None
+        self._coords = self._pins = None
 
     def act(self) -> None:
-        self._matched, self._directions = {}, {}
+        self._matched, self._members, self._directions = {}, {}, {}
         try:
             super().act()
         finally:
-            self._matched = self._directions = None
+            self._matched = self._members = self._listed = self._directions = None
 
     def step(self, dt: float) -> None:
-        self._coords, self._moving = None, True
+        self._coords = self._pins = None
+        self._moving = True
         try:
             for vehicle in self.vehicles:
                 vehicle.step(dt)
         finally:
             self._moving = False
-        vehicles, objects = self.vehicles, self.objects
-        for i, j in _contact_candidates(vehicles, objects, dt):
-            vehicles[i].handle_collisions(
-                vehicles[j] if j < len(vehicles) else objects[j - len(vehicles)], dt
-            )
+        resolve_contacts(self.vehicles, self.objects, dt)
 
     def lane_coordinates(self, lane, obj) -> tuple[float, float]:
         """``lane.local_coordinates(obj.position)``, computed once between two moves."""
@@ -163,11 +96,12 @@ class FastRoad(Road):
         coords = self._coords
         if coords is None:
             coords = self._coords = {}
+            self._pins = []
         key = (id(lane), id(obj))
         hit = coords.get(key)
         if hit is None:
             hit = coords[key] = lane.local_coordinates(obj.position)
-            coords[(key, _PIN)] = (lane, obj)  # alive while cached: their ids cannot be reused
+            self._pins.append((lane, obj))
         return hit
 
     def kinematics_of(self, obj) -> tuple[np.ndarray, np.ndarray]:
@@ -213,112 +147,50 @@ class FastRoad(Road):
         matched = self._matched.get(lane_index)
         if matched is not None:
             return matched
-        lanes_offsets = [(lane, 0, lane_index)]
-        if self.neighbour_vehicles_connected_lanes:
-            lanes_offsets += _connected(self.network, lane_index, lane)
-        searches = [
-            (self._on_lane(index, search_lane), offset) for search_lane, offset, index in lanes_offsets
-        ]
-        matched = []
-        for k, v in enumerate(self._objects):
-            for on_lane, offset in searches:
-                s_v = on_lane.get(k)
-                if s_v is not None:
-                    matched.append((s_v + offset, v))
-                    break
-        self._matched[lane_index] = matched
+        connected = self.neighbour_vehicles_connected_lanes
+        if isinstance(self.network, FastRoadNetwork):
+            searches = self.network.searches(lane_index, lane, connected)
+        else:
+            lanes = [(lane, 0, lane_index)] + (
+                connected_lanes(self.network.graph, lane_index, lane) if connected else []
+            )
+            searches = [(search, offset, index, None) for search, offset, index in reversed(lanes)]
+        objects, points = self._listed or self._list_objects()
+        found = {}
+        for search_lane, offset, index, geometry in searches:  # reversed: the first lane an object is on wins
+            for k, s_v in self._on_lane(index, search_lane, geometry, objects, points):
+                found[k] = s_v + offset
+        matched = self._matched[lane_index] = [(found[k], objects[k]) for k in sorted(found)]
         return matched
 
-    @property
-    def _objects(self) -> list:
-        """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock skips them)."""
-        listed = self._matched.get(_OBJECTS)
-        if listed is None:
-            listed = self._matched[_OBJECTS] = [
-                v for v in self.vehicles + self.objects if not isinstance(v, Landmark)
-            ]
-        return listed
+    def _list_objects(self) -> tuple[list, list]:
+        """What stock's neighbour scan iterates: vehicles then objects, without landmarks (stock
+        skips them); and their positions as float pairs, for the broad phase. Once per phase."""
+        objects = [v for v in self.vehicles + self.objects if not _is_landmark(type(v))]
+        self._listed = (objects, [v.position.tolist() for v in objects])
+        return self._listed
 
-    def _on_lane(self, index, lane) -> dict[int, float]:
-        """``{position in _objects: s}`` of the objects on ``lane`` by stock's test (margin 1 m).
+    def _on_lane(self, index, lane, geometry, objects: list, points: list) -> list[tuple[int, float]]:
+        """``(position in objects, s)`` of the listed objects on ``lane`` by stock's test (margin 1 m),
+        once per lane and phase.
 
-        An object that :func:`might_be_on` rules out is not projected onto the lane at all.
+        An object that :func:`maybe_on` rules out with the lane's ``geometry`` is not projected onto
+        the lane at all.
         """
-        key = (_ON_LANE, index)
-        hit = self._matched.get(key)
+        hit = self._members.get(index)
         if hit is not None:
             return hit
-        geometry = (
-            self.network.geometry()[1].get(index) if isinstance(self.network, FastRoadNetwork) else None
-        )
         near = geometry.near if geometry is not None else None
-        hit = {}
-        for k, v in enumerate(self._objects):
-            if near is not None and not might_be_on(near, float(v.position[0]), float(v.position[1]), 1.0):
-                continue
+        hit = self._members[index] = []
+        for k in range(len(objects)) if near is None else maybe_on(near, points, 1.0):
+            v = objects[k]
             s_v, lat_v = self._local(lane, v)
-            if lane.on_lane(v.position, s_v, lat_v, margin=1):
-                hit[k] = s_v
-        self._matched[key] = hit
+            if on_lane(geometry, lane, v.position, s_v, lat_v, 1):
+                hit.append((k, s_v))
         return hit
 
 
-def _connected(network: RoadNetwork, lane_index, lane) -> list:
-    """The connected (lane, offset, index) of stock ``neighbour_vehicles`` (connected-lanes mode), in order."""
-    out = []
-    _from, _to, _id = lane_index
-    for next_to, next_lanes in network.graph.get(_to, {}).items():
-        if _id < len(next_lanes):
-            out.append((next_lanes[_id], lane.length, (_to, next_to, _id)))
-        elif next_lanes:
-            out.append((next_lanes[0], lane.length, (_to, next_to, 0)))
-    for prev_from, to_dict in network.graph.items():
-        if _from in to_dict:
-            prev_lanes = to_dict[_from]
-            if _id < len(prev_lanes):
-                prev_lane, prev_id = prev_lanes[_id], _id
-            elif prev_lanes:
-                prev_lane, prev_id = prev_lanes[0], 0
-            else:
-                continue
-            out.append((prev_lane, -prev_lane.length, (prev_from, _from, prev_id)))
-    return out
-
-
-_SMALL = 12
-"""Up to this many objects the contact broad phase loops in Python instead of numpy."""
-
-
-def _contact_candidates(vehicles: list, objects: list, dt: float) -> list[tuple[int, int]]:
-    """The (i, j) pairs stock ``Road.step`` tests, in its order, minus those its pre-check rejects.
-
-    Stock tests vehicle i against vehicles j > i, then against every object (index
-    ``len(vehicles) + k`` here). Its ``_is_colliding`` returns "no contact" at once when
-    ``|p_j - p_i| > (diag_i + diag_j) / 2 + speed_i dt``; a pair further apart than that plus
-    :data:`MARGIN_M` is skipped. Pairs stock would dismiss earlier (not
-    collidable) are kept: ``handle_collisions`` still dismisses them itself.
-    """
-    everything = vehicles + objects
-    n, m = len(vehicles), len(everything)
-    if n == 0 or m < 2:
-        return []
-    if m <= _SMALL:  # a few vehicles: plain floats beat numpy's per-call overhead
-        xy = [(float(o.position[0]), float(o.position[1])) for o in everything]
-        out = []
-        for i in range(n):
-            xi, yi = xy[i]
-            di = everything[i].diagonal
-            step_i = vehicles[i].speed * dt
-            for j in range(i + 1, m):
-                reach = (di + everything[j].diagonal) / 2 + step_i + MARGIN_M
-                if math.hypot(xy[j][0] - xi, xy[j][1] - yi) <= reach:
-                    out.append((i, j))
-        return out
-    position = np.array([o.position for o in everything], np.float64).reshape(m, 2)
-    diagonal = np.array([o.diagonal for o in everything], np.float64)
-    speed = np.array([o.speed for o in vehicles], np.float64)
-    gap = np.hypot(position[None, :, 0] - position[:n, None, 0], position[None, :, 1] - position[:n, None, 1])
-    reach = (diagonal[:n, None] + diagonal[None, :]) / 2 + speed[:, None] * dt + MARGIN_M
-    later = np.arange(m)[None, :] > np.arange(n)[:, None]  # only j > i, as stock; objects (j >= n) follow
-    i, j = np.nonzero((gap <= reach) & later)
-    return list(zip(i.tolist(), j.tolist(), strict=True))
+@functools.cache
+def _is_landmark(cls: type) -> bool:
+    """``isinstance(v, Landmark)`` by class, once per class (an ABC's check is a slow path)."""
+    return issubclass(cls, Landmark)
