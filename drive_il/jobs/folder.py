@@ -90,35 +90,38 @@ class Lock:
         self.release()
 
 
+def _refusal(path: Path, *, folder: bool, force: bool) -> str | None:
+    """Why an existing ``path`` may not be written (None: it may)."""
+    if not path.exists():
+        return None
+    if folder != path.is_dir():
+        return f"exists and is not a {'folder' if folder else 'file'}"
+    if folder and not any(path.iterdir()):
+        return None
+    return None if force else f"exists{' and is not empty' if folder else ''}; --force replaces it"
+
+
 @contextlib.contextmanager
-def claimed_file(path: str | Path, *, force: bool) -> Iterator[Path]:
+def _claimed(path: str | Path, *, folder: bool, force: bool) -> Iterator[Path]:
+    path = Path(path)
+    if (why := _refusal(path, folder=folder, force=force)) is not None:
+        raise OutputError(f"{path}: {why}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise files.cannot_write(path.parent, exc) from None
+    with Lock(path.with_name(f".{path.name}.lock"), what=str(path)):
+        yield path
+
+
+def claimed_file(path: str | Path, *, force: bool):
     """Own the output file ``path`` for a block: refused if it exists (unless ``force``) or another job writes it."""
-    path = Path(path)
-    if path.exists() and not path.is_file():
-        raise OutputError(f"{path}: exists and is not a file")
-    if path.exists() and not force:
-        raise OutputError(f"{path}: exists; --force replaces it")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise files.cannot_write(path.parent, exc) from None
-    with Lock(path.with_name(f".{path.name}.lock"), what=str(path)):
-        yield path
+    return _claimed(path, folder=False, force=force)
 
 
-@contextlib.contextmanager
-def claimed_folder(path: str | Path, *, force: bool) -> Iterator[Path]:
-    """Own an output folder written whole (a student): refused if it holds anything, unless ``force``."""
-    path = Path(path)
-    if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not force)):
-        what = "is not a folder" if not path.is_dir() else "exists and is not empty; --force replaces it"
-        raise OutputError(f"{path}: {what}")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise files.cannot_write(path.parent, exc) from None
-    with Lock(path.with_name(f".{path.name}.lock"), what=str(path)):
-        yield path
+def claimed_folder(path: str | Path, *, force: bool):
+    """Own an output folder written whole (a student): refused if it holds anything (unless ``force``) or is in use."""
+    return _claimed(path, folder=True, force=force)
 
 
 class JobFolder:
