@@ -26,13 +26,11 @@ from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
+from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
-_CENTERLINE_STEP_M = 2.0
-_CONTINUITY_M = 1.0
-_KNOWN_NETWORKS = 4
 
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
@@ -139,7 +137,7 @@ class HighwayBackend(Backend):
         self._step = 0
         self._lanes: tuple[Lane, ...] = ()
         self._lane_ids: dict[tuple, int] = {}
-        self._known_lanes: dict[tuple, tuple] = {}
+        self._known_lanes = KnownLanes()
         self._started = False
 
     # ------------------------------------------------------------------ interface
@@ -254,16 +252,7 @@ class HighwayBackend(Backend):
         env.action_type.controlled_vehicle = native
 
     def _build_lanes(self) -> None:
-        """The network's lanes as :class:`Lane` s and their ids; most environments build the same
-        network at every reset, so the answer is kept by the network's value (:func:`_network_key`)."""
-        graph = self._env.road.network.graph
-        key = _network_key(graph)
-        known = self._known_lanes.get(key)
-        if known is None:
-            known = self._known_lanes[key] = _lanes_of(graph)
-            while len(self._known_lanes) > _KNOWN_NETWORKS:
-                self._known_lanes.pop(next(iter(self._known_lanes)))
-        self._lanes, self._lane_ids = known
+        self._lanes, self._lane_ids = self._known_lanes.of(self._env.road.network.graph)
 
     def _vehicle_states(self, vehicles: list) -> VehicleStates:
         """Column by column from one pass over the vehicles, each projected on its lane once."""
@@ -351,68 +340,4 @@ def _idm_row(v: IDMVehicle) -> tuple[float, ...]:
         v.POLITENESS,
         v.LANE_CHANGE_MIN_ACC_GAIN,
         v.LANE_CHANGE_MAX_BRAKING_IMPOSED,
-    )
-
-
-def _lanes_of(graph: dict) -> tuple[tuple[Lane, ...], dict[tuple, int]]:
-    """Every lane of a highway-env road graph as a :class:`Lane`, and the ids by lane index."""
-    keyed = [
-        ((start, end, i), lane)
-        for start in graph
-        for end in graph[start]
-        for i, lane in enumerate(graph[start][end])
-    ]
-    ids = {key: n for n, (key, _) in enumerate(keyed)}
-    lanes = []
-    for n, ((start, end, i), lane) in enumerate(keyed):
-        tail = lane.position(lane.length, 0.0)
-        successors = tuple(
-            ids[(end, after, j)]
-            for after in graph.get(end, {})
-            for j, nxt in enumerate(graph[end][after])
-            if np.linalg.norm(nxt.position(0.0, 0.0) - tail) < _CONTINUITY_M
-        )
-        lanes.append(_lane(n, start, end, i, lane, successors))
-    return tuple(lanes), ids
-
-
-def _network_key(graph: dict) -> tuple:
-    """A value two road graphs share exactly when their lanes are the same: the graph's keys and
-    every lane's class and attributes (arrays by dtype, shape and bytes)."""
-    return tuple(
-        (start, end, type(lane), _frozen(vars(lane)))
-        for start in graph
-        for end in graph[start]
-        for lane in graph[start][end]
-    )
-
-
-def _frozen(value):
-    if isinstance(value, np.ndarray):
-        return (value.dtype.str, value.shape, value.tobytes())
-    if isinstance(value, dict):
-        return tuple((k, _frozen(v)) for k, v in value.items())
-    if isinstance(value, (list, tuple)):
-        return tuple(_frozen(v) for v in value)
-    return value
-
-
-def _lane(lane_id: int, start: str, end: str, index: int, lane: object, successors: tuple[int, ...]) -> Lane:
-    length = float(lane.length)
-    if type(lane).__name__ == "StraightLane" or not math.isfinite(length):
-        s = np.array([0.0, length if math.isfinite(length) else 1e4])
-    else:
-        s = np.linspace(0.0, length, max(2, math.ceil(length / _CENTERLINE_STEP_M) + 1))
-    centre = np.array([lane.position(float(si), 0.0) for si in s], np.float64)
-    limit = getattr(lane, "speed_limit", None)
-    return Lane(
-        id=lane_id,
-        key=f"{start}->{end}:{index}",
-        segment=f"{start}->{end}",
-        index_in_segment=index,
-        centerline_m=centre,
-        width_m=float(lane.width_at(0.0)),
-        speed_limit_mps=float(limit) if limit is not None else math.nan,
-        length_m=length,
-        successor_ids=successors,
     )
