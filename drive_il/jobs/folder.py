@@ -213,6 +213,13 @@ class JobFolder:
             kind, recorded = doc["kind"], doc["scenario_hash"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise OutputError(f"{manifest_path}: unreadable ({exc}); --force replaces the folder") from None
+        if not isinstance(steps, dict) or not all(
+            isinstance(e, dict) and isinstance(e.get("files"), list) and isinstance(e.get("data"), dict)
+            for e in steps.values()
+        ):
+            raise OutputError(
+                f"{manifest_path}: steps: expected step -> {{files: [...], data: {{...}}}}; --force replaces it"
+            )
         if kind != self.kind:
             raise OutputError(f"{manifest_path}: kind: this folder holds a `{kind}` job, not `{self.kind}`")
         if recorded != scenario_hash:

@@ -232,7 +232,7 @@ def run_dagger(
         # HG-DAgger learns from takeovers only: random beta-mixing would add expert steps that are not.
         beta = (
             0.0
-            if cfg.label is LabelMode.TAKEOVER_ONLY or k == 0
+            if cfg.label is LabelMode.TAKEOVER_ONLY and k > 0
             else beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
         )
         chunks = None
@@ -249,7 +249,7 @@ def run_dagger(
         data = demo_data if k == 0 else _load(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
-        stats.append(_stats(k, 1.0 if k == 0 else beta, data, result, holdout, scenario, chunks))
+        stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         students.append(result.student)
         files.write_json(out_dir / "rounds.json", [_json(asdict(s)) for s in stats])
         if job is not None:
