@@ -37,7 +37,12 @@ def world_message(world: World, *, episode: int):
     }
     columns.update({f"idm_{name}": getattr(v.idm, name) for name in _IDM_FIELDS})
     return message_class("World")(
-        episode=episode, step=world.step, time_s=world.time_s, **{k: c.tolist() for k, c in columns.items()}
+        episode=episode,
+        step=world.step,
+        time_s=world.time_s,
+        route_lane_ids=[lane for route in world.routes for lane in route],
+        route_lengths=[len(route) for route in world.routes],
+        **{k: c.tolist() for k, c in columns.items()},
     )
 
 
@@ -63,7 +68,10 @@ def world_from_message(message, lanes: tuple[Lane, ...]) -> World:
         on_road=col["on_road"],
         idm=idm,
     )
-    return World(time_s=message.time_s, step=message.step, vehicles=vehicles, lanes=lanes)
+    flat, lengths = list(message.route_lane_ids), list(message.route_lengths)
+    ends = np.cumsum(lengths, dtype=int).tolist()
+    routes = tuple(tuple(flat[end - n : end]) for n, end in zip(lengths, ends, strict=True))
+    return World(time_s=message.time_s, step=message.step, vehicles=vehicles, lanes=lanes, routes=routes)
 
 
 def road_message(lanes: tuple[Lane, ...], *, episode: int):
@@ -80,6 +88,7 @@ def road_message(lanes: tuple[Lane, ...], *, episode: int):
             speed_limit_mps=lane.speed_limit_mps,
             length_m=lane.length_m,
             successor_ids=list(lane.successor_ids),
+            priority=lane.priority,
         )
     return road
 
@@ -96,6 +105,7 @@ def lanes_from_message(message) -> tuple[Lane, ...]:
             speed_limit_mps=lane.speed_limit_mps,
             length_m=lane.length_m,
             successor_ids=tuple(lane.successor_ids),
+            priority=lane.priority,
         )
         for lane in message.lanes
     )

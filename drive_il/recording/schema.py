@@ -91,6 +91,7 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         ("speed_limit_mps", "double"),
         ("length_m", "double"),
         ("successor_ids", "repeated int32"),
+        ("priority", "int32"),
     ],
     "Road": [("episode", "uint32"), ("lanes", "repeated message Lane")],
     "World": [
@@ -112,6 +113,10 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
                 "lane_change_max_braking_mps2",
             )
         ],
+        # World.routes, flattened: vehicle k's route is the next route_lengths[k] ids of route_lane_ids
+        # (both empty when no route is known)
+        ("route_lane_ids", "repeated int32"),
+        ("route_lengths", "repeated uint32"),
     ],
     "Observation": [
         *_IDS,

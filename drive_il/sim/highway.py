@@ -210,6 +210,7 @@ class HighwayBackend(Backend):
             step=self._step,
             vehicles=self._vehicle_states(vehicles),
             lanes=self._lanes,
+            routes=tuple(self._route(v) for v in vehicles),
         )
 
     def clone(self) -> HighwayBackend:
@@ -250,6 +251,33 @@ class HighwayBackend(Backend):
         env.road.vehicles[env.road.vehicles.index(ego)] = native
         env.controlled_vehicles = [native]
         env.action_type.controlled_vehicle = native
+
+    def _route(self, vehicle: object) -> tuple[int, ...]:
+        """The lanes ``vehicle`` will drive: the lane it steers to (its own unless it changes lane),
+        then the lanes after it as highway-env's ``follow_road`` will choose them (its route where
+        it has one, else the closest lane of the next road), up to :data:`ROUTE_LANES` more."""
+        ids = self._lane_ids
+        current = tuple(
+            vehicle.target_lane_index if isinstance(vehicle, ControlledVehicle) else vehicle.lane_index
+        )
+        route = [ids.get(current, -1)]
+        if route[0] < 0:
+            return ()
+        network = self._env.road.network
+        planned = list(getattr(vehicle, "route", None) or [])
+        for _ in range(ROUTE_LANES):
+            if not network.graph.get(current[1]):
+                break
+            lane = network.get_lane(current)
+            following = tuple(
+                network.next_lane(current, route=planned, position=lane.position(lane.length, 0.0))
+            )
+            lane_id = ids.get(following, -1)
+            if following == current or lane_id < 0:
+                break
+            route.append(lane_id)
+            current = following
+        return tuple(route)
 
     def _build_lanes(self) -> None:
         self._lanes, self._lane_ids = self._known_lanes.of(self._env.road.network.graph)
@@ -322,6 +350,8 @@ class HighwayBackend(Backend):
         )
 
 
+ROUTE_LANES = 6
+"""Lanes beyond a vehicle's own that :meth:`HighwayBackend._route` follows (a roundabout exit is 3-4 lanes on)."""
 _IDM_FIELDS = tuple(IDMParameters.__dataclass_fields__)
 _NO_IDM = (math.nan,) * len(_IDM_FIELDS)
 _ON_ROAD = RoadObject.on_road

@@ -93,4 +93,5 @@ def _lane(lane_id: int, start: str, end: str, index: int, lane: object, successo
         speed_limit_mps=float(limit) if limit is not None else math.nan,
         length_m=length,
         successor_ids=successors,
+        priority=int(getattr(lane, "priority", 0)),
     )

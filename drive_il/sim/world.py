@@ -148,6 +148,9 @@ class Lane:
         length_m: arc length [m] (``inf`` for an unbounded lane).
         successor_ids: lanes that continue this one where it ends (start within 1 m of its end);
             empty when the lane ends, as a merge lane does.
+        priority: right of way where lanes meet or cross: a vehicle on a lane of lower priority
+            yields to one on a lane of higher priority (highway-env's ``lane.priority``, SUMO's
+            edge priority); equal priorities follow the simulator's own rule (0 when it has none).
     """
 
     id: int
@@ -159,6 +162,7 @@ class Lane:
     speed_limit_mps: float
     length_m: float
     successor_ids: tuple[int, ...] = ()
+    priority: int = 0
 
     def __post_init__(self) -> None:
         if self.centerline_m.ndim != 2 or self.centerline_m.shape[1] != 2 or self.centerline_m.shape[0] < 2:
@@ -176,12 +180,35 @@ class World:
         step: decision steps since reset.
         vehicles: every vehicle, ego first.
         lanes: the road network's lanes; static over an episode.
+        routes: per vehicle, in row order, the lane ids it plans to drive, each the lane the
+            simulator switches it to when the one before ends (usually a successor; a roundabout's
+            entry lane joins the ring part-way along): first the lane it steers to (its own unless it
+            is changing lanes), as far as the simulator knows its route; an empty tuple for a
+            vehicle whose route is unknown, and ``()`` when no vehicle's route is known. Privileged:
+            sensors never read it.
     """
 
     time_s: float
     step: int
     vehicles: VehicleStates
     lanes: tuple[Lane, ...]
+    routes: tuple[tuple[int, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.routes:
+            return
+        if len(self.routes) != len(self.vehicles):
+            raise ValueError(
+                f"routes: expected one per vehicle ({len(self.vehicles)}), got {len(self.routes)}"
+            )
+        n = len(self.lanes)
+        for row, route in enumerate(self.routes):
+            if any(not 0 <= lane < n for lane in route):
+                raise ValueError(f"routes[{row}]: lane ids must index lanes (0..{n - 1}), got {route}")
+
+    def route_of(self, row: int) -> tuple[int, ...]:
+        """The lane ids vehicle ``row`` plans to drive (empty when unknown)."""
+        return self.routes[row] if self.routes else ()
 
     @property
     def ego(self) -> int:
@@ -199,4 +226,6 @@ class World:
                 return False, f"vehicles.{name} (shape)"
             if not np.array_equal(value, theirs[name], equal_nan=value.dtype.kind == "f"):
                 return False, f"vehicles.{name}"
+        if self.routes != other.routes:
+            return False, "routes"
         return True, ""

@@ -148,3 +148,31 @@ def test_render_returns_rgb(highway):
     highway.reset(0)
     frame = highway.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+
+
+def test_routes_follow_the_road_network_and_priorities_come_from_the_lanes():
+    """A roundabout vehicle's route runs through successor lanes, ego included; straight roads have one lane each."""
+    scenario = load_scenario("roundabout")
+    with make_backend(scenario) as backend:
+        world = backend.reset(seed=1)
+        assert len(world.routes) == len(world.vehicles)
+        for row, route in enumerate(world.routes):
+            steers_to = world.vehicles.target_lane_id[row]
+            assert route[0] == (steers_to if steers_to >= 0 else world.vehicles.lane_id[row])
+            for here, there in zip(route, route[1:], strict=False):
+                # the next road of highway-env's graph: a successor, or a ring an entry lane joins part-way
+                assert world.lanes[here].segment.split("->")[1] == world.lanes[there].segment.split("->")[0]
+        assert max(len(r) for r in world.routes) >= 3
+        assert all(isinstance(lane.priority, int) for lane in world.lanes)
+        # A clone reports the same routes: they are read from the simulator, not kept aside
+        assert backend.clone().world().routes == world.routes
+
+
+def test_a_world_refuses_routes_that_do_not_fit(highway):
+    import dataclasses
+
+    world = highway.reset(seed=0)
+    with pytest.raises(ValueError, match="one per vehicle"):
+        dataclasses.replace(world, routes=((0,),))
+    with pytest.raises(ValueError, match="must index lanes"):
+        dataclasses.replace(world, routes=tuple((len(world.lanes),) for _ in range(len(world.vehicles))))
