@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -159,7 +161,7 @@ def test_routes_follow_the_road_network_and_priorities_come_from_the_lanes():
         for row, route in enumerate(world.routes):
             steers_to = world.vehicles.target_lane_id[row]
             assert route[0] == (steers_to if steers_to >= 0 else world.vehicles.lane_id[row])
-            for here, there in zip(route, route[1:], strict=False):
+            for here, there in itertools.pairwise(route):
                 # the next road of highway-env's graph: a successor, or a ring an entry lane joins part-way
                 assert world.lanes[here].segment.split("->")[1] == world.lanes[there].segment.split("->")[0]
         assert max(len(r) for r in world.routes) >= 3
