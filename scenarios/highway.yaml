@@ -35,6 +35,6 @@ seeds:                      # disjoint: training never sees an evaluation world
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
   rounds: 6
-  episodes_per_round: 45    # the student drives, the expert labels every state and takes over when unsafe
+  episodes_per_round: 80    # the student drives, the expert labels every state and takes over when unsafe
   eval_episodes: 50         # every policy in the report (the autopilot, each BC budget, each DAgger round)
   final_eval_episodes: 200  # the expert and the final BC and DAgger students: what the findings rest on

@@ -77,20 +77,58 @@ class Chunk:
     shipped: bytes | None = field(default=None, repr=False)
 
 
-def drive_chunk(job: ChunkJob, on_record: OnRecord | None = None) -> Chunk:
-    """Run ``job``; ``on_record`` sees each record as soon as its episode ends (in-process runs only)."""
-    policy = job.factory(job.scenario)
+class Backends:
+    """The backend a long-lived worker (a pool process, a Ray actor) keeps from one chunk to the next.
+
+    Building a highway-env backend costs about a fifth of an expert episode on ``highway``, and a
+    chunk is often a single seed (so that free workers take the next), so rebuilding it per chunk
+    made one pool worker 18% slower than this process driving the same seeds. A reset starts every
+    episode from its seed alone, so a kept backend drives the same episodes as a fresh one. One at a
+    time: a chunk of another scenario closes it first (libsumo holds one simulation per process).
+    """
+
+    def __init__(self) -> None:
+        self._scenario: Scenario | None = None
+        self._backend: Backend | None = None
+
+    def get(self, scenario: Scenario) -> Backend:
+        if self._backend is None or self._scenario != scenario:
+            self.close()
+            self._backend = make_backend(scenario)
+            self._scenario = scenario
+        return self._backend
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+        self._backend = self._scenario = None
+
+
+def drive_chunk(
+    job: ChunkJob, on_record: OnRecord | None = None, *, backends: Backends | None = None
+) -> Chunk:
+    """Run ``job``; ``on_record`` sees each record as soon as its episode ends (in-process runs only).
+
+    With ``backends`` the chunk drives on the worker's kept backend, else on a fresh one it closes.
+    """
+    if backends is not None:
+        return _drive_job(job, backends.get(job.scenario), on_record)
     with make_backend(job.scenario) as backend:
-        if job.log is None:
-            records = [_drive(backend, job, policy, seed, None, on_record) for seed in job.seeds]
-            return Chunk(records=records, tally=_tally(policy, records))
-        if not job.log.ship:
-            records = _record(backend, job, policy, job.log.path, on_record)
-            return Chunk(records=records, tally=_tally(policy, records), path=job.log.path)
-        with tempfile.TemporaryDirectory(prefix="drive_il_chunk_") as folder:
-            local = Path(folder) / job.log.path.name
-            records = _record(backend, job, policy, local, on_record)
-            shipped = local.read_bytes()
+        return _drive_job(job, backend, on_record)
+
+
+def _drive_job(job: ChunkJob, backend: Backend, on_record: OnRecord | None) -> Chunk:
+    policy = job.factory(job.scenario)
+    if job.log is None:
+        records = [_drive(backend, job, policy, seed, None, on_record) for seed in job.seeds]
+        return Chunk(records=records, tally=_tally(policy, records))
+    if not job.log.ship:
+        records = _record(backend, job, policy, job.log.path, on_record)
+        return Chunk(records=records, tally=_tally(policy, records), path=job.log.path)
+    with tempfile.TemporaryDirectory(prefix="drive_il_chunk_") as folder:
+        local = Path(folder) / job.log.path.name
+        records = _record(backend, job, policy, local, on_record)
+        shipped = local.read_bytes()
     return Chunk(records=records, tally=_tally(policy, records), path=job.log.path, shipped=shipped)
 
 

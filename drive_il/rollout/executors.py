@@ -30,7 +30,7 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from drive_il.errors import ConfigError, Problem
-from drive_il.rollout.chunk import Chunk, ChunkJob, OnRecord, drive_chunk
+from drive_il.rollout.chunk import Backends, Chunk, ChunkJob, OnRecord, drive_chunk
 
 
 class ExecutorKind(enum.StrEnum):
@@ -94,14 +94,14 @@ class ProcessPool(Executor):
         self._pool = ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context("spawn"),
-            initializer=die_with_parent,
+            initializer=_start_worker,
             initargs=(os.getpid(),),
         )
 
     def drive(
         self, jobs: Sequence[ChunkJob], on_record: OnRecord | None = None
     ) -> Iterator[tuple[int, Chunk]]:
-        futures = {self._pool.submit(drive_chunk, job): index for index, job in enumerate(jobs)}
+        futures = {self._pool.submit(_drive_in_worker, job): index for index, job in enumerate(jobs)}
         try:
             for future in as_completed(futures):
                 chunk = future.result()
@@ -116,6 +116,21 @@ class ProcessPool(Executor):
 
     def __str__(self) -> str:
         return f"{self.workers} processes"
+
+
+_worker_backends: Backends | None = None
+"""A pool worker process's kept backend (:class:`Backends`), made by :func:`_start_worker`; None elsewhere."""
+
+
+def _start_worker(parent_pid: int) -> None:
+    """Pool worker initializer: end with the parent, and keep one backend for every chunk this process drives."""
+    global _worker_backends
+    die_with_parent(parent_pid)
+    _worker_backends = Backends()
+
+
+def _drive_in_worker(job: ChunkJob) -> Chunk:
+    return drive_chunk(job, backends=_worker_backends)
 
 
 PARENT_POLL_S = 1.0

@@ -20,7 +20,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from drive_il.errors import DriveILError, ExecutorError
-from drive_il.rollout.chunk import Chunk, ChunkJob, OnRecord, drive_chunk
+from drive_il.rollout.chunk import Backends, Chunk, ChunkJob, OnRecord, drive_chunk
 from drive_il.rollout.executors import Executor, _report
 from drive_il.rollout.reaper import start_reaper
 
@@ -29,10 +29,13 @@ CONNECT_TIMEOUT_S = 5.0
 
 
 class _Actor:
-    """The body of one Ray actor: drives the chunks it is given, in its own process."""
+    """The body of one Ray actor: drives the chunks it is given, in its own process, on one kept backend."""
+
+    def __init__(self) -> None:
+        self._backends = Backends()
 
     def drive(self, index: int, job: ChunkJob) -> tuple[int, Chunk]:
-        return index, drive_chunk(job)
+        return index, drive_chunk(job, backends=self._backends)
 
 
 class RayActors(Executor):

@@ -73,3 +73,27 @@ def test_a_decision_without_a_label_is_labelled_by_the_recordings_labeler(tmp_pa
     log = tmp_path / "unlabelled.mcap"
     steps = _record(log, Scripted(labels=False))
     assert len(_topic(log, Topic.EXPERT_LABEL)) == len(_topic(log, Topic.EXPERT_PLAN)) == steps
+
+
+def test_a_kept_backend_drives_the_episodes_a_fresh_one_drives_and_is_replaced_for_another_scenario():
+    from drive_il.policies.registry import policy_factory
+    from drive_il.rollout.chunk import Backends, ChunkJob, drive_chunk
+
+    from .conftest import same_episode
+
+    highway, merge = load_scenario("highway"), load_scenario("merge")
+    backends = Backends()
+    try:
+        kept = [
+            drive_chunk(
+                ChunkJob(scenario=highway, factory=policy_factory("expert"), seeds=(seed,)), backends=backends
+            )
+            for seed in (5, 6)
+        ]
+        first = backends.get(highway)
+        assert backends.get(highway) is first
+        fresh = drive_chunk(ChunkJob(scenario=highway, factory=policy_factory("expert"), seeds=(6,)))
+        assert same_episode(kept[1].records[0], fresh.records[0])
+        assert backends.get(merge) is not first
+    finally:
+        backends.close()
