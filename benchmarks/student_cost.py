@@ -31,12 +31,26 @@ from drive_il.evaluation.decision_time import time_decisions
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
 from drive_il.learning.students import Student
+from drive_il.policies.base import Observes, Policy
 from drive_il.recording.dataset import load_dataset
 from drive_il.recording.writer import LogWriter
+from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.episode import Recording, run_episode
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
+from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
+
+
+class Constant(Policy):
+    """The cheapest policy the loop can time: it reads the sensor's array and keeps IDLE. Its decision
+    time is the loop's floor (the timer, the call, a :class:`Decision`, caches cold after the simulator)."""
+
+    name = "constant"
+    observes = Observes.SENSOR
+
+    def choose(self, observation) -> Decision:
+        return Decision(action=MetaAction.IDLE, driver=Driver.REFERENCE)
 
 
 def main() -> None:
@@ -69,8 +83,8 @@ def main() -> None:
             else train_student(load_dataset([log_path]), scenario=scenario, name="bench").student
         )
     seeds = scenario.seeds.eval.seeds(args.episodes)
-    timing = time_decisions(scenario, {"expert": expert, "student": student}, seeds)
-    e, s = timing["expert"], timing["student"]
+    timing = time_decisions(scenario, {"expert": expert, "student": student, "floor": Constant()}, seeds)
+    e, s, floor = timing["expert"], timing["student"], timing["floor"]
     print(
         f"{args.episodes} episodes of {scenario.name} (seeds {seeds[0]}..{seeds[-1]}), batch 1, CPU, serial"
     )
@@ -78,7 +92,10 @@ def main() -> None:
           f" {expert.planner.candidates} candidates)")  # fmt: skip
     print(f"student {s.decision_ms_mean:9.4f} ms per decision (p95 {s.decision_ms_p95:.4f}, {s.steps} decisions,"
           f" MLP {student.hidden}, compiled)")  # fmt: skip
-    print(f"student is {e.decision_ms_mean / s.decision_ms_mean:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x)")
+    print(f"floor   {floor.decision_ms_mean:9.4f} ms per decision (p95 {floor.decision_ms_p95:.4f}): a policy that"
+          " reads the sensor's array and returns IDLE, timed the same way")  # fmt: skip
+    print(f"student is {e.decision_ms_mean / s.decision_ms_mean:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x);"
+          f" the floor policy would be {e.decision_ms_mean / floor.decision_ms_mean:,.0f}x")  # fmt: skip
     student.reset(seed=0)
     start = time.perf_counter()
     for obs in observations[: args.states]:
