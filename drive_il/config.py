@@ -73,6 +73,7 @@ class SensorKind(enum.StrEnum):
     KINEMATICS = "kinematics"
     LIDAR = "lidar"
     OCCUPANCY_GRID = "occupancy_grid"
+    LANE = "lane"
 
 
 class RoadConfig(_Frozen):
@@ -120,6 +121,10 @@ class ActionConfig(_Frozen):
     )
     acceleration_range_mps2: tuple[float, float] = (-5.0, 5.0)
     steering_range_rad: tuple[float, float] = (-0.7853981633974483, 0.7853981633974483)
+    longitudinal: bool = Field(
+        default=True,
+        description="continuous only: False steers only, the simulator holding the speed (lane keeping)",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> ActionConfig:
@@ -129,6 +134,8 @@ class ActionConfig(_Frozen):
             speeds = self.target_speeds_mps
             if len(speeds) < 2 or any(b <= a for a, b in itertools.pairwise(speeds)):
                 raise ValueError("target_speeds_mps must hold at least two strictly increasing speeds")
+        if not self.longitudinal and self.space is not ActionSpace.CONTINUOUS:
+            raise ValueError("longitudinal: false applies only to space: continuous")
         for name in ("acceleration_range_mps2", "steering_range_rad"):
             low, high = getattr(self, name)
             if not low < 0 < high:
@@ -187,8 +194,36 @@ class OccupancyGridSensorConfig(_Frozen):
         return v
 
 
+class LaneSensorConfig(_Frozen):
+    """A lane camera: the ego's offset and heading error to its lane, and the lane's bend a little ahead."""
+
+    type: Literal[SensorKind.LANE] = SensorKind.LANE
+    offset_noise_m: float = Field(
+        default=0.2, ge=0, le=5, description="Gaussian sigma on the lateral offset [m]"
+    )
+    heading_noise_rad: float = Field(
+        default=0.02,
+        ge=0,
+        le=1,
+        description="Gaussian sigma on the heading error and each preview angle [rad]",
+    )
+    preview_m: tuple[float, ...] = Field(
+        default=(5.0,),
+        description="distances ahead at which the lane's heading change is measured [m]; the expert sees "
+        "the whole lane exactly",
+    )
+    latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
+
+    @field_validator("preview_m")
+    @classmethod
+    def _preview(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if len(v) > 16 or any(not 0 < d <= 200 for d in v):
+            raise ValueError("preview_m: at most 16 distances, each in (0, 200] m")
+        return v
+
+
 SensorConfig = Annotated[
-    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig,
+    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig | LaneSensorConfig,
     Field(discriminator="type"),
 ]
 
@@ -552,6 +587,7 @@ def _model_at(loc: tuple[Any, ...], document: Any) -> type[BaseModel] | None:
                 SensorKind.KINEMATICS.value: KinematicsSensorConfig,
                 SensorKind.LIDAR.value: LidarSensorConfig,
                 SensorKind.OCCUPANCY_GRID.value: OccupancyGridSensorConfig,
+                SensorKind.LANE.value: LaneSensorConfig,
             }.get(kind, KinematicsSensorConfig)
         elif isinstance(annotation, type) and issubclass(annotation, BaseModel):
             model = annotation

@@ -146,7 +146,9 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
             [Problem("--horizons", "", f"expected integers like 10,20,40, got {args.horizons!r}")]
         ) from None
     settings = f"{scenario.content_hash()} H={horizons} labels={args.labels} rounds={args.rounds} "
-    settings += f"eval={args.eval_episodes} advantage={args.advantage_episodes}"
+    settings += (
+        f"eval={args.eval_episodes} advantage={args.advantage_episodes} train_seeds={args.train_seeds}"
+    )
     with (
         claim_output(args, kind="experiment-horizon", scenario_hash=settings) as job,
         executor_of(args) as executor,
@@ -159,6 +161,8 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
             rounds=args.rounds,
             eval_episodes=args.eval_episodes,
             advantage_episodes=args.advantage_episodes,
+            advantage_rollout_steps=args.advantage_rollout_steps,
+            train_seeds=args.train_seeds,
             executor=executor,
             seed=args.seed,
             on_event=print,
@@ -170,7 +174,8 @@ def _cmd_horizon(args: argparse.Namespace) -> int:
         exponent = "n/a (fewer than 2 positive gaps)" if fit["exponent"] is None else f"{fit['exponent']:.2f}"
         interval = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
         print(
-            f"{name.upper()}: gap ~ H^{exponent}{interval} (95% bootstrap over episodes; "
+            f"{name.upper()}: gap ~ H^{exponent}{interval} (95% bootstrap over {fit['training_seeds']} training "
+            "seed(s) and episodes; "
             f"{fit['replicates_with_a_nonpositive_gap']}/{fit['replicates']} replicates had a gap <= 0)"
         )
     sup = ", ".join(
@@ -211,6 +216,18 @@ def add_commands(commands) -> None:
     horizon.add_argument("--rounds", type=int, default=2, help="DAgger rounds (default 2)")
     horizon.add_argument("--eval-episodes", type=int, default=20, help="per policy and H (default 20)")
     horizon.add_argument("--advantage-episodes", type=int, default=2, help="BC episodes probed for sup|A*|")
+    horizon.add_argument(
+        "--advantage-rollout-steps",
+        type=int,
+        default=8,
+        help="decisions in each sup|A*| roll-out (default 8)",
+    )
+    horizon.add_argument(
+        "--train-seeds",
+        type=int,
+        default=1,
+        help="K: train BC and DAgger K times per H on disjoint training seeds; intervals resample them",
+    )
     add_executor_options(horizon, workers=2)
     horizon.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     horizon.add_argument("--out", required=True, metavar="DIR")

@@ -33,9 +33,10 @@ import numpy as np
 from pydantic import ValidationError
 
 from drive_il.config import Scenario
+from drive_il.config_seeds import SeedRange
 from drive_il.errors import ConfigError, Problem
 from drive_il.evaluation.records import completed
-from drive_il.experts.expert import Expert
+from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.aggrevate import cost_to_go
@@ -50,6 +51,7 @@ from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import SeedUse, check_plan, dagger_rollouts, first
+from drive_il.sim.actions import Action, MetaAction
 from drive_il.sim.factory import make_backend
 
 POLICIES = ("bc", "dagger")
@@ -160,58 +162,105 @@ def bootstrap_exponent(
     rng: np.random.Generator,
     replicates: int = 2000,
 ) -> dict:
-    """Exponent, its 95% percentile interval over episode resamples, and the per-H gap intervals."""
-    point = [c.mean() - e.mean() for c, e in zip(student_costs, expert_costs, strict=True)]
+    """Exponent, its 95% percentile interval, and the per-H gap intervals, resampling what varies.
+
+    ``student_costs[i]`` is ``(n,)`` (one training run at H_i) or ``(K, n)`` (K training runs on
+    disjoint training seeds, each evaluated on the same n episodes); ``expert_costs[i]`` is ``(n,)``.
+    Each replicate draws K training runs with replacement, then each run's episodes with
+    replacement, so the interval covers training-seed variation as well as evaluation noise.
+    """
+    runs = [np.atleast_2d(np.asarray(c, np.float64)) for c in student_costs]
+    point = [c.mean() - e.mean() for c, e in zip(runs, expert_costs, strict=True)]
     fit = fit_exponent(horizons, point)
     slopes, gap_draws, dropped = [], [], 0
     for _ in range(replicates):
-        gaps = [
-            rng.choice(c, len(c)).mean() - rng.choice(e, len(e)).mean()
-            for c, e in zip(student_costs, expert_costs, strict=True)
-        ]
+        gaps = []
+        for c, e in zip(runs, expert_costs, strict=True):
+            chosen = c[rng.integers(0, c.shape[0], c.shape[0])]
+            student = np.mean([row[rng.integers(0, len(row), len(row))].mean() for row in chosen])
+            gaps.append(student - rng.choice(e, len(e)).mean())
         gap_draws.append(gaps)
         dropped += int(sum(g <= 0 for g in gaps) > 0)
         replicate = fit_exponent(horizons, gaps)
         if replicate is not None:
             slopes.append(replicate[0])
     draws = np.asarray(gap_draws)
+    per_run = [fit_exponent(horizons, [c[k].mean() - e.mean() for c, e in zip(runs, expert_costs, strict=True)])
+               for k in range(min(c.shape[0] for c in runs))]  # fmt: skip
     return {
         "gaps": [float(g) for g in point],
         "gap_ci95": [[float(np.percentile(draws[:, i], q)) for q in (2.5, 97.5)] for i in range(len(point))],
         "exponent": fit[0] if fit else None,
         "log_c": fit[1] if fit else None,
         "exponent_ci95": [float(np.percentile(slopes, q)) for q in (2.5, 97.5)] if slopes else None,
+        "exponent_per_training_seed": [f[0] if f else None for f in per_run],
+        "training_seeds": min(c.shape[0] for c in runs),
         "replicates": replicates,
         "replicates_with_a_nonpositive_gap": dropped,
         "replicates_without_a_fit": replicates - len(slopes),
     }
 
 
+STEERING_PROBES = 5
+"""Steering angles, evenly spread over the scenario's range, that sup|A*| probes in continuous control
+(with the expert's own action: A* is measured against it)."""
+
+
+def probe_actions(scenario: Scenario, expert_action: Action) -> tuple[list[Action], int]:
+    """The first actions whose cost-to-go sup|A*| compares, and the index of the expert's among them.
+
+    Meta-actions: all five, the expert's at its value. Continuous: the expert's action first, then
+    :data:`STEERING_PROBES` steering angles over the scenario's range (its acceleration kept): a grid
+    over the action space, so the sup is over the space, not near the expert only.
+    """
+    if isinstance(expert_action, MetaAction):
+        return list(MetaAction), int(expert_action)
+    low, high = scenario.action.steering_range_rad
+    grid = [replace(expert_action, steering_rad=float(a)) for a in np.linspace(low, high, STEERING_PROBES)]
+    return [expert_action, *grid], 0
+
+
 def advantage_range(
     scenario: Scenario, student: Student, seeds: Sequence[int], *, every_steps: int, rollout_steps: int
 ) -> dict:
     """sup |A*| over sampled (s, a): Q_N by clone roll-outs at every ``every_steps``-th state the student visits."""
-    expert, samples = Expert.for_scenario(scenario), []
+    expert, samples = make_expert(scenario), []
 
     def probe(backend) -> None:
         world = backend.world()
         last = world.step >= scenario.road.decisions_per_episode
         if world.step % every_steps or last or world.vehicles.crashed[0]:
             return
-        costs, _ = cost_to_go(backend, expert, steps=rollout_steps)
-        samples.append(costs - costs[int(expert.act(world))])
+        actions, own = probe_actions(scenario, expert.act(world))
+        costs, _ = cost_to_go(backend, expert, steps=rollout_steps, actions=actions)
+        samples.append(costs - costs[own])
 
     with make_backend(scenario) as backend:
         for seed in seeds:
             run_episode(backend, scenario, student, seed, on_state=probe)
-    adv = np.abs(np.asarray(samples)) if samples else np.zeros((0, 5))
+    adv = np.abs(np.asarray(samples)) if samples else np.zeros((0, 1))
     return {
         "states": len(samples),
         "rollout_steps": rollout_steps,
+        "actions_probed": adv.shape[1] if len(adv) else 0,
         "sup_abs_advantage": float(adv.max()) if len(adv) else None,
         "p90_abs_advantage": float(np.percentile(adv.max(axis=1), 90)) if len(adv) else None,
         "mean_max_abs_advantage": float(adv.max(axis=1).mean()) if len(adv) else None,
     }
+
+
+def replicate_scenario(scenario: Scenario, replicate: int, replicates: int) -> Scenario:
+    """Training replicate ``replicate`` of ``replicates``: its own slice of the training seeds and its own
+    network seed, so that replicates differ in the demonstrations, DAgger's roll-outs and the weights."""
+    if replicates == 1:
+        return scenario
+    train = scenario.seeds.train
+    size = train.count // replicates
+    seeds = scenario.seeds.model_copy(
+        update={"train": SeedRange(start=train.start + replicate * size, count=size)}
+    )
+    student = scenario.student.model_copy(update={"seed": scenario.student.seed + replicate})
+    return scenario.model_copy(update={"seeds": seeds, "student": student})
 
 
 def run_horizon(
@@ -225,6 +274,7 @@ def run_horizon(
     advantage_episodes: int = 2,
     advantage_every_steps: int = 5,
     advantage_rollout_steps: int = 8,
+    train_seeds: int = 1,
     executor: Executor | None = None,
     seed: int = 0,
     on_event: Callable[[str], None] = lambda message: None,
@@ -232,24 +282,32 @@ def run_horizon(
 ) -> dict:
     """The experiment at every H in ``horizons``; writes ``horizon.json`` and ``horizon.png``.
 
+    ``train_seeds`` K: BC and DAgger are trained K times at every H, on disjoint slices of the
+    training seeds (:func:`replicate_scenario`), and the intervals resample them.
     ``job``: the claimed output folder; an H it records as finished is reused (``--resume``).
     """
     check_options(scenario, horizons=horizons, labels=labels, rounds=rounds, eval_episodes=eval_episodes,
                   advantage_episodes=advantage_episodes)  # fmt: skip
+    if train_seeds < 1:
+        raise ConfigError([Problem("--train-seeds", "", f"must be at least 1, got {train_seeds}")])
+    for r in range(train_seeds):
+        check_options(replicate_scenario(scenario, r, train_seeds), horizons=horizons, labels=labels,
+                      rounds=rounds, eval_episodes=eval_episodes, advantage_episodes=advantage_episodes)  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     per_h, costs = [], {p: [] for p in ("expert", *POLICIES)}
     for h in horizons:
         if job is not None and (done := job.done(f"H{h}")) is not None:
             row, h_costs = done["row"], {p: np.asarray(c) for p, c in done["costs"].items()}
         else:
-            row, h_costs = _one_horizon(
-                with_horizon(scenario, h), h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
-                eval_episodes=eval_episodes, executor=executor,
+            row, h_costs = _replicated_horizon(
+                scenario, h, out_dir=out_dir / f"H{h}", labels=labels, rounds=rounds,
+                eval_episodes=eval_episodes, executor=executor, train_seeds=train_seeds,
             )  # fmt: skip
+            at_h = with_horizon(scenario, h)
             row["advantage"] = advantage_range(
-                with_horizon(scenario, h),
-                Student.load(out_dir / f"H{h}" / "bc", scenario=with_horizon(scenario, h)),
-                with_horizon(scenario, h).seeds.eval.seeds(advantage_episodes),
+                at_h,
+                Student.load(_run_dir(out_dir / f"H{h}", 0, train_seeds) / "bc", scenario=at_h),
+                at_h.seeds.eval.seeds(advantage_episodes),
                 every_steps=advantage_every_steps,
                 rollout_steps=advantage_rollout_steps,
             )
@@ -269,8 +327,10 @@ def run_horizon(
         "scenario": scenario.name,
         "horizons": list(horizons),
         "label_budget": labels,
+        "training_seeds": train_seeds,
         "cost": "sum over H decisions of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
         "gap": "J(student) - J(expert) in that cost",
+        "intervals": "95% percentile bootstrap over training runs (disjoint training seeds) and evaluation episodes",
         "per_horizon": per_h,
         "fits": fits,
         "theory": "BC up to H^2; DAgger about H x sup|A*| (lecture, Theorems 2 and 4)",
@@ -278,6 +338,39 @@ def run_horizon(
     files.write_json(out_dir / "horizon.json", result)
     plot(result, out_dir / "horizon.png")
     return result
+
+
+def _run_dir(h_dir: Path, replicate: int, replicates: int) -> Path:
+    """Where training run ``replicate`` of one H lives (the H folder itself for a single run)."""
+    return h_dir if replicates == 1 else h_dir / f"train_seeds_{replicate}"
+
+
+def _replicated_horizon(
+    scenario: Scenario, h: int, *, out_dir: Path, labels: int, rounds: int, eval_episodes: int,
+    executor: Executor | None, train_seeds: int,
+) -> tuple[dict, dict[str, np.ndarray]]:  # fmt: skip
+    """:func:`_one_horizon` for each training run; costs ``(K, n)`` per student, the expert's ``(n,)`` once."""
+    rows, runs = [], []
+    for r in range(train_seeds):
+        row, c = _one_horizon(
+            with_horizon(replicate_scenario(scenario, r, train_seeds), h), h,
+            out_dir=_run_dir(out_dir, r, train_seeds), labels=labels, rounds=rounds,
+            eval_episodes=eval_episodes, executor=executor, expert=r == 0,
+        )  # fmt: skip
+        rows.append(row)
+        runs.append(c)
+    costs = {"expert": runs[0]["expert"], **{p: np.stack([c[p] for c in runs]) for p in POLICIES}}
+    row = dict(rows[0])
+    row["J"] = {"expert": float(costs["expert"].mean()), **{p: float(costs[p].mean()) for p in POLICIES}}
+    row["gap"] = {p: row["J"][p] - row["J"]["expert"] for p in POLICIES}
+    if train_seeds > 1:
+        expert_j = float(costs["expert"].mean())
+        row["per_training_seed"] = [
+            {"labels": r["labels"], "collision_rate": r["collision_rate"],
+             "gap": {p: float(c[p].mean()) - expert_j for p in POLICIES}}
+            for r, c in zip(rows, runs, strict=True)
+        ]  # fmt: skip
+    return row, costs
 
 
 def _one_horizon(
@@ -289,8 +382,12 @@ def _one_horizon(
     rounds: int,
     eval_episodes: int,
     executor: Executor | None,
+    expert: bool = True,
 ) -> tuple[dict, dict[str, np.ndarray]]:
-    """BC and DAgger at one horizon with the same label budget, and their evaluation costs."""
+    """BC and DAgger at one horizon with the same label budget, and their evaluation costs.
+
+    ``expert`` False skips the expert's evaluation (the same policy on the same seeds as another run's).
+    """
     demo_episodes, per_round, dagger_demos = horizon_budget(labels, h, rounds)
     demo_seeds = scenario.seeds.train.seeds(demo_episodes)
     chunks = record_episodes(
@@ -310,7 +407,7 @@ def _one_horizon(
         executor=executor,
     )
     factories = {
-        "expert": policy_factory("expert"),
+        **({"expert": policy_factory("expert")} if expert else {}),
         "bc": student_factory(out_dir / "bc"),
         "dagger": student_factory(out_dir / "dagger" / f"policy_{rounds}"),
     }
@@ -326,7 +423,7 @@ def _one_horizon(
         "dagger_rounds": rounds,
         "dagger_episodes_per_round": per_round,
         "J": {k: float(v.mean()) for k, v in costs.items()},
-        "gap": {p: float(costs[p].mean() - costs["expert"].mean()) for p in POLICIES},
+        "gap": {p: float(costs[p].mean() - costs["expert"].mean()) for p in POLICIES} if expert else {},
         "collision_rate": collisions,
     }
     return row, costs

@@ -25,6 +25,7 @@ A* <= sup|A*| 1{a != pi*(s)}. The price of all this is counted in simulator step
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import partial
 
@@ -33,21 +34,21 @@ import torch
 
 from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Scenario
 from drive_il.errors import PolicyError
-from drive_il.experts.expert import Expert
+from drive_il.experts.factory import make_expert
 from drive_il.learning.bc import Objective
 from drive_il.learning.cost import step_costs
 from drive_il.learning.dagger import Learner, MixedDriver, make_mixed
 from drive_il.learning.students import StudentFiles
-from drive_il.policies.base import Observes
+from drive_il.policies.base import Observes, Policy
 from drive_il.recording.dataset import Dataset
 from drive_il.rollout.decision import CostToGo, Decision, Tally
-from drive_il.sim.actions import ActionSpace, MetaAction
+from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.backend import Backend, EventKind
 
 ACTIONS = tuple(MetaAction)
 
 
-def rollout_cost(twin: Backend, first: MetaAction, expert: Expert, *, steps: int) -> tuple[float, int]:
+def rollout_cost(twin: Backend, first: Action, expert: Policy, *, steps: int) -> tuple[float, int]:
     """(cost, simulator steps) of ``first`` and then the expert on ``twin``, ``steps`` decisions in all.
 
     ``twin`` is consumed: pass a clone. A collision makes every remaining decision cost 1.
@@ -65,11 +66,14 @@ def rollout_cost(twin: Backend, first: MetaAction, expert: Expert, *, steps: int
     return total, used
 
 
-def cost_to_go(backend: Backend, expert: Expert, *, steps: int) -> tuple[np.ndarray, int]:
-    """Q_N(s, a) for every meta-action at ``backend``'s state (which is left untouched)."""
-    costs, used = np.zeros(len(ACTIONS)), 0
-    for a in ACTIONS:
-        costs[a], n = rollout_cost(backend.clone(), a, expert, steps=steps)
+def cost_to_go(
+    backend: Backend, expert: Policy, *, steps: int, actions: Sequence[Action] = ACTIONS
+) -> tuple[np.ndarray, int]:
+    """Q_N(s, a) for each of ``actions`` (default: every meta-action, by value) at ``backend``'s state,
+    which is left untouched; and the simulator steps it took."""
+    costs, used = np.zeros(len(actions)), 0
+    for k, a in enumerate(actions):
+        costs[k], n = rollout_cost(backend.clone(), a, expert, steps=steps)
         used += n
     return costs, used
 
@@ -129,7 +133,7 @@ def objective_for(config: AggreVaTeConfig) -> Objective:
 class AggreVaTeDriver(MixedDriver):
     """DAgger's roll-in driver (student, beta-mixing, takeover gate) that also estimates Q_N at its states."""
 
-    rollout_expert: Expert | None = None
+    rollout_expert: Policy | None = None
     rollout_steps_per: int = 8
     query_every_steps: int = 2
     name: str = "aggrevate"
@@ -167,7 +171,7 @@ def make_aggrevate(student: StudentFiles, beta: float, scenario: Scenario) -> Ag
         expert=mixed.expert,
         gate=mixed.gate,
         beta=beta,
-        rollout_expert=Expert.for_scenario(scenario),
+        rollout_expert=make_expert(scenario),
         rollout_steps_per=scenario.aggrevate.rollout_steps,
         query_every_steps=scenario.aggrevate.query_every_steps,
     )

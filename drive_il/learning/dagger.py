@@ -26,7 +26,7 @@ import numpy as np
 
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
 from drive_il.evaluation.records import completed
-from drive_il.experts.expert import Expert
+from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
@@ -73,7 +73,7 @@ class MixedDriver(Policy):
     """The student at the wheel, the expert beside it: labels every state, mixes in, takes over."""
 
     student: Student
-    expert: Expert
+    expert: Policy
     gate: TakeoverGate
     beta: float
     name: str = "dagger"
@@ -186,7 +186,7 @@ def make_mixed(student: StudentFiles, beta: float, scenario: Scenario) -> MixedD
     """Picklable factory body: the mixture of a saved student and a fresh expert, for one worker."""
     return MixedDriver(
         student=student.load(scenario=scenario),
-        expert=Expert.for_scenario(scenario),
+        expert=make_expert(scenario),
         gate=TakeoverGate.from_config(scenario.dagger),
         beta=beta,
     )

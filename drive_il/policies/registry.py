@@ -9,7 +9,7 @@ from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
-from drive_il.experts.expert import Expert
+from drive_il.experts.factory import make_expert
 from drive_il.policies.autopilot import Autopilot
 from drive_il.policies.base import Policy
 from drive_il.policies.lookahead import LookaheadPolicy
@@ -19,7 +19,7 @@ PolicyFactory = Callable[[Scenario], Policy]
 _BUILTIN: dict[str, Callable[[Scenario], Policy]] = {
     "autopilot": lambda scenario: Autopilot(),
     "lookahead": lambda scenario: LookaheadPolicy.for_scenario(scenario),
-    "expert": lambda scenario: Expert.for_scenario(scenario),
+    "expert": lambda scenario: make_expert(scenario),
 }
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
-from drive_il.experts.expert import Expert
+from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.policies.base import Policy
 from drive_il.policies.registry import PolicyFactory
@@ -137,7 +137,7 @@ def _record(
 ) -> list[EpisodeRecord]:
     target = job.log
     # Asked only for states whose decision carries no label: the expert and DAgger's mixtures label their own.
-    labeler = Expert.for_scenario(job.scenario)
+    labeler = make_expert(job.scenario)
     spec = make_sensor(job.scenario.sensor).spec
     with LogWriter(
         path,

@@ -8,6 +8,7 @@ from typing import Any
 from drive_il.config import SensorConfig, SensorKind
 from drive_il.sensors.base import Sensor
 from drive_il.sensors.kinematics import KinematicsSensor
+from drive_il.sensors.lane import LaneSensor
 from drive_il.sensors.lidar import LidarSensor
 from drive_il.sensors.occupancy import OccupancyGridSensor
 
@@ -15,6 +16,7 @@ _SENSORS: dict[SensorKind, Callable[[Any], Sensor]] = {
     SensorKind.KINEMATICS: KinematicsSensor,
     SensorKind.LIDAR: LidarSensor,
     SensorKind.OCCUPANCY_GRID: OccupancyGridSensor,
+    SensorKind.LANE: LaneSensor,
 }
 
 

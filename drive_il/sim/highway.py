@@ -26,23 +26,28 @@ from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
+from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
 
+_register_lane_keeping()
+_OWN_ENVS = "drive_il.sim."
+"""Entry points of the environments drive-il builds from highway-env's classes (lane keeping)."""
+
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
 
 
 def highway_env_ids() -> list[str]:
-    """Single-ego highway-env environment ids."""
+    """Single-ego highway-env environment ids, and drive-il's own built from highway-env's classes."""
     return sorted(
         env_id
         for env_id, spec in gym.envs.registry.items()
         if isinstance(spec.entry_point, str)
-        and spec.entry_point.startswith("highway_env.")
+        and spec.entry_point.startswith(("highway_env.", _OWN_ENVS))
         and "multi-agent" not in env_id
     )
 
@@ -64,7 +69,7 @@ def check_road(road: RoadConfig) -> list[tuple[str, str]]:
     ]
 
 
-def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
+def _env_config(road: RoadConfig, action: ActionConfig, defaults: dict) -> dict:
     config: dict = {
         "simulation_frequency": road.simulation_hz,
         "policy_frequency": road.decision_hz,
@@ -88,10 +93,16 @@ def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
         if action.target_speeds_mps is not None:
             config["action"]["target_speeds"] = list(action.target_speeds_mps)
     else:
+        own = defaults.get("action", {})
         config["action"] = {
             "type": "ContinuousAction",
             "acceleration_range": list(action.acceleration_range_mps2),
             "steering_range": list(action.steering_range_rad),
+            "longitudinal": action.longitudinal,
+            # the vehicle model is the road's: lane keeping drives highway-env's dynamic bicycle
+            "dynamical": bool(own.get("dynamical", False))
+            if own.get("type") == "ContinuousAction"
+            else False,
         }
     return config
 
@@ -124,9 +135,10 @@ class HighwayBackend(Backend):
             raise BackendError("; ".join(f"{f}: {m}" for f, m in problems))
         self._scenario = scenario
         try:
+            defaults = load_env_creator(gym.spec(scenario.road.env_id).entry_point).default_config()
             self._env = gym.make(
                 scenario.road.env_id,
-                config=_env_config(scenario.road, scenario.action),
+                config=_env_config(scenario.road, scenario.action, defaults),
                 render_mode="rgb_array",
             ).unwrapped
         except Exception as exc:  # highway-env raises bare exceptions on bad configs
@@ -181,11 +193,11 @@ class HighwayBackend(Backend):
             gym_action = int(action)
         else:
             a = self._scenario.action
+            steering = _to_unit(action.steering_rad, *a.steering_range_rad)
             gym_action = np.array(
-                [
-                    _to_unit(action.acceleration_mps2, *a.acceleration_range_mps2),
-                    _to_unit(action.steering_rad, *a.steering_range_rad),
-                ],
+                [_to_unit(action.acceleration_mps2, *a.acceleration_range_mps2), steering]
+                if a.longitudinal
+                else [steering],
                 dtype=np.float64,
             )
         _, reward, terminated, truncated, _ = self._env.step(gym_action)
@@ -344,6 +356,8 @@ class HighwayBackend(Backend):
             applied = self._env.vehicle.action
             return ContinuousAction(float(applied["acceleration"]), float(applied["steering"]))
         a = self._scenario.action
+        if not a.longitudinal:  # steering only: the simulator holds the speed
+            return ContinuousAction(0.0, _from_unit(float(gym_action[0]), *a.steering_range_rad))
         return ContinuousAction(
             _from_unit(float(gym_action[0]), *a.acceleration_range_mps2),
             _from_unit(float(gym_action[1]), *a.steering_range_rad),
