@@ -269,6 +269,7 @@ def run_horizon(
         "scenario": scenario.name,
         "horizons": list(horizons),
         "label_budget": labels,
+        "eval_episodes": eval_episodes,
         "cost": "sum over H decisions of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
         "gap": "J(student) - J(expert) in that cost",
         "per_horizon": per_h,

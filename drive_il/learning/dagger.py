@@ -83,6 +83,7 @@ class MixedDriver(Policy):
     _expert_steps: int = field(default=0, init=False)
     _agreements: int = field(default=0, init=False)
     _takeovers: int = field(default=0, init=False)
+    _triggers: dict[TakeoverReason, int] = field(default_factory=dict, init=False)
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)
@@ -104,7 +105,9 @@ class MixedDriver(Policy):
         reason = self.gate.step(
             Judgement(student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=not agree)
         )
-        self._takeovers += self.gate.takeovers - takeovers_before
+        if self.gate.takeovers > takeovers_before:  # the gate took the wheel this step, for ``reason``
+            self._takeovers += 1
+            self._triggers[reason] = self._triggers.get(reason, 0) + 1
         if not reason and self._rng.random() < self.beta:
             reason = TakeoverReason.MIXING
         self._steps += 1
@@ -120,6 +123,9 @@ class MixedDriver(Policy):
             expert_steps=self._expert_steps,
             agreements=self._agreements,
             takeovers=self._takeovers,
+            takeovers_predicted_collision=self._triggers.get(TakeoverReason.PREDICTED_COLLISION, 0),
+            takeovers_low_ttc=self._triggers.get(TakeoverReason.LOW_TTC, 0),
+            takeovers_disagreement_in_risk=self._triggers.get(TakeoverReason.DISAGREEMENT_IN_RISK, 0),
         )
 
 
@@ -153,6 +159,18 @@ class RoundStats:
     """Simulator steps on clones (AggreVaTe's roll-outs): the price of its cost-to-go labels."""
     errors: int = 0
     """Roll-outs the simulator refused (error episodes): neither safe nor collisions."""
+    takeovers: int = 0
+    """Times the gate gave the expert the wheel (``takeovers_per_min`` is this over ``driven_min``)."""
+    takeovers_predicted_collision: int = 0
+    takeovers_low_ttc: int = 0
+    takeovers_disagreement_in_risk: int = 0
+    """The takeovers by trigger (the gate's reason when it took the wheel); they sum to ``takeovers``."""
+    driven_min: float = 0.0
+    """Simulated minutes the round's roll-outs drove [min]: the exposure of the takeover rate."""
+    steps: int = 0
+    """Decisions in the round's roll-outs: the states ``agreement_on_own`` is over."""
+    holdout_states: int = 0
+    """Held-out expert states ``agreement_on_expert`` is over (0: measured on the validation split)."""
 
 
 @dataclass(frozen=True)
@@ -293,6 +311,7 @@ def _stats(
         agreement_on_expert=on_expert,
         val_loss=result.val_loss,
         train_samples=result.train_samples,
+        holdout_states=len(holdout) if holdout is not None else 0,
     )
     if chunks is None:
         return RoundStats(**common, episodes=len(data.episodes), takeovers_per_min=0.0, expert_share=1.0,
@@ -300,7 +319,8 @@ def _stats(
     records = [r for c in chunks for r in c.records]
     tally = sum((c.tally for c in chunks), Tally())
     steps = max(tally.steps, 1)
-    minutes = max(sum(float(r.time_s[-1] - r.time_s[0]) for r in records) / 60, 1e-9)
+    driven_min = sum(float(r.time_s[-1] - r.time_s[0]) for r in records) / 60
+    minutes = max(driven_min, 1e-9)
     return RoundStats(
         **common,
         episodes=len(records),
@@ -310,6 +330,12 @@ def _stats(
         collisions=sum(r.collided for r in records),
         rollout_steps=tally.rollout_steps,
         errors=len(records) - len(completed(records)),
+        takeovers=tally.takeovers,
+        takeovers_predicted_collision=tally.takeovers_predicted_collision,
+        takeovers_low_ttc=tally.takeovers_low_ttc,
+        takeovers_disagreement_in_risk=tally.takeovers_disagreement_in_risk,
+        driven_min=driven_min,
+        steps=tally.steps,
     )
 
 

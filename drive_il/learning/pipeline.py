@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from drive_il.evaluation.records import EpisodeRecord
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
-from drive_il.learning.dagger import run_dagger
+from drive_il.learning.dagger import agreement_on, run_dagger
 from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
@@ -76,6 +77,10 @@ def evaluate(
     doc = {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)}
     files.write_json(out / f"{name}.json", doc)
     return doc
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
 
 
 def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None:
@@ -172,6 +177,13 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
         bc_names.append((done["name"], done["labels"]))
 
+    # The realizability gap of BC at every budget: its agreement with the expert on the held-out
+    # expert states (a forward pass over a few hundred states per student: cheap, and redone on resume).
+    held_out = [
+        {"policy": name, "labels": labels, "holdout_states": len(holdout),
+         "agreement_on_expert": _finite(agreement_on(Student.load(out_dir / name), holdout, scenario))}
+        for name, labels in bc_names
+    ]  # fmt: skip
     mark = lap("BC at every budget", mark)
     seeds = scenario.seeds.eval.seeds(cfg.final_episodes)
     quick = seeds[: cfg.eval_episodes]  # intermediate budgets: fewer episodes, the same first seeds
@@ -232,6 +244,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             "animations": [job.relative(p) for p in gifs],
             "rounds": "rounds.json",
             "decision_time": job.relative(timing_path),
+            "realizability": held_out,
         },
     )
     from drive_il.evaluation.run_report import write_report

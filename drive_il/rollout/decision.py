@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -96,6 +96,8 @@ class Tally:
         agreements: decisions where the student's own proposal agreed with the expert's label.
         takeovers: times the takeover gate gave the wheel to the expert.
         rollout_steps: simulator steps spent on clones (AggreVaTe's cost-to-go roll-outs).
+        takeovers_predicted_collision, takeovers_low_ttc, takeovers_disagreement_in_risk: the takeovers
+            by what triggered them (the gate's reason at the step it took the wheel); they sum to ``takeovers``.
     """
 
     steps: int = 0
@@ -103,13 +105,10 @@ class Tally:
     agreements: int = 0
     takeovers: int = 0
     rollout_steps: int = 0
+    takeovers_predicted_collision: int = 0
+    takeovers_low_ttc: int = 0
+    takeovers_disagreement_in_risk: int = 0
 
     def __add__(self, other: Tally) -> Tally:
         """Counts of both chunks: every count is a sum over episodes, so chunks add up."""
-        return Tally(
-            steps=self.steps + other.steps,
-            expert_steps=self.expert_steps + other.expert_steps,
-            agreements=self.agreements + other.agreements,
-            takeovers=self.takeovers + other.takeovers,
-            rollout_steps=self.rollout_steps + other.rollout_steps,
-        )
+        return Tally(**{f.name: getattr(self, f.name) + getattr(other, f.name) for f in fields(Tally)})

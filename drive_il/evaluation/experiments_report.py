@@ -1,0 +1,247 @@
+"""Report sections of the theory experiments: ``exp_weights.json``, ``select.json``, ``horizon.json``.
+
+``drive-il dagger --learner exp-weights`` (:mod:`drive_il.learning.exp_weights`), ``drive-il select``
+(:mod:`drive_il.learning.selection`) and ``drive-il experiment horizon``
+(:mod:`drive_il.experiments.horizon`) each write one JSON file; each present file is read into its
+dataclass and rendered from its own fields. Rates print Wilson intervals where the file says n.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from drive_il.evaluation.format import num, ok, rate_ci, text
+from drive_il.evaluation.html import Figure, Section
+from drive_il.evaluation.metrics import wilson_interval
+from drive_il.evaluation.typed_json import parse, read_json
+
+EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json")
+
+
+@dataclass(frozen=True)
+class HedgeRound:
+    round: int
+    weights: tuple[float, ...]
+    drawn: int
+    losses: tuple[float, ...]
+    own_loss: float
+    states: int
+    collisions: int
+
+
+@dataclass(frozen=True)
+class Chosen:
+    rule: str
+    round: int
+    index: int
+    folder: str
+    own_loss: float
+
+
+@dataclass(frozen=True)
+class ExpWeights:
+    """``exp_weights.json``: Hedge over a pool of K students for T rounds (losses are 0/1 disagreement)."""
+
+    k: int
+    rounds: int
+    eta: float
+    pool: tuple[str, ...]
+    history: tuple[HedgeRound, ...]
+    final_weights: tuple[float, ...]
+    average_loss: float
+    best_fixed_average_loss: float
+    average_regret: float
+    sqrt_log_k_over_t: float
+    chosen: Chosen
+    eta_rule: str = ""
+    hedge_expected_regret_bound: float = math.nan
+
+
+@dataclass(frozen=True)
+class Candidate:
+    folder: str
+    tv_gap: float
+    plug_in_tv: float
+    on_policy_disagreement: float
+    eval_cost: float
+    eval_collision_rate: float
+    val_loss: float | None = None
+    eval_cost_std: float = math.nan
+
+
+@dataclass(frozen=True)
+class Select:
+    """``select.json``: candidate students ranked by the Scheffé tournament's TV gap to the expert."""
+
+    candidates: tuple[Candidate, ...]
+    chosen: str
+    truly_best: str
+    rank_by_tv: tuple[int, ...]
+    rank_by_val_loss: tuple[int, ...]
+    rank_by_eval_cost: tuple[int, ...]
+    spearman_tv_vs_eval_cost: float
+    spearman_val_loss_vs_eval_cost: float
+    rollout_episodes: int
+    eval_episodes: int
+    demo_episodes: int | None = None
+    cost: str = ""
+
+
+@dataclass(frozen=True)
+class Advantage:
+    states: int
+    rollout_steps: int
+    sup_abs_advantage: float
+
+
+@dataclass(frozen=True)
+class HorizonRow:
+    H: int
+    labels: dict[str, int]
+    J: dict[str, float]
+    gap: dict[str, float]
+    collision_rate: dict[str, float]
+    advantage: Advantage | None = None
+
+
+@dataclass(frozen=True)
+class Fit:
+    gaps: tuple[float, ...]
+    gap_ci95: tuple[tuple[float, float], ...]
+    exponent: float | None
+    exponent_ci95: tuple[float, float] | None
+    replicates: int
+    replicates_with_a_nonpositive_gap: int
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """``horizon.json``: BC's and DAgger's cost gap to the expert against the horizon H."""
+
+    scenario: str
+    horizons: tuple[int, ...]
+    label_budget: int
+    per_horizon: tuple[HorizonRow, ...]
+    fits: dict[str, Fit]
+    theory: str = ""
+    cost: str = ""
+    eval_episodes: int | None = None
+
+
+@dataclass(frozen=True)
+class Experiments:
+    exp_weights: ExpWeights | None = None
+    select: Select | None = None
+    horizon: Horizon | None = None
+    horizon_png: bytes | None = None
+
+    @property
+    def any(self) -> bool:
+        return any(x is not None for x in (self.exp_weights, self.select, self.horizon))
+
+
+def load_experiments(folder: Path) -> Experiments:
+    """Whichever of :data:`EXPERIMENT_FILES` the folder holds, each read and checked."""
+    found = {}
+    for name, cls in zip(EXPERIMENT_FILES, (ExpWeights, Select, Horizon), strict=True):
+        if (folder / name).exists():
+            found[name.removesuffix(".json")] = parse(cls, read_json(folder / name), str(folder / name))
+    png = folder / "horizon.png"
+    return Experiments(**found, horizon_png=png.read_bytes() if "horizon" in found and png.exists() else None)
+
+
+def exp_weights_section(e: ExpWeights) -> Section:
+    verdict = "within" if e.average_regret <= e.sqrt_log_k_over_t else "above"
+    summary = (
+        f"Hedge over K={e.k} students for T={e.rounds} rounds (eta = {e.eta:.3f}, {e.eta_rule or 'rule not recorded'}): "
+        f"average 0/1 loss of the drawn students {e.average_loss:.3f}, best fixed member {e.best_fixed_average_loss:.3f}, "
+        f"average regret {e.average_regret:+.3f}, {verdict} sqrt(ln K / T) = {e.sqrt_log_k_over_t:.3f}. "
+        f"Chosen by {e.chosen.rule or 'the best iterate'}: {e.chosen.folder} (round {e.chosen.round}, own loss "
+        f"{e.chosen.own_loss:.3f}). Final weights: {', '.join(f'{w:.3f}' for w in e.final_weights)}."
+    )
+    rows = [[str(h.round), str(h.drawn), num(h.weights[h.drawn], 3) if h.drawn < len(h.weights) else "-",
+             num(h.own_loss, 3), ", ".join(f"{x:.3f}" for x in h.losses), str(h.states), str(h.collisions)]
+            for h in e.history]  # fmt: skip
+    header = ("round", "drawn member", "its probability", "its 0/1 loss", "every member's loss on its states",
+              "states", "collisions")  # fmt: skip
+    pool = [[str(i), f] for i, f in enumerate(e.pool)]
+    return Section(
+        "Exponential weights (exp_weights.json)",
+        (summary,),
+        tables=((header, rows), (("member", "folder"), pool)),
+    )
+
+
+def select_section(s: Select) -> Section:
+    n = s.eval_episodes
+    header = ("candidate", "TV gap", "plug-in TV", "val loss", "disagreement on own states", "eval cost ± std",
+              f"collisions [95% Wilson] of {n}", "rank TV / val loss / eval cost")  # fmt: skip
+    rows = [[c.folder, num(c.tv_gap, 3), num(c.plug_in_tv, 3), num(c.val_loss, 3), rate_ci(c.on_policy_disagreement, None),
+             f"{num(c.eval_cost)} ± {num(c.eval_cost_std)}",
+             rate_ci(c.eval_collision_rate, wilson_interval(round(c.eval_collision_rate * n), n)),
+             f"{s.rank_by_tv[k]} / {s.rank_by_val_loss[k]} / {s.rank_by_eval_cost[k]}"]
+            for k, c in enumerate(s.candidates)]  # fmt: skip
+    summary = (
+        f"The Scheffé tournament chose {s.chosen}; the best candidate by evaluation cost ({n} evaluation episodes "
+        f"each) is {s.truly_best}{' (the same)' if s.chosen == s.truly_best else ''}. Rank correlation with the "
+        f"evaluation cost: TV gap {num(s.spearman_tv_vs_eval_cost)}, validation loss "
+        f"{num(s.spearman_val_loss_vs_eval_cost)} (Spearman, over {len(s.candidates)} candidates). Each candidate "
+        f"rolled out {s.rollout_episodes} validation episodes against {text(s.demo_episodes)} expert demonstrations."
+    )
+    return Section("Distribution matching selection (select.json)", (summary, s.cost) if s.cost else (summary,),
+                   tables=((header, rows),))  # fmt: skip
+
+
+def _fit(name: str, f: Fit) -> str:
+    if f.exponent is None:
+        return f"{name.upper()}: no power-law fit (fewer than 2 positive gaps)"
+    ci = f" [{f.exponent_ci95[0]:.2f}, {f.exponent_ci95[1]:.2f}]" if f.exponent_ci95 else ""
+    return (f"{name.upper()} gap ~ H^{f.exponent:.2f}{ci} (95% bootstrap over episodes; "
+            f"{f.replicates_with_a_nonpositive_gap}/{f.replicates} replicates had a gap <= 0)")  # fmt: skip
+
+
+def horizon_section(h: Horizon, png: bytes | None) -> Section:
+    n = h.eval_episodes
+    policies = sorted({p for r in h.per_horizon for p in r.collision_rate})
+
+    def rate(r: HorizonRow, p: str) -> str:
+        v = r.collision_rate.get(p, math.nan)
+        return rate_ci(v, wilson_interval(round(v * n), n) if n and ok(v) else None)
+
+    header = ("H", *(f"labels {p}" for p in ("bc", "dagger")), *(f"J {p}" for p in policies),
+              *(f"gap {p}" for p in ("bc", "dagger")),
+              *(f"collisions {p}" + (f" [95% Wilson] of {n}" if n else " (n not recorded)") for p in policies),
+              "sup|A*|")  # fmt: skip
+    rows = [[str(r.H), *(text(r.labels.get(p)) for p in ("bc", "dagger")), *(num(r.J.get(p)) for p in policies),
+             *(num(r.gap.get(p)) for p in ("bc", "dagger")), *(rate(r, p) for p in policies),
+             num(r.advantage.sup_abs_advantage) if r.advantage else "-"]
+            for r in h.per_horizon]  # fmt: skip
+    summary = (f"{h.scenario}, {h.label_budget} expert labels per learner and horizon: "
+               + "; ".join(_fit(name, f) for name, f in sorted(h.fits.items())) + f". Theory: {h.theory or '-'}.")  # fmt: skip
+    figures = (
+        (Figure("data:image/png;base64," + base64.b64encode(png).decode("ascii"), "gap against horizon"),)
+        if png
+        else ()
+    )
+    return Section("Gap against the horizon (horizon.json)", (summary, h.cost) if h.cost else (summary,),
+                   tables=((header, rows),), figures=figures)  # fmt: skip
+
+
+def experiment_sections(e: Experiments) -> list[Section]:
+    out = []
+    if e.exp_weights is not None:
+        out.append(exp_weights_section(e.exp_weights))
+    if e.select is not None:
+        out.append(select_section(e.select))
+    if e.horizon is not None:
+        out.append(horizon_section(e.horizon, e.horizon_png))
+    return out
+
+
+def experiments_document(e: Experiments) -> dict:
+    """The metrics.json ``experiments`` object: each present experiment's fields, as read."""
+    return {name: asdict(x) for name, x in (("exp_weights", e.exp_weights), ("select", e.select),
+                                             ("horizon", e.horizon)) if x is not None}  # fmt: skip
