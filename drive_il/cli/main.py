@@ -431,7 +431,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_executor_options(run, workers=2)
     run.set_defaults(run=_cmd_run)
 
-    report = commands.add_parser("report", help="(re)write report.html, metrics.json, summary.md of a run")
+    report = commands.add_parser(
+        "report", help="(re)write report.html, metrics.json, summary.md of a run or experiment folder"
+    )
     report.add_argument("run_dir", metavar="RUN_DIR")
     report.set_defaults(run=_cmd_report)
     theory.add_commands(commands)

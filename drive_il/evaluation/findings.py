@@ -162,11 +162,11 @@ def _on_interval(what, met, met_on_interval, missed_on_interval, bound, bar, fmt
     if not ok(bound):
         return ""
     if met:
-        return (f"the {what}'s {inner} 95% bound {fmt(bound)} is within {bar} too" if met_on_interval else
-                f"the {what} is met at the point estimate, but its {inner} 95% bound is {fmt(bound)}, beyond {bar}: "
+        return (f"the {what}'s {inner} 95% bound {fmt(bound)} clears {bar} too" if met_on_interval else
+                f"the {what} is met at the point estimate, but its {inner} 95% bound is {fmt(bound)}, on the wrong side of {bar}: "
                 "these episodes do not show the bar is met")  # fmt: skip
     return (f"the {what}'s {outer} 95% bound {fmt(bound)} misses {bar} too: a clear miss" if missed_on_interval else
-            f"the {what}'s {outer} 95% bound is {fmt(bound)}, within {bar}: these episodes do not rule out meeting it")  # fmt: skip
+            f"the {what}'s {outer} 95% bound is {fmt(bound)}, on the right side of {bar}: these episodes do not rule out meeting it")  # fmt: skip
 
 
 def _students_vs_expert(run: Run) -> str | None:

@@ -204,7 +204,8 @@ def rounds_figure(run: Run) -> str | None:
         ax.set(xlabel="DAgger round", xticks=ks)
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     return png(fig)
 
 

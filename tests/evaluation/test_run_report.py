@@ -135,8 +135,18 @@ def bad(tmp_path_factory) -> Path:
     return run_dir
 
 
+def _section(run_dir: Path, title: str) -> str:
+    return (run_dir / "summary.md").read_text().split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+
+
 def _findings(run_dir: Path) -> str:
-    return (run_dir / "summary.md").read_text().split("## Findings", 1)[1]
+    return _section(run_dir, "Findings")
+
+
+def _rate(k: int, n: int = EPISODES) -> str:
+    """A rate as the report prints it: with its Wilson interval."""
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}%]"
 
 
 def _no_nan(constant: str):
@@ -184,26 +194,30 @@ def test_metrics_json_is_deterministic(good):
 def test_dagger_better_than_bc(good):
     text = _findings(good)
     assert (
-        "DAgger round 2 (2400 labels) has a collision rate of 5.0% vs BC's 10.0% at 2400 labels: 2.0x lower"
-        in text
+        f"DAgger round 2 (2400 labels) has a collision rate of {_rate(1)} vs BC's {_rate(2)} at 2400 labels: "
+        "2.0x lower" in text
     )
     assert "does not beat BC" not in text
     only_bc = round(0.05 * EPISODES)  # BC 10% and DAgger 5% of the same seeds, DAgger's a subset of BC's
     p = mcnemar_exact_p(0, only_bc)
     assert (
         f"Paired on the {EPISODES} seeds both drove: only DAgger collided on 0, only BC on {only_bc}; "
-        f"exact McNemar p = {p:.3g}" in text
+        f"exact McNemar p = {p:.3g}: not significant at 5%" in text
     )
+    assert "overlap" not in text and "conclusive" not in text
 
 
 def test_dagger_worse_than_bc_says_so(bad):
     text = _findings(bad)
     assert "DAgger does not beat BC" in text
-    assert "30.0% vs BC's 10.0% at 2400 labels" in text
+    assert f"{_rate(6)} vs BC's {_rate(2)} at 2400 labels" in text
 
 
 def test_bar_met_and_not_met(good, bad):
-    assert re.search(r"The bar .* is met: dagger_round_2 collides in 5\.0% at 24\.5 m/s", _findings(good))
+    assert (
+        f"is met at the point estimate: dagger_round_2 collides in {_rate(1)} of 20 episodes at 24.5 m/s"
+        in _findings(good)
+    )
     bad_text = _findings(bad)
     assert "is NOT met (collision rate 30.0% > 10.0%; speed 20.0 m/s < 22.5 m/s)" in bad_text
 
@@ -220,7 +234,7 @@ def test_realizability_gap_follows_numbers(good, tmp_path):
     other = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, agreement_on_expert=0.75, gifs=False)
     write_report(other)
     assert "agrees with the expert on 75% of held-out expert states" in _findings(other)
-    assert "(the realizability gap: 25% disagreement" in _findings(other)
+    assert "25% in DAgger round 2 (it agrees with the expert on 75%" in _findings(other)
 
 
 def test_html_self_contained(good):
@@ -264,16 +278,18 @@ def test_decision_time_finding(good):
 
 
 def test_summary_md_has_table(good):
-    md = (good / "summary.md").read_text()
-    rows = [line for line in md.splitlines() if line.startswith("| ")]
+    table = _section(good, "Policies")
+    rows = [line for line in table.splitlines() if line.startswith("| ")]
     assert len(rows) == 2 + 2 + len(BC) + len(GOOD_DAGGER)  # header, rule, expert, autopilot, students
-    assert "| bc_2400 | 2400 | 20 | 10.0% [" in md
+    assert f"| bc_2400 | 2400 | 20 | {_rate(2)} |" in table
 
 
 def test_equal_collision_rates_do_not_count_as_beating_bc(tmp_path):
     run_dir = make_run(tmp_path, bc=BC, dagger=[(800, 0.2, 22.0), (2400, 0.10, 24.0)], gifs=False)
     write_report(run_dir)
-    assert "10.0% vs BC's 10.0% at 2400 labels: DAgger does not beat BC here (equal" in _findings(run_dir)
+    assert f"{_rate(2)} vs BC's {_rate(2)} at 2400 labels: DAgger does not beat BC here (equal" in _findings(
+        run_dir
+    )
 
 
 def test_unequal_budgets_are_named(tmp_path):
@@ -282,7 +298,10 @@ def test_unequal_budgets_are_named(tmp_path):
     )
     write_report(run_dir)
     text = _findings(run_dir)
-    assert "DAgger round 1 (1500 labels) has a collision rate of 10.0% vs BC's 20.0% at 1000 labels" in text
+    assert (
+        f"DAgger round 1 (1500 labels) has a collision rate of {_rate(2)} vs BC's {_rate(4)} at 1000 labels"
+        in text
+    )
     assert "budgets differ" in text
 
 
@@ -310,8 +329,8 @@ def test_a_near_miss_shows_enough_digits_and_the_nearest_bc_budget(tmp_path):
     write_report(run_dir)
     text = _findings(run_dir)
     assert (
-        "DAgger round 1 (10193 labels) has a collision rate of 0.0% vs BC's 10.0% at 10200 labels (BC's nearest budget)"
-        in text
+        f"DAgger round 1 (10193 labels) has a collision rate of {_rate(0)} vs BC's {_rate(2)} at 10200 labels "
+        "(BC's nearest budget)" in text
     )
     assert "is NOT met (speed 23.421 m/s < 23.424 m/s)" in text and "(89.99% of the expert's speed)" in text
 
@@ -369,4 +388,4 @@ def test_error_episodes_have_their_own_column_and_stay_out_of_intervals_and_pair
     assert dagger.ci95 == before, "the intervals are over the driven episodes only"
     write_report(run_dir)
     md = (run_dir / "summary.md").read_text()
-    assert "| dagger_round_2 | 2400 | 22 | 5.0% [" in md and "| 0.0% | 2 |" in md
+    assert f"| dagger_round_2 | 2400 | 22 | {_rate(1)} | {_rate(0)} | 2 |" in md

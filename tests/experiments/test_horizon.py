@@ -9,6 +9,7 @@ import pytest
 
 from drive_il.cli.main import main
 from drive_il.errors import ConfigError
+from drive_il.evaluation.run_report import write_report
 from drive_il.experiments.horizon import (
     bootstrap_exponent,
     fit_exponent,
@@ -61,6 +62,9 @@ def test_a_tiny_horizon_run(tmp_path):
     assert json.loads((tmp_path / "horizon.json").read_text())["label_budget"] == 12
     assert (tmp_path / "horizon.png").stat().st_size > 0
     assert result["per_horizon"][0]["advantage"]["states"] >= 1
+    page = write_report(tmp_path).html.read_text()  # `drive-il report` on the experiment folder
+    assert "Gap against the horizon (horizon.json)" in page and "collisions bc [95% Wilson] of 2" in page
+    assert page.count("data:image/png;base64,") == 1  # horizon.png, embedded
 
 
 def test_the_budget_and_seed_plan_at_one_horizon():

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from drive_il.config import Gate
+from drive_il.evaluation.run_report import write_report
 from drive_il.learning.exp_weights import (
     best_iterate,
     bootstrap_weights,
@@ -66,3 +67,8 @@ def test_a_tiny_run_reports_weights_losses_and_the_chosen_policy(tmp_path):
     assert (tmp_path / "run" / "policy_chosen" / "weights.safetensors").is_file()
     own = [h["own_loss"] for h in summary["history"]]
     assert summary["chosen"]["own_loss"] == min(own)
+    paths = write_report(tmp_path / "run")  # `drive-il report` on the exp-weights folder
+    md = paths.summary_md.read_text()
+    assert "## Exponential weights (exp_weights.json)" in md and summary["chosen"]["folder"] in md
+    assert f"average regret {summary['average_regret']:+.3f}" in md
+    assert json.loads(paths.metrics_json.read_text())["experiments"]["exp_weights"]["k"] == 2

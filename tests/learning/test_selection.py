@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from drive_il.config import Gate
+from drive_il.evaluation.run_report import write_report
+from drive_il.jobs import files
 from drive_il.learning.bc import train_student
 from drive_il.learning.selection import (
     CELLS,
@@ -77,3 +79,7 @@ def test_select_on_highway(tmp_path):
     )
     assert sorted(result["rank_by_tv"]) == [1, 2] and result["chosen"] in {str(f) for f in folders}
     assert all(0 <= c["tv_gap"] <= c["plug_in_tv"] + 1e-12 for c in result["candidates"])
+    files.write_json(tmp_path / "select.json", result)  # as `drive-il select` does
+    md = write_report(tmp_path).summary_md.read_text()
+    assert "## Distribution matching selection (select.json)" in md and f"chose {result['chosen']}" in md
+    assert "collisions [95% Wilson] of 1" in md

@@ -1,0 +1,126 @@
+"""The report of a real (tiny) ``drive-il run`` folder: every section, the paired comparisons, the new round logs."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from drive_il.evaluation.metrics import mcnemar_exact_p
+from drive_il.evaluation.plots import on_seeds
+from drive_il.evaluation.run_report import RunFolderError, load_run, write_report
+from drive_il.learning.pipeline import run_job
+
+from .conftest import tiny_highway
+
+ROUNDS, EVAL, FINAL = 2, 2, 3
+
+
+@pytest.fixture(scope="module")
+def real_run(tmp_path_factory) -> Path:
+    """The main job at its smallest: 2-second episodes, 1 demonstration, 2 rounds of 1 roll-out (about 10 s)."""
+    scenario = tiny_highway(
+        duration_s=2, epochs=1, hidden=(8,),
+        dagger={"demo_episodes": 1, "rounds": ROUNDS, "episodes_per_round": 1, "eval_episodes": EVAL,
+                "final_eval_episodes": FINAL},
+    )  # fmt: skip
+    return run_job(scenario, tmp_path_factory.mktemp("run") / "run", on_event=lambda message: None)
+
+
+def _section(run_dir: Path, title: str) -> str:
+    return (run_dir / "summary.md").read_text().split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_every_section_is_there_and_every_figure_embedded(real_run):
+    md = (real_run / "summary.md").read_text()
+    for title in ("Findings", "Policies", "Paired comparisons", "DAgger rounds",
+                  "Realizability gap and distribution-shift gap", "Decision time"):  # fmt: skip
+        assert f"## {title}\n" in md, title
+    page = (real_run / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 3  # label budget, rounds, training curves
+    assert page.count("data:image/gif;base64,") == 2
+
+
+def test_metrics_json_keeps_its_keys_and_adds_paired_comparisons(real_run):
+    doc = json.loads((real_run / "metrics.json").read_text())
+    assert {"scenario", "policies", "decision_time", "comparisons"} <= set(doc)
+    assert {"bc", "dagger", "expert", "autopilot"} <= set(doc["policies"])
+    run = load_run(real_run)
+    d, b = run.dagger, run.bc
+    tests = {(c["a"], c["b"], c["metric"]): c for c in doc["comparisons"]}
+    collisions = tests[(d.name, b.name, "collision_rate")]
+    assert {"a", "b", "metric", "test", "n", "p_value"} <= set(collisions)
+    assert collisions["test"] == "exact McNemar" and collisions["n"] == FINAL
+    assert collisions["p_value"] == mcnemar_exact_p(collisions["only_a"], collisions["only_b"])
+    speed = tests[(d.name, b.name, "mean_speed_mps")]
+    assert speed["test"] == "paired bootstrap" and speed["n"] == FINAL
+    assert speed["ci95"][0] <= speed["difference"] <= speed["ci95"][1]
+    assert (d.name, "expert", "collision_rate") in tests
+
+
+def test_every_rate_in_the_policy_table_and_findings_has_its_interval(real_run):
+    rows = [
+        line.split(" | ") for line in _section(real_run, "Policies").splitlines() if line.startswith("| ")
+    ][2:]
+    assert rows and all(re.fullmatch(r"\d+\.\d% \[\d+\.\d, \d+\.\d%\]", r[3]) for r in rows)  # collisions
+    findings = _section(real_run, "Findings")
+    rates = re.findall(
+        r"(?:collides in|collision rate of|ended in a collision:) \d+\.\d%( \[\d+\.\d, \d+\.\d%\])?", findings
+    )
+    assert len(rates) >= 6 and all(rates), "every collision rate in the findings carries its Wilson interval"
+
+
+def test_the_budget_plot_measures_every_policy_on_the_shared_seeds(real_run):
+    run = load_run(real_run)
+    shared = run.shared_seeds()
+    assert len(shared) == EVAL and len(run.dagger.driven) == FINAL
+    assert {on_seeds(p, shared).n for p in run.policies.values()} == {EVAL}
+
+
+def test_rounds_log_takeovers_by_trigger_exposure_and_the_report_shows_them(real_run):
+    rounds = json.loads((real_run / "rounds.json").read_text())
+    for r in rounds[1:]:
+        triggers = (
+            r["takeovers_predicted_collision"] + r["takeovers_low_ttc"] + r["takeovers_disagreement_in_risk"]
+        )
+        assert triggers == r["takeovers"] and r["driven_min"] > 0 and r["steps"] > 0
+        assert r["takeovers_per_min"] == pytest.approx(r["takeovers"] / r["driven_min"])
+        assert r["holdout_states"] > 0
+    table = _section(real_run, "DAgger rounds")
+    assert "| 0 | 1.00 |" in table and "expert demonstrations" in table
+    assert re.search(r"\| \d+/1: \d+\.\d% \[", table), "collisions during collection, with n and Wilson"
+
+
+def test_both_gaps_are_named_and_bc_has_its_held_out_agreement(real_run):
+    meta = json.loads((real_run / "run.json").read_text())
+    assert [h["policy"] for h in meta["realizability"]] == [f"bc_{n}" for n in meta["label_budgets"]]
+    assert all(0.0 <= h["agreement_on_expert"] <= 1.0 for h in meta["realizability"])
+    table = _section(real_run, "Realizability gap and distribution-shift gap")
+    assert (
+        "realizability gap (1 - held-out agreement)" in table
+        and "distribution-shift gap (held-out - own)" in table
+    )
+    assert all(f"| {h['policy']} |" in table for h in meta["realizability"])
+
+
+def test_a_malformed_field_is_one_line_naming_file_and_field(real_run, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(real_run, broken, ignore=shutil.ignore_patterns("*.mcap"))
+    file = broken / "eval" / "expert.json"
+    doc = json.loads(file.read_text())
+    doc["summary"]["mean_speed_mps"] = "fast"
+    file.write_text(json.dumps(doc))
+    with pytest.raises(
+        RunFolderError, match=r"expert\.json: summary\.mean_speed_mps: expected a number, got 'fast'"
+    ):
+        write_report(broken)
+
+
+def test_an_unknown_folder_names_what_is_missing(tmp_path):
+    with pytest.raises(
+        RunFolderError, match=r"run\.json: missing, and no exp_weights\.json, select\.json, horizon\.json"
+    ):
+        write_report(tmp_path)
