@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.evaluation.bootstrap import bootstrap_ci
-from drive_il.evaluation.format import ok
+from drive_il.evaluation.format import ok, text
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import poisson_interval
 from drive_il.evaluation.run_folder import PolicyResult, Round, Run
@@ -105,8 +105,8 @@ def budget_figure(run: Run) -> str | None:
         ax.set(xlabel="expert labels", ylabel=ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"Against the label budget, every policy on the same {n} evaluation seeds "
-                 "(the final policies' larger evaluations are in the table)")  # fmt: skip
+    fig.suptitle(f"Against the label budget: every policy on the same {n} evaluation seeds\n"
+                 "(the final policies' larger evaluations are in the table)", fontsize=10)  # fmt: skip
     return png(fig)
 
 
@@ -128,10 +128,16 @@ def _takeover_panel(ax, rounds: list[Round]) -> None:
                 marker + "--",
                 label=label,
             )
-    for r in rounds:
-        if r.driven_min and ok(r.driven_min, r.takeovers_per_min):
-            ax.annotate(f"{r.driven_min:.0f} min", (r.round, r.takeovers_per_min), fontsize=7,
-                        textcoords="offset points", xytext=(4, 4))  # fmt: skip
+    for r in rounds:  # n: the driven minutes where logged, else the roll-outs
+        n = (
+            f"{r.driven_min:.0f} min"
+            if ok(r.driven_min) and r.driven_min
+            else f"{text(r.episodes)} roll-outs"
+        )
+        if ok(r.takeovers_per_min):
+            ax.annotate(
+                n, (r.round, r.takeovers_per_min), fontsize=7, textcoords="offset points", xytext=(4, 4)
+            )
     ax.set(title="expert takeovers", ylabel="per driven minute")
 
 
@@ -154,34 +160,27 @@ def _collision_panel(ax, rounds: list[Round]) -> None:
     ax.set(title="collisions during collection", ylabel="% of roll-outs")
 
 
+def _series(ax, xs, ys, ns, style: str, label: str) -> None:
+    """A line of points in % (``ys`` shares), each annotated with its n (states or steps) when known."""
+    ax.plot(xs, [100 * y for y in ys], style, label=label)
+    for x, y, n in zip(xs, ys, ns, strict=True):
+        if n and ok(y):
+            ax.annotate(f"n={n}", (x, 100 * y), fontsize=6, textcoords="offset points", xytext=(3, 3))
+
+
 def _agreement_panel(ax, run: Run) -> None:
+    """Held-out agreement (the realizability gap's complement) of every round and BC budget, own-state agreement."""
     rounds = [r for r in run.rounds if r.labels is not None]
-    ax.plot([r.labels for r in rounds], [100 * r.agreement_on_expert for r in rounds], "o-",
-            label="DAgger rounds: held-out expert states")  # fmt: skip
     own = [r for r in rounds if ok(r.agreement_on_own)]
-    ax.plot(
-        [r.labels for r in own],
-        [100 * r.agreement_on_own for r in own],
-        "s-",
-        label="DAgger rounds: own states",
-    )
     bc = [h for h in run.meta.realizability if ok(h.agreement_on_expert)]
+    _series(ax, [r.labels for r in rounds], [r.agreement_on_expert for r in rounds],
+            [r.holdout_states for r in rounds], "o-", "DAgger rounds: held-out expert states")  # fmt: skip
+    _series(ax, [r.labels for r in own], [r.agreement_on_own for r in own], [r.steps for r in own], "s-",
+            "DAgger rounds: own states")  # fmt: skip
     if bc:
-        ax.plot(
-            [h.labels for h in bc],
-            [100 * h.agreement_on_expert for h in bc],
-            "^:",
-            label="BC: held-out expert states",
-        )
-    states = {r.holdout_states for r in rounds if r.holdout_states} | {
-        h.holdout_states for h in bc if h.holdout_states
-    }
-    n = (
-        f"n={'/'.join(str(s) for s in sorted(states))} held-out states"
-        if states
-        else "held-out n not recorded"
-    )
-    ax.set(title=f"agreement with the expert ({n})", ylabel="%", xlabel="expert labels")
+        _series(ax, [h.labels for h in bc], [h.agreement_on_expert for h in bc], [h.holdout_states for h in bc],
+                "^:", "BC: held-out expert states")  # fmt: skip
+    ax.set(title="agreement with the expert (n: states, where logged)", ylabel="%", xlabel="expert labels")
 
 
 def rounds_figure(run: Run) -> str | None:
@@ -196,7 +195,14 @@ def rounds_figure(run: Run) -> str | None:
     _takeover_panel(axes[0], driven)
     _collision_panel(axes[1], driven)
     ks = [r.round for r in driven]
-    axes[2].plot(ks, [100 * r.expert_share for r in driven], "o-", label="expert share of steps")
+    _series(
+        axes[2],
+        ks,
+        [r.expert_share for r in driven],
+        [r.steps for r in driven],
+        "o-",
+        "expert share of steps",
+    )
     axes[2].plot(ks, [100 * r.beta for r in driven], "--", label="beta")
     axes[2].set(title="who drove", ylabel="%")
     _agreement_panel(axes[3], run)
@@ -220,20 +226,11 @@ def curves_figure(run: Run) -> str | None:
     ax = fig.subplots()
     colors = [f"C{i % 10}" for i in range(len(with_curves))]
     for r, color in zip(with_curves, colors, strict=True):
-        ax.plot(
-            np.arange(1, len(r.curves.train_loss) + 1),
-            r.curves.train_loss,
-            "-",
-            color=color,
-            label=f"round {r.round} train",
-        )
-        ax.plot(
-            np.arange(1, len(r.curves.val_loss) + 1),
-            r.curves.val_loss,
-            "--",
-            color=color,
-            label=f"round {r.round} validation",
-        )
+        for loss, style, split in (
+            (r.curves.train_loss, "-", "train"),
+            (r.curves.val_loss, "--", "validation"),
+        ):
+            ax.plot(np.arange(1, len(loss) + 1), loss, style, color=color, label=f"round {r.round} {split}")
     ax.set(
         title="training curves (solid: train, dashed: validation)",
         xlabel="epoch",

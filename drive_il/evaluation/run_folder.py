@@ -253,7 +253,8 @@ def _policy(file: Path, round_labels: dict[str, int | None]) -> PolicyResult:
     return PolicyResult(str(name), labels, _summary(doc["summary"], f"{file}: summary"), episodes, ci)
 
 
-def _rounds(run_dir: Path) -> tuple[Round, ...]:
+def read_rounds(run_dir: Path) -> tuple[Round, ...]:
+    """``rounds.json`` with each round's ``policy_K/curves.json``; () when the folder has no rounds."""
     file = run_dir / "rounds.json"
     if not file.exists():
         return ()
@@ -277,7 +278,7 @@ def load_run(run_dir: Path) -> Run:
     evaluations, animations = _listed(run_dir, meta)
     if not evaluations:
         raise RunFolderError(f"{run_dir / 'eval'}: no policy evaluations (eval/<policy>.json)")
-    rounds = _rounds(run_dir)
+    rounds = read_rounds(run_dir)
     round_labels = {f"dagger_round_{r.round}": r.labels for r in rounds}
     policies = {p.name: p for p in (_policy(f, round_labels) for f in evaluations)}
     try:
@@ -294,3 +295,8 @@ def load_run(run_dir: Path) -> Run:
             raise RunFolderError(f"{timing_file}: expected an object with a 'policies' object")
         timing = parse(DecisionTime, doc, str(timing_file))
     return Run(meta, policies, rounds, gifs, timing)
+
+
+def load_dagger_folder(folder: Path) -> Run:
+    """A ``drive-il dagger`` folder (``rounds.json`` and ``policy_K/``, no evaluations): its rounds only."""
+    return Run(RunMeta(scenario=Path(folder).name), {}, read_rounds(Path(folder)))

@@ -24,7 +24,7 @@ from drive_il.evaluation.findings import comparisons, findings
 from drive_il.evaluation.format import num
 from drive_il.evaluation.html import Figure, Section, gif, markdown, page
 from drive_il.evaluation.plots import budget_figure, curves_figure, rounds_figure
-from drive_il.evaluation.run_folder import PolicyResult, Run, load_run
+from drive_il.evaluation.run_folder import PolicyResult, Run, load_dagger_folder, load_run
 from drive_il.evaluation.tables import (
     agreement_table,
     comparison_table,
@@ -59,18 +59,21 @@ def _figure(uri: str | None, alt: str) -> tuple[Figure, ...]:
 
 
 def run_sections(run: Run, found: list[str], tests: list) -> list[Section]:
-    sections = [
-        Section("Findings", bullets=tuple(found)),
-        Section("Policies", ("Collision and off-road rates carry 95% Wilson intervals; speed, progress, return "
-                             "and min TTC 95% percentile bootstraps over episodes (min TTC: of the median).",),
-                tables=(policy_table(run),)),
-        Section("Paired comparisons", ("Policies evaluated on the same seeds, compared seed by seed: exact McNemar "
-                                       "on the seeds where only one collided, a paired bootstrap (2000 resamples of "
-                                       "seeds) for mean speed and progress.",),
-                tables=(comparison_table(tests),) if tests else (), empty="No two final policies share seeds."),
-        Section("Performance against label budget", figures=_figure(budget_figure(run), "performance against label budget"),
-                empty="No students.", in_markdown=False),
-    ]  # fmt: skip
+    """The sections of a run folder; a ``drive-il dagger`` folder (no evaluations) has its rounds only."""
+    sections = [Section("Findings", bullets=tuple(found))]
+    if run.policies:
+        sections += [
+            Section("Policies", ("Collision and off-road rates carry 95% Wilson intervals; speed, progress, return "
+                                 "and min TTC 95% percentile bootstraps over episodes (min TTC: of the median).",),
+                    tables=(policy_table(run),)),
+            Section("Paired comparisons", ("Policies evaluated on the same seeds, compared seed by seed: exact "
+                                           "McNemar on the seeds where only one collided, a paired bootstrap (2000 "
+                                           "resamples of seeds) for mean speed and progress.",),
+                    tables=(comparison_table(tests),) if tests else (), empty="No two final policies share seeds."),
+            Section("Performance against label budget",
+                    figures=_figure(budget_figure(run), "performance against label budget"), empty="No students.",
+                    in_markdown=False),
+        ]  # fmt: skip
     if run.rounds:
         sections.append(Section(
             "DAgger rounds", ("Round 0 is the expert's demonstrations: no takeovers, no collection. Takeovers per "
@@ -82,6 +85,8 @@ def run_sections(run: Run, found: list[str], tests: list) -> list[Section]:
         )
     else:
         sections.append(Section("DAgger rounds", empty="No DAgger rounds in this run."))
+    if not run.policies:
+        return sections
     timing = decision_table(run)
     extra = ()
     if run.decision_time:
@@ -126,16 +131,27 @@ def write_report(run_dir: Path) -> ReportPaths:
     """Write ``report.html``, ``metrics.json`` and ``summary.md`` into ``run_dir`` and return their paths."""
     run_dir = Path(run_dir)
     experiments = load_experiments(run_dir)
-    if not (run_dir / "run.json").exists() and not experiments.any:
+    if (run_dir / "run.json").exists():
+        run = load_run(run_dir)
+    elif (run_dir / "rounds.json").exists():
+        run = load_dagger_folder(run_dir)
+    elif experiments.any:
+        run = None
+    else:
         raise RunFolderError(
-            f"{run_dir / 'run.json'}: missing, and no {', '.join(EXPERIMENT_FILES)} either: not an experiment folder "
-            "(`drive-il run`, `dagger --learner exp-weights`, `select` or `experiment horizon` writes one)"
+            f"{run_dir / 'run.json'}: missing, and no rounds.json, {', '.join(EXPERIMENT_FILES)} either: not an "
+            "experiment folder (`drive-il run`, `dagger`, `select` or `experiment horizon` writes one)"
         )
-    run = load_run(run_dir) if (run_dir / "run.json").exists() else None
     tests = comparisons(run) if run is not None else []
     sections = run_sections(run, findings(run), tests) if run is not None else []
     sections += experiment_sections(experiments)
-    if run is not None:
+    if run is not None and not run.policies:
+        title, header, command = (
+            f"drive-il dagger: {run_dir.name}",
+            f"{len(run.rounds)} rounds in {run_dir}",
+            "",
+        )
+    elif run is not None:
         m = run.meta
         title = f"drive-il run: {m.scenario}"
         header = (f"scenario hash {m.scenario_hash}, action space {m.action_space}, sensor {m.sensor}, "

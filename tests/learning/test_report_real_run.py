@@ -121,6 +121,24 @@ def test_a_malformed_field_is_one_line_naming_file_and_field(real_run, tmp_path)
 
 def test_an_unknown_folder_names_what_is_missing(tmp_path):
     with pytest.raises(
-        RunFolderError, match=r"run\.json: missing, and no exp_weights\.json, select\.json, horizon\.json"
+        RunFolderError,
+        match=r"run\.json: missing, and no rounds\.json, exp_weights\.json, select\.json, horizon\.json",
     ):
         write_report(tmp_path)
+
+
+def test_a_dagger_folder_gets_its_rounds(real_run, tmp_path):
+    """`drive-il dagger` writes rounds.json and policy_K/ but no evaluations: the report shows the rounds."""
+    folder = tmp_path / "dagger"
+    folder.mkdir()
+    shutil.copy(real_run / "rounds.json", folder)
+    shutil.copytree(real_run / "policy_1", folder / "policy_1")
+    paths = write_report(folder)
+    md = paths.summary_md.read_text()
+    assert (
+        md.startswith("# drive-il dagger: dagger") and "## DAgger rounds\n" in md and "## Policies" not in md
+    )
+    assert "Realizability gap (1 - agreement" in md
+    assert (
+        paths.html.read_text().count("data:image/png;base64,") == 2
+    )  # rounds and policy_1's training curves
