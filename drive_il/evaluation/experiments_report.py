@@ -154,11 +154,14 @@ def load_experiments(folder: Path) -> Experiments:
 
 
 def exp_weights_section(e: ExpWeights) -> Section:
-    verdict = "within" if e.average_regret <= e.sqrt_log_k_over_t else "above"
+    bound = e.hedge_expected_regret_bound
+    verdict = (f", {'within' if e.average_regret <= bound else 'above'} Hedge's average-regret bound sqrt(ln K / 2T) = {bound:.3f}"
+               if ok(bound) else "")  # fmt: skip
     summary = (
         f"Hedge over K={e.k} students for T={e.rounds} rounds (eta = {e.eta:.3f}, {e.eta_rule or 'rule not recorded'}): "
         f"average 0/1 loss of the drawn students {e.average_loss:.3f}, best fixed member {e.best_fixed_average_loss:.3f}, "
-        f"average regret {e.average_regret:+.3f}, {verdict} sqrt(ln K / T) = {e.sqrt_log_k_over_t:.3f}. "
+        f"average regret {e.average_regret:+.3f} vs sqrt(ln K / T) = {e.sqrt_log_k_over_t:.3f}{verdict} "
+        "(one draw of the weights: the bound is on the expectation). "
         f"Chosen by {e.chosen.rule or 'the best iterate'}: {e.chosen.folder} (round {e.chosen.round}, own loss "
         f"{e.chosen.own_loss:.3f}). Final weights: {', '.join(f'{w:.3f}' for w in e.final_weights)}."
     )
