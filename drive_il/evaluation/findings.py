@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,27 +27,27 @@ NEAREST_BUDGET_SHARE = 0.02
 """BC's budget counts as DAgger's when within this share of its labels."""
 
 
-def comparisons(run: Run) -> list[Comparison]:
-    """The paired tests of the final policies on their shared seeds: DAgger vs BC, each vs the expert.
+PAIRED_METRICS: tuple[tuple[str, Callable[[PolicyResult], dict[int, float]]], ...] = (
+    ("mean_speed_mps", PolicyResult.speed_by_seed),
+    ("progress_m", PolicyResult.progress_by_seed),
+)
+"""Per-episode values compared by a paired bootstrap (a task cost joins here once episodes carry one)."""
 
-    Collisions by exact McNemar, mean speed and progress by a paired bootstrap (``default_rng(0)``
-    per test, so metrics.json is reproducible).
-    """
-    pairs = [("dagger", run.dagger, run.bc), ("dagger", run.dagger, run.policies.get("expert")),
-             ("bc", run.bc, run.policies.get("expert"))]  # fmt: skip
-    out = []
-    for _, a, b in pairs:
-        if a is None or b is None or a is b:
-            continue
-        out.append(compare_collisions(a.name, b.name, a.collided_by_seed, b.collided_by_seed))
-        for metric, values in (
-            ("mean_speed_mps", PolicyResult.speed_by_seed),
-            ("progress_m", PolicyResult.progress_by_seed),
-        ):
-            out.append(
-                compare_means(a.name, b.name, metric, values(a), values(b), rng=np.random.default_rng(0))
-            )
-    return [c for c in out if c.n > 0]
+
+def pair_tests(a: PolicyResult, b: PolicyResult) -> list[Comparison]:
+    """``a`` against ``b`` on their shared seeds: exact McNemar on collisions, a paired bootstrap
+    (``default_rng(0)`` per test, so metrics.json is reproducible) on each :data:`PAIRED_METRICS`."""
+    tests = [compare_collisions(a.name, b.name, a.collided_by_seed, b.collided_by_seed)]
+    tests += [compare_means(a.name, b.name, metric, values(a), values(b), rng=np.random.default_rng(0))
+              for metric, values in PAIRED_METRICS]  # fmt: skip
+    return [c for c in tests if c.n > 0]
+
+
+def comparisons(run: Run) -> list[Comparison]:
+    """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert."""
+    expert = run.policies.get("expert")
+    pairs = [(run.dagger, run.bc), (run.dagger, expert), (run.bc, expert)]
+    return [c for a, b in pairs if a is not None and b is not None and a is not b for c in pair_tests(a, b)]
 
 
 def _find(found: list[Comparison], a: str, b: str, metric: str) -> Comparison | None:
@@ -104,10 +105,7 @@ def _dagger_vs_bc(run: Run) -> str | None:
         )
     else:
         text = f"{head}: DAgger does not beat BC here ({'equal' if cd == cb else 'higher'} collision rate)."
-    found = comparisons(run) if b is run.bc else [
-        compare_collisions(d.name, b.name, d.collided_by_seed, b.collided_by_seed),
-        compare_means(d.name, b.name, "mean_speed_mps", d.speed_by_seed(), b.speed_by_seed(), rng=np.random.default_rng(0)),
-    ]  # fmt: skip
+    found = pair_tests(d, b)
     collisions = _find(found, d.name, b.name, "collision_rate")
     if collisions is None:
         return text + (f" The two drove no common seed ({len(d.driven)} and {len(b.driven)} episodes), "
@@ -136,14 +134,15 @@ def _bar(run: Run) -> str | None:
     verdict = "is met at the point estimate" if not misses else f"is NOT met ({'; '.join(misses)})"
     c_lo, c_hi = d.ci95.collision_rate
     s_lo, s_hi = d.ci95.mean_speed_mps
-    on_interval = [
-        _on_interval("collision rate", dc <= max_collision, c_hi <= max_collision, c_lo > max_collision,
-                     (c_hi if dc <= max_collision else c_lo), pct(max_collision), pct, "upper", "lower"),
-        _on_interval("speed", ds >= min_speed, s_lo >= min_speed, s_hi < min_speed,
-                     (s_lo if ds >= min_speed else s_hi), f"{min_speed:.{digits}f} m/s",
-                     lambda x: f"{x:.{digits}f} m/s", "lower", "upper"),
-    ]  # fmt: skip
-    on_interval = [t for t in on_interval if t]
+    on_interval = []
+    if ok(c_lo, c_hi):
+        on_interval.append(_on_interval(
+            "collision rate", dc <= max_collision, Bound("upper", pct(c_hi), c_hi <= max_collision),
+            Bound("lower", pct(c_lo), c_lo <= max_collision), pct(max_collision)))  # fmt: skip
+    if ok(s_lo, s_hi):
+        on_interval.append(_on_interval(
+            "speed", ds >= min_speed, Bound("lower", f"{s_lo:.{digits}f} m/s", s_lo >= min_speed),
+            Bound("upper", f"{s_hi:.{digits}f} m/s", s_hi >= min_speed), f"{min_speed:.{digits}f} m/s"))  # fmt: skip
     return (
         f"The bar (final DAgger collision rate <= max(2x expert's, 3%) = {pct(max_collision)} and speed >= 90% "
         f"of the expert's = {min_speed:.{digits}f} m/s) {verdict}: {d.name} collides in "
@@ -153,20 +152,30 @@ def _bar(run: Run) -> str | None:
     )
 
 
-def _on_interval(what, met, met_on_interval, missed_on_interval, bound, bar, fmt, inner, outer) -> str:
+@dataclass(frozen=True)
+class Bound:
+    """One end of a 95% interval, as the bar reads it: ``name`` (upper/lower), printed value, whether it meets the bar."""
+
+    name: str
+    value: str
+    meets: bool
+
+
+def _on_interval(what: str, point_meets: bool, worse: Bound, better: Bound, bar: str) -> str:
     """How one side of the bar reads on the 95% interval, beside its point estimate.
 
-    ``met``: the point estimate meets the bar; then the ``inner`` bound (the worse end) must too
-    for the interval to show it. A miss is clear only if the ``outer`` bound (the better end) misses too.
+    A point estimate that meets the bar is shown to meet it only if the ``worse`` end of the interval
+    does too; one that misses is a clear miss only if the ``better`` end misses too.
     """
-    if not ok(bound):
-        return ""
-    if met:
-        return (f"the {what}'s {inner} 95% bound {fmt(bound)} clears {bar} too" if met_on_interval else
-                f"the {what} is met at the point estimate, but its {inner} 95% bound is {fmt(bound)}, on the wrong side of {bar}: "
-                "these episodes do not show the bar is met")  # fmt: skip
-    return (f"the {what}'s {outer} 95% bound {fmt(bound)} misses {bar} too: a clear miss" if missed_on_interval else
-            f"the {what}'s {outer} 95% bound is {fmt(bound)}, on the right side of {bar}: these episodes do not rule out meeting it")  # fmt: skip
+    if point_meets:
+        if worse.meets:
+            return f"the {what}'s {worse.name} 95% bound {worse.value} clears {bar} too"
+        return (f"the {what} is met at the point estimate, but its {worse.name} 95% bound is {worse.value}, on the "
+                f"wrong side of {bar}: these episodes do not show the bar is met")  # fmt: skip
+    if not better.meets:
+        return f"the {what}'s {better.name} 95% bound {better.value} misses {bar} too: a clear miss"
+    return (f"the {what}'s {better.name} 95% bound is {better.value}, on the right side of {bar}: these episodes "
+            "do not rule out meeting it")  # fmt: skip
 
 
 def _students_vs_expert(run: Run) -> str | None:

@@ -389,3 +389,38 @@ def test_error_episodes_have_their_own_column_and_stay_out_of_intervals_and_pair
     write_report(run_dir)
     md = (run_dir / "summary.md").read_text()
     assert f"| dagger_round_2 | 2400 | 22 | {_rate(1)} | {_rate(0)} | 2 |" in md
+
+
+def test_a_significant_paired_test_is_not_contradicted_by_overlapping_intervals(tmp_path):
+    """0 vs 6 of 20: the Wilson intervals overlap, the paired test on the shared seeds is significant."""
+    run_dir = make_run(
+        tmp_path, bc={2400: (0.30, 23.0)}, dagger=[(800, 0.2, 22.0), (2400, 0.0, 24.0)], gifs=False
+    )
+    write_report(run_dir)
+    assert wilson_interval(0, EPISODES)[1] > wilson_interval(6, EPISODES)[0]  # they do overlap
+    text = _findings(run_dir)
+    assert (
+        f"only DAgger collided on 0, only BC on 6; exact McNemar p = {mcnemar_exact_p(0, 6):.3g}: "
+        "DAgger collides less often than BC, significant at 5%." in text
+    )
+    assert "overlap" not in text and "not conclusive" not in text
+
+
+def test_the_bar_is_read_on_the_interval_too(good):
+    hi = wilson_interval(1, EPISODES)[1]
+    assert (
+        f"the collision rate is met at the point estimate, but its upper 95% bound is {100 * hi:.1f}%, on the "
+        "wrong side of 10.0%: these episodes do not show the bar is met" in _findings(good)
+    )
+
+
+def test_metrics_json_has_the_paired_comparisons(good):
+    doc = json.loads((good / "metrics.json").read_text(), parse_constant=_no_nan)
+    tests = {(c["a"], c["b"], c["metric"]): c for c in doc["comparisons"]}
+    collisions = tests[("dagger_round_2", "bc_2400", "collision_rate")]
+    assert (collisions["test"], collisions["n"], collisions["only_a"], collisions["only_b"]) == (
+        "exact McNemar", EPISODES, 0, 1)  # fmt: skip
+    assert collisions["p_value"] == mcnemar_exact_p(0, 1)
+    speed = tests[("dagger_round_2", "bc_2400", "mean_speed_mps")]
+    assert speed["test"] == "paired bootstrap" and speed["difference"] == pytest.approx(1.0)
+    assert ("bc_2400", "expert", "progress_m") in tests
