@@ -10,7 +10,7 @@ from __future__ import annotations
 import base64
 import html
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 _CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px;color:#222}
 table{border-collapse:collapse;font-size:13px;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
@@ -41,7 +41,7 @@ class Section:
     in_markdown: bool = True
     empty: str = ""
     """Said instead when the section has nothing else (e.g. 'No DAgger rounds in this run.')."""
-    extra: tuple[str, ...] = field(default=())
+    extra: tuple[str, ...] = ()
     """Paragraphs after the tables and figures."""
 
 
