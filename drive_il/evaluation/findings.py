@@ -73,8 +73,8 @@ def _bootstrap_sentence(c: Comparison, what: str, unit: str, digits: int) -> str
     verdict = "significant at 5%" if c.significant else "not significant at 5%"
     return (
         f"{what} {num(c.value_a, digits)} vs {num(c.value_b, digits)} {unit}: paired difference "
-        f"{c.difference:+.{digits}f} {unit} [{lo:+.{digits}f}, {hi:+.{digits}f}], paired bootstrap p = "
-        f"{c.p_value:.3g} on {c.n} seeds ({verdict})."
+        f"{c.difference:+.{digits}f} {unit} [{lo:+.{digits}f}, {hi:+.{digits}f}], paired bootstrap p "
+        f"{c.p_text} on {c.n} seeds ({verdict})."
     )
 
 
@@ -233,7 +233,13 @@ def _takeovers(run: Run) -> str | None:
     return (
         f"Expert takeovers {trend} from {takeover_rate(a)}/min in round {a.round} to {takeover_rate(b)}/min in "
         f"round {b.round}{_triggers(b)}, while the expert drove {pct(a.expert_share, 0)} then "
-        f"{pct(b.expert_share, 0)} of the steps." + _collection_collisions(driven)
+        f"{pct(b.expert_share, 0)} of the steps"
+        + (
+            " (this folder's rounds.json has no takeover counts, so the rates have no interval)."
+            if b.takeovers is None
+            else "."
+        )
+        + _collection_collisions(driven)
     )
 
 

@@ -135,6 +135,13 @@ class Comparison:
     ci95_b: tuple[float, float] | None = None
 
     @property
+    def p_text(self) -> str:
+        """The p-value as printed: a bootstrap's floor (2 / 2001 at 2000 resamples) reads as ``< 0.001``."""
+        return (
+            "< 0.001" if self.p_value < 0.001 and self.test == PAIRED_BOOTSTRAP else f"= {self.p_value:.3g}"
+        )
+
+    @property
     def significant(self) -> bool:
         """Significant at 5% (False when there was nothing to test)."""
         return self.n > 0 and self.p_value < 0.05

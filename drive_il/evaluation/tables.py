@@ -114,7 +114,7 @@ def comparison_table(found: list[Comparison]) -> Table:
         [c.a, c.b, c.metric, c.test, str(c.n), value(c, c.value_a, c.ci95_a), value(c, c.value_b, c.ci95_b),
          with_ci(c.difference, c.ci95, lambda x: f"{x:+.2f}" if ok(x) else "-")
          if c.metric != "collision_rate" else f"{100 * c.difference:+.1f} points",
-         "-" if c.only_a is None else f"{c.only_a} / {c.only_b}", f"{c.p_value:.3g}"]
+         "-" if c.only_a is None else f"{c.only_a} / {c.only_b}", c.p_text.removeprefix("= ")]
         for c in found
     ]  # fmt: skip
     return COMPARISON_HEADER, rows
