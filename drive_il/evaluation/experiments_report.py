@@ -13,9 +13,9 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from drive_il.evaluation.format import num, ok, rate_ci, text
 from drive_il.evaluation.html import Figure, Section
 from drive_il.evaluation.metrics import wilson_interval
+from drive_il.evaluation.tables import num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
 
 EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json")

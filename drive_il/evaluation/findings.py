@@ -15,11 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.evaluation.bootstrap import safe_ratio
-from drive_il.evaluation.format import num, ok, pct, rate_ci
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import Comparison, compare_collisions, compare_means
 from drive_il.evaluation.run_folder import PolicyResult, Run
-from drive_il.evaluation.tables import takeover_rate, timings
+from drive_il.evaluation.tables import num, ok, pct, rate_ci, takeover_rate, timings
 
 # The bar a final DAgger student must clear, relative to the expert it imitates.
 BAR_COLLISION_FACTOR, BAR_COLLISION_FLOOR, BAR_SPEED_FRACTION = 2.0, 0.03, 0.90

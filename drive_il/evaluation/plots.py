@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.evaluation.bootstrap import bootstrap_ci
-from drive_il.evaluation.format import ok, text
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import poisson_interval
 from drive_il.evaluation.run_folder import PolicyResult, Round, Run
+from drive_il.evaluation.tables import ok, text
 
 
 def png(fig) -> str:

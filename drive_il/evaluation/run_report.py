@@ -21,7 +21,6 @@ from drive_il.evaluation.experiments_report import (
     load_experiments,
 )
 from drive_il.evaluation.findings import comparisons, findings
-from drive_il.evaluation.format import num
 from drive_il.evaluation.html import Figure, Section, gif, markdown, page
 from drive_il.evaluation.plots import budget_figure, curves_figure, rounds_figure
 from drive_il.evaluation.run_folder import PolicyResult, Run, load_dagger_folder, load_run
@@ -29,6 +28,7 @@ from drive_il.evaluation.tables import (
     agreement_table,
     comparison_table,
     decision_table,
+    num,
     policy_table,
     rounds_table,
 )

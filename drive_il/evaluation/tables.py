@@ -2,20 +2,50 @@
 
 Rates carry their 95% Wilson interval (collisions, off-road, collisions during collection) or,
 for takeovers per driven minute, the exact Poisson interval; per-episode means carry a 95%
-percentile bootstrap over episodes.
+percentile bootstrap over episodes. The formatting helpers print '-' for what is not known.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 from drive_il.evaluation.bootstrap import safe_ratio
-from drive_il.evaluation.format import num, ok, pct, rate_ci, text, with_ci
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import Comparison, poisson_interval
 from drive_il.evaluation.run_folder import PolicyResult, Round, Run, Timing
 
 Table = tuple[tuple[str, ...], list[list[str]]]
+
+
+def ok(*values: float | None) -> bool:
+    """Every value is a finite number."""
+    return all(v is not None and math.isfinite(v) for v in values)
+
+
+def pct(x: float | None, digits: int = 1) -> str:
+    return f"{100 * x:.{digits}f}%" if ok(x) else "-"
+
+
+def num(x: float | None, digits: int = 2) -> str:
+    return f"{x:.{digits}f}" if ok(x) else "-"
+
+
+def text(x) -> str:
+    return "-" if x is None else str(x)
+
+
+def with_ci(value: float, ci: Sequence[float] | None, fmt: Callable[[float | None], str]) -> str:
+    """``value [lo, hi]`` in ``fmt``; the bare value when the interval is unknown."""
+    if ci is None or not ok(*ci):
+        return fmt(value)
+    return f"{fmt(value)} [{fmt(ci[0]).rstrip('%')}, {fmt(ci[1])}]"
+
+
+def rate_ci(rate: float, ci: Sequence[float] | None, digits: int = 1) -> str:
+    """A rate with its (Wilson) interval: ``4.5% [2.4, 8.3%]``."""
+    return with_ci(rate, ci, lambda x: pct(x, digits))
+
 
 POLICY_HEADER = (
     "policy", "labels", "episodes", "collisions [95% Wilson]", "off-road [95% Wilson]", "errors",
