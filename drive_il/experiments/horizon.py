@@ -328,6 +328,7 @@ def run_horizon(
         "horizons": list(horizons),
         "label_budget": labels,
         "training_seeds": train_seeds,
+        "eval_episodes": eval_episodes,
         "cost": "sum over H decisions of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
         "gap": "J(student) - J(expert) in that cost",
         "intervals": "95% percentile bootstrap over training runs (disjoint training seeds) and evaluation episodes",
