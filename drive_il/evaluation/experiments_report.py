@@ -115,6 +115,8 @@ class Fit:
     exponent_ci95: tuple[float, float] | None
     replicates: int
     replicates_with_a_nonpositive_gap: int
+    training_seeds: int = 1
+    exponent_per_training_seed: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -202,8 +204,11 @@ def _fit(name: str, f: Fit) -> str:
     if f.exponent is None:
         return f"{name.upper()}: no power-law fit (fewer than 2 positive gaps)"
     ci = f" [{f.exponent_ci95[0]:.2f}, {f.exponent_ci95[1]:.2f}]" if f.exponent_ci95 else ""
-    return (f"{name.upper()} gap ~ H^{f.exponent:.2f}{ci} (95% bootstrap over episodes; "
-            f"{f.replicates_with_a_nonpositive_gap}/{f.replicates} replicates had a gap <= 0)")  # fmt: skip
+    over = "episodes" if f.training_seeds == 1 else f"{f.training_seeds} training seeds and episodes"
+    each = ("; per training seed: " + ", ".join("-" if k is None else f"{k:.2f}" for k in f.exponent_per_training_seed)
+            if f.training_seeds > 1 else "")  # fmt: skip
+    return (f"{name.upper()} gap ~ H^{f.exponent:.2f}{ci} (95% bootstrap over {over}; "
+            f"{f.replicates_with_a_nonpositive_gap}/{f.replicates} replicates had a gap <= 0{each})")  # fmt: skip
 
 
 def horizon_section(h: Horizon, png: bytes | None) -> Section:
