@@ -36,6 +36,7 @@ from drive_il.config import Scenario
 from drive_il.config_seeds import SeedRange
 from drive_il.errors import ConfigError, Problem
 from drive_il.evaluation.records import completed
+from drive_il.experiments.horizon_fit import POLICIES, bootstrap_exponent, plot
 from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
@@ -53,8 +54,6 @@ from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import SeedUse, check_plan, dagger_rollouts, first
 from drive_il.sim.actions import Action, MetaAction
 from drive_il.sim.factory import make_backend
-
-POLICIES = ("bc", "dagger")
 
 
 def with_horizon(scenario: Scenario, horizon_steps: int) -> Scenario:
@@ -142,63 +141,6 @@ def check_options(scenario: Scenario, *, horizons: Sequence[int], labels: int, r
         plan = horizon_plan(scenario, h, labels=labels, rounds=rounds, eval_episodes=eval_episodes,
                             advantage_episodes=advantage_episodes)  # fmt: skip
         check_plan(plan, scenario.seeds, source=scenario.source)
-
-
-def fit_exponent(horizons: Sequence[float], gaps: Sequence[float]) -> tuple[float, float] | None:
-    """(k, log c) of the least-squares line log gap = log c + k log H over the positive gaps; None if < 2."""
-    h, g = np.asarray(horizons, np.float64), np.asarray(gaps, np.float64)
-    keep = g > 0
-    if keep.sum() < 2:
-        return None
-    k, log_c = np.polyfit(np.log(h[keep]), np.log(g[keep]), 1)
-    return float(k), float(log_c)
-
-
-def bootstrap_exponent(
-    horizons: Sequence[float],
-    student_costs: Sequence[np.ndarray],
-    expert_costs: Sequence[np.ndarray],
-    *,
-    rng: np.random.Generator,
-    replicates: int = 2000,
-) -> dict:
-    """Exponent, its 95% percentile interval, and the per-H gap intervals, resampling what varies.
-
-    ``student_costs[i]`` is ``(n,)`` (one training run at H_i) or ``(K, n)`` (K training runs on
-    disjoint training seeds, each evaluated on the same n episodes); ``expert_costs[i]`` is ``(n,)``.
-    Each replicate draws K training runs with replacement, then each run's episodes with
-    replacement, so the interval covers training-seed variation as well as evaluation noise.
-    """
-    runs = [np.atleast_2d(np.asarray(c, np.float64)) for c in student_costs]
-    point = [c.mean() - e.mean() for c, e in zip(runs, expert_costs, strict=True)]
-    fit = fit_exponent(horizons, point)
-    slopes, gap_draws, dropped = [], [], 0
-    for _ in range(replicates):
-        gaps = []
-        for c, e in zip(runs, expert_costs, strict=True):
-            chosen = c[rng.integers(0, c.shape[0], c.shape[0])]
-            student = np.mean([row[rng.integers(0, len(row), len(row))].mean() for row in chosen])
-            gaps.append(student - rng.choice(e, len(e)).mean())
-        gap_draws.append(gaps)
-        dropped += int(sum(g <= 0 for g in gaps) > 0)
-        replicate = fit_exponent(horizons, gaps)
-        if replicate is not None:
-            slopes.append(replicate[0])
-    draws = np.asarray(gap_draws)
-    per_run = [fit_exponent(horizons, [c[k].mean() - e.mean() for c, e in zip(runs, expert_costs, strict=True)])
-               for k in range(min(c.shape[0] for c in runs))]  # fmt: skip
-    return {
-        "gaps": [float(g) for g in point],
-        "gap_ci95": [[float(np.percentile(draws[:, i], q)) for q in (2.5, 97.5)] for i in range(len(point))],
-        "exponent": fit[0] if fit else None,
-        "log_c": fit[1] if fit else None,
-        "exponent_ci95": [float(np.percentile(slopes, q)) for q in (2.5, 97.5)] if slopes else None,
-        "exponent_per_training_seed": [f[0] if f else None for f in per_run],
-        "training_seeds": min(c.shape[0] for c in runs),
-        "replicates": replicates,
-        "replicates_with_a_nonpositive_gap": dropped,
-        "replicates_without_a_fit": replicates - len(slopes),
-    }
 
 
 STEERING_PROBES = 5
@@ -428,39 +370,6 @@ def _one_horizon(
         "collision_rate": collisions,
     }
     return row, costs
-
-
-def plot(result: dict, path: Path) -> Path:
-    """Gap against H on log-log axes, 95% bootstrap bands and the fitted power laws."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h = np.asarray(result["horizons"], np.float64)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for name, color in zip(POLICIES, ("tab:red", "tab:blue"), strict=True):
-        fit = result["fits"][name]
-        low, high = np.asarray(fit["gap_ci95"]).T
-        floor = 1e-2
-        ax.fill_between(h, np.maximum(low, floor), np.maximum(high, floor), color=color, alpha=0.2)
-        ax.plot(h, np.maximum(fit["gaps"], floor), "o-", color=color, label=f"{name.upper()} gap")
-        if fit["exponent"] is not None:
-            ci = fit["exponent_ci95"] or [math.nan, math.nan]
-            ax.plot(
-                h, np.exp(fit["log_c"]) * h ** fit["exponent"], "--", color=color,
-                label=f"{name.upper()} fit H^{fit['exponent']:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]",
-            )  # fmt: skip
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("horizon H [decisions]")
-    ax.set_ylabel("J(student) - J(expert) [cost]")
-    ax.set_title(f"{result['scenario']}: gap vs horizon, {result['label_budget']} labels")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
 
 
 def _two_places(value: float | None) -> str:

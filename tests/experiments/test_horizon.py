@@ -11,13 +11,12 @@ from drive_il.cli.main import main
 from drive_il.errors import ConfigError
 from drive_il.evaluation.run_report import write_report
 from drive_il.experiments.horizon import (
-    bootstrap_exponent,
-    fit_exponent,
     horizon_budget,
     horizon_plan,
     run_horizon,
     with_horizon,
 )
+from drive_il.experiments.horizon_fit import bootstrap_exponent, fit_exponent
 from drive_il.scenarios import load_scenario
 
 
@@ -77,3 +76,21 @@ def test_the_budget_and_seed_plan_at_one_horizon():
     assert list(evaluations.seeds) == list(range(100000, 100030)), (
         "the sup|A*| probes drive evaluation seeds too"
     )
+
+
+def test_the_interval_widens_when_training_runs_disagree():
+    """K training runs that disagree in their gaps widen the exponent's interval beyond the episode noise alone."""
+    rng = np.random.default_rng(1)
+    h = [10, 20, 40, 80]
+    experts = [np.zeros(40) for _ in h]
+    same = [np.stack([rng.normal(0.05 * x**2, 1.0, 40) for _ in range(3)]) for x in h]
+    # one run of three grows like H^3 instead of H^2
+    mixed = [np.stack([rng.normal(0.05 * x**2, 1.0, 40), rng.normal(0.05 * x**2, 1.0, 40),
+                       rng.normal(0.005 * x**3, 1.0, 40)]) for x in h]  # fmt: skip
+    tight = bootstrap_exponent(h, same, experts, rng=np.random.default_rng(0), replicates=300)
+    wide = bootstrap_exponent(h, mixed, experts, rng=np.random.default_rng(0), replicates=300)
+    assert tight["training_seeds"] == wide["training_seeds"] == 3
+    assert tight["exponent_ci95"][0] < 2.0 < tight["exponent_ci95"][1]
+    width = lambda f: f["exponent_ci95"][1] - f["exponent_ci95"][0]  # noqa: E731
+    assert width(wide) > 3 * width(tight)
+    assert wide["exponent_per_training_seed"][2] == pytest.approx(3.0, abs=0.1)
