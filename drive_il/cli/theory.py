@@ -133,18 +133,47 @@ def _f(x: float) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{x:+.2f}"
 
 
+def _integers(option: str, text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigError([Problem(option, "", f"expected integers like 10,20,40, got {text!r}")]) from None
+
+
+def _cmd_budget(args: argparse.Namespace) -> int:
+    from drive_il.experiments.budget import run_budget
+    from drive_il.scenarios import load_scenario
+
+    out = out_folder(args.out)
+    scenario = load_scenario(args.scenario)
+    budgets = _integers("--budgets", args.budgets)
+    learners = [x.strip() for x in args.learners.split(",") if x.strip()]
+    settings = f"{scenario.content_hash()} B={budgets} K={args.train_seeds} N={args.eval_episodes} "
+    settings += f"rounds={args.rounds} learners={learners}"
+    with (
+        claim_output(args, kind="experiment-budget", scenario_hash=settings) as job,
+        executor_of(args) as executor,
+    ):
+        result = run_budget(
+            scenario, budgets=budgets, out_dir=out, train_seeds=args.train_seeds, eval_episodes=args.eval_episodes,
+            rounds=args.rounds, learners=learners, executor=executor, seed=args.seed, on_event=print, job=job,
+        )  # fmt: skip
+    for p in result["points"]:
+        lo, hi = p["collision_rate_ci95"]
+        print(f"{p['learner']:<11} B={p['budget']:<6} labels {p['labels']:8.0f}  expert {p['expert_s']:7.1f} s  "
+              f"collisions {p['collision_rate']:6.1%} [{lo:.1%}, {hi:.1%}]  cost {p['cost']:.2f}  "
+              f"({p['runs']} runs x {p['episodes'] // max(p['runs'], 1)} episodes)")  # fmt: skip
+    print(f"wrote {args.out}/budget.json, {args.out}/budget.png")
+    return 0
+
+
 def _cmd_horizon(args: argparse.Namespace) -> int:
     from drive_il.experiments.horizon import run_horizon
     from drive_il.scenarios import load_scenario
 
     out = out_folder(args.out)
     scenario = load_scenario(args.scenario)
-    try:
-        horizons = [int(h) for h in args.horizons.split(",")]
-    except ValueError:
-        raise ConfigError(
-            [Problem("--horizons", "", f"expected integers like 10,20,40, got {args.horizons!r}")]
-        ) from None
+    horizons = _integers("--horizons", args.horizons)
     settings = f"{scenario.content_hash()} H={horizons} labels={args.labels} rounds={args.rounds} "
     settings += (
         f"eval={args.eval_episodes} advantage={args.advantage_episodes} train_seeds={args.train_seeds}"
@@ -233,3 +262,22 @@ def add_commands(commands) -> None:
     horizon.add_argument("--out", required=True, metavar="DIR")
     add_output_options(horizon)
     horizon.set_defaults(run=_cmd_horizon)
+
+    budget = kinds.add_parser(
+        "budget", help="collision rate and cost against expert labels and compute, per learner"
+    )
+    budget.add_argument("scenario", metavar="SCENARIO")
+    budget.add_argument("--budgets", required=True, help="expert labels per learner, e.g. 2000,4000,8000")
+    budget.add_argument("--train-seeds", type=int, default=3, help="K training runs per budget (default 3)")
+    budget.add_argument(
+        "--eval-episodes", type=int, default=200, help="N, the same for every student (default 200)"
+    )
+    budget.add_argument("--rounds", type=int, default=2, help="DAgger rounds (default 2)")
+    budget.add_argument(
+        "--learners", default="bc,dagger,hg-dagger,exp-weights", help="which learners (default: all)"
+    )
+    add_executor_options(budget, workers=2)
+    budget.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    budget.add_argument("--out", required=True, metavar="DIR")
+    add_output_options(budget)
+    budget.set_defaults(run=_cmd_budget)

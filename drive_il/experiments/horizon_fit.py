@@ -24,6 +24,26 @@ def fit_exponent(horizons: Sequence[float], gaps: Sequence[float]) -> tuple[floa
     return float(k), float(log_c)
 
 
+def two_level_bootstrap(
+    runs: Sequence[np.ndarray], *, rng: np.random.Generator, replicates: int = 2000
+) -> tuple[float, tuple[float, float]]:
+    """Mean of per-episode values over K training runs and its 95% percentile interval.
+
+    ``runs[k]`` holds run k's ``(n_k,)`` episode values (collision flags, costs). Each replicate draws
+    K runs with replacement, then each drawn run's episodes with replacement, so the interval covers
+    the spread between training runs as well as evaluation noise. The point is the mean over runs.
+    """
+    runs = [np.asarray(r, np.float64) for r in runs if len(r)]
+    if not runs:
+        return float("nan"), (float("nan"), float("nan"))
+    point = float(np.mean([r.mean() for r in runs]))
+    draws = np.empty(replicates)
+    for i in range(replicates):
+        chosen = rng.integers(0, len(runs), len(runs))
+        draws[i] = np.mean([runs[k][rng.integers(0, len(runs[k]), len(runs[k]))].mean() for k in chosen])
+    return point, (float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5)))
+
+
 def bootstrap_exponent(
     horizons: Sequence[float],
     student_costs: Sequence[np.ndarray],

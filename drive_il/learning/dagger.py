@@ -17,7 +17,7 @@ Each later round k:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
-from drive_il.evaluation.records import completed
+from drive_il.evaluation.records import EpisodeRecord, completed
 from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
@@ -171,6 +171,9 @@ class RoundStats:
     """Decisions in the round's roll-outs: the states ``agreement_on_own`` is over."""
     holdout_states: int = 0
     """Held-out expert states ``agreement_on_expert`` is over (0: measured on the validation split)."""
+    expert_s: float = 0.0
+    """Wall time the round's roll-outs spent deciding [s]: the expert labelling every state (and the
+    student's proposal, ~0.05 ms of a ~10 ms decision). With ``labels``, the budget's currency."""
 
 
 @dataclass(frozen=True)
@@ -336,7 +339,13 @@ def _stats(
         takeovers_disagreement_in_risk=tally.takeovers_disagreement_in_risk,
         driven_min=driven_min,
         steps=tally.steps,
+        expert_s=decision_seconds(records),
     )
+
+
+def decision_seconds(records: Sequence[EpisodeRecord]) -> float:
+    """Summed decision time of ``records`` [s] (NaN steps, where the simulator decided, count 0)."""
+    return float(sum(np.nansum(r.decision_ms) for r in records) / 1e3)
 
 
 def _json(d: dict) -> dict:

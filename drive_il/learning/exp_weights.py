@@ -34,7 +34,7 @@ from drive_il.config import Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.jobs import files
 from drive_il.learning.bc import train_student
-from drive_il.learning.dagger import agreement_on, make_mixed
+from drive_il.learning.dagger import agreement_on, decision_seconds, make_mixed
 from drive_il.learning.students import Student, StudentFiles
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
@@ -91,6 +91,8 @@ class HedgeRound:
     own_loss: float
     states: int
     collisions: int
+    expert_s: float = 0.0
+    """The expert's decision time labelling the round's states [s] (the losses' price)."""
 
 
 def bootstrap_pool(
@@ -157,6 +159,7 @@ def run_exp_weights(
                 own_loss=float(losses[drawn]),
                 states=len(data),
                 collisions=sum(r.collided for c in chunks for r in c.records),
+                expert_s=decision_seconds([r for c in chunks for r in c.records]),
             )
         )
         log_w = hedge_update(log_w, losses, eta=eta)
