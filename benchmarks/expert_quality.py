@@ -57,7 +57,9 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario.
+    threshold is an offset from that policy's value in the same scenario, and ``if_reference_zero``
+    (when set) replaces it where that value is 0: "no more collisions than the autopilot, and at
+    most 2% where the autopilot has none".
     """
 
     scenario: str
@@ -65,6 +67,7 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
+    if_reference_zero: float = math.nan
 
 
 BARS: list[Bar] = [
@@ -77,6 +80,14 @@ BARS: list[Bar] = [
     Bar("roundabout", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    *(
+        bar
+        for name in ("sumo-onramp", "sumo-intersection")  # issue 14
+        for bar in (
+            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", if_reference_zero=0.02),
+            Bar(name, "progress_m", ">=", 0.0, relative_to="autopilot"),
+        )
+    ),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
 ]
 """The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
@@ -102,11 +113,12 @@ def _limit(metric: str, value: float) -> str:
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
-    return f"{_num(getattr(s, metric))} {'m/s' if metric.endswith('mps') else 'ms'}"
+    unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
+    return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
-    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
+    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14), ("progress [m]", 12),
     ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
 )  # fmt: skip
 
@@ -130,6 +142,7 @@ def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None
                     str(s.episodes),
                     _collisions(s),
                     f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
+                    _num(s.progress_m, 1),
                     _num(s.decision_ms_mean, 1),
                     _num(s.decision_ms_p95, 1),
                 )
@@ -157,7 +170,9 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        threshold += base
+        threshold = (
+            bar.if_reference_zero if base == 0 and math.isfinite(bar.if_reference_zero) else threshold + base
+        )
         detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
     ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
     return {

@@ -34,13 +34,14 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.sumo_ego import EgoState, MetaTargets, boxes_overlap, nearest_speed_index, track
 from drive_il.sim.sumo_net import RoadNetwork, mirror, network_file, read_network, sumo_reason, sumo_stderr
-from drive_il.sim.sumo_world import VehicleCache, idm_deltas, render_world, vehicle_states
+from drive_il.sim.sumo_routes import RouteTable, carried_lane_index
+from drive_il.sim.sumo_world import VehicleCache, idm_deltas, render_world, vehicle_routes, vehicle_states
 from drive_il.sim.world import World
 
 EGO_ID = "ego"
 EGO_ROUTE_ID = "ego_route"
 VEHICLE_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION,
-                tc.VAR_LANEPOSITION_LAT, tc.VAR_ACCELERATION)  # fmt: skip
+                tc.VAR_LANEPOSITION_LAT, tc.VAR_ACCELERATION, tc.VAR_ROUTE_INDEX)  # fmt: skip
 SIMULATION_VARS = (tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_ARRIVED_VEHICLES_IDS)
 CONTEXT_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ACCELERATION)
 CONTEXT_RANGE_M = 60.0
@@ -85,6 +86,7 @@ class SumoBackend(Backend):
         self._config = scenario.sumo
         self._net_path = network_file(self._config)
         self._network: RoadNetwork = read_network(self._net_path)
+        self._routes = RouteTable(self._network)
         a = scenario.action
         self._speeds = tuple(a.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS)
         self._dt_s = self._config.step_length_s
@@ -197,8 +199,9 @@ class SumoBackend(Backend):
 
     def _advance(self, action: Action | None) -> StepResult:
         if isinstance(action, MetaAction):
-            lanes = len(self._network.edge_lanes[self._network.lanes[self._ego_lane].segment])
-            self._targets.apply(action, lanes=lanes)
+            segment = self._network.lanes[self._ego_lane].segment
+            internal = self._network.is_internal(self._ego_lane)  # inside a junction: no lane to change to
+            self._targets.apply(action, lanes=None if internal else len(self._network.edge_lanes[segment]))
         events: list[Event] = []
         executed: Action | None = action
         try:
@@ -241,8 +244,9 @@ class SumoBackend(Backend):
             ego_lane=self._ego_lane, crashed=self._crashed, on_road=self._on_road,
             ego_targets=self._targets if self.action_space is ActionSpace.DISCRETE_META else None,
         )  # fmt: skip
+        routes = vehicle_routes(results, states, cache=self._cache, table=self._routes, ego_id=EGO_ID)
         self._last_world = World(
-            time_s=self._time_s(), step=self._step, vehicles=states, lanes=self._network.lanes
+            time_s=self._time_s(), step=self._step, vehicles=states, lanes=self._network.lanes, routes=routes
         )
         return self._last_world
 
@@ -328,8 +332,9 @@ class SumoBackend(Backend):
     def _meta_control(self, length_m: float) -> ContinuousAction:
         edge = self._network.lanes[self._ego_lane].segment
         by_index = {self._network.lanes[i].index_in_segment: i for i in self._network.edge_lanes[edge]}
-        self._targets.lane_index = min(self._targets.lane_index, len(by_index) - 1)
-        geometry = self._network.geometry[by_index[self._targets.lane_index]]
+        if not self._network.is_internal(self._ego_lane):  # inside a junction the ego follows its lane
+            self._targets.lane_index = min(self._targets.lane_index, len(by_index) - 1)
+        geometry = self._network.geometry[by_index.get(self._targets.lane_index, self._ego_lane)]
         s, lateral, _ = geometry.project(np.array([self._ego.x_m, self._ego.y_m]))
         ahead = geometry.heading_at(s + self._ego.speed_mps * 0.1)
         return track(
@@ -359,7 +364,11 @@ class SumoBackend(Backend):
             kind = EventKind.TASK_END if arrived and not events else EventKind.LEFT_NETWORK
             return [*events, Event(kind, t, "the ego reached the end of its route" if arrived else "")]
         if self._driver is EgoDriver.EXTERNAL:
-            self._ego_lane = self._locate_ego()
+            lane, self._ego_lane = self._ego_lane, self._locate_ego()
+            if self._network.lanes[lane].segment != self._network.lanes[self._ego_lane].segment:
+                self._targets.lane_index = carried_lane_index(
+                    self._network, lane, self._targets.lane_index, self._ego_lane
+                )
             if not self._on_road:
                 events.append(Event(EventKind.OFFROAD, t))
         else:

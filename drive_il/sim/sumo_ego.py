@@ -63,8 +63,13 @@ class MetaTargets:
     def speed_mps(self) -> float:
         return self.speeds_mps[self.speed_index]
 
-    def apply(self, action: MetaAction, *, lanes: int) -> None:
-        """highway-env's DiscreteMetaAction semantics (LANE_LEFT lowers the index, clipped to the road)."""
+    def apply(self, action: MetaAction, *, lanes: int | None) -> None:
+        """highway-env's DiscreteMetaAction semantics (LANE_LEFT lowers the index, clipped to the road).
+
+        ``lanes`` None: the ego is inside a junction, where a lane action keeps the target it has.
+        """
+        if lanes is None and action in (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT):
+            return
         if action is MetaAction.FASTER:
             self.speed_index = min(self.speed_index + 1, len(self.speeds_mps) - 1)
         elif action is MetaAction.SLOWER:

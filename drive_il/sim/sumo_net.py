@@ -186,10 +186,22 @@ class RoadNetwork:
     """SUMO lane id -> index into :attr:`lanes`."""
     edge_lanes: dict[str, tuple[int, ...]]
     """SUMO edge id -> its lanes' indices, SUMO lane index order."""
+    links: tuple[tuple[tuple[int, str], ...], ...] = ()
+    """Per lane, SUMO's connections out of it in the network file's order: ``(next lane, to edge)``, the
+    next lane being the junction's internal lane where the network has them (else the to-lane) and the
+    to edge the normal edge the connection leads onto. What routes are followed through."""
 
     def bounds_m(self) -> tuple[np.ndarray, np.ndarray]:
         points = np.concatenate([g.points_m for g in self.geometry])
         return points.min(axis=0), points.max(axis=0)
+
+    def is_internal(self, lane: int) -> bool:
+        """Whether ``lane`` lies inside a junction (SUMO names internal edges ``:junction_n``)."""
+        return self.lanes[lane].segment.startswith(":")
+
+
+MAJOR_LINK_STATES = frozenset("MO=")
+"""SUMO link states with the right of way (major, off/uncontrolled, equal); the others yield."""
 
 
 def mirror(points: np.ndarray) -> np.ndarray:
@@ -200,23 +212,45 @@ def mirror(points: np.ndarray) -> np.ndarray:
 
 
 def read_network(path: Path) -> RoadNetwork:
-    """Lanes, centre lines and successors of every normal (non-internal) edge of ``path``."""
+    """Lanes, centre lines, successors and priorities of every vehicle edge of ``path``.
+
+    Normal edges come first, in the file's order, then the junctions' internal edges where the
+    network has them (netconvert without ``--no-internal-links``): a vehicle crossing a junction is
+    then on a lane of the World, and a normal lane's successors are the internal lanes it leads to.
+    A normal lane's priority is its edge's; an internal lane's is its incoming edge's, one less
+    where SUMO's link must yield (a minor link: a turn across oncoming traffic, a minor road).
+    """
     import sumolib
 
     try:
-        net = sumolib.net.readNet(str(path))
+        net = sumolib.net.readNet(str(path), withInternal=True)
     except Exception as exc:  # sumolib raises whatever its XML parser raised
         raise BackendError(f"{path}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
-    edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
-    order = [(e, lane) for e in edges for lane in e.getLanes()]
+    normal = [e for e in net.getEdges(withInternal=False) if e.getFunction() in ("", "normal")]
+    internal = [e for e in net.getEdges() if e.getFunction() == "internal"]
+    order = [(e, lane) for e in (*normal, *internal) for lane in e.getLanes()]
     lane_ids = {lane.getID(): n for n, (_, lane) in enumerate(order)}
-    lanes, geometry, edge_lanes = [], [], {}
+    via_priority = {
+        c.getViaLaneID(): e.getPriority() - (0 if c.getState() in MAJOR_LINK_STATES else 1)
+        for e in normal
+        for lane in e.getLanes()
+        for c in lane.getOutgoing()
+        if c.getViaLaneID()
+    }
+    for lane in (lane for e in internal for lane in e.getLanes()):  # an internal junction's second part
+        for c in lane.getOutgoing():
+            if c.getViaLaneID() and lane.getID() in via_priority:
+                via_priority.setdefault(c.getViaLaneID(), via_priority[lane.getID()])
+    lanes, geometry, edge_lanes, links = [], [], {}, []
     for n, (edge, lane) in enumerate(order):
         points = mirror(np.asarray(lane.getShape(), np.float64)[:, :2])
         count = len(edge.getLanes())
-        successors = tuple(
-            lane_ids[c.getToLane().getID()] for c in lane.getOutgoing() if c.getToLane().getID() in lane_ids
+        out = tuple(
+            (lane_ids.get(c.getViaLaneID(), lane_ids[c.getToLane().getID()]), c.getTo().getID())
+            for c in lane.getOutgoing()
+            if c.getToLane().getID() in lane_ids
         )
+        links.append(out)
         lanes.append(
             Lane(
                 id=n,
@@ -227,12 +261,15 @@ def read_network(path: Path) -> RoadNetwork:
                 width_m=float(lane.getWidth()),
                 speed_limit_mps=float(lane.getSpeed()),
                 length_m=float(lane.getLength()),
-                successor_ids=successors,
+                successor_ids=tuple(dict.fromkeys(next_lane for next_lane, _ in out)),
+                priority=int(via_priority.get(lane.getID(), edge.getPriority())),
             )
         )
         geometry.append(LaneGeometry.of(points))
         edge_lanes.setdefault(edge.getID(), []).append(n)
-    return RoadNetwork(tuple(lanes), tuple(geometry), lane_ids, {k: tuple(v) for k, v in edge_lanes.items()})
+    return RoadNetwork(
+        tuple(lanes), tuple(geometry), lane_ids, {k: tuple(v) for k, v in edge_lanes.items()}, tuple(links)
+    )
 
 
 def _xml_root(path: str):

@@ -19,6 +19,7 @@ from libsumo import constants as tc
 
 from drive_il.sim.sumo_ego import EgoState, MetaTargets
 from drive_il.sim.sumo_net import RoadNetwork, mirror
+from drive_il.sim.sumo_routes import RouteTable
 from drive_il.sim.world import IDMParameters, VehicleStates
 
 IDM_MODELS = frozenset({"IDM", "IDMM", "EIDM"})
@@ -54,6 +55,8 @@ class VehicleCache:
     decel_mps2: dict[str, float] = field(default_factory=dict)
     params: dict[str, tuple[float, ...]] = field(default_factory=dict)
     """(max speed, speed factor, accel, decel, emergency decel, tau, min gap, delta)."""
+    route: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """The edges of each vehicle's route, read when it departs (flows' vehicles are never rerouted here)."""
     present: set[str] = field(default_factory=set)
 
     def add(self, vid: str) -> None:
@@ -64,9 +67,31 @@ class VehicleCache:
         self.int_id[vid] = len(self.int_id)
         self.length_m[vid], self.width_m[vid] = v.getLength(vid), v.getWidth(vid)
         self.decel_mps2[vid] = v.getDecel(vid)
+        self.route[vid] = tuple(v.getRoute(vid))
         delta = self.deltas.get(v.getTypeID(vid), math.nan)
         self.params[vid] = (v.getMaxSpeed(vid), v.getSpeedFactor(vid), v.getAccel(vid), v.getDecel(vid),
                             v.getEmergencyDecel(vid), v.getTau(vid), v.getMinGap(vid), delta)  # fmt: skip
+
+
+def row_order(results: dict[str, dict[int, object]], cache: VehicleCache, ego_id: str) -> list[str]:
+    """SUMO ids in World row order: the ego, then the others by the order they appeared."""
+    return [ego_id, *sorted((v for v in results if v != ego_id), key=cache.int_id.__getitem__)]
+
+
+def vehicle_routes(
+    results: dict[str, dict[int, object]], states: VehicleStates, *, cache: VehicleCache, table: RouteTable,
+    ego_id: str,
+) -> tuple[tuple[int, ...], ...]:  # fmt: skip
+    """Each row's route (:func:`~drive_il.sim.sumo_routes.route_lanes`) from the lane it steers to.
+
+    The lane is the World's (the ego's target lane where it has one); SUMO's route index comes with
+    the subscription, the route's edges from the cache, so this makes no libsumo call.
+    """
+    steer = np.where(states.target_lane_id >= 0, states.target_lane_id, states.lane_id)
+    return tuple(
+        table.route(int(lane), cache.route[vid], int(results[vid][tc.VAR_ROUTE_INDEX]))
+        for vid, lane in zip(row_order(results, cache, ego_id), steer, strict=True)
+    )
 
 
 def vehicle_states(
@@ -86,7 +111,7 @@ def vehicle_states(
     ``ego`` is the externally driven ego's own state (None when SUMO drives it: then its row is
     read like any other vehicle's). ``ego_targets`` are its meta-action targets, if any.
     """
-    ids = [ego_id, *sorted((v for v in results if v != ego_id), key=cache.int_id.__getitem__)]
+    ids = row_order(results, cache, ego_id)
     rows = [results[v] for v in ids]
     n = len(ids)
     front = mirror(np.array([r[tc.VAR_POSITION] for r in rows], np.float64).reshape(n, 2))
