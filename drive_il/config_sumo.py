@@ -82,6 +82,11 @@ class SumoConfig(_Frozen):
     edges: str | None = Field(default=None, description=".edg.xml (plain network only)")
     connections: str | None = Field(default=None, description=".con.xml (plain network only, optional)")
     routes: tuple[str, ...] = Field(min_length=1, description="route/flow .rou.xml files: types and demand")
+    internal_lanes: bool = Field(
+        default=False,
+        description="build a plain network with junction-internal lanes, so vehicles cross junctions on "
+        "lanes (and can meet there) instead of jumping from one edge to the next",
+    )
     cache_dir: str = Field(default=DEFAULT_CACHE_DIR, description="where built networks are kept")
     step_length_s: float = Field(default=0.1, gt=0, le=1, description="SUMO's simulation step [s]")
     seed: int = Field(
@@ -119,8 +124,8 @@ class SumoConfig(_Frozen):
         plain = self.network.endswith(".nod.xml")
         if plain and self.edges is None:
             raise ValueError("a plain network (.nod.xml) needs edges: FILE.edg.xml")
-        if not plain and (self.edges is not None or self.connections is not None):
-            raise ValueError("edges and connections apply only to a plain network (.nod.xml)")
+        if not plain and (self.edges is not None or self.connections is not None or self.internal_lanes):
+            raise ValueError("edges, connections and internal_lanes apply only to a plain network (.nod.xml)")
         steps = self.step_length_s * self.decision_hz
         if abs(1.0 / steps - round(1.0 / steps)) > 1e-9:
             raise ValueError(
@@ -151,7 +156,10 @@ class SumoConfig(_Frozen):
 
         Same files anywhere on disk give the same fingerprint; an edited route file gives another.
         """
-        document = self.model_dump(mode="json", exclude={"cache_dir"})
+        # internal_lanes off is left out, so that scenarios from before the option keep their hash
+        document = self.model_dump(
+            mode="json", exclude={"cache_dir", *(() if self.internal_lanes else ("internal_lanes",))}
+        )
         for field, path in self.files().items():
             digest = _file_digest(path)
             if "." in field:

@@ -30,9 +30,15 @@ from drive_il.config_sumo import SumoConfig
 from drive_il.errors import BackendError
 from drive_il.sim.world import Lane
 
-NETCONVERT_OPTIONS = ("--no-internal-links", "true", "--no-turnarounds", "true")
-"""No internal junction lanes: a vehicle goes from one edge straight onto the next, so every lane the
-planner sees belongs to a real road segment. No turnarounds: a highway has none."""
+NETCONVERT_OPTIONS = ("--no-turnarounds", "true")
+"""No turnarounds: a highway has none."""
+
+
+def netconvert_options(config: SumoConfig) -> tuple[str, ...]:
+    """By default no internal junction lanes: a vehicle goes from one edge straight onto the next, so
+    every lane the planner sees belongs to a real road segment (highways, ramps). ``internal_lanes``
+    keeps them, for junctions where crossing paths must meet inside the junction."""
+    return ("--no-internal-links", "false" if config.internal_lanes else "true", *NETCONVERT_OPTIONS)
 
 
 def sumo_binary(name: str) -> str:
@@ -59,7 +65,8 @@ def network_file(config: SumoConfig) -> Path:
     inputs = [p for p in (config.network, config.edges, config.connections) if p is not None]
     from importlib.metadata import version
 
-    key = _digest(inputs, f"{version('eclipse-sumo')} {' '.join(NETCONVERT_OPTIONS)}")
+    options = netconvert_options(config)
+    key = _digest(inputs, f"{version('eclipse-sumo')} {' '.join(options)}")
     cache = Path(config.cache_dir)
     target = cache / f"{Path(config.network).name.removesuffix('.nod.xml')}-{key}.net.xml"
     if target.is_file():
@@ -69,7 +76,7 @@ def network_file(config: SumoConfig) -> Path:
     command = [sumo_binary("netconvert"), "--node-files", config.network, "--edge-files", config.edges]
     if config.connections is not None:
         command += ["--connection-files", config.connections]
-    command += [*NETCONVERT_OPTIONS, "--output-file", str(partial), "--no-warnings", "true"]
+    command += [*options, "--output-file", str(partial), "--no-warnings", "true"]
     done = subprocess.run(command, capture_output=True, text=True, check=False, env=sumo_env())
     if done.returncode != 0 or not partial.is_file():
         partial.unlink(missing_ok=True)
