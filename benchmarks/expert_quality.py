@@ -42,7 +42,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drive_il.config import Scenario
-from drive_il.errors import DriveILError, PolicyError
+from drive_il.config_seeds import SeedRange
+from drive_il.errors import ConfigError, DriveILError, PolicyError, Problem
 from drive_il.evaluation.metrics import Summary, summarize
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.executors import Executor, ExecutorKind, open_executor
@@ -184,11 +185,19 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     }
 
 
+def seed_range(scenario: Scenario, name: str) -> SeedRange:
+    """The scenario's ``eval`` or ``validation`` range (an error where it has no validation range)."""
+    chosen = scenario.seeds.eval if name == "eval" else scenario.seeds.validation
+    if chosen is None:
+        raise ConfigError([Problem(scenario.name, "seeds.validation", "this scenario has no validation range")])
+    return chosen
+
+
 def evaluate(
     scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
-    seeds = scenario.seeds.eval.seeds(args.episodes)
+    seeds = seed_range(scenario, args.seed_range).seeds(args.episodes)
     rows, skipped = [], {}
     for name in policies:
         try:
@@ -213,6 +222,12 @@ def main() -> int:
     parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
+    parser.add_argument(
+        "--seed-range",
+        choices=("eval", "validation"),
+        default="eval",
+        help="which of the scenario's seed ranges to drive: validation for tuning, eval once at the end",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
         "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
@@ -223,7 +238,7 @@ def main() -> int:
     try:
         scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
         for scenario in scenarios:
-            scenario.seeds.eval.seeds(args.episodes)
+            seed_range(scenario, args.seed_range).seeds(args.episodes)
     except DriveILError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

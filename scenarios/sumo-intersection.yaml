@@ -7,6 +7,7 @@ sumo:
   network: sumo/intersection.nod.xml
   edges: sumo/intersection.edg.xml
   routes: [sumo/intersection.rou.xml]
+  internal_lanes: true              # vehicles cross the junction on its internal lanes, so crossing paths meet
   step_length_s: 0.1
   seed: 0
   duration_s: 30
@@ -21,7 +22,7 @@ sumo:
     depart_speed: desired
 action:
   space: discrete_meta
-  target_speeds_mps: [10, 15, 17]
+  target_speeds_mps: [0, 5, 10, 16.67]   # down to a stop: a left-turner waits in the lane ahead
 sensor:
   type: kinematics
   vehicles: 5

@@ -21,7 +21,7 @@ sumo:
     depart_speed: desired
 action:
   space: discrete_meta
-  target_speeds_mps: [20, 25, 30]
+  target_speeds_mps: [10, 15, 20, 25, 30]   # the ramp (22 m/s) has slow cars and trucks: 20 m/s is too fast to follow them
 sensor:
   type: kinematics
   vehicles: 5

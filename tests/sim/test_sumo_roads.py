@@ -20,6 +20,7 @@ from drive_il.rollout.episode import run_episode
 from drive_il.scenarios import load_scenario, resolve_scenario_path
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
+from drive_il.sim.sumo_ego import MetaTargets
 from drive_il.sim.sumo_net import network_file, read_network, sumo_binary, sumo_env
 from drive_il.sim.sumo_routes import carried_lane_index, route_lanes
 
@@ -80,8 +81,9 @@ def test_onramp_world_ego_on_the_ramp_routes_and_its_target_lane_after_the_merge
         assert _keys(world, world.routes[0]) == ["ramp_0", "BC_0", "CD_0"]
         _check_routes(world)
         assert max(len(r) for r in world.routes) >= 3
+        expert = Expert.for_scenario(onramp)  # IDLE alone would run into a slower car on the ramp
         for _ in range(30):
-            world = backend.step(MetaAction.IDLE).world
+            world = backend.step(expert.choose(world).action).world
             if world.lanes[world.vehicles.lane_id[0]].segment == "BC":
                 break
         v = world.vehicles
@@ -97,18 +99,25 @@ def test_onramp_world_ego_on_the_ramp_routes_and_its_target_lane_after_the_merge
         _check_routes(world)
 
 
-def test_intersection_priorities_and_routes_across_the_junction(intersection):
+def test_intersection_priorities_and_routes_across_the_junction_on_internal_lanes(intersection):
     with make_backend(intersection) as backend:
         world = backend.reset(200000)
         by_key = {lane.key: lane for lane in world.lanes}
-        assert by_key["NC_0"].priority < by_key["WC_0"].priority == by_key["EC_1"].priority
-        assert [world.lanes[i].segment for i in world.routes[0]] == ["WC", "CE"]
-        _check_routes(world)
-        for _ in range(4):
-            world = backend.step(MetaAction.IDLE).world
-        _check_routes(world)
-        minor = [r for r in world.routes if r and world.lanes[r[0]].segment in ("NC", "SC")]
-        assert minor and all(len(r) == 2 for r in minor), "a minor-road approach leads across the junction"
+        assert by_key["NC_0"].priority < by_key["WC_0"].priority == by_key["EC_1"].priority == 3
+        assert [world.lanes[i].segment[0] for i in world.routes[0]] == ["W", ":", "C"]
+        expert, segments = Expert.for_scenario(intersection), []
+        for _ in range(30):
+            _check_routes(world)
+            segments.append(world.lanes[world.vehicles.lane_id[0]].segment)
+            minor = [r for r in world.routes if r and world.lanes[r[0]].segment in ("NC", "SC")]
+            assert all(len(r) == 3 and world.lanes[r[1]].priority < 3 for r in minor), "minor links yield"
+            result = backend.step(expert.choose(world).action)
+            world = result.world
+            if result.done:
+                break
+        # the ego crossed the junction on one of its internal lanes (no jump from WC to CE)
+        assert segments[0] == "WC" and any(s.startswith(":") for s in segments), segments
+        assert segments[-1] == "CE", segments
 
 
 @pytest.mark.parametrize("name", ["sumo-onramp", "sumo-intersection"])
@@ -133,7 +142,7 @@ def test_same_seed_same_worlds_routes_included(onramp):
 
 
 def _with_internal_lanes(scenario, folder: Path) -> Path:
-    """The scenario's junction built as a .net.xml with internal lanes (netconvert's default), beside a copy."""
+    """The scenario's junction built by hand as a .net.xml (netconvert's defaults keep internal lanes)."""
     s = scenario.sumo
     command = [sumo_binary("netconvert"), "--node-files", s.network, "--edge-files", s.edges,
                "--no-turnarounds", "true", "--output-file", str(folder / "junction.net.xml"), "--no-warnings", "true"]  # fmt: skip
@@ -143,14 +152,14 @@ def _with_internal_lanes(scenario, folder: Path) -> Path:
     doc["sumo"].update(
         network="junction.net.xml", routes=["junction.rou.xml"], cache_dir=str(folder / "cache")
     )
-    for key in ("edges", "connections"):
+    for key in ("edges", "connections", "internal_lanes"):
         doc["sumo"].pop(key, None)
     path = folder / "junction.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
 
 
-def test_internal_junction_lanes_are_world_lanes_with_routes_and_yielding_priorities(intersection, tmp_path):
+def test_a_ready_net_file_with_internal_lanes_gives_them_as_world_lanes(intersection, tmp_path):
     scenario = load_scenario(_with_internal_lanes(intersection, tmp_path))
     network = read_network(Path(scenario.sumo.network))
     ids = network.lane_ids
@@ -160,18 +169,6 @@ def test_internal_junction_lanes_are_world_lanes_with_routes_and_yielding_priori
     assert route[2] in network.lanes[route[1]].successor_ids
     from_minor = {network.lanes[i].priority for i in _vias(network, ("NC", "SC"))}
     assert max(from_minor) < network.lanes[route[1]].priority == 3, "the minor road's links yield"
-
-    with make_backend(scenario) as backend:
-        world = backend.reset(200000)
-        segments = set()
-        for _ in range(25):
-            _check_routes(world)
-            segments.add(world.lanes[world.vehicles.lane_id[0]].segment)
-            result = backend.step(MetaAction.IDLE)
-            world = result.world
-            if result.done:
-                break
-        assert {"WC", "CE"} <= segments and any(s.startswith(":") for s in segments), segments
 
 
 def _vias(network, edges) -> set[int]:
@@ -183,3 +180,12 @@ def _vias(network, edges) -> set[int]:
         for nxt, _ in network.links[lane]
         if network.is_internal(nxt)
     }
+
+
+def test_inside_a_junction_a_lane_action_keeps_the_target():
+    targets = MetaTargets(lane_index=1, speed_index=0, speeds_mps=(5.0, 10.0))
+    targets.apply(MetaAction.LANE_LEFT, lanes=None)
+    targets.apply(MetaAction.FASTER, lanes=None)
+    assert (targets.lane_index, targets.speed_index) == (1, 1)
+    targets.apply(MetaAction.LANE_LEFT, lanes=2)
+    assert targets.lane_index == 0
