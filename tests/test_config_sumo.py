@@ -49,3 +49,11 @@ def test_a_dotted_path_that_stays_inside_is_fine(sumo_scenario_file, tmp_path: P
     (tmp_path / "sub").mkdir()
     path = _with(sumo_scenario_file(), network="sub/../road.nod.xml")
     assert Path(load_scenario(path).sumo.network) == (tmp_path / "road.nod.xml").resolve()
+
+
+def test_internal_lanes_change_the_world_hash_only_when_on(sumo_scenario_file):
+    path = sumo_scenario_file()
+    off = load_scenario(path)
+    assert "internal_lanes" not in off.sumo.fingerprint(), "scenarios from before the option keep their hash"
+    on = load_scenario(_with(path, internal_lanes=True))
+    assert on.sumo.internal_lanes and on.world_hash() != off.world_hash()

@@ -11,6 +11,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -105,6 +106,10 @@ def test_intersection_priorities_and_routes_across_the_junction_on_internal_lane
         by_key = {lane.key: lane for lane in world.lanes}
         assert by_key["NC_0"].priority < by_key["WC_0"].priority == by_key["EC_1"].priority == 3
         assert [world.lanes[i].segment[0] for i in world.routes[0]] == ["W", ":", "C"]
+        for lane in world.lanes:  # with internal lanes every successor starts where its lane ends
+            for following in lane.successor_ids:
+                gap = world.lanes[following].centerline_m[0] - lane.centerline_m[-1]
+                assert np.hypot(*gap) < 1.0, (lane.key, world.lanes[following].key)
         expert, segments = Expert.for_scenario(intersection), []
         for _ in range(30):
             _check_routes(world)
