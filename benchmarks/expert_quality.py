@@ -171,10 +171,12 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        threshold = (
-            bar.if_reference_zero if base == 0 and math.isfinite(bar.if_reference_zero) else threshold + base
-        )
-        detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
+        if base == 0 and math.isfinite(bar.if_reference_zero):
+            threshold = bar.if_reference_zero
+            detail += f" vs {bar.relative_to} {_num(base)}, which has none"
+        else:
+            threshold += base
+            detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
     ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
     return {
         "bar": what,
@@ -189,7 +191,9 @@ def seed_range(scenario: Scenario, name: str) -> SeedRange:
     """The scenario's ``eval`` or ``validation`` range (an error where it has no validation range)."""
     chosen = scenario.seeds.eval if name == "eval" else scenario.seeds.validation
     if chosen is None:
-        raise ConfigError([Problem(scenario.name, "seeds.validation", "this scenario has no validation range")])
+        raise ConfigError(
+            [Problem(scenario.name, "seeds.validation", "this scenario has no validation range")]
+        )
     return chosen
 
 
