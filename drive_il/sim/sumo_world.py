@@ -56,7 +56,7 @@ class VehicleCache:
     params: dict[str, tuple[float, ...]] = field(default_factory=dict)
     """(max speed, speed factor, accel, decel, emergency decel, tau, min gap, delta)."""
     route: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    """The edges of each vehicle's route, read when it departs (flows' vehicles are never rerouted here)."""
+    """The edges of each vehicle's route, read once when it departs (a vehicle SUMO reroutes later keeps these)."""
     present: set[str] = field(default_factory=set)
 
     def add(self, vid: str) -> None:
