@@ -42,7 +42,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drive_il.config import Scenario
-from drive_il.errors import DriveILError, PolicyError
+from drive_il.config_seeds import SeedRange
+from drive_il.errors import ConfigError, DriveILError, PolicyError, Problem
 from drive_il.evaluation.metrics import Summary, summarize
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.executors import Executor, ExecutorKind, open_executor
@@ -57,7 +58,9 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario.
+    threshold is an offset from that policy's value in the same scenario, and ``if_reference_zero``
+    (when set) replaces it where that value is 0: "no more collisions than the autopilot, and at
+    most 2% where the autopilot has none".
     """
 
     scenario: str
@@ -65,6 +68,7 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
+    if_reference_zero: float = math.nan
 
 
 BARS: list[Bar] = [
@@ -77,6 +81,14 @@ BARS: list[Bar] = [
     Bar("roundabout", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    *(
+        bar
+        for name in ("sumo-onramp", "sumo-intersection")  # issue 14
+        for bar in (
+            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", if_reference_zero=0.02),
+            Bar(name, "progress_m", ">=", 0.0, relative_to="autopilot"),
+        )
+    ),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
 ]
 """The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
@@ -102,11 +114,12 @@ def _limit(metric: str, value: float) -> str:
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
-    return f"{_num(getattr(s, metric))} {'m/s' if metric.endswith('mps') else 'ms'}"
+    unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
+    return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
-    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
+    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14), ("progress [m]", 12),
     ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
 )  # fmt: skip
 
@@ -130,6 +143,7 @@ def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None
                     str(s.episodes),
                     _collisions(s),
                     f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
+                    _num(s.progress_m, 1),
                     _num(s.decision_ms_mean, 1),
                     _num(s.decision_ms_p95, 1),
                 )
@@ -157,8 +171,12 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        threshold += base
-        detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
+        if base == 0 and math.isfinite(bar.if_reference_zero):
+            threshold = bar.if_reference_zero
+            detail += f" vs {bar.relative_to} {_num(base)}, which has none"
+        else:
+            threshold += base
+            detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
     ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
     return {
         "bar": what,
@@ -169,11 +187,21 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     }
 
 
+def seed_range(scenario: Scenario, name: str) -> SeedRange:
+    """The scenario's ``eval`` or ``validation`` range (an error where it has no validation range)."""
+    chosen = scenario.seeds.eval if name == "eval" else scenario.seeds.validation
+    if chosen is None:
+        raise ConfigError(
+            [Problem(scenario.name, "seeds.validation", "this scenario has no validation range")]
+        )
+    return chosen
+
+
 def evaluate(
     scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
-    seeds = scenario.seeds.eval.seeds(args.episodes)
+    seeds = seed_range(scenario, args.seed_range).seeds(args.episodes)
     rows, skipped = [], {}
     for name in policies:
         try:
@@ -198,6 +226,12 @@ def main() -> int:
     parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
+    parser.add_argument(
+        "--seed-range",
+        choices=("eval", "validation"),
+        default="eval",
+        help="which of the scenario's seed ranges to drive: validation for tuning, eval once at the end",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
         "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
@@ -208,7 +242,7 @@ def main() -> int:
     try:
         scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
         for scenario in scenarios:
-            scenario.seeds.eval.seeds(args.episodes)
+            seed_range(scenario, args.seed_range).seeds(args.episodes)
     except DriveILError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
