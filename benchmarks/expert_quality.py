@@ -57,7 +57,8 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario.
+    threshold is an offset from that policy's value in the same scenario, or
+    ``when_zero`` where that value is 0 (no collisions of the autopilot to match).
     """
 
     scenario: str
@@ -65,6 +66,7 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
+    when_zero: float | None = None
 
 
 BARS: list[Bar] = [
@@ -77,6 +79,17 @@ BARS: list[Bar] = [
     Bar("roundabout", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    # Issue 14: routes that need a lane. Collisions at most the autopilot's (2% where it has none),
+    # progress along the route at least its own; the exit-taken rate is reported for every policy.
+    *(
+        bar
+        for name in ("exit", "onramp")
+        for bar in (
+            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+            Bar(name, "progress_m", ">=", 0.0, relative_to="autopilot"),
+        )
+    ),
+    Bar("exit", "destination_rate", None),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
 ]
 """The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
@@ -95,19 +108,32 @@ def _collisions(s: Summary) -> str:
     return f"{count}/{s.episodes} {100 * s.collision_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 
+def _destination(s: Summary) -> str:
+    if not math.isfinite(s.destination_rate):
+        return "-"
+    low, high = s.destination_rate_ci95
+    return f"{100 * s.destination_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
 def _limit(metric: str, value: float) -> str:
-    return f"{100 * value:g}%" if metric == "collision_rate" else f"{value:.4g}"
+    return f"{100 * value:g}%" if metric in ("collision_rate", "destination_rate") else f"{value:.4g}"
+
+
+_UNITS = {"mps": "m/s", "_m": "m", "ms": "ms"}
 
 
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
-    return f"{_num(getattr(s, metric))} {'m/s' if metric.endswith('mps') else 'ms'}"
+    if metric == "destination_rate":
+        return _destination(s)
+    unit = next(u for suffix, u in _UNITS.items() if metric.endswith(suffix))
+    return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
     ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
-    ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
+    ("progress [m]", 12), ("destination (95% CI)", 22), ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
 )  # fmt: skip
 
 
@@ -130,6 +156,8 @@ def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None
                     str(s.episodes),
                     _collisions(s),
                     f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
+                    _num(s.progress_m, 1),
+                    _destination(s),
                     _num(s.decision_ms_mean, 1),
                     _num(s.decision_ms_p95, 1),
                 )
@@ -157,8 +185,12 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        threshold += base
-        detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
+        if bar.when_zero is not None and base == 0:
+            threshold = bar.when_zero
+            detail += f" vs {bar.relative_to} 0"
+        else:
+            threshold += base
+            detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
     ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
     return {
         "bar": what,
@@ -195,7 +227,9 @@ def evaluate(
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
+    parser.add_argument(
+        "--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous,exit,onramp"
+    )
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")

@@ -92,6 +92,12 @@ class RoadConfig(_Frozen):
     engine: Engine = Field(
         default=Engine.FAST, description="fast | stock: how highway-env is stepped (identical trajectories)"
     )
+    ego_destination: str | None = Field(
+        default=None,
+        min_length=1,
+        description="a node of the road network the ego's route leads to (highway-env's plan_route_to at "
+        "each reset, e.g. exit); None keeps the environment's own route",
+    )
 
     @model_validator(mode="after")
     def _frequencies_divide(self) -> RoadConfig:
@@ -267,6 +273,12 @@ class ExpertConfig(_Frozen):
         ge=0,
         le=10,
         description="keep IDLE unless another first action's best plan is cheaper by more than this",
+    )
+    route_change_m: float = Field(
+        default=40.0,
+        gt=0,
+        le=500,
+        description="road allowed for each lane change the ego's route still needs (an exit to reach) [m]",
     )
 
 
@@ -476,6 +488,14 @@ class Scenario(_Frozen):
             )
         return self
 
+    @model_validator(mode="after")
+    def _destination_needs_meta_actions(self) -> Scenario:
+        """highway-env routes only its controlled vehicles (meta-actions); a continuous ego is a plain one."""
+        road = self.road
+        if road is not None and road.ego_destination is not None and self.action.space is not ActionSpace.DISCRETE_META:
+            raise ValueError("road.ego_destination: needs action.space: discrete_meta")
+        return self
+
     @property
     def timing(self) -> RoadConfig | SumoConfig:
         """The backend section that holds ``duration_s``, ``decision_hz`` and ``decisions_per_episode``."""
@@ -492,6 +512,8 @@ class Scenario(_Frozen):
         does not make earlier demonstrations unusable, while changing the world does.
         """
         document = self.model_dump(mode="json", include={"backend", "road", "action", "sensor"})
+        if document.get("road") and document["road"].get("ego_destination") is None:
+            document["road"].pop("ego_destination", None)  # worlds from before the field hash as they did
         if self.sumo is not None:  # the network and demand files' content, not their paths
             document["sumo"] = self.sumo.fingerprint()
         return _sha256(document)

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from drive_il.evaluation.records import EpisodeRecord, Outcome, completed
+from drive_il.sim.backend import EventKind
 
 
 def path_length_m(position_m: np.ndarray) -> float:
@@ -21,6 +22,29 @@ def path_length_m(position_m: np.ndarray) -> float:
     if len(position_m) < 2:
         return 0.0
     return float(np.linalg.norm(np.diff(position_m, axis=0), axis=1).sum())
+
+
+def route_progress_m(position_m: np.ndarray, time_s: np.ndarray, off_route_s: float = math.inf) -> float:
+    """Distance driven [m] along ``(T+1, 2)`` positions at ``(T+1,)`` times until the ego went off its route.
+
+    ``off_route_s`` is the time of the episode's OFF_ROUTE event (``inf``: none): driving on after
+    missing an exit is not progress towards the destination, so the positions from then on do not
+    count. Without the event this is :func:`path_length_m`, to the bit.
+    """
+    if not math.isfinite(off_route_s):
+        return path_length_m(position_m)
+    return path_length_m(position_m[: int(np.searchsorted(time_s, off_route_s, side="left"))])
+
+
+def first_event_s(record: EpisodeRecord, kind: EventKind) -> float:
+    """Time [s] of the first event of ``kind`` in the episode, ``inf`` when there is none."""
+    return next((e.time_s for e in record.events if e.kind is kind), math.inf)
+
+
+def destination_reached(records: Sequence[EpisodeRecord]) -> tuple[int, int]:
+    """``(reached, trials)``: episodes with a DESTINATION event among those driven towards a destination."""
+    towards = [r for r in records if r.destination]
+    return sum(math.isfinite(first_event_s(r, EventKind.DESTINATION)) for r in towards), len(towards)
 
 
 def mean_abs_jerk_mps3(speed_mps: np.ndarray, dt_s: float) -> float:
@@ -126,6 +150,9 @@ class Summary:
     the other ``episodes - errors``, and is NaN when there are none. Speeds and progress are
     means over episodes of per-episode values; decision times are over every decision step.
     ``min_ttc_s`` is the median over episodes of each episode's minimum time-to-collision (capped).
+    Progress stops counting where the ego went off its route (:func:`route_progress_m`);
+    ``destination_rate`` is the share of episodes in which the ego reached a lane leading to its
+    destination (``road.ego_destination``: the exit taken), NaN in scenarios without one.
     """
 
     scenario: str
@@ -146,6 +173,8 @@ class Summary:
     lane_changes_per_min: float
     decision_ms_mean: float
     decision_ms_p95: float
+    destination_rate: float = math.nan
+    destination_rate_ci95: tuple[float, float] = (math.nan, math.nan)
 
     def to_json(self) -> dict:
         out = asdict(self)
@@ -165,6 +194,7 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
     collisions = sum(r.outcome is Outcome.COLLISION for r in driven)
     mean_speed, speed_half = mean_ci95([float(r.speed_mps.mean()) for r in driven])
     decision_ms = np.concatenate([r.decision_ms for r in driven]) if driven else np.zeros(0)
+    reached, trials = destination_reached(driven)
     return Summary(
         scenario=records[0].scenario,
         policy=records[0].policy,
@@ -177,7 +207,9 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
         error_rate=(len(records) - n) / len(records),
         mean_speed_mps=mean_speed,
         mean_speed_ci95_mps=speed_half,
-        progress_m=_mean([path_length_m(r.position_m) for r in driven]),
+        progress_m=_mean(
+            [route_progress_m(r.position_m, r.time_s, first_event_s(r, EventKind.OFF_ROUTE)) for r in driven]
+        ),
         mean_return=_mean([r.reward.sum() for r in driven]),
         min_ttc_s=float(np.median([r.ttc_s.min() for r in driven])) if driven else math.nan,
         jerk_mps3=_nan_stat(
@@ -191,4 +223,6 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
         ),
         decision_ms_mean=_nan_stat(decision_ms, np.mean),
         decision_ms_p95=_nan_stat(decision_ms, lambda x: np.percentile(x, 95)),
+        destination_rate=reached / trials if trials else math.nan,
+        destination_rate_ci95=wilson_interval(reached, trials),
     )

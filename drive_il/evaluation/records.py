@@ -55,6 +55,7 @@ class EpisodeRecord:
         decision_ms: ``(T,)`` wall time the policy took to decide [ms]; NaN when the simulator decided.
         events: every event of the episode.
         error: the failure message when ``outcome`` is ERROR.
+        destination: the node the ego's route led to (``road.ego_destination``), empty when none.
     """
 
     scenario: str
@@ -73,6 +74,7 @@ class EpisodeRecord:
     decision_ms: np.ndarray
     events: tuple[Event, ...] = ()
     error: str = ""
+    destination: str = ""
 
     def __post_init__(self) -> None:
         steps = self.reward.shape[0]

@@ -25,11 +25,13 @@ def summary_table(rows: Sequence[Summary], *, title: str = "") -> Table:
     """One row per (scenario, policy). Decision time '-' means the simulator's own model decided.
 
     ``errors`` counts the episodes the simulator refused; every other column is over the rest.
+    ``destination``: share of episodes that reached the lane to the ego's destination (the exit
+    taken), '-' in scenarios without one.
     """
     table = Table(title=title or None)
     for column in (
         "scenario", "policy", "episodes", "errors", "collisions (95% CI)", "off-road", "speed [m/s]",
-        "progress [m]", "return", "min TTC [s]", "jerk [m/s^3]", "lane ch./min", "decide ms (mean/p95)",
+        "progress [m]", "destination", "return", "min TTC [s]", "jerk [m/s^3]", "lane ch./min", "decide ms (mean/p95)",
     ):  # fmt: skip
         table.add_column(escape(column), justify="left" if column in ("scenario", "policy") else "right")
     for s in rows:
@@ -42,6 +44,7 @@ def summary_table(rows: Sequence[Summary], *, title: str = "") -> Table:
             f"{100 * s.offroad_rate:.1f}%",
             f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
             _num(s.progress_m, 0),
+            escape(_rate(s.destination_rate, s.destination_rate_ci95)),
             _num(s.mean_return),
             _num(s.min_ttc_s),
             _num(s.jerk_mps3),

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from drive_il.sim.geometry import rotate_to_frame
+from drive_il.sim.route_lanes import lane_needs, route_segments
 from drive_il.sim.world import EGO_INDEX, Lane, World
 
 _MAX_CHAIN = 50
@@ -45,7 +46,9 @@ class LaneFrame:
         length_m, width_m: ``(N,)`` vehicle sizes [m].
         lane_centres_m: ``(K,)`` lateral centre of each lane of the ego's segment, by index [m].
         lane_ends_m: ``(K,)`` distance ahead at which each of those lanes stops going on [m]
-            (``inf`` when it continues beyond the look-ahead).
+            (``inf`` when it continues beyond the look-ahead); for a lane that goes on but not where
+            the ego's route goes (past an exit it must take), where it must start leaving it
+            (:func:`route_lane_ends`).
         lane_width_m: width of the ego's lane [m].
         ego_lane: index of the ego's lane in the segment.
         ego_target_lane: index of the lane the ego is steering to (its own lane if unknown).
@@ -103,8 +106,12 @@ def _distance_on(lanes: tuple[Lane, ...], lane: Lane, travelled_m: float, horizo
     return math.inf
 
 
-def lane_frame(world: World, *, horizon_m: float) -> LaneFrame:
-    """Project ``world`` into the ego's lane frame; ``horizon_m`` bounds the lane-end search."""
+def lane_frame(world: World, *, horizon_m: float, route_change_m: float | None = None) -> LaneFrame:
+    """Project ``world`` into the ego's lane frame; ``horizon_m`` bounds the lane-end search.
+
+    With ``route_change_m`` the lane ends also say where the ego's route needs another lane
+    (:func:`route_lane_ends`, that much road allowed per lane change); None ignores the route.
+    """
     v = world.vehicles
     ego_lane = world.lanes[v.lane_id[EGO_INDEX]]
     heading = float(v.lane_heading_rad[EGO_INDEX])
@@ -120,6 +127,8 @@ def lane_frame(world: World, *, horizon_m: float) -> LaneFrame:
     centres = np.array([ego_centre + (lane.index_in_segment - k0) * width for lane in siblings])
     s_ego = float(v.lane_longitudinal_m[EGO_INDEX])
     ends = np.array([_distance_on(world.lanes, lane, s_ego, horizon_m) for lane in siblings])
+    if route_change_m is not None:
+        ends = route_lane_ends(world, siblings, ends, s_ego, horizon_m=horizon_m, change_m=route_change_m)
 
     target = int(v.target_lane_id[EGO_INDEX])
     ego_target = world.lanes[target].index_in_segment if target >= 0 else k0
@@ -158,6 +167,42 @@ def lane_frame(world: World, *, horizon_m: float) -> LaneFrame:
         heading_rad=heading,
         origin_m=v.position_m[EGO_INDEX].copy(),
     )
+
+
+def route_lane_ends(
+    world: World,
+    siblings: list[Lane],
+    ends_m: np.ndarray,
+    s_ego_m: float,
+    *,
+    horizon_m: float,
+    change_m: float,
+) -> np.ndarray:
+    """``ends_m`` (the ``(K,)`` physical lane ends ahead [m]) with the ego's route's deadlines folded in.
+
+    A sibling lane that physically goes on past the point where it stops following the ego's route
+    (:mod:`drive_il.sim.route_lanes`: the lanes of a highway beside its exit lane) ends, for the
+    planner, where the ego must start leaving it to make the lane changes the route still needs in
+    time, ``change_m`` of road per change (``inf`` beyond ``horizon_m``, as physical ends are).
+    A lane that physically ends (a ramp's acceleration lane) keeps its own end, and so does every
+    lane when the route is unknown, when every lane leads on, or when none can reach the route: then
+    nothing changes, bit for bit.
+    """
+    route = world.route_of(EGO_INDEX)
+    if not route:
+        return ends_m
+    segments = route_segments(route, world.lanes)
+    own = siblings[0].segment
+    segments = segments[segments.index(own) :] if own in segments else (own, *segments)
+    needs = lane_needs(world.lanes, segments, change_m=change_m)
+    out = ends_m
+    for k, lane in enumerate(siblings):
+        need = needs[lane.id]
+        if 0 < need.changes < math.inf and ends_m[k] > need.reach_m - s_ego_m:
+            deadline = need.leave_m - s_ego_m
+            out = out.copy() if out is ends_m else out
+            out[k] = min(ends_m[k], deadline if deadline <= horizon_m else math.inf)
+    return out
 
 
 def _forced_merges(world: World, horizon_m: float) -> np.ndarray:

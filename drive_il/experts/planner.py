@@ -145,7 +145,11 @@ class Planner:
         """
         budget = self.config.budget
         ego_speed = float(world.vehicles.speed_mps[EGO_INDEX])
-        frame = lane_frame(world, horizon_m=(ego_speed + 15.0) * budget.horizon_s)
+        frame = lane_frame(
+            world,
+            horizon_m=(ego_speed + 15.0) * budget.horizon_s,
+            route_change_m=self.config.route_change_m,
+        )
         current = current_target_speed_mps
         if current is None:
             current = float(world.vehicles.target_speed_mps[EGO_INDEX])

@@ -171,10 +171,17 @@ def run_episode(
         decision_ms=np.asarray(decision_ms, np.float64),
         events=tuple(events),
         error=error,
+        destination=_destination(scenario),
     )
     if recording is not None:
         recording.log.end_episode(world, record)
     return record
+
+
+def _destination(scenario: Scenario) -> str:
+    """The node the scenario routes the ego to, empty when it sets none."""
+    road = scenario.road
+    return (road.ego_destination or "") if road is not None else ""
 
 
 def _label(decision: Decision, labeler: Policy | None, world: World) -> Label | None:

@@ -41,6 +41,12 @@ class EventKind(enum.StrEnum):
     """SUMO: a jammed vehicle was teleported ahead (only with a time_to_teleport_s >= 0)."""
     LEFT_NETWORK = "left_network"
     """SUMO: the ego left the network other than by finishing its route (driven off its edges)."""
+    DESTINATION = "destination"
+    """The ego reached a lane that leads to its destination (``road.ego_destination``) with no further
+    lane change: the exit lane taken, the main road merged onto. Once per episode; not terminal."""
+    OFF_ROUTE = "off_route"
+    """The ego can no longer reach its destination (it drove past its exit). Once; not terminal:
+    progress stops counting here (:func:`drive_il.evaluation.metrics.route_progress_m`)."""
 
 
 TERMINAL_EVENTS = frozenset(

@@ -25,8 +25,11 @@ from drive_il.config import ActionConfig, Engine, RoadConfig, Scenario
 from drive_il.errors import BackendError
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
+from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own environments)
 from drive_il.sim.fast import accelerate
 from drive_il.sim.highway_lanes import KnownLanes
+from drive_il.sim.highway_routes import check_destination, plan_ego_route
+from drive_il.sim.route_lanes import RouteTracker
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 _ID_ATTR = "_drive_il_id"
@@ -37,12 +40,12 @@ _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "
 
 
 def highway_env_ids() -> list[str]:
-    """Single-ego highway-env environment ids."""
+    """Single-ego highway-env environment ids: highway-env's own and drive-il's (``drive-il/onramp-v0``)."""
     return sorted(
         env_id
         for env_id, spec in gym.envs.registry.items()
         if isinstance(spec.entry_point, str)
-        and spec.entry_point.startswith("highway_env.")
+        and spec.entry_point.startswith(("highway_env.", "drive_il.sim."))
         and "multi-agent" not in env_id
     )
 
@@ -57,11 +60,15 @@ def check_road(road: RoadConfig) -> list[tuple[str, str]]:
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         return [("road.env_id", f"unknown highway-env environment {road.env_id!r}{hint}")]
     defaults = load_env_creator(gym.spec(road.env_id).entry_point).default_config()
-    return [
+    problems = [
         (f"road.{name}", f"{road.env_id} has no {key!r} setting; remove this override")
         for name, key in _OVERRIDES.items()
         if getattr(road, name) is not None and key not in defaults
     ]
+    if road.ego_destination is not None and not problems:
+        config = _env_config(road, ActionConfig(space=ActionSpace.DISCRETE_META))
+        problems += check_destination(road.env_id, config, road.ego_destination)
+    return problems
 
 
 def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
@@ -138,6 +145,7 @@ class HighwayBackend(Backend):
         self._lanes: tuple[Lane, ...] = ()
         self._lane_ids: dict[tuple, int] = {}
         self._known_lanes = KnownLanes()
+        self._tracker: RouteTracker | None = None
         self._started = False
 
     # ------------------------------------------------------------------ interface
@@ -158,6 +166,8 @@ class HighwayBackend(Backend):
         self._env.reset(seed=int(seed))
         env = self._env
         setattr(env, _NEXT_ID_ATTR, 0)
+        destination = self._scenario.road.ego_destination
+        segments = plan_ego_route(env, destination) if destination is not None else ()
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()
         if self._scenario.road.engine is Engine.FAST:
@@ -169,7 +179,11 @@ class HighwayBackend(Backend):
         self._build_lanes()
         self._step = 0
         self._started = True
-        return self.world()
+        world = self.world()
+        self._tracker = RouteTracker(self._lanes, segments, decision_dt_s=self.decision_dt_s) if segments else None
+        if self._tracker is not None:
+            self._tracker.start(world)
+        return world
 
     def step(self, action: Action | None) -> StepResult:
         if not self._started:
@@ -194,7 +208,9 @@ class HighwayBackend(Backend):
         self._step += 1
         world = self.world()
         events = self._events(terminated)
-        done = terminated or truncated or any(e.kind is EventKind.TIME_LIMIT for e in events)
+        if self._tracker is not None:
+            events += self._tracker.events(world)
+        done = terminated or truncated or any(e.kind in _ENDS for e in events)
         if done:
             self._started = False
         return StepResult(world, float(reward), events, done, self._executed(action, gym_action))
@@ -216,6 +232,7 @@ class HighwayBackend(Backend):
     def clone(self) -> HighwayBackend:
         twin = copy.copy(self)
         twin._env = copy.deepcopy(self._env)  # highway-env's __deepcopy__ skips the viewer
+        twin._tracker = copy.copy(self._tracker)  # its progress along the route is the twin's own
         return twin
 
     def render(self) -> np.ndarray:
@@ -350,6 +367,8 @@ class HighwayBackend(Backend):
         )
 
 
+_ENDS = (EventKind.TIME_LIMIT, EventKind.TASK_END)
+"""Events that end an episode the environment itself would go on with (its route's end is the ego's)."""
 ROUTE_LANES = 6
 """Lanes beyond a vehicle's own that :meth:`HighwayBackend._route` follows (a roundabout exit is 3-4 lanes on)."""
 _IDM_FIELDS = tuple(IDMParameters.__dataclass_fields__)
