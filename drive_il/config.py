@@ -275,10 +275,11 @@ class ExpertConfig(_Frozen):
         description="keep IDLE unless another first action's best plan is cheaper by more than this",
     )
     route_change_m: float = Field(
-        default=40.0,
+        default=20.0,
         gt=0,
         le=500,
-        description="road allowed for each lane change the ego's route still needs (an exit to reach) [m]",
+        description="road allowed for each lane change the ego's route still needs (an exit to reach) [m] "
+        "(exit, validation seeds 200000-200019: 20 m took 20/20 exits, 30 m 19/20, 40 m 9/10 and slower)",
     )
 
 

@@ -13,7 +13,7 @@ road:
   decision_hz: 1
 action:
   space: discrete_meta
-  target_speeds_mps: [10, 15, 20, 25, 30]
+  target_speeds_mps: [0, 10, 20, 30]   # down to a stop: no gap, wait at the acceleration lane's end
 sensor:
   type: kinematics
   vehicles: 5

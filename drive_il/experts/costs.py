@@ -91,9 +91,10 @@ def cost_terms(
 
     comfort = (ego.accel_mps2**2).mean(axis=1) / 9.0
 
-    # Lane end: time spent in a lane that stops before the segment's longest one.
+    # Lane end: time spent in a lane that stops before the segment's longest one (or before the
+    # route goes on, when the lane it needs lies beyond the segment: then every end counts).
     ends = frame.lane_ends_m
-    longest = ends.max()
+    longest = max(ends.max(), frame.route_onward_m)
     nearest = np.abs(ego.y_m[:, :, None] - centres[None, None, :]).argmin(axis=2)
     lane_ends_here = ends[nearest]
     early = (lane_ends_here < longest) & (ego.x_m > lane_ends_here - 2.0 * frame.length_m[EGO_INDEX])

@@ -58,6 +58,9 @@ class LaneFrame:
         merge_centre_m: ``(N,)`` lateral centre a vehicle must merge into because its lane ends within
             the look-ahead with no continuation (the lane beside it, towards lower indices); NaN otherwise.
         speed_limit_mps: the ego lane's limit [m/s] (NaN if none).
+        route_onward_m: ``inf`` when the ego's route goes on but no lane of its segment leads there
+            without a change (a ramp's lane joining a road: the lane it needs lies beyond its
+            segment), so that every lane end counts as one; ``-inf`` otherwise (:func:`route_lane_ends`).
     """
 
     x_m: np.ndarray
@@ -77,6 +80,7 @@ class LaneFrame:
     speed_limit_mps: float
     heading_rad: float
     origin_m: np.ndarray
+    route_onward_m: float = -math.inf
 
     @property
     def lanes(self) -> int:
@@ -127,8 +131,11 @@ def lane_frame(world: World, *, horizon_m: float, route_change_m: float | None =
     centres = np.array([ego_centre + (lane.index_in_segment - k0) * width for lane in siblings])
     s_ego = float(v.lane_longitudinal_m[EGO_INDEX])
     ends = np.array([_distance_on(world.lanes, lane, s_ego, horizon_m) for lane in siblings])
+    onward = -math.inf
     if route_change_m is not None:
-        ends = route_lane_ends(world, siblings, ends, s_ego, horizon_m=horizon_m, change_m=route_change_m)
+        ends, onward = route_lane_ends(
+            world, siblings, ends, s_ego, horizon_m=horizon_m, change_m=route_change_m
+        )
 
     target = int(v.target_lane_id[EGO_INDEX])
     ego_target = world.lanes[target].index_in_segment if target >= 0 else k0
@@ -166,6 +173,7 @@ def lane_frame(world: World, *, horizon_m: float, route_change_m: float | None =
         speed_limit_mps=ego_lane.speed_limit_mps,
         heading_rad=heading,
         origin_m=v.position_m[EGO_INDEX].copy(),
+        route_onward_m=onward,
     )
 
 
@@ -177,8 +185,9 @@ def route_lane_ends(
     *,
     horizon_m: float,
     change_m: float,
-) -> np.ndarray:
-    """``ends_m`` (the ``(K,)`` physical lane ends ahead [m]) with the ego's route's deadlines folded in.
+) -> tuple[np.ndarray, float]:
+    """``ends_m`` (the ``(K,)`` physical lane ends ahead [m]) with the ego's route's deadlines folded in,
+    and :attr:`LaneFrame.route_onward_m`.
 
     A sibling lane that physically goes on past the point where it stops following the ego's route
     (:mod:`drive_il.sim.route_lanes`: the lanes of a highway beside its exit lane) ends, for the
@@ -186,11 +195,11 @@ def route_lane_ends(
     time, ``change_m`` of road per change (``inf`` beyond ``horizon_m``, as physical ends are).
     A lane that physically ends (a ramp's acceleration lane) keeps its own end, and so does every
     lane when the route is unknown, when every lane leads on, or when none can reach the route: then
-    nothing changes, bit for bit.
+    nothing changes, bit for bit. When every lane needs a change the route goes on beyond them all.
     """
     route = world.route_of(EGO_INDEX)
     if not route:
-        return ends_m
+        return ends_m, -math.inf
     segments = route_segments(route, world.lanes)
     own = siblings[0].segment
     segments = segments[segments.index(own) :] if own in segments else (own, *segments)
@@ -202,7 +211,9 @@ def route_lane_ends(
             deadline = need.leave_m - s_ego_m
             out = out.copy() if out is ends_m else out
             out[k] = min(ends_m[k], deadline if deadline <= horizon_m else math.inf)
-    return out
+    changes = [needs[lane.id].changes for lane in siblings]
+    onward = math.inf if all(0 < c < math.inf for c in changes) else -math.inf
+    return out, onward
 
 
 def _forced_merges(world: World, horizon_m: float) -> np.ndarray:

@@ -25,7 +25,7 @@ def ends(world, horizon_m: float = 1000.0, change_m: float | None = 40.0) -> np.
 def test_lanes_beside_the_exit_end_where_the_ego_must_start_moving_over():
     lanes = exit_road()
     world = ego_world(lanes, 0, 100.0, route=EXIT_ROUTE)
-    # One lane change per lane to the exit lane, 40 m of road each, before 1->2 ends at 500 m.
+    # One lane change per lane to the exit lane, 40 m of road each (route_change_m), before 1->2 ends at 500 m.
     np.testing.assert_array_equal(ends(world), [280.0, 320.0, 360.0])
     # Beyond the look-ahead a deadline is no end, as a physical end is not.
     np.testing.assert_array_equal(ends(world, horizon_m=300.0), [280.0, math.inf, math.inf])
