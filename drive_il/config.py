@@ -493,7 +493,11 @@ class Scenario(_Frozen):
     def _destination_needs_meta_actions(self) -> Scenario:
         """highway-env routes only its controlled vehicles (meta-actions); a continuous ego is a plain one."""
         road = self.road
-        if road is not None and road.ego_destination is not None and self.action.space is not ActionSpace.DISCRETE_META:
+        if (
+            road is not None
+            and road.ego_destination is not None
+            and self.action.space is not ActionSpace.DISCRETE_META
+        ):
             raise ValueError("road.ego_destination: needs action.space: discrete_meta")
         return self
 

@@ -23,9 +23,9 @@ from highway_env.vehicle.objects import RoadObject
 
 from drive_il.config import ActionConfig, Engine, RoadConfig, Scenario
 from drive_il.errors import BackendError
+from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own environments)
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
-from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own environments)
 from drive_il.sim.fast import accelerate
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
@@ -180,7 +180,9 @@ class HighwayBackend(Backend):
         self._step = 0
         self._started = True
         world = self.world()
-        self._tracker = RouteTracker(self._lanes, segments, decision_dt_s=self.decision_dt_s) if segments else None
+        self._tracker = (
+            RouteTracker(self._lanes, segments, decision_dt_s=self.decision_dt_s) if segments else None
+        )
         if self._tracker is not None:
             self._tracker.start(world)
         return world

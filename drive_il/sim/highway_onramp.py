@@ -41,6 +41,17 @@ class OnRampEnv(ConnectedLaneMergeGenericEnv):
         config.update({"vehicles_count": 10, "parallel_merge_length": 100})
         return config
 
+    def _rewards(self, action: int) -> dict[str, float]:
+        """MergeEnv's terms less its altruistic one, which charges the ramp's vehicles' slowness to the
+        main road's ego (here the ego is the one on the ramp, and a target speed of 0 divides by 0)."""
+        return {
+            "collision_reward": self.vehicle.crashed,
+            "right_lane_reward": self.vehicle.lane_index[2] / 1,
+            "high_speed_reward": utils.lmap(self.vehicle.speed, self.config["reward_speed_range"], [0, 1]),
+            "lane_change_reward": action in [0, 2],
+            "merging_speed_reward": 0.0,
+        }
+
     def _make_vehicles(self) -> None:
         road, rng = self.road, self.np_random
         ramp = road.network.get_lane(("j", "k", 0))

@@ -33,7 +33,9 @@ def destination_problem(env, destination: str) -> str | None:
         return "needs action.space: discrete_meta (highway-env routes only its controlled vehicles)"
     start = ego.lane_index[1]
     if start != destination and not network.shortest_path(start, destination):
-        return f"no road leads from the ego's lane {'->'.join(map(str, ego.lane_index[:2]))} to {destination!r}"
+        return (
+            f"no road leads from the ego's lane {'->'.join(map(str, ego.lane_index[:2]))} to {destination!r}"
+        )
     return None
 
 

@@ -7,11 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from test_metrics import record
 
 from drive_il.evaluation.metrics import path_length_m, route_progress_m, summarize
 from drive_il.sim.backend import Event, EventKind
-
-from test_metrics import record
 
 
 def test_progress_stops_at_the_off_route_event():

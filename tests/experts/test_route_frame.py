@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from sim.route_worlds import ego_world, exit_road, straight
+from sim.route_worlds import ego_world, exit_road, merge_road
 
 from drive_il.experts.frame import lane_frame
 from drive_il.sim.actions import MetaAction
@@ -53,13 +53,7 @@ def test_without_a_route_or_when_every_lane_leads_on_the_ends_are_the_physical_o
 
 def test_a_lane_that_physically_ends_keeps_its_own_end():
     # A merge: a->b's lane 2 (the acceleration lane) stops, lanes 0 and 1 go on to b->c.
-    lanes = (
-        straight(0, "a->b", 0, 0.0, 100.0, (3,)),
-        straight(1, "a->b", 1, 0.0, 100.0, (4,)),
-        straight(2, "a->b", 2, 0.0, 100.0),
-        straight(3, "b->c", 0, 100.0, 5000.0),
-        straight(4, "b->c", 1, 100.0, 5000.0),
-    )
+    lanes = merge_road()
     for lane in (1, 2):
         world = ego_world(lanes, lane, 40.0, route=(lane, 4))
         np.testing.assert_array_equal(ends(world), [math.inf, math.inf, 60.0])

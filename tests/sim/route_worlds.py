@@ -74,3 +74,14 @@ def ego_world(
         idm=idm,
     )
     return World(time_s=time_s, step=0, vehicles=vehicles, lanes=lanes, routes=(route,) if route else ())
+
+
+def merge_road(*, through: int = 2, ending: bool = True, after_m: float = 5000.0) -> tuple[Lane, ...]:
+    """``a->b`` (100 m) with ``through`` lanes that go on to ``b->c`` (``after_m``), and with ``ending``
+    one more on the right that stops at b (an acceleration lane): ids ``0..through`` (the ending lane
+    last on a->b), then b->c's."""
+    out = [straight(k, "a->b", k, 0.0, 100.0, (through + ending + k,)) for k in range(through)]
+    if ending:
+        out.append(straight(through, "a->b", through, 0.0, 100.0))
+    out += [straight(through + ending + k, "b->c", k, 100.0, after_m) for k in range(through)]
+    return tuple(out)

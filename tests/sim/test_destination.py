@@ -36,14 +36,17 @@ def test_an_unknown_destination_is_one_line_naming_the_field(tmp_path):
 
 
 def test_a_destination_needs_meta_actions(tmp_path):
-    path = _variant(tmp_path, "  space: discrete_meta\n  target_speeds_mps: [10, 15, 20, 25, 30]", "  space: continuous")
+    path = _variant(
+        tmp_path, "  space: discrete_meta\n  target_speeds_mps: [10, 15, 20, 25, 30]", "  space: continuous"
+    )
     with pytest.raises(ConfigError) as raised:
         load_scenario(path)
     assert str(raised.value) == f"{path}: road.ego_destination: needs action.space: discrete_meta"
 
 
 @pytest.mark.parametrize(
-    ("name", "segments"), [("exit", ("0->1", "1->2", "2->exit")), ("onramp", ("j->k", "k->b", "b->c", "c->d"))]
+    ("name", "segments"),
+    [("exit", ("0->1", "1->2", "2->exit")), ("onramp", ("j->k", "k->b", "b->c", "c->d"))],
 )
 def test_the_route_is_planned_at_reset(name, segments):
     scenario = load_scenario(name)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from route_worlds import ego_world, exit_road, straight
+from route_worlds import ego_world, exit_road, merge_road
 
 from drive_il.sim.backend import EventKind
 from drive_il.sim.route_lanes import RouteTracker, lane_needs, route_segments
@@ -51,12 +51,7 @@ def test_a_route_no_lane_leads_to_is_unreachable_from_every_lane():
 
 def test_a_lane_that_goes_straight_is_preferred_to_an_equal_detour():
     # Two parallel lanes that both lead on: each goes straight, no lane change needed.
-    lanes = (
-        straight(0, "a->b", 0, 0.0, 100.0, (2,)),
-        straight(1, "a->b", 1, 0.0, 100.0, (3,)),
-        straight(2, "b->c", 0, 100.0, 100.0),
-        straight(3, "b->c", 1, 100.0, 100.0),
-    )
+    lanes = merge_road(ending=False, after_m=100.0)
     needs = lane_needs(lanes, ("a->b", "b->c"), change_m=40.0)
     assert needs[0].leads_on and needs[1].leads_on and needs[0].leave_m == math.inf
 
@@ -69,7 +64,9 @@ def test_the_exit_lane_is_the_destination_reached():
     lanes = exit_road()
     tracker = RouteTracker(lanes, ROUTE, decision_dt_s=1.0)
     tracker.start(ego_world(lanes, 5, 20.0))
-    events = _events(tracker, ego_world(lanes, 5, 50.0, target_lane_id=6, time_s=1.0), ego_world(lanes, 6, 80.0))
+    events = _events(
+        tracker, ego_world(lanes, 5, 50.0, target_lane_id=6, time_s=1.0), ego_world(lanes, 6, 80.0)
+    )
     assert events == [(EventKind.DESTINATION, "1->2:3")], "once, when it steers into the exit lane"
 
 
