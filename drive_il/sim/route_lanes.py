@@ -123,10 +123,11 @@ class RouteTracker:
 
     :attr:`~drive_il.sim.backend.EventKind.DESTINATION` once the ego's lane (or the lane it steers
     to) leads to the route's last segment with no lane change. A lane of the last segment itself
-    counts only when the ego was, at the decision before, on (or steering to) a lane before it that
-    led there: highway-env's route following swerves a vehicle that reaches the end of the wrong
-    lane across the lanes beside it onto the next road of its route, and that is no exit taken.
-    (An ego that steers into the exit lane and off its end between two decisions is missed too.)
+    counts only when the ego was, at the decision before, on (or steering to) a lane before it at
+    most one lane change from one that led there (it may have changed into the exit lane and left
+    its end between two decisions): highway-env's route following swerves a vehicle that reaches
+    the end of the wrong lane across all the lanes beside it onto the next road of its route, and
+    that is no exit taken.
     :attr:`~drive_il.sim.backend.EventKind.OFF_ROUTE` once, before that, the ego is on a lane from
     which no lane change reaches the destination; nothing follows it. After DESTINATION,
     :attr:`~drive_il.sim.backend.EventKind.TASK_END` (detail ``arrived``) when the ego, on a lane of
@@ -140,13 +141,14 @@ class RouteTracker:
         self._last = segments[-1]
         self._needs = lane_needs(lanes, segments, change_m=0.0)
         self._dt = decision_dt_s
-        self._led = False
+        self._close = False
+        """Whether, at the last decision, the ego was within one lane change of the destination's lanes."""
         self._state = EventKind.TIME_LIMIT
         """What the tracker has said last: TIME_LIMIT (nothing yet), DESTINATION, OFF_ROUTE or TASK_END."""
 
     def start(self, world: World) -> None:
         """Take the first world of an episode."""
-        self._led = any(self._leads(lane) and self._before_last(lane) for lane in _ego_lanes(world))
+        self._close = any(self._close_to(lane) for lane in _ego_lanes(world))
         self._state = EventKind.TIME_LIMIT
 
     def events(self, world: World) -> tuple[Event, ...]:
@@ -160,8 +162,8 @@ class RouteTracker:
 
     def _en_route(self, world: World) -> Event | None:
         lanes = _ego_lanes(world)
-        reached = [lane for lane in lanes if self._leads(lane) and (self._before_last(lane) or self._led)]
-        self._led = any(self._leads(lane) and self._before_last(lane) for lane in lanes)
+        reached = [lane for lane in lanes if self._leads(lane) and (self._before_last(lane) or self._close)]
+        self._close = any(self._close_to(lane) for lane in lanes)
         if reached:
             self._state = EventKind.DESTINATION
             return Event(EventKind.DESTINATION, world.time_s, self._lanes[reached[0]].key)
@@ -185,6 +187,11 @@ class RouteTracker:
 
     def _before_last(self, lane_id: int) -> bool:
         return self._lanes[lane_id].segment != self._last
+
+    def _close_to(self, lane_id: int) -> bool:
+        """A lane before the last segment from which one lane change at most leads to the destination."""
+        need = self._needs.get(lane_id)
+        return need is not None and need.changes <= 1 and self._before_last(lane_id)
 
 
 def _ego_lanes(world: World) -> tuple[int, int]:

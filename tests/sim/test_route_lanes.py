@@ -70,11 +70,15 @@ def test_the_exit_lane_is_the_destination_reached():
     assert events == [(EventKind.DESTINATION, "1->2:3")], "once, when it steers into the exit lane"
 
 
-def test_the_ramp_counts_only_when_reached_from_the_exit_lane():
+def test_the_ramp_counts_only_when_reached_from_the_exit_lane_or_the_one_beside_it():
     lanes = exit_road()
-    legit = RouteTracker(lanes, ROUTE, decision_dt_s=1.0)
-    legit.start(ego_world(lanes, 6, 98.0))
-    assert _events(legit, ego_world(lanes, 10, 20.0)) == [(EventKind.DESTINATION, "2->x:0")]
+    for before in (6, 5):  # in the exit lane, or changing into it and off its end between two decisions
+        legit = RouteTracker(lanes, ROUTE, decision_dt_s=1.0)
+        legit.start(ego_world(lanes, before, 98.0))
+        assert _events(legit, ego_world(lanes, 10, 20.0)) == [(EventKind.DESTINATION, "2->x:0")]
+    far = RouteTracker(lanes, ROUTE, decision_dt_s=1.0)
+    far.start(ego_world(lanes, 4, 98.0))
+    assert _events(far, ego_world(lanes, 10, 20.0)) == []
     # highway-env's route following steers a vehicle at the end of lane 1->2:0 onto the ramp across
     # the lanes beside it: that is not an exit taken.
     swerve = RouteTracker(lanes, ROUTE, decision_dt_s=1.0)
