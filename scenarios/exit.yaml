@@ -1,8 +1,9 @@
 # A 6-lane highway with an exit: the ego starts in the leftmost lane and its route leaves by the exit.
 # The exit lane (index 6 of segment 1->2) exists only from 400 m to 500 m, right of the slowest lane,
 # and leads onto the ramp 2->exit; the traffic goes on to the road's end, slower lane by lane
-# (speed limits 26 - 3.4 k m/s in lane k). Taking the exit is measured: the DESTINATION event, the
-# `destination` column; driving on past it is an OFF_ROUTE event, after which progress stops counting.
+# (speed limits 26 - 3.4 k m/s in lane k). Taking the exit is measured: the `destination` event and
+# column; driving on past it is an `off_route` event, after which progress stops counting; the end of
+# the exit ramp (235 m) is `task_end` (arrived). 30 s: time to reach the ramp's end at the lanes' speeds.
 name: exit
 description: Highway exit - 6 lanes, reach the exit lane at 400-500 m from the leftmost lane
 backend: highway
