@@ -177,8 +177,14 @@ class Summary:
     destination_rate_ci95: tuple[float, float] = (math.nan, math.nan)
 
     def to_json(self) -> dict:
-        out = asdict(self)
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+        """Every field by name, NaN (and an interval of NaNs) as None: JSON has no NaN."""
+        return {k: _jsonable(v) for k, v in asdict(self).items()}
+
+
+def _jsonable(value):
+    if isinstance(value, tuple | list):
+        return [_jsonable(v) for v in value]
+    return None if isinstance(value, float) and not math.isfinite(value) else value
 
 
 def _mean(values: Sequence[float]) -> float:

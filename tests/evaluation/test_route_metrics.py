@@ -38,4 +38,5 @@ def test_scenarios_without_a_destination_have_no_destination_rate_and_the_old_pr
     plain = [record([10.0] * 5), record([5.0] * 3)]
     s = summarize(plain)
     assert math.isnan(s.destination_rate) and s.to_json()["destination_rate"] is None
+    assert s.to_json()["destination_rate_ci95"] == [None, None], "JSON has no NaN"
     assert s.progress_m == (40.0 + 10.0) / 2

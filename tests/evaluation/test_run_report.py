@@ -59,6 +59,8 @@ def _policy(name: str, collision_rate: float, speed_mps: float, labels: int | No
         "lane_changes_per_min": 1.5,
         "decision_ms_mean": decision_ms and decision_ms[0],
         "decision_ms_p95": decision_ms and decision_ms[1],
+        "destination_rate": None,
+        "destination_rate_ci95": [None, None],
     }
     return {"policy": name, "labels": labels, "summary": summary, "episodes": episodes}
 
