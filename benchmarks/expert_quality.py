@@ -119,15 +119,12 @@ def _limit(metric: str, value: float) -> str:
     return f"{100 * value:g}%" if metric in ("collision_rate", "destination_rate") else f"{value:.4g}"
 
 
-_UNITS = {"mps": "m/s", "_m": "m", "ms": "ms"}
-
-
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
     if metric == "destination_rate":
         return _destination(s)
-    unit = next(u for suffix, u in _UNITS.items() if metric.endswith(suffix))
+    unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
     return f"{_num(getattr(s, metric))} {unit}"
 
 
