@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+import pytest
 from sim.route_worlds import ego_world, exit_road, merge_road
 
+from drive_il.experts.expert import Expert
 from drive_il.experts.frame import lane_frame
+from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
+from drive_il.sim.factory import make_backend
 
 from .test_expert import discrete_expert
 
@@ -70,3 +75,24 @@ def test_the_expert_moves_towards_the_exit_only_when_its_route_needs_it():
     known = expert.decide(ego_world(lanes, 2, 300.0, route=(2, 5, 9))).label.plan.arrays()
     for name, value in unknown.items():
         np.testing.assert_array_equal(known[name], value, err_msg=name)
+
+
+@pytest.mark.parametrize("name", ["highway", "highway-dense", "merge", "highway-continuous", "roundabout"])
+def test_on_the_other_shipped_scenarios_their_routes_change_no_plan(name):
+    """Real highway-env worlds with their real routes: every plan is the plan of the same world without them."""
+    scenario = load_scenario(name)
+    expert = Expert.for_scenario(scenario)
+    with make_backend(scenario) as backend:
+        world = backend.reset(scenario.seeds.validation.start)
+        for _ in range(6):
+            assert world.routes and world.routes[0]
+            planner = expert.planner
+            speeds = expert.target_speeds if scenario.action.target_speeds_mps else expert.speed_grid
+            known = planner.plan(world, target_speeds=speeds).arrays()
+            unknown = planner.plan(dataclasses.replace(world, routes=()), target_speeds=speeds).arrays()
+            for key, value in known.items():
+                np.testing.assert_array_equal(unknown[key], value, err_msg=f"{name} t={world.time_s}: {key}")
+            result = backend.step(expert.decide(world).action)
+            if result.done:
+                break
+            world = result.world
