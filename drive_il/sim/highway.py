@@ -27,6 +27,7 @@ from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
+from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
 from drive_il.sim.route_lanes import RouteTracker
@@ -35,17 +36,20 @@ from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
 
+_register_lane_keeping()
+_OWN_ENVS = "drive_il.sim."  # entry points of drive-il's own environments (lane keeping, the on-ramp)
+
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
 
 
 def highway_env_ids() -> list[str]:
-    """Single-ego highway-env environment ids: highway-env's own and drive-il's (``drive-il/onramp-v0``)."""
+    """Single-ego highway-env environment ids, and drive-il's own built from highway-env's classes."""
     return sorted(
         env_id
         for env_id, spec in gym.envs.registry.items()
         if isinstance(spec.entry_point, str)
-        and spec.entry_point.startswith(("highway_env.", "drive_il.sim."))
+        and spec.entry_point.startswith(("highway_env.", _OWN_ENVS))
         and "multi-agent" not in env_id
     )
 
@@ -66,12 +70,12 @@ def check_road(road: RoadConfig) -> list[tuple[str, str]]:
         if getattr(road, name) is not None and key not in defaults
     ]
     if road.ego_destination is not None and not problems:
-        config = _env_config(road, ActionConfig(space=ActionSpace.DISCRETE_META))
+        config = _env_config(road, ActionConfig(space=ActionSpace.DISCRETE_META), defaults)
         problems += check_destination(road.env_id, config, road.ego_destination)
     return problems
 
 
-def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
+def _env_config(road: RoadConfig, action: ActionConfig, defaults: dict) -> dict:
     config: dict = {
         "simulation_frequency": road.simulation_hz,
         "policy_frequency": road.decision_hz,
@@ -95,10 +99,16 @@ def _env_config(road: RoadConfig, action: ActionConfig) -> dict:
         if action.target_speeds_mps is not None:
             config["action"]["target_speeds"] = list(action.target_speeds_mps)
     else:
+        own = defaults.get("action", {})
         config["action"] = {
             "type": "ContinuousAction",
             "acceleration_range": list(action.acceleration_range_mps2),
             "steering_range": list(action.steering_range_rad),
+            "longitudinal": action.longitudinal,
+            # the vehicle model is the road's: lane keeping drives highway-env's dynamic bicycle
+            "dynamical": bool(own.get("dynamical", False))
+            if own.get("type") == "ContinuousAction"
+            else False,
         }
     return config
 
@@ -131,9 +141,10 @@ class HighwayBackend(Backend):
             raise BackendError("; ".join(f"{f}: {m}" for f, m in problems))
         self._scenario = scenario
         try:
+            defaults = load_env_creator(gym.spec(scenario.road.env_id).entry_point).default_config()
             self._env = gym.make(
                 scenario.road.env_id,
-                config=_env_config(scenario.road, scenario.action),
+                config=_env_config(scenario.road, scenario.action, defaults),
                 render_mode="rgb_array",
             ).unwrapped
         except Exception as exc:  # highway-env raises bare exceptions on bad configs
@@ -166,8 +177,7 @@ class HighwayBackend(Backend):
         self._env.reset(seed=int(seed))
         env = self._env
         setattr(env, _NEXT_ID_ATTR, 0)
-        destination = self._scenario.road.ego_destination
-        segments = plan_ego_route(env, destination) if destination is not None else ()
+        segments = plan_ego_route(env, self._scenario.road.ego_destination)
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()
         if self._scenario.road.engine is Engine.FAST:
@@ -180,11 +190,7 @@ class HighwayBackend(Backend):
         self._step = 0
         self._started = True
         world = self.world()
-        self._tracker = (
-            RouteTracker(self._lanes, segments, decision_dt_s=self.decision_dt_s) if segments else None
-        )
-        if self._tracker is not None:
-            self._tracker.start(world)
+        self._tracker = RouteTracker.begin(self._lanes, segments, world, decision_dt_s=self.decision_dt_s)
         return world
 
     def step(self, action: Action | None) -> StepResult:
@@ -197,11 +203,11 @@ class HighwayBackend(Backend):
             gym_action = int(action)
         else:
             a = self._scenario.action
+            steering = _to_unit(action.steering_rad, *a.steering_range_rad)
             gym_action = np.array(
-                [
-                    _to_unit(action.acceleration_mps2, *a.acceleration_range_mps2),
-                    _to_unit(action.steering_rad, *a.steering_range_rad),
-                ],
+                [_to_unit(action.acceleration_mps2, *a.acceleration_range_mps2), steering]
+                if a.longitudinal
+                else [steering],
                 dtype=np.float64,
             )
         _, reward, terminated, truncated, _ = self._env.step(gym_action)
@@ -210,8 +216,7 @@ class HighwayBackend(Backend):
         self._step += 1
         world = self.world()
         events = self._events(terminated)
-        if self._tracker is not None:
-            events += self._tracker.events(world)
+        events += self._tracker.events(world) if self._tracker is not None else ()
         done = terminated or truncated or any(e.kind in _ENDS for e in events)
         if done:
             self._started = False
@@ -363,14 +368,15 @@ class HighwayBackend(Backend):
             applied = self._env.vehicle.action
             return ContinuousAction(float(applied["acceleration"]), float(applied["steering"]))
         a = self._scenario.action
+        if not a.longitudinal:  # steering only: the simulator holds the speed
+            return ContinuousAction(0.0, _from_unit(float(gym_action[0]), *a.steering_range_rad))
         return ContinuousAction(
             _from_unit(float(gym_action[0]), *a.acceleration_range_mps2),
             _from_unit(float(gym_action[1]), *a.steering_range_rad),
         )
 
 
-_ENDS = (EventKind.TIME_LIMIT, EventKind.TASK_END)
-"""Events that end an episode the environment itself would go on with (its route's end is the ego's)."""
+_ENDS = (EventKind.TIME_LIMIT, EventKind.TASK_END)  # events that end an episode the env would go on with
 ROUTE_LANES = 6
 """Lanes beyond a vehicle's own that :meth:`HighwayBackend._route` follows (a roundabout exit is 3-4 lanes on)."""
 _IDM_FIELDS = tuple(IDMParameters.__dataclass_fields__)

@@ -51,12 +51,14 @@ def check_destination(env_id: str, config: dict, destination: str) -> list[tuple
     return [] if problem is None else [(FIELD, f"{env_id}: {problem}")]
 
 
-def plan_ego_route(env, destination: str) -> tuple[str, ...]:
+def plan_ego_route(env, destination: str | None) -> tuple[str, ...]:
     """Route the ego of the freshly reset ``env`` to ``destination`` with highway-env's ``plan_route_to``.
 
     Returns the route's road segments in drive-il's naming (``"1->2"``, as :class:`~drive_il.sim.world.Lane`
-    segments are named), the ego's own first.
+    segments are named), the ego's own first; nothing, and no route planned, without a destination.
     """
+    if destination is None:
+        return ()
     problem = destination_problem(env, destination)
     if problem is not None:
         raise BackendError(f"{FIELD}: {problem}")

@@ -146,6 +146,17 @@ class RouteTracker:
         self._state = EventKind.TIME_LIMIT
         """What the tracker has said last: TIME_LIMIT (nothing yet), DESTINATION, OFF_ROUTE or TASK_END."""
 
+    @classmethod
+    def begin(
+        cls, lanes: Sequence[Lane], segments: Sequence[str], world: World, *, decision_dt_s: float
+    ) -> RouteTracker | None:
+        """A tracker started on the episode's first ``world``; None without a route (no ``segments``)."""
+        if not segments:
+            return None
+        tracker = cls(lanes, segments, decision_dt_s=decision_dt_s)
+        tracker.start(world)
+        return tracker
+
     def start(self, world: World) -> None:
         """Take the first world of an episode."""
         self._close = any(self._close_to(lane) for lane in _ego_lanes(world))
