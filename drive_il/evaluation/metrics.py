@@ -41,6 +41,11 @@ def first_event_s(record: EpisodeRecord, kind: EventKind) -> float:
     return next((e.time_s for e in record.events if e.kind is kind), math.inf)
 
 
+def episode_progress_m(record: EpisodeRecord) -> float:
+    """An episode's progress [m]: :func:`route_progress_m` up to its OFF_ROUTE event, if any."""
+    return route_progress_m(record.position_m, record.time_s, first_event_s(record, EventKind.OFF_ROUTE))
+
+
 def destination_reached(records: Sequence[EpisodeRecord]) -> tuple[int, int]:
     """``(reached, trials)``: episodes with a DESTINATION event among those driven towards a destination."""
     towards = [r for r in records if r.destination]
@@ -213,9 +218,7 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
         error_rate=(len(records) - n) / len(records),
         mean_speed_mps=mean_speed,
         mean_speed_ci95_mps=speed_half,
-        progress_m=_mean(
-            [route_progress_m(r.position_m, r.time_s, first_event_s(r, EventKind.OFF_ROUTE)) for r in driven]
-        ),
+        progress_m=_mean([episode_progress_m(r) for r in driven]),
         mean_return=_mean([r.reward.sum() for r in driven]),
         min_ttc_s=float(np.median([r.ttc_s.min() for r in driven])) if driven else math.nan,
         jerk_mps3=_nan_stat(

@@ -28,7 +28,7 @@ import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
-from drive_il.evaluation.metrics import path_length_m, summarize
+from drive_il.evaluation.metrics import episode_progress_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
@@ -52,7 +52,7 @@ def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
             "collided": r.collided,
             "offroad": bool(r.offroad.any()),
             "mean_speed_mps": float(r.speed_mps.mean()),
-            "progress_m": path_length_m(r.position_m),
+            "progress_m": episode_progress_m(r),
             "return": float(r.reward.sum()),
             "min_ttc_s": float(r.ttc_s.min()),
             "steps": r.steps,

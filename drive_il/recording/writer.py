@@ -29,7 +29,7 @@ from mcap_protobuf.schema import register_schema
 from drive_il import __version__
 from drive_il.config import Scenario
 from drive_il.errors import DriveILError
-from drive_il.evaluation.metrics import path_length_m
+from drive_il.evaluation.metrics import episode_progress_m
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
 from drive_il.jobs import files
@@ -293,7 +293,7 @@ class LogWriter:
                 collided=record.collided,
                 offroad=bool(record.offroad.any()),
                 mean_speed_mps=float(record.speed_mps.mean()),
-                progress_m=path_length_m(record.position_m),
+                progress_m=episode_progress_m(record),
                 episode_return=float(record.reward.sum()),
                 min_ttc_s=float(record.ttc_s.min()),
                 takeovers=takeovers,

@@ -46,7 +46,7 @@ class EventKind(enum.StrEnum):
     lane change: the exit lane taken, the main road merged onto. Once per episode; not terminal."""
     OFF_ROUTE = "off_route"
     """The ego can no longer reach its destination (it drove past its exit). Once; not terminal:
-    progress stops counting here (:func:`drive_il.evaluation.metrics.route_progress_m`)."""
+    progress stops counting here (:func:`drive_il.evaluation.metrics.episode_progress_m`)."""
 
 
 TERMINAL_EVENTS = frozenset(
