@@ -58,9 +58,8 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario, and ``if_reference_zero``
-    (when set) replaces it where that value is 0: "no more collisions than the autopilot, and at
-    most 2% where the autopilot has none".
+    threshold is an offset from that policy's value in the same scenario, or
+    ``when_zero`` where that value is 0 (no collisions of the autopilot to match).
     """
 
     scenario: str
@@ -68,7 +67,7 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
-    if_reference_zero: float = math.nan
+    when_zero: float | None = None
 
 
 BARS: list[Bar] = [
@@ -81,14 +80,17 @@ BARS: list[Bar] = [
     Bar("roundabout", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    # Issue 14: routes that need a lane. Collisions at most the autopilot's (2% where it has none),
+    # progress along the route at least its own; the exit-taken rate is reported for every policy.
     *(
         bar
-        for name in ("sumo-onramp", "sumo-intersection")  # issue 14
+        for name in ("exit", "onramp", "sumo-onramp", "sumo-intersection")
         for bar in (
-            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", if_reference_zero=0.02),
+            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
             Bar(name, "progress_m", ">=", 0.0, relative_to="autopilot"),
         )
     ),
+    Bar("exit", "destination_rate", None),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
 ]
 """The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
@@ -107,20 +109,29 @@ def _collisions(s: Summary) -> str:
     return f"{count}/{s.episodes} {100 * s.collision_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 
+def _destination(s: Summary) -> str:
+    if not math.isfinite(s.destination_rate):
+        return "-"
+    low, high = s.destination_rate_ci95
+    return f"{100 * s.destination_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
 def _limit(metric: str, value: float) -> str:
-    return f"{100 * value:g}%" if metric == "collision_rate" else f"{value:.4g}"
+    return f"{100 * value:g}%" if metric in ("collision_rate", "destination_rate") else f"{value:.4g}"
 
 
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
+    if metric == "destination_rate":
+        return _destination(s)
     unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
     return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
-    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14), ("progress [m]", 12),
-    ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
+    ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
+    ("progress [m]", 12), ("destination (95% CI)", 22), ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
 )  # fmt: skip
 
 
@@ -144,6 +155,7 @@ def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None
                     _collisions(s),
                     f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
                     _num(s.progress_m, 1),
+                    _destination(s),
                     _num(s.decision_ms_mean, 1),
                     _num(s.decision_ms_p95, 1),
                 )
@@ -171,8 +183,8 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        if base == 0 and math.isfinite(bar.if_reference_zero):
-            threshold = bar.if_reference_zero
+        if bar.when_zero is not None and base == 0:
+            threshold = bar.when_zero
             detail += f" vs {bar.relative_to} {_num(base)}, which has none"
         else:
             threshold += base
@@ -223,7 +235,9 @@ def evaluate(
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
+    parser.add_argument(
+        "--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous,exit,onramp"
+    )
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
     parser.add_argument(

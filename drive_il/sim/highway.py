@@ -23,19 +23,21 @@ from highway_env.vehicle.objects import RoadObject
 
 from drive_il.config import ActionConfig, Engine, RoadConfig, Scenario
 from drive_il.errors import BackendError
+from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own environments)
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
 from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
 from drive_il.sim.highway_lanes import KnownLanes
+from drive_il.sim.highway_routes import check_destination, plan_ego_route
+from drive_il.sim.route_lanes import RouteTracker
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
 _ID_ATTR = "_drive_il_id"
 _NEXT_ID_ATTR = "_drive_il_next_id"
 
 _register_lane_keeping()
-_OWN_ENVS = "drive_il.sim."
-"""Entry points of the environments drive-il builds from highway-env's classes (lane keeping)."""
+_OWN_ENVS = "drive_il.sim."  # entry points of drive-il's own environments (lane keeping, the on-ramp)
 
 # Scenario override -> highway-env config key. An override is allowed only if the env has the key.
 _OVERRIDES = {"lanes": "lanes_count", "vehicles": "vehicles_count", "density": "vehicles_density"}
@@ -62,11 +64,15 @@ def check_road(road: RoadConfig) -> list[tuple[str, str]]:
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         return [("road.env_id", f"unknown highway-env environment {road.env_id!r}{hint}")]
     defaults = load_env_creator(gym.spec(road.env_id).entry_point).default_config()
-    return [
+    problems = [
         (f"road.{name}", f"{road.env_id} has no {key!r} setting; remove this override")
         for name, key in _OVERRIDES.items()
         if getattr(road, name) is not None and key not in defaults
     ]
+    if road.ego_destination is not None and not problems:
+        config = _env_config(road, ActionConfig(space=ActionSpace.DISCRETE_META), defaults)
+        problems += check_destination(road.env_id, config, road.ego_destination)
+    return problems
 
 
 def _env_config(road: RoadConfig, action: ActionConfig, defaults: dict) -> dict:
@@ -150,6 +156,7 @@ class HighwayBackend(Backend):
         self._lanes: tuple[Lane, ...] = ()
         self._lane_ids: dict[tuple, int] = {}
         self._known_lanes = KnownLanes()
+        self._tracker: RouteTracker | None = None
         self._started = False
 
     # ------------------------------------------------------------------ interface
@@ -170,6 +177,7 @@ class HighwayBackend(Backend):
         self._env.reset(seed=int(seed))
         env = self._env
         setattr(env, _NEXT_ID_ATTR, 0)
+        segments = plan_ego_route(env, self._scenario.road.ego_destination)
         if ego_driver is EgoDriver.NATIVE:
             self._make_ego_native()
         if self._scenario.road.engine is Engine.FAST:
@@ -181,7 +189,9 @@ class HighwayBackend(Backend):
         self._build_lanes()
         self._step = 0
         self._started = True
-        return self.world()
+        world = self.world()
+        self._tracker = RouteTracker.begin(self._lanes, segments, world, decision_dt_s=self.decision_dt_s)
+        return world
 
     def step(self, action: Action | None) -> StepResult:
         if not self._started:
@@ -206,7 +216,8 @@ class HighwayBackend(Backend):
         self._step += 1
         world = self.world()
         events = self._events(terminated)
-        done = terminated or truncated or any(e.kind is EventKind.TIME_LIMIT for e in events)
+        events += self._tracker.events(world) if self._tracker is not None else ()
+        done = terminated or truncated or any(e.kind in _ENDS for e in events)
         if done:
             self._started = False
         return StepResult(world, float(reward), events, done, self._executed(action, gym_action))
@@ -228,6 +239,7 @@ class HighwayBackend(Backend):
     def clone(self) -> HighwayBackend:
         twin = copy.copy(self)
         twin._env = copy.deepcopy(self._env)  # highway-env's __deepcopy__ skips the viewer
+        twin._tracker = copy.copy(self._tracker)  # its progress along the route is the twin's own
         return twin
 
     def render(self) -> np.ndarray:
@@ -364,6 +376,7 @@ class HighwayBackend(Backend):
         )
 
 
+_ENDS = (EventKind.TIME_LIMIT, EventKind.TASK_END)  # events that end an episode the env would go on with
 ROUTE_LANES = 6
 """Lanes beyond a vehicle's own that :meth:`HighwayBackend._route` follows (a roundabout exit is 3-4 lanes on)."""
 _IDM_FIELDS = tuple(IDMParameters.__dataclass_fields__)
