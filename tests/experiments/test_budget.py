@@ -1,0 +1,61 @@
+"""The label-budget experiment: its statistics on synthetic runs, and a tiny real run on lane keeping."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from drive_il.errors import ConfigError
+from drive_il.experiments.budget import BudgetRun, aggregate, run_budget
+from drive_il.experiments.horizon_fit import two_level_bootstrap
+from drive_il.scenarios import load_scenario
+
+
+def _run(learner: str, seed: int, collided: list[bool]) -> BudgetRun:
+    return BudgetRun(learner=learner, budget=100, train_seed=seed, labels=100 + seed, expert_s=1.0, folder="-",
+                     collided=tuple(collided), cost=tuple(float(c) for c in collided))  # fmt: skip
+
+
+def test_two_level_bootstrap_widens_with_disagreeing_runs():
+    rng = np.random.default_rng(0)
+    agree = [np.r_[np.ones(10), np.zeros(90)] for _ in range(3)]
+    disagree = [np.zeros(100), np.zeros(100), np.r_[np.ones(30), np.zeros(70)]]
+    point, (lo, hi) = two_level_bootstrap(agree, rng=rng)
+    assert point == pytest.approx(0.1) and lo < 0.1 < hi
+    point2, (lo2, hi2) = two_level_bootstrap(disagree, rng=rng)
+    assert point2 == pytest.approx(0.1) and hi2 - lo2 > 1.5 * (hi - lo)
+
+
+def test_aggregate_pools_runs_per_learner_and_budget():
+    runs = [_run("dagger", 0, [True, False]), _run("dagger", 1, [False, False]), _run("bc", 0, [True, True])]
+    points = aggregate(runs, rng=np.random.default_rng(0))
+    assert [(p.learner, p.runs, p.episodes) for p in points] == [("bc", 1, 2), ("dagger", 2, 4)]
+    dagger = points[1]
+    assert dagger.collision_rate == pytest.approx(0.25) and dagger.labels == pytest.approx(100.5)
+
+
+def test_bad_options_are_refused_before_anything_runs(tmp_path):
+    scenario = load_scenario("lane-keeping")
+    with pytest.raises(ConfigError, match="--budgets"):
+        run_budget(scenario, budgets=[0], out_dir=tmp_path)
+    with pytest.raises(ConfigError, match="--learners"):
+        run_budget(scenario, budgets=[400], out_dir=tmp_path, learners=["bc", "gail"])
+
+
+@pytest.mark.slow
+def test_a_tiny_real_budget_run(tmp_path):
+    result = run_budget(load_scenario("lane-keeping"), budgets=[200], out_dir=tmp_path, train_seeds=2,
+                        eval_episodes=3, rounds=1, learners=["bc", "hg-dagger"])  # fmt: skip
+    doc = json.loads((tmp_path / "budget.json").read_text())
+    assert doc == json.loads(json.dumps(result))
+    assert (tmp_path / "budget.png").stat().st_size > 0
+    assert {(r["learner"], r["train_seed"]) for r in doc["runs"]} == {
+        (a, s) for a in ("bc", "hg-dagger") for s in (0, 1)
+    }
+    assert all(len(r["collided"]) == 3 and r["expert_s"] > 0 for r in doc["runs"])
+    hg = [r for r in doc["runs"] if r["learner"] == "hg-dagger"]
+    assert all(r["labels"] < 200 for r in hg), (
+        "HG-DAgger learns from takeovers only: fewer labels than the budget"
+    )
