@@ -28,6 +28,7 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
 from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
+from drive_il.sim.offscreen import ensure_runtime_dir
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
 from drive_il.sim.route_lanes import RouteTracker
@@ -243,6 +244,7 @@ class HighwayBackend(Backend):
         return twin
 
     def render(self) -> np.ndarray:
+        ensure_runtime_dir()
         frame = self._env.render()
         if frame is None:
             raise BackendError("highway-env returned no frame")

@@ -178,3 +178,22 @@ def test_a_world_refuses_routes_that_do_not_fit(highway):
         dataclasses.replace(world, routes=((0,),))
     with pytest.raises(ValueError, match="must index lanes"):
         dataclasses.replace(world, routes=tuple((len(world.lanes),) for _ in range(len(world.vehicles))))
+
+
+def test_rendering_without_a_desktop_session_prints_nothing(tmp_path):
+    """No "XDG_RUNTIME_DIR is invalid" lines from SDL where no session exists (CI, nohup)."""
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "from drive_il.scenarios import load_scenario\n"
+        "from drive_il.sim.factory import make_backend\n"
+        "with make_backend(load_scenario('highway')) as b:\n"
+        "    b.reset(seed=0)\n"
+        "    assert b.render().ndim == 3\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "XDG_RUNTIME_DIR"}
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "XDG_RUNTIME_DIR" not in done.stderr + done.stdout
