@@ -28,9 +28,9 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
 from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
-from drive_il.sim.offscreen import ensure_runtime_dir
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
+from drive_il.sim.offscreen import ensure_runtime_dir
 from drive_il.sim.route_lanes import RouteTracker
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
 
