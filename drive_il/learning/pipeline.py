@@ -40,6 +40,7 @@ from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor, InProcess
+from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
 from drive_il.sim.factory import make_backend
@@ -70,9 +71,11 @@ def evaluate(
     seeds: list[int],
     out: Path,
     executor: Executor | None = None,
+    on_event: Callable[[str], None] | None = None,
 ) -> dict:
     """Drive ``seeds`` with the policy; write and return its ``eval/<name>.json`` document."""
-    records = run_episodes(scenario, factory, seeds, executor=executor)
+    heartbeat = Heartbeat(on_event, f"evaluating {name}", len(seeds)) if on_event is not None else None
+    records = run_episodes(scenario, factory, seeds, executor=executor, on_episode=heartbeat)
     summary = summarize(records).to_json() | {"policy": name}
     doc = {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)}
     files.write_json(out / f"{name}.json", doc)
@@ -144,8 +147,9 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     else:
         on_event(f"demonstrations: the expert drives {total} episodes ({executor})")
         chunks = record_episodes(
-            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
-        )
+            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor,
+            on_episode=Heartbeat(on_event, "demonstrations", total),
+        )  # fmt: skip
         demos = [c.path for c in chunks]
         job.complete("demonstrations", outputs=demos, data={"logs": [job.relative(p) for p in demos]})
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
@@ -200,8 +204,9 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         step, path = f"eval_{name}", out_dir / "eval" / f"{name}.json"
         if job.done(step) is None:
             doc = evaluate(
-                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor
-            )
+                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor,
+                on_event,
+            )  # fmt: skip
             job.complete(step, outputs=[path])
             s = doc["summary"]
             on_event(f"evaluated {name}: {s['collision_rate']:.1%} collisions, {s['mean_speed_mps']:.1f} m/s")

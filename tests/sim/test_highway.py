@@ -194,6 +194,8 @@ def test_rendering_without_a_desktop_session_prints_nothing(tmp_path):
         "    assert b.render().ndim == 3\n"
     )
     env = {k: v for k, v in os.environ.items() if k != "XDG_RUNTIME_DIR"}
-    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert "XDG_RUNTIME_DIR" not in done.stderr + done.stdout

@@ -1,0 +1,36 @@
+"""A progress line every so often while a long phase drives its episodes.
+
+A terminal gets a progress bar from the CLI; a log file (nohup, CI) got nothing between a phase's
+first line and its last, 400 s of silence in ``make demo``'s demonstrations. A :class:`Heartbeat`
+is the ``on_episode`` callback that says how far a phase has got, at most once per ``every_s``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from drive_il.evaluation.records import EpisodeRecord
+
+
+class Heartbeat:
+    """``on_episode`` for a phase of ``total`` episodes: ``"{label}: k/total episodes, t s"`` every ``every_s``."""
+
+    def __init__(self, on_event: Callable[[str], None], label: str, total: int, *, every_s: float = 30.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:  # fmt: skip
+        self._say, self._label, self._total, self._every_s, self._clock = (
+            on_event,
+            label,
+            total,
+            every_s,
+            clock,
+        )
+        self._start = self._last = clock()
+        self.done = 0
+
+    def __call__(self, record: EpisodeRecord | None = None) -> None:
+        self.done += 1
+        now = self._clock()
+        if now - self._last >= self._every_s and self.done < self._total:
+            self._last = now
+            self._say(f"{self._label}: {self.done}/{self._total} episodes, {now - self._start:.0f} s")
