@@ -63,9 +63,10 @@ def steps(out: Path) -> set[str]:
 
 
 def timeless(doc):
-    """A metrics document without what measures this machine's speed (decision times)."""
+    """A metrics document without what measures this machine's speed (decision times, expert seconds)."""
     if isinstance(doc, dict):
-        return {k: timeless(v) for k, v in doc.items() if "decision_ms" not in k and k != "decision_time"}
+        timed = ("decision_time", "expert_s")
+        return {k: timeless(v) for k, v in doc.items() if "decision_ms" not in k and k not in timed}
     if isinstance(doc, list):
         return [timeless(v) for v in doc]
     return doc
