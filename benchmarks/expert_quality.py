@@ -57,7 +57,8 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario.
+    threshold is an offset from that policy's value in the same scenario, or ``when_zero``
+    (if given) where that value is 0.
     """
 
     scenario: str
@@ -65,6 +66,8 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
+    when_zero: float = math.nan
+    """With ``relative_to``: the threshold where that policy's value is 0 (a rate it never incurs)."""
 
 
 BARS: list[Bar] = [
@@ -73,8 +76,14 @@ BARS: list[Bar] = [
     Bar("highway-dense", "collision_rate", "<=", 0.01),
     Bar("highway-dense", "mean_speed_mps", ">=", 3.0, relative_to="autopilot"),
     Bar("merge", "collision_rate", "<=", 0.02),
-    Bar("roundabout", "collision_rate", None),
+    # issue 14: the paths-frame expert crashes no more often than highway-env's autopilot (at most 2% where
+    # the autopilot never does) and gets at least as far
+    Bar("roundabout", "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+    Bar("roundabout", "progress_m", ">=", 0.0, relative_to="autopilot"),
     Bar("roundabout", "mean_speed_mps", None),
+    Bar("intersection", "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+    Bar("intersection", "progress_m", ">=", 0.0, relative_to="autopilot"),
+    Bar("intersection", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
@@ -102,7 +111,8 @@ def _limit(metric: str, value: float) -> str:
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
-    return f"{_num(getattr(s, metric))} {'m/s' if metric.endswith('mps') else 'ms'}"
+    unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
+    return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
@@ -157,8 +167,12 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        threshold += base
-        detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
+        if base == 0 and math.isfinite(bar.when_zero):
+            threshold = bar.when_zero
+            detail += f" vs {bar.relative_to} 0 (so {_limit(bar.metric, threshold)})"
+        else:
+            threshold += base
+            detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
     ok = math.isfinite(measured) and _OPS[bar.op](measured, threshold)
     return {
         "bar": what,
@@ -173,7 +187,7 @@ def evaluate(
     scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
-    seeds = scenario.seeds.eval.seeds(args.episodes)
+    seeds = scenario.seeds.ranges()[args.split].seeds(args.episodes)
     rows, skipped = [], {}
     for name in policies:
         try:
@@ -198,6 +212,12 @@ def main() -> int:
     parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
+    parser.add_argument(
+        "--split",
+        choices=("eval", "validation"),
+        default="eval",
+        help="which seed range to drive: eval for the measurement, validation while tuning",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
         "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
@@ -208,7 +228,7 @@ def main() -> int:
     try:
         scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
         for scenario in scenarios:
-            scenario.seeds.eval.seeds(args.episodes)
+            scenario.seeds.ranges()[args.split].seeds(args.episodes)
     except DriveILError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

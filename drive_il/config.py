@@ -237,9 +237,37 @@ Growth = Annotated[float, Field(ge=0, le=1)]
 """Margin growth per metre travelled: a negative one would shrink far predictions to nothing."""
 
 
+class PlanningFrame(enum.StrEnum):
+    """Where the expert predicts and scores (:mod:`drive_il.experts`)."""
+
+    STRAIGHT = "straight"
+    """One straight lane frame around the ego (:mod:`.frame`): exact on straight roads, and fast."""
+    PATHS = "paths"
+    """Every vehicle along its own lane chain, in world coordinates (:mod:`.path_planner`):
+    curved roads, roundabouts and junctions."""
+
+
+class RightOfWay(enum.StrEnum):
+    """How the simulator resolves crossing and merging paths (``expert.frame: paths`` only)."""
+
+    NONE = "none"
+    """Nobody yields: each vehicle follows its leader on its own lanes (highway-env's plain ``Road``,
+    e.g. the roundabout)."""
+    PRIORITY = "priority"
+    """highway-env's ``RegulatedRoad``: twice a second, of two vehicles whose constant-speed paths
+    conflict within 3 s, the one on the lower-priority lane (the one behind on equal priority) stops;
+    a policy-driven ego never does."""
+
+
 class ExpertConfig(_Frozen):
     """The privileged planner expert: compute budget, cost weights, safety margins, ego model."""
 
+    frame: PlanningFrame = Field(
+        default=PlanningFrame.STRAIGHT, description="straight | paths: the frame the expert plans in"
+    )
+    right_of_way: RightOfWay = Field(
+        default=RightOfWay.NONE, description="none | priority: who yields where paths cross (paths frame)"
+    )
     budget: PlannerBudget = Field(default_factory=PlannerBudget)
     weights: CostWeights = Field(default_factory=CostWeights)
     desired_speed_mps: float | None = Field(

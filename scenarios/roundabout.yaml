@@ -19,6 +19,7 @@ sensor:
   dropout: 0.05
   latency_steps: 0
 expert:                     # the privileged planner (sees every vehicle and its intentions)
+  frame: paths              # every vehicle along its own lane chain: a vehicle ahead on the ring is ahead
   budget:                   # compute budget: the cost/quality knob (benchmarks/expert_budget.py)
     horizon_s: 8            # look-ahead [s]
     step_s: 0.25            # prediction resolution [s]

@@ -14,11 +14,11 @@ the bit as with one row per sequence.
 from __future__ import annotations
 
 import itertools
+from typing import Protocol
 
 import numpy as np
 
 from drive_il.config import ExpertConfig
-from drive_il.experts.frame import LaneFrame
 from drive_il.sim.actions import MetaAction
 
 PREFERENCE = (
@@ -30,6 +30,13 @@ PREFERENCE = (
 )
 """Candidate order: among equal costs the earliest wins, so keeping the lane is preferred."""
 _CHOICES = np.array([int(a) for a in PREFERENCE])
+
+
+class Road(Protocol):
+    """What the candidates need of the planner's frame: how many lanes lie side by side."""
+
+    @property
+    def lanes(self) -> int: ...
 
 
 def speed_index(v_mps: np.ndarray, speeds: np.ndarray) -> np.ndarray:
@@ -57,7 +64,7 @@ class MetaActionController:
 
     def __init__(
         self,
-        frame: LaneFrame,
+        frame: Road,
         depth: int,
         *,
         target_speeds: np.ndarray,

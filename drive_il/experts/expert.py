@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from drive_il.config import ActionConfig, ExpertConfig, Scenario
+from drive_il.config import ActionConfig, ExpertConfig, PlanningFrame, Scenario
+from drive_il.experts.path_planner import PathPlanner
 from drive_il.experts.planner import Plan, Planner
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver, Label
@@ -72,7 +73,8 @@ class Expert(Policy):
     def __init__(self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float) -> None:
         self.action_config = action
         self.config = config
-        self.planner = Planner(config=config, decision_dt_s=decision_dt_s)
+        planner = PathPlanner if config.frame is PlanningFrame.PATHS else Planner
+        self.planner = planner(config=config, decision_dt_s=decision_dt_s)
         speeds = action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS
         self.target_speeds = np.asarray(speeds, dtype=float)
         # Continuous control plans the same manoeuvres, keeps the targets an MDPVehicle would hold

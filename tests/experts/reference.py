@@ -31,9 +31,12 @@ EVERY = 2
 
 
 def planner_for(scenario_name: str) -> Planner:
+    """The straight-frame planner with the scenario's settings: what the reference stores, also for
+    a scenario that now plans in the paths frame (``expert.frame: paths``, the roundabout)."""
     from drive_il.scenarios import load_scenario
 
-    return Expert.for_scenario(load_scenario(scenario_name)).planner
+    scenario = load_scenario(scenario_name)
+    return Planner(config=scenario.expert, decision_dt_s=1.0 / scenario.timing.decision_hz)
 
 
 def _encode(value):
@@ -86,6 +89,7 @@ def record() -> None:
     for name, episodes in EPISODES.items():
         scenario = load_scenario(name)
         expert = Expert.for_scenario(scenario)
+        expert.planner = planner_for(name)  # the straight frame, whatever the scenario plans in
         plan, calls = expert.planner.plan, []
 
         def recorded(world, *, _plan=plan, _calls=calls, **kwargs):

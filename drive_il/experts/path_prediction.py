@@ -1,0 +1,251 @@
+"""Roll the traffic forward along every vehicle's own lane chain, around many candidate egos at once.
+
+The curvilinear counterpart of :func:`drive_il.experts.prediction.simulate`: each other vehicle
+advances its arc length along its chain (:mod:`.path_scene`) with IDM and its privileged
+parameters, behind its leader, the nearest vehicle ahead on its own lanes, the candidate ego
+included when the ego is on one of them; with ``right_of_way: priority`` it also yields at
+crossings as highway-env's ``RegulatedRoad`` makes it (:mod:`.right_of_way`). Its lateral offset
+decays to the chain's centre (the lane it steers to). Positions and headings in the world frame
+come from the chains at every step, for the oriented-box collision check.
+
+The candidate egos drive the ego's route chain; a lane change is a lateral offset converging to the
+neighbour lane's centre with ``lateral_tau_s``. Rows fork at manoeuvre boundaries exactly as in the
+straight planner (:class:`~drive_il.experts.candidates.MetaActionController`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drive_il.config import RightOfWay
+from drive_il.experts.path_scene import PathScene
+from drive_il.experts.paths import normal
+from drive_il.experts.prediction import EgoController, idm_acceleration
+from drive_il.experts.right_of_way import (
+    CONFLICT_TIMES_S,
+    conflicts,
+    regulated_speeds,
+    regulation_every,
+    yielding,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class EgoPaths:
+    """Candidate egos, ``(R, T+1)`` each (a row per distinct candidate).
+
+    Attributes:
+        s_m, d_m: arc length along and lateral offset from the ego's route chain [m].
+        v_mps, accel_mps2: speed [m/s] and acceleration [m/s^2].
+        lane, v_target_mps: the lane index in the segment and the speed each row aims for.
+        position_m: ``(R, T+1, 2)`` world positions [m]; heading_rad ``(R, T+1)`` [rad].
+        lead_gap_m: bumper gap to the vehicle ahead in the ego's band (``inf`` when none) [m].
+        rear_gap_m, rear_v_mps: bumper gap to the vehicle behind in the band and its speed.
+    """
+
+    s_m: np.ndarray
+    d_m: np.ndarray
+    v_mps: np.ndarray
+    accel_mps2: np.ndarray
+    lane: np.ndarray
+    v_target_mps: np.ndarray
+    position_m: np.ndarray
+    heading_rad: np.ndarray
+    lead_gap_m: np.ndarray
+    rear_gap_m: np.ndarray
+    rear_v_mps: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PathTraffic:
+    """The other vehicles, ``(R, T+1, J)``: arc length [m], speed [m/s], world position ``(..., 2)``, heading."""
+
+    s_m: np.ndarray
+    v_mps: np.ndarray
+    position_m: np.ndarray
+    heading_rad: np.ndarray
+
+
+def simulate_paths(
+    scene: PathScene,
+    controller: EgoController,
+    *,
+    steps: int,
+    dt_s: float,
+    lateral_tau_s: float,
+    band_m: float,
+    right_of_way: RightOfWay,
+) -> tuple[EgoPaths, PathTraffic]:
+    """Roll ego candidates and traffic forward together for ``steps`` steps of ``dt_s``."""
+    j, t_len = scene.count, steps + 1
+    d_others = scene.d_m * np.exp(-np.arange(t_len) * dt_s / lateral_tau_s)[:, None]  # (T+1, J)
+    alpha = 1.0 - math.exp(-dt_s / lateral_tau_s)
+    ego = {name: np.zeros((1, t_len)) for name in ("s", "d", "v", "a", "vt", "lead", "rear", "rear_v")}
+    ego["lane"] = np.zeros((1, t_len), int)
+    ego["xy"], ego["h"] = np.zeros((1, t_len, 2)), np.zeros((1, t_len))
+    ego["s"][:, 0], ego["d"][:, 0] = scene.ego_s_m, scene.ego_d_m
+    ego["v"][:, 0] = scene.ego_v_mps
+    traffic = {"s": np.zeros((1, t_len, j)), "v": np.zeros((1, t_len, j))}
+    traffic["xy"], traffic["h"] = np.zeros((1, t_len, j, 2)), np.zeros((1, t_len, j))
+    traffic["s"][:, 0], traffic["v"][:, 0] = scene.s_m, scene.v_mps
+    desired = np.broadcast_to(scene.idm.desired_speed_mps, (1, j)).copy()
+    was_yielding = np.zeros((1, j), bool)
+    regulate = right_of_way is RightOfWay.PRIORITY and j > 0
+    every = regulation_every(dt_s)
+    for k in range(t_len):
+        parents = controller.fork(k, ego["v"][:, k])
+        if parents is not None:
+            for table in (ego, traffic):
+                for name in table:
+                    table[name] = table[name][parents]
+            desired, was_yielding = desired[parents], was_yielding[parents]
+        s_e, d_e, v_e = ego["s"][:, k], ego["d"][:, k], ego["v"][:, k]
+        xy_e, h_e = _ego_pose(scene, s_e, d_e)
+        s_o, v_o = traffic["s"][:, k], traffic["v"][:, k]
+        xy_o, h_o = scene.others.locate(s_o)
+        xy_o = xy_o + d_others[k][None, :, None] * normal(h_o)
+        ego["xy"][:, k], ego["h"][:, k] = xy_e, h_e
+        traffic["xy"][:, k], traffic["h"][:, k] = xy_o, h_o
+        lead_gap, lead_v, rear_gap, rear_v = _ego_neighbours(scene, xy_o, s_e, d_e, v_o, band_m)
+        ego["lead"][:, k], ego["rear"][:, k], ego["rear_v"][:, k] = lead_gap, rear_gap, rear_v
+        ego["a"][:, k] = controller.accelerate(k, v_e, lead_gap, lead_v)
+        ego["lane"][:, k], ego["vt"][:, k] = controller.lane, controller.v_target
+        if k == t_len - 1:
+            break
+        if regulate and k % every == 0:
+            now = _yielders(scene, s_e, v_e, s_o, v_o, xy_e, h_e, xy_o, h_o)
+            desired = regulated_speeds(desired, was_yielding, now, scene.speed_limit_mps)
+            was_yielding = now
+        gap, v_lead = _leaders(scene, s_o, d_others[k], xy_e, s_e, d_e, v_e, v_o, band_m)
+        v0 = np.minimum(desired, scene.speed_limit_mps)
+        accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
+        traffic["s"][:, k + 1] = s_o + v_o * dt_s
+        traffic["v"][:, k + 1] = np.maximum(v_o + accel * dt_s, 0.0)
+        ego["s"][:, k + 1] = s_e + v_e * dt_s
+        ego["v"][:, k + 1] = np.maximum(v_e + ego["a"][:, k] * dt_s, 0.0)
+        target_d = (controller.lane - scene.ego_lane_index) * scene.lane_width_m
+        ego["d"][:, k + 1] = d_e + alpha * (target_d - d_e)
+    paths = EgoPaths(
+        s_m=ego["s"],
+        d_m=ego["d"],
+        v_mps=ego["v"],
+        accel_mps2=ego["a"],
+        lane=ego["lane"],
+        v_target_mps=ego["vt"],
+        position_m=ego["xy"],
+        heading_rad=ego["h"] + _drift_angle(ego["d"], ego["v"], dt_s),
+        lead_gap_m=ego["lead"],
+        rear_gap_m=ego["rear"],
+        rear_v_mps=ego["rear_v"],
+    )
+    return paths, PathTraffic(traffic["s"], traffic["v"], traffic["xy"], traffic["h"])
+
+
+def _ego_pose(scene: PathScene, s_m: np.ndarray, d_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World positions ``(R, 2)`` and chain headings ``(R,)`` of the candidate egos."""
+    xy, heading = scene.ego.locate(s_m[:, None])
+    return xy[:, 0] + d_m[:, None] * normal(heading[:, 0]), heading[:, 0]
+
+
+def _drift_angle(d_m: np.ndarray, v_mps: np.ndarray, dt_s: float) -> np.ndarray:
+    """Heading relative to the chain of an ego moving sideways at ``dd/dt`` [rad], ``(R, T+1)``."""
+    if d_m.shape[1] < 2:
+        return np.zeros_like(d_m)
+    return np.arctan2(np.gradient(d_m, dt_s, axis=1), np.maximum(v_mps, 1.0))
+
+
+def _ego_neighbours(
+    scene: PathScene, xy_o: np.ndarray, s_e: np.ndarray, d_e: np.ndarray, v_o: np.ndarray, band_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ego's leader and follower in its band: bumper gaps and speeds, ``(R,)`` each.
+
+    The others are projected onto the ego's chain, so a vehicle merging in ahead counts as soon
+    as it is within the band (cautious: highway-env's own vehicles see it only once it is on
+    their lane). ``inf`` gaps (and speed 0) where there is none.
+    """
+    rows = np.arange(s_e.shape[0])
+    if scene.count == 0:
+        inf = np.full(s_e.shape, np.inf)
+        return inf, np.zeros_like(s_e), inf, np.zeros_like(s_e)
+    s_on, d_on = scene.ego.project(xy_o[:, :, None, :])
+    s_on, d_on = s_on[..., 0], d_on[..., 0]
+    in_band = np.abs(d_on - d_e[:, None]) < band_m
+    dx = s_on - s_e[:, None]
+    half = 0.5 * (scene.length_m[0] + scene.length_m[1:])
+    ahead = np.where(in_band & (dx > 0), dx - half, np.inf)
+    behind = np.where(in_band & (dx <= 0), -dx - half, np.inf)
+    lead, rear = ahead.argmin(axis=1), behind.argmin(axis=1)
+    lead_gap, rear_gap = ahead[rows, lead], behind[rows, rear]
+    lead_v = np.where(np.isfinite(lead_gap), v_o[rows, lead], 0.0)
+    rear_v = np.where(np.isfinite(rear_gap), v_o[rows, rear], 0.0)
+    return lead_gap, lead_v, rear_gap, rear_v
+
+
+def _leaders(
+    scene: PathScene,
+    s_o: np.ndarray,
+    d_o: np.ndarray,
+    xy_e: np.ndarray,
+    s_e: np.ndarray,
+    d_e: np.ndarray,
+    v_e: np.ndarray,
+    v_o: np.ndarray,
+    band_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each other vehicle's leader: centre distance along its chain and speed, ``(R, J)`` each.
+
+    Candidates are the others on its lanes (read through the shared stretches) and the ego, when
+    the lane a candidate ego is on (its chain's lane, shifted by its lateral offset) is one of its
+    lanes and the ego is within its band there. ``inf`` (speed 0) where nothing leads.
+    """
+    r, j = s_o.shape
+    leader_s = s_o[:, None, :]
+    on = scene.shares & (leader_s >= scene.shared_from_m) & (leader_s <= scene.shared_to_m)
+    dx = leader_s + scene.offset_m - s_o[:, :, None]
+    others = np.where(on & (dx > 0), dx, np.inf)  # (R, follower, leader)
+    s_on, d_on = scene.others.project(np.broadcast_to(xy_e[:, None, :], (r, j, 2)))
+    shift = np.clip(np.rint(d_e / scene.lane_width_m), -1, 1).astype(int) + 1
+    ego_lane = scene.ego_lanes[np.minimum(scene.ego_chain.lane_at(s_e), scene.ego_lanes.shape[0] - 1), shift]
+    ego_on = scene.on_lanes[:, ego_lane].T & (np.abs(d_on - d_o[None, :]) < band_m)
+    ego_dx = np.where(ego_on & (s_on - s_o > 0), s_on - s_o, np.inf)
+    every = np.concatenate([ego_dx[:, :, None], others], axis=2)  # column 0: the ego
+    lead = every.argmin(axis=2)
+    gap = np.take_along_axis(every, lead[..., None], axis=2)[..., 0]
+    speeds = np.concatenate([v_e[:, None], v_o], axis=1)
+    v_lead = np.take_along_axis(speeds, lead, axis=1)
+    return gap, np.where(np.isfinite(gap), v_lead, 0.0)
+
+
+def _yielders(
+    scene: PathScene,
+    s_e: np.ndarray,
+    v_e: np.ndarray,
+    s_o: np.ndarray,
+    v_o: np.ndarray,
+    xy_e: np.ndarray,
+    h_e: np.ndarray,
+    xy_o: np.ndarray,
+    h_o: np.ndarray,
+) -> np.ndarray:
+    """``(R, J)`` which others yield now: highway-env's regulation on constant-speed predictions."""
+    times = CONFLICT_TIMES_S[None, :, None]
+    ahead_e, heading_e = scene.ego.locate((s_e[:, None] + v_e[:, None] * times[..., 0])[..., None])
+    ahead_o, heading_o = scene.others.locate(s_o[:, None, :] + v_o[:, None, :] * times)
+    position = np.concatenate([ahead_e, ahead_o], axis=2)  # (R, K, N, 2)
+    heading = np.concatenate([heading_e, heading_o], axis=2)
+    conflict = conflicts(position, heading, scene.length_m, scene.width_m)
+    own = np.arange(scene.count)
+    priority = np.concatenate(
+        [
+            scene.ego.priority[[0], scene.ego.lane_at(s_e[:, None])],
+            scene.others.priority[own, scene.others.lane_at(s_o)],
+        ],
+        axis=1,
+    )
+    now_xy = np.concatenate([xy_e[:, None, :], xy_o], axis=1)
+    now_h = np.concatenate([h_e[:, None], h_o], axis=1)
+    can_yield = np.arange(scene.count + 1) > 0
+    return yielding(conflict, priority, now_xy, now_h, can_yield)[:, 1:]

@@ -1,0 +1,185 @@
+"""The World as the path planner sees it: every vehicle on its own lane chain (:mod:`.paths`).
+
+Built once per decision. Besides each vehicle's chain and its curvilinear state, it holds, for
+every ordered pair of other vehicles, how to read one's arc length on the other's chain where
+their chains share lanes: the leader relation of highway-env's IDM vehicles, which look for the
+vehicle ahead on their own lane and the lanes connected to it, so that a vehicle ahead on the
+ring is a leader and a vehicle on an entry lane is not until it has entered.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drive_il.experts.paths import Chain, ChainSet, build_chain, lane_sequence, straight_chain
+from drive_il.sim.world import EGO_INDEX, IDMParameters, World
+
+
+@dataclass(frozen=True, eq=False)
+class PathScene:
+    """Chains and curvilinear states; ``J`` other vehicles, columns in world row order after the ego.
+
+    Attributes:
+        ego_chain: the ego's route chain.
+        ego: its :class:`ChainSet` (one chain).
+        ego_s_m, ego_d_m: the ego's arc length and lateral offset on it [m].
+        ego_v_mps: its speed [m/s].
+        ego_lane_index: index in its segment of the ego chain's first lane.
+        lanes: lanes side by side in that segment (the lane changes a candidate can make).
+        lane_width_m: width of that lane [m].
+        chains: the others' chains, ``J`` of them; ``others`` packs them.
+        s_m, d_m, v_mps: ``(J,)`` the others' arc length, lateral offset [m] and speed [m/s].
+        length_m, width_m: ``(J + 1,)`` sizes, ego first [m].
+        idm: ``J`` rows of IDM parameters.
+        speed_limit_mps: ``(J,)`` limit of each other's current lane (``inf`` where none) [m/s].
+        shares: ``(J, J)`` bool, ``[i, j]``: j's chain shares lanes with i's from some point on.
+        offset_m: ``(J, J)``: vehicle j at ``s`` on its chain is at ``s + offset[i, j]`` on i's.
+        shared_from_m, shared_to_m: ``(J, J)``: the arc lengths on j's chain between which it is
+            on i's lanes [m].
+        ego_lanes: ``(L, 3)`` for each lane of the ego chain, the lane beside it to the left, itself
+            and the lane to the right in its segment (-1 where none): where a lateral shift puts the ego.
+        on_lanes: ``(J, lanes + 1)`` bool, whether each other's chain holds each lane (the last
+            column, lane -1, is never held).
+        rows: ``(J,)`` world rows of the others.
+    """
+
+    ego_chain: Chain
+    ego: ChainSet
+    ego_s_m: float
+    ego_d_m: float
+    ego_v_mps: float
+    ego_lane_index: int
+    lanes: int
+    lane_width_m: float
+    chains: tuple[Chain, ...]
+    others: ChainSet
+    s_m: np.ndarray
+    d_m: np.ndarray
+    v_mps: np.ndarray
+    length_m: np.ndarray
+    width_m: np.ndarray
+    idm: IDMParameters
+    speed_limit_mps: np.ndarray
+    shares: np.ndarray
+    offset_m: np.ndarray
+    shared_from_m: np.ndarray
+    shared_to_m: np.ndarray
+    ego_lanes: np.ndarray
+    on_lanes: np.ndarray
+    rows: np.ndarray
+
+    @property
+    def count(self) -> int:
+        """``J``, the other vehicles."""
+        return int(self.s_m.shape[0])
+
+
+def vehicle_chain(world: World, row: int, *, look_m: float) -> Chain:
+    """Vehicle ``row``'s chain to ``look_m`` beyond it (a straight one along its heading off the lanes)."""
+    v = world.vehicles
+    lane_ids = lane_sequence(world, row, look_m=look_m)
+    if not lane_ids:
+        return straight_chain(v.position_m[row], float(v.heading_rad[row]), look_m=look_m)
+    ahead = float(v.lane_longitudinal_m[row]) + look_m
+    return build_chain(world.lanes, lane_ids, end_m=ahead)
+
+
+def path_scene(world: World, *, look_m: float) -> PathScene:
+    """Every vehicle's chain and state, and the pairs' shared stretches."""
+    v = world.vehicles
+    n = len(v)
+    chains = [vehicle_chain(world, row, look_m=look_m) for row in range(n)]
+    packed = ChainSet.of(chains)
+    s, d = packed.project(v.position_m)
+    ego_chain = chains[EGO_INDEX]
+    first = world.lanes[ego_chain.lane_ids[0]] if ego_chain.lane_ids else None
+    lanes = 1
+    if first is not None:
+        lanes = sum(1 for lane in world.lanes if lane.segment == first.segment)
+    rows = np.arange(1, n)
+    others = chains[1:]
+    offset, start, end, shares = _shared_stretches(others)
+    limits = np.array(
+        [
+            _limit(world.lanes[int(v.lane_id[r])].speed_limit_mps) if v.lane_id[r] >= 0 else math.inf
+            for r in rows
+        ]
+    )
+    return PathScene(
+        ego_chain=ego_chain,
+        ego=ChainSet.of([ego_chain]),
+        ego_s_m=float(s[EGO_INDEX]),
+        ego_d_m=float(d[EGO_INDEX]),
+        ego_v_mps=max(float(v.speed_mps[EGO_INDEX]), 0.0),
+        ego_lane_index=first.index_in_segment if first is not None else 0,
+        lanes=lanes,
+        lane_width_m=first.width_m if first is not None else 4.0,
+        chains=tuple(others),
+        others=ChainSet.of(others) if others else packed,
+        s_m=s[1:],
+        d_m=d[1:],
+        v_mps=np.maximum(v.speed_mps[1:], 0.0),
+        length_m=v.length_m.copy(),
+        width_m=v.width_m.copy(),
+        idm=v.idm.take(rows),
+        speed_limit_mps=limits.reshape(-1),
+        shares=shares,
+        offset_m=offset,
+        shared_from_m=start,
+        shared_to_m=end,
+        ego_lanes=_beside(world, ego_chain),
+        on_lanes=_held(len(world.lanes), others),
+        rows=rows,
+    )
+
+
+def _beside(world: World, chain: Chain) -> np.ndarray:
+    """``(L, 3)`` the lanes left of, at and right of each lane of ``chain`` (-1 where none)."""
+    by_place = {(lane.segment, lane.index_in_segment): lane.id for lane in world.lanes}
+    out = np.full((max(len(chain.lane_ids), 1), 3), -1)
+    for k, lane_id in enumerate(chain.lane_ids):
+        lane = world.lanes[lane_id]
+        for shift in (-1, 0, 1):
+            out[k, shift + 1] = by_place.get((lane.segment, lane.index_in_segment + shift), -1)
+    return out
+
+
+def _held(lanes: int, chains: list[Chain]) -> np.ndarray:
+    held = np.zeros((len(chains), lanes + 1), bool)
+    for i, chain in enumerate(chains):
+        held[i, list(chain.lane_ids)] = True
+    return held
+
+
+def _limit(value: float) -> float:
+    return value if math.isfinite(value) else math.inf
+
+
+def _shared_stretches(chains: list[Chain]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For every ordered pair (follower i, leader j): j's offset onto i's chain and the stretch of j's
+    chain that runs on i's lanes: the first run of j's lanes that i's chain also holds."""
+    j_count = len(chains)
+    offset = np.zeros((j_count, j_count))
+    start = np.full((j_count, j_count), np.inf)
+    end = np.full((j_count, j_count), -np.inf)
+    ends = [np.append(c.lane_start_m[1:], np.inf) for c in chains]
+    where = [{lane: k for k, lane in enumerate(c.lane_ids)} for c in chains]
+    for i, follower in enumerate(chains):
+        for j, leader in enumerate(chains):
+            if i == j:
+                continue
+            common = [k for k, lane in enumerate(leader.lane_ids) if lane in where[i]]
+            if not common:
+                continue
+            k0 = common[0]
+            run = k0
+            while run + 1 < len(leader.lane_ids) and leader.lane_ids[run + 1] in where[i]:
+                run += 1
+            mine = where[i][leader.lane_ids[k0]]
+            offset[i, j] = follower.lane_offset_m[mine] - leader.lane_offset_m[k0]
+            start[i, j] = leader.lane_start_m[k0]
+            end[i, j] = ends[j][run]
+    return offset, start, end, np.isfinite(start)
