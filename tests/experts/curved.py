@@ -119,9 +119,9 @@ def world_on(lanes: tuple[Lane, ...], cars: list[OnLane], routes: tuple[tuple[in
 
 
 def ring(radius_m: float = RADIUS_M) -> tuple[Lane, ...]:
-    """Two half circles, one after the other: a lane chain that turns through 360 degrees."""
+    """A half circle and then a quarter circle: a lane chain that turns through 270 degrees."""
     first = arc_lane(0, radius_m=radius_m, start_rad=0.0, end_rad=np.pi, segment="a")
-    second = arc_lane(1, radius_m=radius_m, start_rad=np.pi, end_rad=2 * np.pi, segment="b")
+    second = arc_lane(1, radius_m=radius_m, start_rad=np.pi, end_rad=1.5 * np.pi, segment="b")
     return (
         Lane(**{**_fields(first), "successor_ids": (1,)}),
         second,

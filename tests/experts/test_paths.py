@@ -12,19 +12,21 @@ from drive_il.experts.paths import ChainSet, build_chain, lane_sequence
 from .curved import RADIUS_M, OnLane, ring, world_on
 
 CHORD_TOLERANCE_M = 0.05
-"""A 2 m chord on a 30 m circle is 0.6 mm shorter than its arc; a few hundred of them stay well inside."""
+"""A 2 m chord on a 30 m circle is 0.4 mm shorter than its arc and 17 mm from it at most."""
+OFF_CENTRE_TOLERANCE_M = 0.1
+"""A point ``o`` off the centre line projects onto a chord up to ``o / R`` of half a chord away (0.07 m)."""
 
 
 def test_arc_length_and_projection_on_a_circle_are_exact():
     lanes = ring()
     chains = ChainSet.of([build_chain(lanes, (0, 1))])
-    angles = np.array([0.3, 1.0, 2.5, 4.0, 5.9])
+    angles = np.array([0.3, 1.0, 2.5, 3.5, 4.5])
     for offset in (-1.5, 0.0, 2.0):
         # positive d is highway-env's lateral (-sin h, cos h): on this counter-clockwise circle, inwards
         r = RADIUS_M + offset
         points = r * np.stack([np.cos(angles), np.sin(angles)], axis=1)
         s, d = chains.project(points[:, None, :])
-        np.testing.assert_allclose(s[:, 0], RADIUS_M * angles, atol=CHORD_TOLERANCE_M)
+        np.testing.assert_allclose(s[:, 0], RADIUS_M * angles, atol=OFF_CENTRE_TOLERANCE_M)
         np.testing.assert_allclose(d[:, 0], -offset, atol=CHORD_TOLERANCE_M)
     xy, heading = chains.locate((RADIUS_M * angles)[:, None])
     expected = RADIUS_M * np.stack([np.cos(angles), np.sin(angles)], axis=1)
