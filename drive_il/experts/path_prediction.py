@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.config import RightOfWay
-from drive_il.experts.path_scene import PathScene
+from drive_il.experts.path_scene import TABLE_STEP_M, PathScene
 from drive_il.experts.paths import normal
 from drive_il.experts.prediction import EgoController, idm_acceleration
 from drive_il.experts.right_of_way import (
@@ -197,15 +197,16 @@ def _leaders(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each other vehicle's leader: centre distance along its chain and speed, ``(R, J)`` each.
 
-    Candidates are the others on its lanes (read through the shared stretches) and the ego, when
-    the lane a candidate ego is on (its chain's lane, shifted by its lateral offset) is one of its
-    lanes and the ego is within its band there. ``inf`` (speed 0) where nothing leads.
+    Candidates are the others whose centre is within its band along its chain, wherever they drive
+    (:attr:`PathScene.seen_s_m`), and the ego, when the lane a candidate ego is on (its chain's lane,
+    shifted by its lateral offset) is one of its lanes and the ego is within its band there: an ego
+    still on an entry lane is not seen by the traffic on the ring. ``inf`` (speed 0) where nothing leads.
     """
     r, j = s_o.shape
-    leader_s = s_o[:, None, :]
-    on = scene.shares & (leader_s >= scene.shared_from_m) & (leader_s <= scene.shared_to_m)
-    dx = leader_s + scene.offset_m - s_o[:, :, None]
-    others = np.where(on & (dx > 0), dx, np.inf)  # (R, follower, leader)
+    seen_s, seen_d = _seen(scene, s_o)  # (R, follower, leader)
+    dx = seen_s - s_o[:, :, None]
+    on = (np.abs(seen_d) < band_m) & (dx > 0) & ~np.eye(j, dtype=bool)
+    others = np.where(on, dx, np.inf)
     s_on, d_on = scene.others.project(np.broadcast_to(xy_e[:, None, :], (r, j, 2)))
     shift = np.clip(np.rint(d_e / scene.lane_width_m), -1, 1).astype(int) + 1
     ego_lane = scene.ego_lanes[np.minimum(scene.ego_chain.lane_at(s_e), scene.ego_lanes.shape[0] - 1), shift]
@@ -217,6 +218,22 @@ def _leaders(
     speeds = np.concatenate([v_e[:, None], v_o], axis=1)
     v_lead = np.take_along_axis(speeds, lead, axis=1)
     return gap, np.where(np.isfinite(gap), v_lead, 0.0)
+
+
+def _seen(scene: PathScene, s_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each other vehicle is on each other's chain, ``(R, follower, leader)``: interpolated tables."""
+    g = scene.seen_s_m.shape[2]
+    u = np.clip((s_o - scene.s_m) / TABLE_STEP_M, 0.0, g - 1.0 - 1e-9)  # (R, leader)
+    k = u.astype(int)
+    w = (u - k)[:, None, :]
+    follower = np.arange(scene.count)[None, :, None]
+    leader = np.arange(scene.count)[None, None, :]
+    k = k[:, None, :]
+
+    def at(table: np.ndarray) -> np.ndarray:
+        return (1.0 - w) * table[follower, leader, k] + w * table[follower, leader, k + 1]
+
+    return at(scene.seen_s_m), at(scene.seen_d_m)
 
 
 def _yielders(

@@ -1,10 +1,12 @@
 """The World as the path planner sees it: every vehicle on its own lane chain (:mod:`.paths`).
 
 Built once per decision. Besides each vehicle's chain and its curvilinear state, it holds, for
-every ordered pair of other vehicles, how to read one's arc length on the other's chain where
-their chains share lanes: the leader relation of highway-env's IDM vehicles, which look for the
-vehicle ahead on their own lane and the lanes connected to it, so that a vehicle ahead on the
-ring is a leader and a vehicle on an entry lane is not until it has entered.
+every ordered pair of other vehicles, where the one would be on the other's chain as it drives
+its own: sampled along its chain and projected onto the other's. highway-env's IDM vehicles take
+as leader the nearest vehicle ahead whose centre lies on their lane or a lane connected to it
+(``Road.neighbour_vehicles``, ``on_lane`` with a 1 m margin), whatever lane that vehicle itself
+is on: a vehicle ahead on the ring, one changing lanes across it, or one crossing a junction.
+The tables let the roll-out apply the same test at every step for the price of a lookup.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ import numpy as np
 
 from drive_il.experts.paths import Chain, ChainSet, build_chain, lane_sequence, straight_chain
 from drive_il.sim.world import EGO_INDEX, IDMParameters, World
+
+TABLE_STEP_M = 2.0
+"""Spacing of the samples in :attr:`PathScene.seen_s_m` [m] (the lanes' own centre-line spacing)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,10 +40,8 @@ class PathScene:
         length_m, width_m: ``(J + 1,)`` sizes, ego first [m].
         idm: ``J`` rows of IDM parameters.
         speed_limit_mps: ``(J,)`` limit of each other's current lane (``inf`` where none) [m/s].
-        shares: ``(J, J)`` bool, ``[i, j]``: j's chain shares lanes with i's from some point on.
-        offset_m: ``(J, J)``: vehicle j at ``s`` on its chain is at ``s + offset[i, j]`` on i's.
-        shared_from_m, shared_to_m: ``(J, J)``: the arc lengths on j's chain between which it is
-            on i's lanes [m].
+        seen_s_m, seen_d_m: ``(J, J, G)``: ``[i, j, g]``, where vehicle j, at ``s_m[j] + g * TABLE_STEP_M``
+            along its chain, is on vehicle i's chain: arc length and lateral offset there [m].
         ego_lanes: ``(L, 3)`` for each lane of the ego chain, the lane beside it to the left, itself
             and the lane to the right in its segment (-1 where none): where a lateral shift puts the ego.
         on_lanes: ``(J, lanes + 1)`` bool, whether each other's chain holds each lane (the last
@@ -63,10 +66,8 @@ class PathScene:
     width_m: np.ndarray
     idm: IDMParameters
     speed_limit_mps: np.ndarray
-    shares: np.ndarray
-    offset_m: np.ndarray
-    shared_from_m: np.ndarray
-    shared_to_m: np.ndarray
+    seen_s_m: np.ndarray
+    seen_d_m: np.ndarray
     ego_lanes: np.ndarray
     on_lanes: np.ndarray
     rows: np.ndarray
@@ -101,7 +102,7 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         lanes = sum(1 for lane in world.lanes if lane.segment == first.segment)
     rows = np.arange(1, n)
     others = chains[1:]
-    offset, start, end, shares = _shared_stretches(others)
+    seen_s, seen_d = _seen_by(ChainSet.of(others) if others else packed, s[1:], look_m=look_m)
     limits = np.array(
         [
             _limit(world.lanes[int(v.lane_id[r])].speed_limit_mps) if v.lane_id[r] >= 0 else math.inf
@@ -126,10 +127,8 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         width_m=v.width_m.copy(),
         idm=v.idm.take(rows),
         speed_limit_mps=limits.reshape(-1),
-        shares=shares,
-        offset_m=offset,
-        shared_from_m=start,
-        shared_to_m=end,
+        seen_s_m=seen_s,
+        seen_d_m=seen_d,
         ego_lanes=_beside(world, ego_chain),
         on_lanes=_held(len(world.lanes), others),
         rows=rows,
@@ -158,28 +157,15 @@ def _limit(value: float) -> float:
     return value if math.isfinite(value) else math.inf
 
 
-def _shared_stretches(chains: list[Chain]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """For every ordered pair (follower i, leader j): j's offset onto i's chain and the stretch of j's
-    chain that runs on i's lanes: the first run of j's lanes that i's chain also holds."""
-    j_count = len(chains)
-    offset = np.zeros((j_count, j_count))
-    start = np.full((j_count, j_count), np.inf)
-    end = np.full((j_count, j_count), -np.inf)
-    ends = [np.append(c.lane_start_m[1:], np.inf) for c in chains]
-    where = [{lane: k for k, lane in enumerate(c.lane_ids)} for c in chains]
-    for i, follower in enumerate(chains):
-        for j, leader in enumerate(chains):
-            if i == j:
-                continue
-            common = [k for k, lane in enumerate(leader.lane_ids) if lane in where[i]]
-            if not common:
-                continue
-            k0 = common[0]
-            run = k0
-            while run + 1 < len(leader.lane_ids) and leader.lane_ids[run + 1] in where[i]:
-                run += 1
-            mine = where[i][leader.lane_ids[k0]]
-            offset[i, j] = follower.lane_offset_m[mine] - leader.lane_offset_m[k0]
-            start[i, j] = leader.lane_start_m[k0]
-            end[i, j] = ends[j][run]
-    return offset, start, end, np.isfinite(start)
+def _seen_by(chains: ChainSet, s_m: np.ndarray, *, look_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(J, J, G)`` arc lengths and lateral offsets of every vehicle's samples on every other chain.
+
+    Vehicle j's chain is sampled every :data:`TABLE_STEP_M` from ``s_m[j]`` for ``look_m`` (as far
+    as it can drive within the horizon); each sample is projected onto each chain i.
+    """
+    j = s_m.shape[0]
+    grid = s_m[None, :] + TABLE_STEP_M * np.arange(int(np.ceil(look_m / TABLE_STEP_M)) + 2)[:, None]
+    xy, _ = chains.locate(grid)  # (G, J, 2)
+    points = np.broadcast_to(xy[:, :, None, :], (grid.shape[0], j, j, 2))  # (G, leader, follower, 2)
+    seen_s, seen_d = chains.project(points)  # (G, leader, follower)
+    return seen_s.transpose(2, 1, 0), seen_d.transpose(2, 1, 0)

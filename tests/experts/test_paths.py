@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from drive_il.experts.frame import lane_frame
-from drive_il.experts.path_scene import path_scene
+from drive_il.experts.path_scene import TABLE_STEP_M, path_scene
 from drive_il.experts.paths import ChainSet, build_chain, lane_sequence
 
-from .curved import RADIUS_M, OnLane, ring, world_on
+from .curved import RADIUS_M, OnLane, crossing, ring, world_on
 
 CHORD_TOLERANCE_M = 0.05
 """A 2 m chord on a 30 m circle is 0.4 mm shorter than its arc and 17 mm from it at most."""
@@ -71,15 +71,21 @@ def test_a_vehicle_ahead_on_a_curve_is_ahead_not_beside():
     assert abs(frame.y_m[1]) > 25.0
 
 
-def test_others_on_shared_lanes_lead_and_an_entering_vehicle_does_not_until_it_enters():
+def test_a_vehicle_on_a_later_lane_is_seen_ahead_on_the_chain_and_a_crossing_one_only_in_the_crossing():
     lanes = ring()
     world = world_on(lanes, [OnLane(0, 0.0, 8.0), OnLane(0, 20.0, 8.0), OnLane(1, 30.0, 8.0)])
-    scene = path_scene(world, look_m=200.0)
-    # vehicle 2 (on lane 1) runs on vehicle 1's lanes from lane 1's start, at the same arc lengths
-    assert scene.shares[0, 1] and scene.shares[1, 0]
-    assert scene.s_m[1] + scene.offset_m[0, 1] - scene.s_m[0] == pytest.approx(
-        np.pi * RADIUS_M + 30.0 - 20.0, abs=CHORD_TOLERANCE_M
-    )
-    assert scene.shared_from_m[0, 1] == pytest.approx(0.0)
-    # vehicle 1's chain starts on lane 0, which vehicle 2's does not hold: it is on 2's lanes from lane 1 on
-    assert scene.shared_from_m[1, 0] == pytest.approx(np.pi * RADIUS_M, abs=CHORD_TOLERANCE_M)
+    scene = path_scene(world, look_m=150.0)
+    # vehicle 2 (column 1) now, on vehicle 1's (column 0) chain: a half circle and 30 m further on
+    assert scene.seen_s_m[0, 1, 0] == pytest.approx(np.pi * RADIUS_M + 30.0, abs=CHORD_TOLERANCE_M)
+    assert abs(scene.seen_d_m[0, 1, 0]) < CHORD_TOLERANCE_M
+    # 10 m later along its own chain, 10 m later on the other's
+    assert scene.seen_s_m[0, 1, 5] - scene.seen_s_m[0, 1, 0] == pytest.approx(10.0, abs=CHORD_TOLERANCE_M)
+
+    cross = crossing()
+    world = world_on(cross, [OnLane(0, 0.0, 8.0), OnLane(0, 80.0, 8.0), OnLane(1, 90.0, 8.0)])
+    scene = path_scene(world, look_m=40.0)
+    d = scene.seen_d_m[0, 1]  # the south-north vehicle, 10 m short of the crossing, on the west-east chain
+    s_along = 90.0 + TABLE_STEP_M * np.arange(d.shape[0])
+    in_band = np.abs(d) < 3.0
+    assert in_band.any()
+    np.testing.assert_allclose(s_along[in_band], 100.0, atol=3.0)  # only while it is in the crossing
