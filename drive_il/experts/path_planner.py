@@ -22,7 +22,7 @@ from drive_il.config import ExpertConfig
 from drive_il.experts.boxes import contacts
 from drive_il.experts.candidates import MetaActionController, speed_index
 from drive_il.experts.costs import CostTerms, _unit
-from drive_il.experts.path_prediction import EgoPaths, PathTraffic, simulate_paths
+from drive_il.experts.path_prediction import EgoPaths, PathTraffic, settle_crashes, simulate_paths
 from drive_il.experts.path_scene import PathScene, path_scene
 from drive_il.experts.planner import ACCEL_LIMIT_MPS2, CostBreakdown, Plan, Planner, decide
 from drive_il.sim.actions import MetaAction
@@ -80,6 +80,7 @@ class PathPlanner(Planner):
             band_m=band,
             right_of_way=self.config.right_of_way,
         )
+        traffic = settle_crashes(traffic, scene.length_m[1:], scene.width_m[1:])
         starts = np.concatenate([np.full((ego.lane.shape[0], 1), lane), ego.lane], axis=1)
         changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
         v_des = self.config.desired_speed_mps or float(target_speeds[-1])

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.config import RightOfWay
+from drive_il.experts.boxes import contacts
 from drive_il.experts.path_scene import TABLE_STEP_M, PathScene
 from drive_il.experts.paths import normal
 from drive_il.experts.prediction import EgoController, idm_acceleration
@@ -109,7 +110,8 @@ def simulate_paths(
         xy_o = xy_o + d_others[k][None, :, None] * normal(h_o)
         ego["xy"][:, k], ego["h"][:, k] = xy_e, h_e
         traffic["xy"][:, k], traffic["h"][:, k] = xy_o, h_o
-        lead_gap, lead_v, rear_gap, rear_v = _ego_neighbours(scene, xy_o, s_e, d_e, v_o, band_m)
+        seen_s, seen_d = _seen(scene, np.concatenate([s_e[:, None], s_o], axis=1))
+        lead_gap, lead_v, rear_gap, rear_v = _ego_neighbours(scene, seen_s, seen_d, s_e, d_e, v_o, band_m)
         ego["lead"][:, k], ego["rear"][:, k], ego["rear_v"][:, k] = lead_gap, rear_gap, rear_v
         ego["a"][:, k] = controller.accelerate(k, v_e, lead_gap, lead_v)
         ego["lane"][:, k], ego["vt"][:, k] = controller.lane, controller.v_target
@@ -119,7 +121,7 @@ def simulate_paths(
             now = _yielders(scene, s_e, v_e, s_o, v_o, xy_e, h_e, xy_o, h_o)
             desired = regulated_speeds(desired, was_yielding, now, scene.speed_limit_mps)
             was_yielding = now
-        gap, v_lead = _leaders(scene, s_o, d_others[k], xy_e, s_e, d_e, v_e, v_o, band_m)
+        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, band_m)
         v0 = np.minimum(desired, scene.speed_limit_mps)
         accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
         traffic["s"][:, k + 1] = s_o + v_o * dt_s
@@ -144,6 +146,44 @@ def simulate_paths(
     return paths, PathTraffic(traffic["s"], traffic["v"], traffic["xy"], traffic["h"])
 
 
+def settle_crashes(traffic: PathTraffic, length_m: np.ndarray, width_m: np.ndarray) -> PathTraffic:
+    """The traffic with every vehicle predicted to hit another stopped where they meet.
+
+    highway-env does not keep its vehicles apart (entries merge into the ring without yielding),
+    and a crashed vehicle brakes to a standstill within about a second (``a = -v``): a wreck on
+    the ring that the ego must not drive into. ``length_m``, ``width_m`` are the others' sizes ``(J,)``.
+    """
+    rows, steps, j = traffic.s_m.shape
+    if j < 2:
+        return traffic
+    a, b = np.triu_indices(j, 1)
+    half = 0.5 * np.stack([length_m, width_m], axis=-1)
+    hit = contacts(
+        traffic.position_m[:, :, a],
+        traffic.heading_rad[:, :, a],
+        half[a],
+        traffic.position_m[:, :, b],
+        traffic.heading_rad[:, :, b],
+        half[b],
+    )  # (R, T+1, P)
+    if not hit.any():
+        return traffic
+    first_pair = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)  # (R, P)
+    first = np.full((rows, j), steps)
+    for column, vehicle in ((first_pair, a), (first_pair, b)):
+        np.minimum.at(first, (np.arange(rows)[:, None], vehicle[None, :]), column)
+    until = np.minimum(np.arange(steps)[None, :, None], first[:, None, :])  # (R, T+1, J)
+
+    def held(x: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(x, until, axis=1)
+
+    position = np.stack([held(traffic.position_m[..., 0]), held(traffic.position_m[..., 1])], axis=-1)
+    moving = np.arange(steps)[None, :, None] <= first[:, None, :]
+    return PathTraffic(
+        held(traffic.s_m), np.where(moving, traffic.v_mps, 0.0), position, held(traffic.heading_rad)
+    )
+
+
 def _ego_pose(scene: PathScene, s_m: np.ndarray, d_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World positions ``(R, 2)`` and chain headings ``(R,)`` of the candidate egos."""
     xy, heading = scene.ego.locate(s_m[:, None])
@@ -157,23 +197,45 @@ def _drift_angle(d_m: np.ndarray, v_mps: np.ndarray, dt_s: float) -> np.ndarray:
     return np.arctan2(np.gradient(d_m, dt_s, axis=1), np.maximum(v_mps, 1.0))
 
 
+def _seen(scene: PathScene, s_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where every vehicle is on every chain, ``(R, N, N)`` ``[r, chain, vehicle]``: interpolated tables.
+
+    ``s_all`` ``(R, N)`` is every vehicle's arc length on its own chain, the ego first.
+    """
+    g = scene.seen_s_m.shape[2]
+    u = np.clip((s_all - scene.table_origin_m) / TABLE_STEP_M, 0.0, g - 1.0 - 1e-9)
+    k = u.astype(int)
+    w = (u - k)[:, None, :]
+    n = s_all.shape[1]
+    chain, vehicle, k = np.arange(n)[None, :, None], np.arange(n)[None, None, :], k[:, None, :]
+
+    def at(table: np.ndarray) -> np.ndarray:
+        return (1.0 - w) * table[chain, vehicle, k] + w * table[chain, vehicle, k + 1]
+
+    return at(scene.seen_s_m), at(scene.seen_d_m)
+
+
 def _ego_neighbours(
-    scene: PathScene, xy_o: np.ndarray, s_e: np.ndarray, d_e: np.ndarray, v_o: np.ndarray, band_m: float
+    scene: PathScene,
+    seen_s: np.ndarray,
+    seen_d: np.ndarray,
+    s_e: np.ndarray,
+    d_e: np.ndarray,
+    v_o: np.ndarray,
+    band_m: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The ego's leader and follower in its band: bumper gaps and speeds, ``(R,)`` each.
 
-    The others are projected onto the ego's chain, so a vehicle merging in ahead counts as soon
-    as it is within the band (cautious: highway-env's own vehicles see it only once it is on
-    their lane). ``inf`` gaps (and speed 0) where there is none.
+    Every vehicle whose centre is on the ego's chain within the band counts, so a vehicle
+    merging in ahead counts as soon as it is within the band (cautious: highway-env's own vehicles
+    see it only once it is on their lane). ``inf`` gaps (and speed 0) where there is none.
     """
     rows = np.arange(s_e.shape[0])
     if scene.count == 0:
         inf = np.full(s_e.shape, np.inf)
         return inf, np.zeros_like(s_e), inf, np.zeros_like(s_e)
-    s_on, d_on = scene.ego.project(xy_o[:, :, None, :])
-    s_on, d_on = s_on[..., 0], d_on[..., 0]
-    in_band = np.abs(d_on - d_e[:, None]) < band_m
-    dx = s_on - s_e[:, None]
+    in_band = np.abs(seen_d[:, 0, 1:] - d_e[:, None]) < band_m
+    dx = seen_s[:, 0, 1:] - s_e[:, None]
     half = 0.5 * (scene.length_m[0] + scene.length_m[1:])
     ahead = np.where(in_band & (dx > 0), dx - half, np.inf)
     behind = np.where(in_band & (dx <= 0), -dx - half, np.inf)
@@ -186,9 +248,9 @@ def _ego_neighbours(
 
 def _leaders(
     scene: PathScene,
+    seen_s: np.ndarray,
+    seen_d: np.ndarray,
     s_o: np.ndarray,
-    d_o: np.ndarray,
-    xy_e: np.ndarray,
     s_e: np.ndarray,
     d_e: np.ndarray,
     v_e: np.ndarray,
@@ -202,38 +264,21 @@ def _leaders(
     shifted by its lateral offset) is one of its lanes and the ego is within its band there: an ego
     still on an entry lane is not seen by the traffic on the ring. ``inf`` (speed 0) where nothing leads.
     """
-    r, j = s_o.shape
-    seen_s, seen_d = _seen(scene, s_o)  # (R, follower, leader)
-    dx = seen_s - s_o[:, :, None]
-    on = (np.abs(seen_d) < band_m) & (dx > 0) & ~np.eye(j, dtype=bool)
-    others = np.where(on, dx, np.inf)
-    s_on, d_on = scene.others.project(np.broadcast_to(xy_e[:, None, :], (r, j, 2)))
+    j = s_o.shape[1]
+    dx = seen_s[:, 1:, :] - s_o[:, :, None]  # (R, follower, vehicle): column 0 the ego
+    lateral = seen_d[:, 1:, :].copy()
+    lateral[:, :, 0] += d_e[:, None]  # the ego's own offset, on chains running beside its own
     shift = np.clip(np.rint(d_e / scene.lane_width_m), -1, 1).astype(int) + 1
     ego_lane = scene.ego_lanes[np.minimum(scene.ego_chain.lane_at(s_e), scene.ego_lanes.shape[0] - 1), shift]
-    ego_on = scene.on_lanes[:, ego_lane].T & (np.abs(d_on - d_o[None, :]) < band_m)
-    ego_dx = np.where(ego_on & (s_on - s_o > 0), s_on - s_o, np.inf)
-    every = np.concatenate([ego_dx[:, :, None], others], axis=2)  # column 0: the ego
+    visible = np.ones(dx.shape, bool)
+    visible[:, :, 0] = scene.on_lanes[:, ego_lane].T
+    visible[:, :, 1:] &= ~np.eye(j, dtype=bool)
+    every = np.where(visible & (np.abs(lateral) < band_m) & (dx > 0), dx, np.inf)
     lead = every.argmin(axis=2)
     gap = np.take_along_axis(every, lead[..., None], axis=2)[..., 0]
     speeds = np.concatenate([v_e[:, None], v_o], axis=1)
     v_lead = np.take_along_axis(speeds, lead, axis=1)
     return gap, np.where(np.isfinite(gap), v_lead, 0.0)
-
-
-def _seen(scene: PathScene, s_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where each other vehicle is on each other's chain, ``(R, follower, leader)``: interpolated tables."""
-    g = scene.seen_s_m.shape[2]
-    u = np.clip((s_o - scene.s_m) / TABLE_STEP_M, 0.0, g - 1.0 - 1e-9)  # (R, leader)
-    k = u.astype(int)
-    w = (u - k)[:, None, :]
-    follower = np.arange(scene.count)[None, :, None]
-    leader = np.arange(scene.count)[None, None, :]
-    k = k[:, None, :]
-
-    def at(table: np.ndarray) -> np.ndarray:
-        return (1.0 - w) * table[follower, leader, k] + w * table[follower, leader, k + 1]
-
-    return at(scene.seen_s_m), at(scene.seen_d_m)
 
 
 def _yielders(

@@ -12,7 +12,7 @@ The tables let the roll-out apply the same test at every step for the price of a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -36,12 +36,15 @@ class PathScene:
         lanes: lanes side by side in that segment (the lane changes a candidate can make).
         lane_width_m: width of that lane [m].
         chains: the others' chains, ``J`` of them; ``others`` packs them.
-        s_m, d_m, v_mps: ``(J,)`` the others' arc length, lateral offset [m] and speed [m/s].
+        s_m, d_m, v_mps: ``(J,)`` the others' arc length, lateral offset [m] and speed [m/s]
+            (0 for a crashed one, which is braking to a stop; never negative).
         length_m, width_m: ``(J + 1,)`` sizes, ego first [m].
         idm: ``J`` rows of IDM parameters.
         speed_limit_mps: ``(J,)`` limit of each other's current lane (``inf`` where none) [m/s].
-        seen_s_m, seen_d_m: ``(J, J, G)``: ``[i, j, g]``, where vehicle j, at ``s_m[j] + g * TABLE_STEP_M``
-            along its chain, is on vehicle i's chain: arc length and lateral offset there [m].
+        seen_s_m, seen_d_m: ``(N, N, G)`` over every vehicle, the ego first: ``[i, j, g]``, where
+            vehicle j, at ``table_origin_m[j] + g * TABLE_STEP_M`` along its chain, is on vehicle i's
+            chain: arc length and lateral offset there [m].
+        table_origin_m: ``(N,)`` every vehicle's arc length now (the ego's, then ``s_m``) [m].
         ego_lanes: ``(L, 3)`` for each lane of the ego chain, the lane beside it to the left, itself
             and the lane to the right in its segment (-1 where none): where a lateral shift puts the ego.
         on_lanes: ``(J, lanes + 1)`` bool, whether each other's chain holds each lane (the last
@@ -68,6 +71,7 @@ class PathScene:
     speed_limit_mps: np.ndarray
     seen_s_m: np.ndarray
     seen_d_m: np.ndarray
+    table_origin_m: np.ndarray
     ego_lanes: np.ndarray
     on_lanes: np.ndarray
     rows: np.ndarray
@@ -102,7 +106,7 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         lanes = sum(1 for lane in world.lanes if lane.segment == first.segment)
     rows = np.arange(1, n)
     others = chains[1:]
-    seen_s, seen_d = _seen_by(ChainSet.of(others) if others else packed, s[1:], look_m=look_m)
+    seen_s, seen_d = _seen_by(packed, s, look_m=look_m)
     limits = np.array(
         [
             _limit(world.lanes[int(v.lane_id[r])].speed_limit_mps) if v.lane_id[r] >= 0 else math.inf
@@ -122,13 +126,14 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         others=ChainSet.of(others) if others else packed,
         s_m=s[1:],
         d_m=d[1:],
-        v_mps=np.maximum(v.speed_mps[1:], 0.0),
+        v_mps=np.where(v.crashed[1:], 0.0, np.maximum(v.speed_mps[1:], 0.0)),
         length_m=v.length_m.copy(),
         width_m=v.width_m.copy(),
-        idm=v.idm.take(rows),
+        idm=_no_model_where(v.idm.take(rows), v.crashed[1:]),
         speed_limit_mps=limits.reshape(-1),
         seen_s_m=seen_s,
         seen_d_m=seen_d,
+        table_origin_m=s,
         ego_lanes=_beside(world, ego_chain),
         on_lanes=_held(len(world.lanes), others),
         rows=rows,
@@ -153,15 +158,22 @@ def _held(lanes: int, chains: list[Chain]) -> np.ndarray:
     return held
 
 
+def _no_model_where(idm: IDMParameters, crashed: np.ndarray) -> IDMParameters:
+    """The parameters with NaN (no model: constant speed, here 0) for crashed vehicles, which
+    highway-env brakes to a standstill whatever their driver model."""
+    return IDMParameters(**{f.name: np.where(crashed, np.nan, getattr(idm, f.name)) for f in fields(idm)})
+
+
 def _limit(value: float) -> float:
     return value if math.isfinite(value) else math.inf
 
 
 def _seen_by(chains: ChainSet, s_m: np.ndarray, *, look_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(J, J, G)`` arc lengths and lateral offsets of every vehicle's samples on every other chain.
+    """``(N, N, G)`` arc lengths and lateral offsets of every vehicle's samples on every chain.
 
     Vehicle j's chain is sampled every :data:`TABLE_STEP_M` from ``s_m[j]`` for ``look_m`` (as far
-    as it can drive within the horizon); each sample is projected onto each chain i.
+    as it can drive within the horizon); each sample is projected onto each chain i, a vehicle
+    index in the second place (leader) and a chain in the first (follower).
     """
     j = s_m.shape[0]
     grid = s_m[None, :] + TABLE_STEP_M * np.arange(int(np.ceil(look_m / TABLE_STEP_M)) + 2)[:, None]

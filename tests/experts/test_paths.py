@@ -75,16 +75,16 @@ def test_a_vehicle_on_a_later_lane_is_seen_ahead_on_the_chain_and_a_crossing_one
     lanes = ring()
     world = world_on(lanes, [OnLane(0, 0.0, 8.0), OnLane(0, 20.0, 8.0), OnLane(1, 30.0, 8.0)])
     scene = path_scene(world, look_m=150.0)
-    # vehicle 2 (column 1) now, on vehicle 1's (column 0) chain: a half circle and 30 m further on
-    assert scene.seen_s_m[0, 1, 0] == pytest.approx(np.pi * RADIUS_M + 30.0, abs=CHORD_TOLERANCE_M)
-    assert abs(scene.seen_d_m[0, 1, 0]) < CHORD_TOLERANCE_M
+    # vehicle 2 now, on vehicle 1's chain: a half circle and 30 m further on
+    assert scene.seen_s_m[1, 2, 0] == pytest.approx(np.pi * RADIUS_M + 30.0, abs=CHORD_TOLERANCE_M)
+    assert abs(scene.seen_d_m[1, 2, 0]) < CHORD_TOLERANCE_M
     # 10 m later along its own chain, 10 m later on the other's
-    assert scene.seen_s_m[0, 1, 5] - scene.seen_s_m[0, 1, 0] == pytest.approx(10.0, abs=CHORD_TOLERANCE_M)
+    assert scene.seen_s_m[1, 2, 5] - scene.seen_s_m[1, 2, 0] == pytest.approx(10.0, abs=CHORD_TOLERANCE_M)
 
     cross = crossing()
     world = world_on(cross, [OnLane(0, 0.0, 8.0), OnLane(0, 80.0, 8.0), OnLane(1, 90.0, 8.0)])
     scene = path_scene(world, look_m=40.0)
-    d = scene.seen_d_m[0, 1]  # the south-north vehicle, 10 m short of the crossing, on the west-east chain
+    d = scene.seen_d_m[1, 2]  # the south-north vehicle, 10 m short of the crossing, on the west-east chain
     s_along = 90.0 + TABLE_STEP_M * np.arange(d.shape[0])
     in_band = np.abs(d) < 3.0
     assert in_band.any()
