@@ -33,6 +33,11 @@ from drive_il.experts.right_of_way import (
     yielding,
 )
 
+MIN_SPEED_MPS = -40.0
+"""highway-env's ``Vehicle.MIN_SPEED``: its IDM vehicles brake through zero and reverse when a leader
+is too close (IDM's free term stops at v = 0, its interaction term does not), so the prediction
+does not stop them at 0 either [m/s]."""
+
 
 @dataclass(frozen=True, eq=False)
 class EgoPaths:
@@ -125,10 +130,10 @@ def simulate_paths(
         v0 = np.minimum(desired, scene.speed_limit_mps)
         accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
         traffic["s"][:, k + 1] = s_o + v_o * dt_s
-        traffic["v"][:, k + 1] = np.maximum(v_o + accel * dt_s, 0.0)
+        traffic["v"][:, k + 1] = np.maximum(v_o + accel * dt_s, MIN_SPEED_MPS)
         ego["s"][:, k + 1] = s_e + v_e * dt_s
         ego["v"][:, k + 1] = np.maximum(v_e + ego["a"][:, k] * dt_s, 0.0)
-        target_d = (controller.lane - scene.ego_lane_index) * scene.lane_width_m
+        target_d = _target_offset(scene, controller.lane, s_e)
         ego["d"][:, k + 1] = d_e + alpha * (target_d - d_e)
     paths = EgoPaths(
         s_m=ego["s"],
@@ -188,6 +193,16 @@ def _ego_pose(scene: PathScene, s_m: np.ndarray, d_m: np.ndarray) -> tuple[np.nd
     """World positions ``(R, 2)`` and chain headings ``(R,)`` of the candidate egos."""
     xy, heading = scene.ego.locate(s_m[:, None])
     return xy[:, 0] + d_m[:, None] * normal(heading[:, 0]), heading[:, 0]
+
+
+def _target_offset(scene: PathScene, lane: np.ndarray, s_m: np.ndarray) -> np.ndarray:
+    """``(R,)`` the lateral offset [m] from the ego's chain of the lane each candidate steers to, at ``s_m``."""
+    shift = np.clip(lane - scene.ego_lane_index, -1, 1) + 1
+    g = scene.ego_beside_m.shape[1]
+    u = np.clip((s_m - scene.table_origin_m[0]) / TABLE_STEP_M, 0.0, g - 1.0 - 1e-9)
+    k = u.astype(int)
+    w = u - k
+    return (1.0 - w) * scene.ego_beside_m[shift, k] + w * scene.ego_beside_m[shift, k + 1]
 
 
 def _drift_angle(d_m: np.ndarray, v_mps: np.ndarray, dt_s: float) -> np.ndarray:

@@ -37,7 +37,7 @@ class PathScene:
         lane_width_m: width of that lane [m].
         chains: the others' chains, ``J`` of them; ``others`` packs them.
         s_m, d_m, v_mps: ``(J,)`` the others' arc length, lateral offset [m] and speed [m/s]
-            (0 for a crashed one, which is braking to a stop; never negative).
+            (0 for a crashed one, which is braking to a stop; negative for one reversing).
         length_m, width_m: ``(J + 1,)`` sizes, ego first [m].
         idm: ``J`` rows of IDM parameters.
         speed_limit_mps: ``(J,)`` limit of each other's current lane (``inf`` where none) [m/s].
@@ -45,6 +45,10 @@ class PathScene:
             vehicle j, at ``table_origin_m[j] + g * TABLE_STEP_M`` along its chain, is on vehicle i's
             chain: arc length and lateral offset there [m].
         table_origin_m: ``(N,)`` every vehicle's arc length now (the ego's, then ``s_m``) [m].
+        ego_beside_m: ``(3, G)``: the lateral offset from the ego's chain of the chain it drives after a
+            lane change to the left, of its own and after one to the right, at the ego chain's samples
+            ``table_origin_m[0] + g * TABLE_STEP_M`` [m]: one lane width where the lanes run side by
+            side, 0 where the neighbour chain rejoins the route (a single-lane exit).
         ego_lanes: ``(L, 3)`` for each lane of the ego chain, the lane beside it to the left, itself
             and the lane to the right in its segment (-1 where none): where a lateral shift puts the ego.
         on_lanes: ``(J, lanes + 1)`` bool, whether each other's chain holds each lane (the last
@@ -72,6 +76,7 @@ class PathScene:
     seen_s_m: np.ndarray
     seen_d_m: np.ndarray
     table_origin_m: np.ndarray
+    ego_beside_m: np.ndarray
     ego_lanes: np.ndarray
     on_lanes: np.ndarray
     rows: np.ndarray
@@ -126,7 +131,7 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         others=ChainSet.of(others) if others else packed,
         s_m=s[1:],
         d_m=d[1:],
-        v_mps=np.where(v.crashed[1:], 0.0, np.maximum(v.speed_mps[1:], 0.0)),
+        v_mps=np.where(v.crashed[1:], 0.0, v.speed_mps[1:]),
         length_m=v.length_m.copy(),
         width_m=v.width_m.copy(),
         idm=_no_model_where(v.idm.take(rows), v.crashed[1:]),
@@ -134,10 +139,37 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         seen_s_m=seen_s,
         seen_d_m=seen_d,
         table_origin_m=s,
+        ego_beside_m=_neighbour_offsets(world, ego_chain, packed, float(s[EGO_INDEX]), seen_s.shape[2]),
         ego_lanes=_beside(world, ego_chain),
         on_lanes=_held(len(world.lanes), others),
         rows=rows,
     )
+
+
+def _neighbour_offsets(world: World, chain: Chain, packed: ChainSet, s_m: float, samples: int) -> np.ndarray:
+    """``(3, G)`` lateral offsets of the left, own and right neighbour chains (:attr:`PathScene.ego_beside_m`).
+
+    A neighbour chain runs through the lane beside each lane of the route where there is one, and
+    through the route's own lane where there is none: after a lane change highway-env keeps the
+    vehicle in the new lane and leaves the route's roads by their closest lane.
+    """
+    out = np.zeros((3, samples))
+    if not chain.lane_ids:
+        return out
+    beside = _beside(world, chain)
+    grid = s_m + TABLE_STEP_M * np.arange(samples)
+    xy, _ = packed.locate(np.broadcast_to(grid[:, None], (samples, packed.segments.shape[0])))
+    own = xy[:, EGO_INDEX]
+    for column in (0, 2):
+        lanes = tuple(
+            int(b) if b >= 0 else lane for b, lane in zip(beside[:, column], chain.lane_ids, strict=True)
+        )
+        if lanes == chain.lane_ids:
+            continue
+        neighbour = ChainSet.of([build_chain(world.lanes, lanes, end_m=chain.lane_start_m[-1] + 1e4)])
+        _, d = neighbour.project(own[:, None, :])
+        out[column] = -d[:, 0]
+    return out
 
 
 def _beside(world: World, chain: Chain) -> np.ndarray:
