@@ -28,6 +28,10 @@ from drive_il.experts.planner import ACCEL_LIMIT_MPS2, CostBreakdown, Plan, Plan
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.world import EGO_INDEX, World
 
+REVERSE_SPREAD = 0.5
+"""Lateral margin added per metre a vehicle is predicted to reverse: highway-env's lane-keeping
+controller is unstable backwards (its heading command divides by the speed), so a reversing vehicle
+swerves off its lane, up to about 30 degrees (sin 30 = 0.5), into whatever waits beside it."""
 LOOK_SLACK_MPS = 5.0
 """Speed added to the fastest vehicle's when sizing the chains' look-ahead [m/s]."""
 
@@ -122,7 +126,8 @@ def path_cost_terms(
     """Score every row with :class:`CostTerms`' terms, normalised as in :func:`.costs.cost_terms`.
 
     Collision: the ego's box against every other's at its own heading, the other's inflated by
-    the collision margins, which grow with the distance it is predicted to travel. Headway and
+    the collision margins, which grow with the distance it is predicted to travel, and sideways
+    with the distance it is predicted to reverse (:data:`REVERSE_SPREAD`). Headway and
     rear headway: bumper gaps along the ego's chain. Lane end: 0 (a chain ends where the route
     does, not where a lane must be left).
     """
@@ -131,7 +136,12 @@ def path_cost_terms(
     if scene.count:
         travelled = np.abs(traffic.s_m - traffic.s_m[:, :1])
         margin_long = config.collision_margin_m[0] + config.margin_growth[0] * travelled
-        margin_lat = config.collision_margin_m[1] + config.margin_growth[1] * travelled
+        reversed_m = np.cumsum(
+            np.maximum(-np.diff(traffic.s_m, axis=1, prepend=traffic.s_m[:, :1]), 0.0), axis=1
+        )
+        margin_lat = (
+            config.collision_margin_m[1] + config.margin_growth[1] * travelled + REVERSE_SPREAD * reversed_m
+        )
         half_other = np.stack(
             [0.5 * scene.length_m[1:] + margin_long, 0.5 * scene.width_m[1:] + margin_lat], axis=-1
         )

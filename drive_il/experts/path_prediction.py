@@ -126,7 +126,7 @@ def simulate_paths(
             now = _yielders(scene, s_e, v_e, s_o, v_o, xy_e, h_e, xy_o, h_o)
             desired = regulated_speeds(desired, was_yielding, now, scene.speed_limit_mps)
             was_yielding = now
-        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, band_m)
+        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, h_e, h_o, band_m)
         v0 = np.minimum(desired, scene.speed_limit_mps)
         accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
         traffic["s"][:, k + 1] = s_o + v_o * dt_s
@@ -230,6 +230,16 @@ def _seen(scene: PathScene, s_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return at(scene.seen_s_m), at(scene.seen_d_m)
 
 
+def _linked(scene: PathScene, s_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(R, J, N)`` :attr:`PathScene.linked` and ``linked_s_m`` for the others as followers, at the
+    sample nearest each vehicle's arc length ``s_all`` ``(R, N)``."""
+    g = scene.linked.shape[2]
+    k = np.clip(np.rint((s_all - scene.table_origin_m) / TABLE_STEP_M), 0, g - 1).astype(int)[:, None, :]
+    follower = np.arange(1, s_all.shape[1])[None, :, None]
+    vehicle = np.arange(s_all.shape[1])[None, None, :]
+    return scene.linked[follower, vehicle, k], scene.linked_s_m[follower, vehicle, k]
+
+
 def _ego_neighbours(
     scene: PathScene,
     seen_s: np.ndarray,
@@ -270,6 +280,8 @@ def _leaders(
     d_e: np.ndarray,
     v_e: np.ndarray,
     v_o: np.ndarray,
+    h_e: np.ndarray,
+    h_o: np.ndarray,
     band_m: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each other vehicle's leader: centre distance along its chain and speed, ``(R, J)`` each.
@@ -288,11 +300,19 @@ def _leaders(
     visible = np.ones(dx.shape, bool)
     visible[:, :, 0] = scene.on_lanes[:, ego_lane].T
     visible[:, :, 1:] &= ~np.eye(j, dtype=bool)
-    every = np.where(visible & (np.abs(lateral) < band_m) & (dx > 0), dx, np.inf)
+    visible &= np.abs(lateral) < band_m
+    linked, along = _linked(scene, np.concatenate([s_e[:, None], s_o], axis=1))
+    linked &= (s_o < scene.own_lane_end_m[1:])[:, :, None]
+    dx = np.where(linked, along - s_o[:, :, None], dx)
+    every = np.where((visible | linked) & (dx > 0), dx, np.inf)
     lead = every.argmin(axis=2)
     gap = np.take_along_axis(every, lead[..., None], axis=2)[..., 0]
     speeds = np.concatenate([v_e[:, None], v_o], axis=1)
-    v_lead = np.take_along_axis(speeds, lead, axis=1)
+    headings = np.concatenate([h_e[:, None], h_o], axis=1)
+    # highway-env's IDM closes on the leader's speed along the follower's heading (``desired_gap``,
+    # projected): an oncoming "leader" on a linked lane closes at both speeds
+    turn = np.take_along_axis(headings, lead, axis=1) - h_o
+    v_lead = np.take_along_axis(speeds, lead, axis=1) * np.cos(turn)
     return gap, np.where(np.isfinite(gap), v_lead, 0.0)
 
 

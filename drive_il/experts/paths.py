@@ -75,9 +75,13 @@ def project_on_polyline(points_m: np.ndarray, p_m: np.ndarray) -> tuple[float, f
     ``d`` is signed towards ``(-sin h, cos h)`` of the nearest segment. Points before the first
     vertex or past the last project onto the extended end segments.
     """
-    one = ChainSet.of([_bare_chain(points_m)])
-    s, d = one.project(np.asarray(p_m, float)[None, :])
+    s, d = polyline_set(points_m).project(np.asarray(p_m, float)[None, :])
     return float(s[0]), float(d[0])
+
+
+def polyline_set(points_m: np.ndarray) -> ChainSet:
+    """A :class:`ChainSet` of the one polyline ``points_m`` ``(M, 2)``, to project many points on it."""
+    return ChainSet.of([_bare_chain(points_m)])
 
 
 def _bare_chain(points_m: np.ndarray) -> Chain:
