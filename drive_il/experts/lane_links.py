@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from drive_il.experts.paths import Chain, ChainSet, polyline_set
-from drive_il.sim.world import Lane, World
+from drive_il.experts.paths import Chain, ChainSet
+from drive_il.sim.world import Lane
 
 
 def _nodes(lane: Lane) -> tuple[str, str] | None:
@@ -42,38 +42,55 @@ def next_lanes(lanes: tuple[Lane, ...], lane_id: int) -> frozenset[int]:
     return frozenset(by_index.get(index, by_index.get(0, -1)) for by_index in roads.values()) - {-1}
 
 
-def linked_tables(
-    world: World, chains: list[Chain], packed: ChainSet, s_m: np.ndarray, step_m: float, samples: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where each vehicle is on each other's own lane while it drives a lane linked after it.
+def link_matrix(lanes: tuple[Lane, ...]) -> np.ndarray:
+    """``(L + 1, L + 1)`` bool: ``[a, b]`` when lane b is a lane highway-env searches after lane a
+    (:func:`next_lanes`) that does not continue it where it ends (not a successor); the last row
+    and column stand for "no lane" (-1) and are False."""
+    out = np.zeros((len(lanes) + 1, len(lanes) + 1), bool)
+    for lane in lanes:
+        linked = next_lanes(lanes, lane.id) - set(lane.successor_ids)
+        out[lane.id, list(linked)] = True
+    return out
 
-    Returns ``(linked, along_m, lane_end_m)``: ``(N, N, G)`` whether vehicle j at its g-th sample
-    (``s_m[j] + g * step_m`` along its chain) is on a lane that vehicle i's current lane links to
-    that does not continue it where it ends (not a successor); the longitudinal coordinate of that sample on i's current lane,
-    in i's chain arc length [m]; and ``(N,)`` where i's current lane ends on its chain (past it the
-    link no longer holds) [m]. Row 0 (the ego, which no rule moves) is never linked.
+
+def chain_offsets(chains: list[Chain], lanes: int) -> np.ndarray:
+    """``(J, L + 1)`` each chain's :attr:`Chain.lane_offset_m` by lane id (0 where it does not hold it)."""
+    out = np.zeros((len(chains), lanes + 1))
+    for i, chain in enumerate(chains):
+        for k, lane in enumerate(chain.lane_ids):
+            out[i, lane] = chain.lane_offset_m[k]
+    return out
+
+
+def linked_gaps(
+    links: np.ndarray,
+    lane_set: ChainSet,
+    offsets: np.ndarray,
+    follower_lane: np.ndarray,
+    vehicle_lane: np.ndarray,
+    position_m: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which vehicles each follower finds on a linked lane, and where, measured on its own lane.
+
+    Args:
+        links: :func:`link_matrix`.
+        lane_set: every lane of the road as one :class:`ChainSet`, by lane id.
+        offsets: :func:`chain_offsets` of the followers' chains.
+        follower_lane: ``(R, J)`` the lane id each follower is on (-1 for none).
+        vehicle_lane: ``(R, N)`` the lane id every vehicle is on, ``position_m`` ``(R, N, 2)`` where.
+
+    Returns:
+        ``(R, J, N)`` bool and the vehicle's longitudinal coordinate on the follower's lane, in the
+        follower's chain arc length [m] (0 where not linked).
     """
-    n = len(chains)
-    linked = np.zeros((n, n, samples), bool)
-    along = np.zeros((n, n, samples))
-    lane_end = np.full(n, np.inf)
-    grid = s_m[None, :] + step_m * np.arange(samples)[:, None]  # (G, N)
-    lane_at = packed.lane_ids[np.arange(n), packed.lane_at(grid)]  # (G, N)
-    xy, _ = packed.locate(grid)
-    for i in range(1, n):
-        chain = chains[i]
-        if not chain.lane_ids:
-            continue
-        own = chain.lane_ids[0]
-        # a successor continues the lane where it ends: there the chain's own geometry is the gap
-        after = next_lanes(world.lanes, own) - set(world.lanes[own].successor_ids)
-        on = np.isin(lane_at, list(after))
-        on[:, i] = False
-        if not on.any():
-            continue
-        lane_end[i] = chain.lane_start_m[1] if len(chain.lane_ids) > 1 else np.inf
-        linked[i] = on.T
-        rows, cols = np.nonzero(on)
-        s_on, _ = polyline_set(world.lanes[own].centerline_m).project(xy[rows, cols][:, None, :])
-        along[i, cols, rows] = s_on[:, 0] + chain.lane_offset_m[0]
-    return linked, along, lane_end
+    linked = links[follower_lane[:, :, None], vehicle_lane[:, None, :]]
+    along = np.zeros(linked.shape)
+    if not linked.any():
+        return linked, along
+    r, i, j = np.nonzero(linked)
+    lane = follower_lane[r, i]
+    s_all, _ = lane_set.project(
+        np.broadcast_to(position_m[r, j][:, None, :], (r.shape[0], lane_set.segments.shape[0], 2))
+    )
+    along[r, i, j] = s_all[np.arange(r.shape[0]), lane] + offsets[i, lane]
+    return linked, along

@@ -22,6 +22,7 @@ import numpy as np
 
 from drive_il.config import RightOfWay
 from drive_il.experts.boxes import contacts
+from drive_il.experts.lane_links import linked_gaps
 from drive_il.experts.path_scene import TABLE_STEP_M, PathScene
 from drive_il.experts.paths import normal
 from drive_il.experts.prediction import EgoController, idm_acceleration
@@ -126,7 +127,7 @@ def simulate_paths(
             now = _yielders(scene, s_e, v_e, s_o, v_o, xy_e, h_e, xy_o, h_o)
             desired = regulated_speeds(desired, was_yielding, now, scene.speed_limit_mps)
             was_yielding = now
-        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, h_e, h_o, band_m)
+        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, h_e, h_o, xy_e, xy_o, band_m)
         v0 = np.minimum(desired, scene.speed_limit_mps)
         accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
         traffic["s"][:, k + 1] = s_o + v_o * dt_s
@@ -230,16 +231,6 @@ def _seen(scene: PathScene, s_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return at(scene.seen_s_m), at(scene.seen_d_m)
 
 
-def _linked(scene: PathScene, s_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(R, J, N)`` :attr:`PathScene.linked` and ``linked_s_m`` for the others as followers, at the
-    sample nearest each vehicle's arc length ``s_all`` ``(R, N)``."""
-    g = scene.linked.shape[2]
-    k = np.clip(np.rint((s_all - scene.table_origin_m) / TABLE_STEP_M), 0, g - 1).astype(int)[:, None, :]
-    follower = np.arange(1, s_all.shape[1])[None, :, None]
-    vehicle = np.arange(s_all.shape[1])[None, None, :]
-    return scene.linked[follower, vehicle, k], scene.linked_s_m[follower, vehicle, k]
-
-
 def _ego_neighbours(
     scene: PathScene,
     seen_s: np.ndarray,
@@ -282,6 +273,8 @@ def _leaders(
     v_o: np.ndarray,
     h_e: np.ndarray,
     h_o: np.ndarray,
+    xy_e: np.ndarray,
+    xy_o: np.ndarray,
     band_m: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each other vehicle's leader: centre distance along its chain and speed, ``(R, J)`` each.
@@ -301,8 +294,16 @@ def _leaders(
     visible[:, :, 0] = scene.on_lanes[:, ego_lane].T
     visible[:, :, 1:] &= ~np.eye(j, dtype=bool)
     visible &= np.abs(lateral) < band_m
-    linked, along = _linked(scene, np.concatenate([s_e[:, None], s_o], axis=1))
-    linked &= (s_o < scene.own_lane_end_m[1:])[:, :, None]
+    own = np.arange(j)
+    lane_o = scene.others.lane_ids[own, scene.others.lane_at(s_o)]  # (R, J)
+    linked, along = linked_gaps(
+        scene.links,
+        scene.lane_set,
+        scene.chain_offsets,
+        lane_o,
+        np.concatenate([ego_lane[:, None], lane_o], axis=1),
+        np.concatenate([xy_e[:, None, :], xy_o], axis=1),
+    )
     dx = np.where(linked, along - s_o[:, :, None], dx)
     every = np.where((visible | linked) & (dx > 0), dx, np.inf)
     lead = every.argmin(axis=2)

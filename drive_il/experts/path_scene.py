@@ -16,8 +16,15 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from drive_il.experts.lane_links import linked_tables
-from drive_il.experts.paths import Chain, ChainSet, build_chain, lane_sequence, straight_chain
+from drive_il.experts.lane_links import chain_offsets, link_matrix
+from drive_il.experts.paths import (
+    Chain,
+    ChainSet,
+    build_chain,
+    lane_sequence,
+    polyline_chain,
+    straight_chain,
+)
 from drive_il.sim.world import EGO_INDEX, IDMParameters, World
 
 TABLE_STEP_M = 2.0
@@ -46,8 +53,10 @@ class PathScene:
             vehicle j, at ``table_origin_m[j] + g * TABLE_STEP_M`` along its chain, is on vehicle i's
             chain: arc length and lateral offset there [m].
         table_origin_m: ``(N,)`` every vehicle's arc length now (the ego's, then ``s_m``) [m].
-        linked, linked_s_m, own_lane_end_m: highway-env's connected-lane leaders, measured on the
-            follower's own lane (:func:`.lane_links.linked_tables`), on the same samples.
+        links: ``(L + 1, L + 1)`` highway-env's connected-lane links between lanes that do not
+            continue one another (:func:`.lane_links.link_matrix`).
+        lane_set: every lane of the road as a :class:`ChainSet`, by lane id.
+        chain_offsets: ``(J, L + 1)`` each other's chain offset by lane (:func:`.lane_links.chain_offsets`).
         ego_beside_m: ``(3, G)``: the lateral offset from the ego's chain of the chain it drives after a
             lane change to the left, of its own and after one to the right, at the ego chain's samples
             ``table_origin_m[0] + g * TABLE_STEP_M`` [m]: one lane width where the lanes run side by
@@ -79,9 +88,9 @@ class PathScene:
     seen_s_m: np.ndarray
     seen_d_m: np.ndarray
     table_origin_m: np.ndarray
-    linked: np.ndarray
-    linked_s_m: np.ndarray
-    own_lane_end_m: np.ndarray
+    links: np.ndarray
+    lane_set: ChainSet
+    chain_offsets: np.ndarray
     ego_beside_m: np.ndarray
     ego_lanes: np.ndarray
     on_lanes: np.ndarray
@@ -118,7 +127,6 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
     rows = np.arange(1, n)
     others = chains[1:]
     seen_s, seen_d = _seen_by(packed, s, look_m=look_m)
-    linked, linked_s, lane_end = linked_tables(world, chains, packed, s, TABLE_STEP_M, seen_s.shape[2])
     limits = np.array(
         [
             _limit(world.lanes[int(v.lane_id[r])].speed_limit_mps) if v.lane_id[r] >= 0 else math.inf
@@ -146,9 +154,9 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         seen_s_m=seen_s,
         seen_d_m=seen_d,
         table_origin_m=s,
-        linked=linked,
-        linked_s_m=linked_s,
-        own_lane_end_m=lane_end,
+        links=link_matrix(world.lanes),
+        lane_set=ChainSet.of([polyline_chain(lane.centerline_m) for lane in world.lanes]),
+        chain_offsets=chain_offsets(others, len(world.lanes)),
         ego_beside_m=_neighbour_offsets(world, ego_chain, packed, float(s[EGO_INDEX]), seen_s.shape[2]),
         ego_lanes=_beside(world, ego_chain),
         on_lanes=_held(len(world.lanes), others),

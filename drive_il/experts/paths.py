@@ -81,10 +81,11 @@ def project_on_polyline(points_m: np.ndarray, p_m: np.ndarray) -> tuple[float, f
 
 def polyline_set(points_m: np.ndarray) -> ChainSet:
     """A :class:`ChainSet` of the one polyline ``points_m`` ``(M, 2)``, to project many points on it."""
-    return ChainSet.of([_bare_chain(points_m)])
+    return ChainSet.of([polyline_chain(points_m)])
 
 
-def _bare_chain(points_m: np.ndarray) -> Chain:
+def polyline_chain(points_m: np.ndarray) -> Chain:
+    """A chain of no lanes along the polyline ``points_m`` ``(M, 2)``: geometry only."""
     return Chain(
         points_m=np.asarray(points_m, float),
         lane_ids=(),
@@ -170,7 +171,7 @@ def _at(points_m: np.ndarray, u: np.ndarray, at_m: float) -> np.ndarray:
 def straight_chain(position_m: np.ndarray, heading_rad: float, *, look_m: float) -> Chain:
     """A two-point chain along ``heading_rad`` from a little behind ``position_m``: a vehicle on no lane."""
     direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
-    return _bare_chain(np.stack([position_m - 10.0 * direction, position_m + look_m * direction]))
+    return polyline_chain(np.stack([position_m - 10.0 * direction, position_m + look_m * direction]))
 
 
 @dataclass(frozen=True, eq=False)
