@@ -7,6 +7,10 @@ road:
   duration_s: 13
   simulation_hz: 15
   decision_hz: 1
+  # The fast engine drives it identically (22/22 seeds, benchmarks/sim_throughput.py --scenarios
+  # intersection --verify-seeds 20) but no faster (0.80x stock on a loaded machine): it leaves
+  # highway-env's RegulatedRoad stock, so only its vehicles and network are swapped.
+  engine: stock
 action:
   space: discrete_meta
   target_speeds_mps: [0, 4.5, 9]
