@@ -14,18 +14,14 @@ vehicles really drive:
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from drive_il.config import ExpertConfig
 from drive_il.experts.boxes import contacts
-from drive_il.experts.candidates import MetaActionController, speed_index
 from drive_il.experts.costs import CostTerms, _unit
 from drive_il.experts.path_prediction import EgoPaths, PathTraffic, settle_crashes, simulate_paths
 from drive_il.experts.path_scene import PathScene, path_scene
-from drive_il.experts.planner import ACCEL_LIMIT_MPS2, CostBreakdown, Plan, Planner, decide
-from drive_il.sim.actions import MetaAction
+from drive_il.experts.planner import ACCEL_LIMIT_MPS2, Plan, Planner, lane_changes
 from drive_il.sim.world import EGO_INDEX, World
 
 REVERSE_SPREAD = 0.5
@@ -56,61 +52,49 @@ class PathPlanner(Planner):
         )
         top = float(np.max(speeds[np.isfinite(speeds)], initial=0.0))
         scene = path_scene(world, look_m=(top + LOOK_SLACK_MPS) * budget.horizon_s)
-        current = current_target_speed_mps
-        if current is None:
-            current = float(world.vehicles.target_speed_mps[EGO_INDEX])
-        if not math.isfinite(current):
-            current = float(target_speeds[speed_index(np.array(scene.ego_v_mps), target_speeds)])
-        lane = scene.ego_lane_index if current_target_lane is None else current_target_lane
-        lane = int(np.clip(lane, 0, scene.lanes - 1))
-        controller = MetaActionController(
-            scene,
-            budget.depth,
-            target_speeds=target_speeds,
-            current_target_speed=current,
-            current_target_lane=lane,
-            boundary_every=round(self.manoeuvre_s / budget.step_s),
-            accel_limit_mps2=accel_limit_mps2,
-            tail_floor_mps=float(target_speeds[0]) if tail_floor_mps is None else tail_floor_mps,
-            config=self.config,
+        current, lane = self._targets_now(
+            world,
+            target_speeds,
+            ego_speed_mps=scene.ego_v_mps,
+            own_lane=scene.ego_lane_index,
+            lanes=scene.lanes,
+            current_target_speed_mps=current_target_speed_mps,
+            current_target_lane=current_target_lane,
         )
-        band = 0.5 * scene.lane_width_m + self.config.lane_band_margin_m
+        controller = self._controller(
+            scene,
+            target_speeds=target_speeds,
+            current=current,
+            lane=lane,
+            accel_limit_mps2=accel_limit_mps2,
+            tail_floor_mps=tail_floor_mps,
+        )
         ego, traffic = simulate_paths(
             scene,
             controller,
             steps=budget.steps,
             dt_s=budget.step_s,
             lateral_tau_s=self.config.lateral_tau_s,
-            band_m=band,
+            band_m=0.5 * scene.lane_width_m + self.config.lane_band_margin_m,
             right_of_way=self.config.right_of_way,
         )
         traffic = settle_crashes(traffic, scene.length_m[1:], scene.width_m[1:])
-        starts = np.concatenate([np.full((ego.lane.shape[0], 1), lane), ego.lane], axis=1)
-        changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
-        v_des = self.config.desired_speed_mps or float(target_speeds[-1])
         terms = path_cost_terms(
-            scene, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
+            scene,
+            ego,
+            traffic,
+            desired_speed_mps=self._desired_speed(target_speeds),
+            config=self.config,
+            lane_changes=lane_changes(lane, ego.lane),
         )
-        rows = controller.rows
-        totals = terms.total(self.config.weights)[rows]
-        b = decide(totals, self._sequences[:, 0], margin=self.config.decision_margin)
-        r = rows[b]
-        weighted = terms.weighted(self.config.weights)
-        return Plan(
-            times_s=np.arange(ego.s_m.shape[1]) * budget.step_s,
-            path_m=ego.position_m[r].copy(),
-            speed_mps=ego.v_mps[r].copy(),
-            target_lane=int(ego.lane[r, 0]),
-            target_speed_mps=float(ego.v_target_mps[r, 0]),
-            first_accel_mps2=float(ego.accel_mps2[r, 0]),
-            sequence=tuple(MetaAction(int(a)) for a in self._sequences[b]),
-            costs=CostBreakdown(
-                terms=tuple((name, float(value[r])) for name, value in weighted.items()),
-                total=float(totals[b]),
-            ),
-            candidates=self.candidates,
-            predicted_collision=bool(terms.collision[r] > 0),
-            **self._per_first_action(totals, terms.collision[rows]),
+        return self._best(
+            terms,
+            controller.rows,
+            path_of=lambda r: ego.position_m[r].copy(),
+            v_mps=ego.v_mps,
+            lane=ego.lane,
+            v_target_mps=ego.v_target_mps,
+            accel_mps2=ego.accel_mps2,
         )
 
 

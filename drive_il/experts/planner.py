@@ -16,13 +16,14 @@ Only the first action is executed; the next decision plans again from the new wo
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from drive_il.config import ExpertConfig
-from drive_il.experts.candidates import MetaActionController, meta_action_sequences, speed_index
-from drive_il.experts.costs import cost_terms
+from drive_il.experts.candidates import MetaActionController, Road, meta_action_sequences, speed_index
+from drive_il.experts.costs import CostTerms, cost_terms
 from drive_il.experts.frame import lane_frame
 from drive_il.experts.prediction import (
     mobil_targets,
@@ -99,6 +100,12 @@ class Plan:
 # --------------------------------------------------------------------------- the planner
 
 
+def lane_changes(start_lane: int, lane: np.ndarray) -> np.ndarray:
+    """``(R,)`` how often each roll-out row's target lane ``(R, T+1)`` changes, from ``start_lane`` on."""
+    starts = np.concatenate([np.full((lane.shape[0], 1), start_lane), lane], axis=1)
+    return (np.diff(starts, axis=1) != 0).sum(axis=1)
+
+
 def decide(totals: np.ndarray, first_actions: np.ndarray, *, margin: float) -> int:
     """Index of the chosen candidate: the cheapest, unless an IDLE-first one is within ``margin``.
 
@@ -146,23 +153,22 @@ class Planner:
         budget = self.config.budget
         ego_speed = float(world.vehicles.speed_mps[EGO_INDEX])
         frame = lane_frame(world, horizon_m=(ego_speed + 15.0) * budget.horizon_s)
-        current = current_target_speed_mps
-        if current is None:
-            current = float(world.vehicles.target_speed_mps[EGO_INDEX])
-        if not math.isfinite(current):
-            current = float(target_speeds[speed_index(np.array(frame.vx_mps[EGO_INDEX]), target_speeds)])
-        lane = frame.ego_target_lane if current_target_lane is None else current_target_lane
-        lane = int(np.clip(lane, 0, frame.lanes - 1))
-        controller = MetaActionController(
+        current, lane = self._targets_now(
+            world,
+            target_speeds,
+            ego_speed_mps=frame.vx_mps[EGO_INDEX],
+            own_lane=frame.ego_target_lane,
+            lanes=frame.lanes,
+            current_target_speed_mps=current_target_speed_mps,
+            current_target_lane=current_target_lane,
+        )
+        controller = self._controller(
             frame,
-            budget.depth,
             target_speeds=target_speeds,
-            current_target_speed=current,
-            current_target_lane=lane,
-            boundary_every=round(self.manoeuvre_s / budget.step_s),
+            current=current,
+            lane=lane,
             accel_limit_mps2=accel_limit_mps2,
-            tail_floor_mps=float(target_speeds[0]) if tail_floor_mps is None else tail_floor_mps,
-            config=self.config,
+            tail_floor_mps=tail_floor_mps,
         )
         band = 0.5 * frame.lane_width_m + self.config.lane_band_margin_m
         targets = mobil_targets(frame, world.vehicles.idm, band_m=band)
@@ -182,25 +188,98 @@ class Planner:
             dt_s=budget.step_s,
             lateral_tau_s=self.config.lateral_tau_s,
         )
-        # Rows of the roll-out, not candidates: ``rows`` says which row each candidate is.
-        starts = np.concatenate([np.full((ego.shape[0], 1), lane), ego.lane], axis=1)
-        changes = (np.diff(starts, axis=1) != 0).sum(axis=1)
-        v_des = self.config.desired_speed_mps or float(target_speeds[-1])
         terms = cost_terms(
-            frame, ego, traffic, desired_speed_mps=v_des, config=self.config, lane_changes=changes
+            frame,
+            ego,
+            traffic,
+            desired_speed_mps=self._desired_speed(target_speeds),
+            config=self.config,
+            lane_changes=lane_changes(lane, ego.lane),
         )
-        rows = controller.rows
+        return self._best(
+            terms,
+            controller.rows,
+            path_of=lambda r: frame.to_world(ego.x_m[r], ego.y_m[r]),
+            v_mps=ego.v_mps,
+            lane=ego.lane,
+            v_target_mps=ego.v_target_mps,
+            accel_mps2=ego.accel_mps2,
+        )
+
+    # ----------------------------------------------------------------- shared by the frames
+
+    def _targets_now(
+        self,
+        world: World,
+        target_speeds: np.ndarray,
+        *,
+        ego_speed_mps: float,
+        own_lane: int,
+        lanes: int,
+        current_target_speed_mps: float | None,
+        current_target_lane: int | None,
+    ) -> tuple[float, int]:
+        """The speed and lane index the ego tracks now: given, else the world's, else the nearest."""
+        current = current_target_speed_mps
+        if current is None:
+            current = float(world.vehicles.target_speed_mps[EGO_INDEX])
+        if not math.isfinite(current):
+            current = float(target_speeds[speed_index(np.array(ego_speed_mps), target_speeds)])
+        lane = own_lane if current_target_lane is None else current_target_lane
+        return current, int(np.clip(lane, 0, lanes - 1))
+
+    def _controller(
+        self,
+        road: Road,
+        *,
+        target_speeds: np.ndarray,
+        current: float,
+        lane: int,
+        accel_limit_mps2: float,
+        tail_floor_mps: float | None,
+    ) -> MetaActionController:
+        budget = self.config.budget
+        return MetaActionController(
+            road,
+            budget.depth,
+            target_speeds=target_speeds,
+            current_target_speed=current,
+            current_target_lane=lane,
+            boundary_every=round(self.manoeuvre_s / budget.step_s),
+            accel_limit_mps2=accel_limit_mps2,
+            tail_floor_mps=float(target_speeds[0]) if tail_floor_mps is None else tail_floor_mps,
+            config=self.config,
+        )
+
+    def _desired_speed(self, target_speeds: np.ndarray) -> float:
+        return self.config.desired_speed_mps or float(target_speeds[-1])
+
+    def _best(
+        self,
+        terms: CostTerms,
+        rows: np.ndarray,
+        *,
+        path_of: Callable[[int], np.ndarray],
+        v_mps: np.ndarray,
+        lane: np.ndarray,
+        v_target_mps: np.ndarray,
+        accel_mps2: np.ndarray,
+    ) -> Plan:
+        """The chosen candidate's :class:`Plan`, from the roll-out rows' ``(R, T+1)`` arrays.
+
+        ``rows`` says which row drives each candidate; ``path_of(row)`` is a row's world-frame path.
+        """
         totals = terms.total(self.config.weights)[rows]
         b = decide(totals, self._sequences[:, 0], margin=self.config.decision_margin)
         r = rows[b]
         weighted = terms.weighted(self.config.weights)
         return Plan(
-            times_s=np.arange(ego.shape[1]) * budget.step_s,
-            path_m=frame.to_world(ego.x_m[r], ego.y_m[r]),
-            speed_mps=ego.v_mps[r].copy(),
-            target_lane=int(ego.lane[r, 0]),
-            target_speed_mps=float(ego.v_target_mps[r, 0]),
-            first_accel_mps2=float(ego.accel_mps2[r, 0]),
+            times_s=np.arange(v_mps.shape[1]) * self.config.budget.step_s,
+            path_m=path_of(r),
+            speed_mps=v_mps[r].copy(),
+            target_lane=int(lane[r, 0]),
+            target_speed_mps=float(v_target_mps[r, 0]),
+            first_accel_mps2=float(accel_mps2[r, 0]),
             sequence=tuple(MetaAction(int(a)) for a in self._sequences[b]),
             costs=CostBreakdown(
                 terms=tuple((name, float(value[r])) for name, value in weighted.items()),
