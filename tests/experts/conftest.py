@@ -45,17 +45,16 @@ def lanes(count: int = 3) -> tuple[Lane, ...]:
     )
 
 
-def road_world(
-    ego: Car, others: list[Car], *, lane_count: int = 3, ego_target_speed: float | None = None
-) -> World:
-    cars = [ego, *others]
-    n = len(cars)
-    nan = np.full(n, np.nan)
+def idm_of(cars: list) -> IDMParameters:
+    """The test drivers' IDM/MOBIL parameters: NaN for the ego (row 0) and cars with ``idm`` False.
+
+    ``cars`` have ``idm``, ``speed`` and ``desired`` (None: drive at ``speed``).
+    """
 
     def idm_column(value: float) -> np.ndarray:
         return np.array([value if (c.idm and i > 0) else np.nan for i, c in enumerate(cars)])
 
-    idm = IDMParameters(
+    return IDMParameters(
         desired_speed_mps=np.array(
             [
                 (c.desired if c.desired is not None else c.speed) if (c.idm and i > 0) else np.nan
@@ -72,6 +71,16 @@ def road_world(
         lane_change_min_gain_mps2=idm_column(0.2),
         lane_change_max_braking_mps2=idm_column(2.0),
     )
+
+
+def road_world(
+    ego: Car, others: list[Car], *, lane_count: int = 3, ego_target_speed: float | None = None
+) -> World:
+    cars = [ego, *others]
+    n = len(cars)
+    nan = np.full(n, np.nan)
+
+    idm = idm_of(cars)
     target_speed = np.array([c.speed for c in cars], float)
     target_speed[0] = ego.speed if ego_target_speed is None else ego_target_speed
     vehicles = VehicleStates(

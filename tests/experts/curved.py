@@ -6,7 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
+from drive_il.sim.world import Lane, VehicleStates, World
+
+from .conftest import idm_of
 
 RADIUS_M = 30.0
 WIDTH_M = 4.0
@@ -76,27 +78,7 @@ def world_on(lanes: tuple[Lane, ...], cars: list[OnLane], routes: tuple[tuple[in
     n = len(cars)
     poses = [place(lanes[c.lane], c.s) for c in cars]
 
-    def column(value: float) -> np.ndarray:
-        return np.array([value if (c.idm and i > 0) else np.nan for i, c in enumerate(cars)])
-
-    desired = np.array(
-        [
-            (c.desired if c.desired is not None else c.speed) if (c.idm and i > 0) else np.nan
-            for i, c in enumerate(cars)
-        ]
-    )
-    idm = IDMParameters(
-        desired_speed_mps=desired,
-        comfort_accel_mps2=column(3.0),
-        time_headway_s=column(1.5),
-        min_gap_m=column(10.0),
-        max_accel_mps2=column(6.0),
-        comfort_decel_mps2=column(5.0),
-        delta=column(4.0),
-        politeness=column(0.0),
-        lane_change_min_gain_mps2=column(0.2),
-        lane_change_max_braking_mps2=column(2.0),
-    )
+    idm = idm_of(cars)
     heading = np.array([h for _, h in poses])
     vehicles = VehicleStates(
         id=np.arange(n, dtype=np.int64),
