@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drive_il.experts.paths import Chain, ChainSet
+from drive_il.experts.paths import Chain, ChainSet, project_each
 from drive_il.sim.world import Lane
 
 
@@ -89,8 +89,5 @@ def linked_gaps(
         return linked, along
     r, i, j = np.nonzero(linked)
     lane = follower_lane[r, i]
-    s_all, _ = lane_set.project(
-        np.broadcast_to(position_m[r, j][:, None, :], (r.shape[0], lane_set.segments.shape[0], 2))
-    )
-    along[r, i, j] = s_all[np.arange(r.shape[0]), lane] + offsets[i, lane]
+    along[r, i, j] = project_each(lane_set, position_m[r, j], lane) + offsets[i, lane]
     return linked, along

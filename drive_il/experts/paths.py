@@ -291,6 +291,24 @@ class ChainSet:
         return s, d
 
 
+def project_each(chains: ChainSet, p_m: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """Arc length ``(K,)`` of each point ``p_m`` ``(K, 2)`` on its own chain ``which`` ``(K,)``: the
+    nearest point of that chain (ends extended), as :meth:`ChainSet.project` finds it, for K points."""
+    start, direction = chains.start_m[which], chains.direction[which]  # (K, S, 2)
+    rel = p_m[:, None, :] - start
+    t = (rel * direction).sum(axis=-1)
+    last = chains.segments[which] - 1
+    columns = np.arange(start.shape[1])[None, :]
+    lo = np.where(columns == 0, -np.inf, 0.0)
+    hi = np.where(columns == last[:, None], np.inf, chains.length_m[which])
+    t_c = np.minimum(np.maximum(t, lo), hi)
+    lateral = rel[..., 1] * direction[..., 0] - rel[..., 0] * direction[..., 1]
+    dist2 = np.where(columns <= last[:, None], (t - t_c) ** 2 + lateral**2, np.inf)
+    k = dist2.argmin(axis=1)
+    rows = np.arange(k.shape[0])
+    return chains.seg_s_m[which, k] + t_c[rows, k]
+
+
 def normal(heading_rad: np.ndarray) -> np.ndarray:
     """``(..., 2)`` the direction of positive ``d`` (highway-env's lateral) at headings ``heading_rad``."""
     return np.stack([-np.sin(heading_rad), np.cos(heading_rad)], axis=-1)

@@ -7,7 +7,7 @@ import pytest
 
 from drive_il.experts.frame import lane_frame
 from drive_il.experts.path_scene import TABLE_STEP_M, path_scene
-from drive_il.experts.paths import ChainSet, build_chain, lane_sequence
+from drive_il.experts.paths import ChainSet, build_chain, lane_sequence, project_each
 
 from .curved import RADIUS_M, OnLane, crossing, ring, world_on
 
@@ -89,3 +89,13 @@ def test_a_vehicle_on_a_later_lane_is_seen_ahead_on_the_chain_and_a_crossing_one
     in_band = np.abs(d) < 3.0
     assert in_band.any()
     np.testing.assert_allclose(s_along[in_band], 100.0, atol=3.0)  # only while it is in the crossing
+
+
+def test_projecting_each_point_on_its_own_chain_is_projecting_on_all():
+    lanes = ring()
+    chains = ChainSet.of([build_chain(lanes, (0, 1)), build_chain(lanes, (1,)), build_chain(lanes, (0,))])
+    rng = np.random.default_rng(2)
+    points = rng.uniform(-40, 40, (50, 2))
+    which = rng.integers(0, 3, 50)
+    s_all, _ = chains.project(np.broadcast_to(points[:, None, :], (50, 3, 2)))
+    np.testing.assert_allclose(project_each(chains, points, which), s_all[np.arange(50), which], atol=1e-9)
