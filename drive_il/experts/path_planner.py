@@ -24,10 +24,11 @@ from drive_il.experts.path_scene import PathScene, path_scene
 from drive_il.experts.planner import ACCEL_LIMIT_MPS2, Plan, Planner, lane_changes
 from drive_il.sim.world import EGO_INDEX, World
 
-REVERSE_SPREAD = 0.5
+REVERSE_SPREAD = 1.0
 """Lateral margin added per metre a vehicle is predicted to reverse: highway-env's lane-keeping
 controller is unstable backwards (its heading command divides by the speed), so a reversing vehicle
-swerves off its lane, up to about 30 degrees (sin 30 = 0.5), into whatever waits beside it."""
+swerves off its lane into whatever waits beside it. 1.0 against 0.5 on intersection validation seeds
+200000-200069: 9 against 11 collisions in 70 episodes (equal on 200030-200069)."""
 LOOK_SLACK_MPS = 5.0
 """Speed added to the fastest vehicle's when sizing the chains' look-ahead [m/s]."""
 
