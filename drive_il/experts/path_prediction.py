@@ -88,7 +88,8 @@ def simulate_paths(
 ) -> tuple[EgoPaths, PathTraffic]:
     """Roll ego candidates and traffic forward together for ``steps`` steps of ``dt_s``."""
     j, t_len = scene.count, steps + 1
-    d_others = scene.d_m * np.exp(-np.arange(t_len) * dt_s / lateral_tau_s)[:, None]  # (T+1, J)
+    decay = np.exp(-np.arange(t_len) * dt_s / lateral_tau_s)
+    d_others = scene.d_m * decay[:, None]  # (T+1, J)
     alpha = 1.0 - math.exp(-dt_s / lateral_tau_s)
     ego = {name: np.zeros((1, t_len)) for name in ("s", "d", "v", "a", "vt", "lead", "rear", "rear_v")}
     ego["lane"] = np.zeros((1, t_len), int)
@@ -115,7 +116,10 @@ def simulate_paths(
         xy_o, h_o = scene.others.locate(s_o)
         xy_o = xy_o + d_others[k][None, :, None] * normal(h_o)
         ego["xy"][:, k], ego["h"][:, k] = xy_e, h_e
-        traffic["xy"][:, k], traffic["h"][:, k] = xy_o, h_o
+        # the box turns back to the chain's heading as the lateral offset decays; a reversing
+        # vehicle's does not (highway-env's lane keeping diverges backwards)
+        misalign = np.where(v_o < 0.0, scene.heading_error_rad, scene.heading_error_rad * decay[k])
+        traffic["xy"][:, k], traffic["h"][:, k] = xy_o, h_o + misalign
         seen_s, seen_d = _seen(scene, np.concatenate([s_e[:, None], s_o], axis=1))
         lead_gap, lead_v, rear_gap, rear_v = _ego_neighbours(scene, seen_s, seen_d, s_e, d_e, v_o, band_m)
         ego["lead"][:, k], ego["rear"][:, k], ego["rear_v"][:, k] = lead_gap, rear_gap, rear_v

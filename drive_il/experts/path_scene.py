@@ -25,6 +25,7 @@ from drive_il.experts.paths import (
     polyline_chain,
     straight_chain,
 )
+from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, IDMParameters, World
 
 TABLE_STEP_M = 2.0
@@ -46,6 +47,7 @@ class PathScene:
         chains: the others' chains, ``J`` of them; ``others`` packs them.
         s_m, d_m, v_mps: ``(J,)`` the others' arc length, lateral offset [m] and speed [m/s]
             (0 for a crashed one, which is braking to a stop; negative for one reversing).
+        heading_error_rad: ``(J,)`` each other's heading relative to its chain's there [rad].
         length_m, width_m: ``(J + 1,)`` sizes, ego first [m].
         idm: ``J`` rows of IDM parameters.
         speed_limit_mps: ``(J,)`` limit of each other's current lane (``inf`` where none) [m/s].
@@ -81,6 +83,7 @@ class PathScene:
     s_m: np.ndarray
     d_m: np.ndarray
     v_mps: np.ndarray
+    heading_error_rad: np.ndarray
     length_m: np.ndarray
     width_m: np.ndarray
     idm: IDMParameters
@@ -119,6 +122,7 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
     chains = [vehicle_chain(world, row, look_m=look_m) for row in range(n)]
     packed = ChainSet.of(chains)
     s, d = packed.project(v.position_m)
+    _, chain_heading = packed.locate(s)
     ego_chain = chains[EGO_INDEX]
     first = world.lanes[ego_chain.lane_ids[0]] if ego_chain.lane_ids else None
     lanes = 1
@@ -147,6 +151,7 @@ def path_scene(world: World, *, look_m: float) -> PathScene:
         s_m=s[1:],
         d_m=d[1:],
         v_mps=np.where(v.crashed[1:], 0.0, v.speed_mps[1:]),
+        heading_error_rad=wrap_angle(v.heading_rad[1:] - chain_heading[1:]),
         length_m=v.length_m.copy(),
         width_m=v.width_m.copy(),
         idm=_no_model_where(v.idm.take(rows), v.crashed[1:]),
