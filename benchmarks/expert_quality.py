@@ -42,7 +42,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drive_il.config import Scenario
-from drive_il.errors import DriveILError, PolicyError
+from drive_il.config_seeds import SeedRange
+from drive_il.errors import ConfigError, DriveILError, PolicyError, Problem
 from drive_il.evaluation.metrics import Summary, summarize
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.executors import Executor, ExecutorKind, open_executor
@@ -57,8 +58,8 @@ class Bar:
     """One requirement on the expert's summary in one scenario (or in every scenario).
 
     ``op`` None means the number is reported only. With ``relative_to`` the
-    threshold is an offset from that policy's value in the same scenario, or ``when_zero``
-    (if given) where that value is 0.
+    threshold is an offset from that policy's value in the same scenario, or
+    ``when_zero`` where that value is 0 (no collisions of the autopilot to match).
     """
 
     scenario: str
@@ -66,8 +67,7 @@ class Bar:
     op: str | None
     threshold: float = math.nan
     relative_to: str | None = None
-    when_zero: float = math.nan
-    """With ``relative_to``: the threshold where that policy's value is 0 (a rate it never incurs)."""
+    when_zero: float | None = None
 
 
 BARS: list[Bar] = [
@@ -86,6 +86,17 @@ BARS: list[Bar] = [
     Bar("intersection", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
+    # Issue 14: routes that need a lane. Collisions at most the autopilot's (2% where it has none),
+    # progress along the route at least its own; the exit-taken rate is reported for every policy.
+    *(
+        bar
+        for name in ("exit", "onramp", "sumo-onramp", "sumo-intersection")
+        for bar in (
+            Bar(name, "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+            Bar(name, "progress_m", ">=", 0.0, relative_to="autopilot"),
+        )
+    ),
+    Bar("exit", "destination_rate", None),
     Bar(EVERY_SCENARIO, "decision_ms_p95", "<=", 500.0),
 ]
 """The expert's quality bar; every check reads the point estimate of the expert's :class:`Summary`."""
@@ -104,20 +115,29 @@ def _collisions(s: Summary) -> str:
     return f"{count}/{s.episodes} {100 * s.collision_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 
+def _destination(s: Summary) -> str:
+    if not math.isfinite(s.destination_rate):
+        return "-"
+    low, high = s.destination_rate_ci95
+    return f"{100 * s.destination_rate:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
 def _limit(metric: str, value: float) -> str:
-    return f"{100 * value:g}%" if metric == "collision_rate" else f"{value:.4g}"
+    return f"{100 * value:g}%" if metric in ("collision_rate", "destination_rate") else f"{value:.4g}"
 
 
 def _metric(s: Summary, metric: str) -> str:
     if metric == "collision_rate":
         return _collisions(s)
+    if metric == "destination_rate":
+        return _destination(s)
     unit = "m/s" if metric.endswith("mps") else "m" if metric.endswith("_m") else "ms"
     return f"{_num(getattr(s, metric))} {unit}"
 
 
 _COLUMNS = (
     ("policy", 12), ("episodes", 8), ("collisions (95% CI)", 28), ("speed [m/s]", 14),
-    ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
+    ("progress [m]", 12), ("destination (95% CI)", 22), ("decide mean [ms]", 16), ("decide p95 [ms]", 15),
 )  # fmt: skip
 
 
@@ -140,6 +160,8 @@ def print_table(name: str, rows: list[Summary], skipped: dict[str, str]) -> None
                     str(s.episodes),
                     _collisions(s),
                     f"{_num(s.mean_speed_mps)} ± {_num(s.mean_speed_ci95_mps)}",
+                    _num(s.progress_m, 1),
+                    _destination(s),
                     _num(s.decision_ms_mean, 1),
                     _num(s.decision_ms_p95, 1),
                 )
@@ -167,9 +189,9 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     threshold = bar.threshold
     if bar.relative_to is not None:
         base = getattr(by_policy[bar.relative_to], bar.metric)
-        if base == 0 and math.isfinite(bar.when_zero):
+        if bar.when_zero is not None and base == 0:
             threshold = bar.when_zero
-            detail += f" vs {bar.relative_to} 0 (so {_limit(bar.metric, threshold)})"
+            detail += f" vs {bar.relative_to} {_num(base)}, which has none"
         else:
             threshold += base
             detail += f" vs {bar.relative_to} {_num(base)} {bar.threshold:+g}"
@@ -183,11 +205,21 @@ def check_bar(bar: Bar, scenario: str, by_policy: dict[str, Summary], skipped: d
     }
 
 
+def seed_range(scenario: Scenario, name: str) -> SeedRange:
+    """The scenario's ``eval`` or ``validation`` range (an error where it has no validation range)."""
+    chosen = scenario.seeds.eval if name == "eval" else scenario.seeds.validation
+    if chosen is None:
+        raise ConfigError(
+            [Problem(scenario.name, "seeds.validation", "this scenario has no validation range")]
+        )
+    return chosen
+
+
 def evaluate(
     scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
-    seeds = scenario.seeds.ranges()[args.split].seeds(args.episodes)
+    seeds = seed_range(scenario, args.seed_range).seeds(args.episodes)
     rows, skipped = [], {}
     for name in policies:
         try:
@@ -209,14 +241,16 @@ def evaluate(
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous")
+    parser.add_argument(
+        "--scenarios", default="highway,highway-dense,merge,roundabout,highway-continuous,exit,onramp"
+    )
     parser.add_argument("--policies", default="expert,autopilot,lookahead")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation seeds per scenario")
     parser.add_argument(
-        "--split",
+        "--seed-range",
         choices=("eval", "validation"),
         default="eval",
-        help="which seed range to drive: eval for the measurement, validation while tuning",
+        help="which of the scenario's seed ranges to drive: validation for tuning, eval once at the end",
     )
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
@@ -228,7 +262,7 @@ def main() -> int:
     try:
         scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
         for scenario in scenarios:
-            scenario.seeds.ranges()[args.split].seeds(args.episodes)
+            seed_range(scenario, args.seed_range).seeds(args.episodes)
     except DriveILError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -73,6 +73,7 @@ class SensorKind(enum.StrEnum):
     KINEMATICS = "kinematics"
     LIDAR = "lidar"
     OCCUPANCY_GRID = "occupancy_grid"
+    LANE = "lane"
 
 
 class RoadConfig(_Frozen):
@@ -91,6 +92,12 @@ class RoadConfig(_Frozen):
     decision_hz: int = Field(gt=0, le=100, description="policy decisions per second [Hz]")
     engine: Engine = Field(
         default=Engine.FAST, description="fast | stock: how highway-env is stepped (identical trajectories)"
+    )
+    ego_destination: str | None = Field(
+        default=None,
+        min_length=1,
+        description="a node of the road network the ego's route leads to (highway-env's plan_route_to at "
+        "each reset, e.g. exit); None keeps the environment's own route",
     )
 
     @model_validator(mode="after")
@@ -120,6 +127,10 @@ class ActionConfig(_Frozen):
     )
     acceleration_range_mps2: tuple[float, float] = (-5.0, 5.0)
     steering_range_rad: tuple[float, float] = (-0.7853981633974483, 0.7853981633974483)
+    longitudinal: bool = Field(
+        default=True,
+        description="continuous only: False steers only, the simulator holding the speed (lane keeping)",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> ActionConfig:
@@ -129,6 +140,8 @@ class ActionConfig(_Frozen):
             speeds = self.target_speeds_mps
             if len(speeds) < 2 or any(b <= a for a, b in itertools.pairwise(speeds)):
                 raise ValueError("target_speeds_mps must hold at least two strictly increasing speeds")
+        if not self.longitudinal and self.space is not ActionSpace.CONTINUOUS:
+            raise ValueError("longitudinal: false applies only to space: continuous")
         for name in ("acceleration_range_mps2", "steering_range_rad"):
             low, high = getattr(self, name)
             if not low < 0 < high:
@@ -187,8 +200,36 @@ class OccupancyGridSensorConfig(_Frozen):
         return v
 
 
+class LaneSensorConfig(_Frozen):
+    """A lane camera: the ego's offset and heading error to its lane, and the lane's bend a little ahead."""
+
+    type: Literal[SensorKind.LANE] = SensorKind.LANE
+    offset_noise_m: float = Field(
+        default=0.2, ge=0, le=5, description="Gaussian sigma on the lateral offset [m]"
+    )
+    heading_noise_rad: float = Field(
+        default=0.02,
+        ge=0,
+        le=1,
+        description="Gaussian sigma on the heading error and each preview angle [rad]",
+    )
+    preview_m: tuple[float, ...] = Field(
+        default=(5.0,),
+        description="distances ahead at which the lane's heading change is measured [m]; the expert sees "
+        "the whole lane exactly",
+    )
+    latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
+
+    @field_validator("preview_m")
+    @classmethod
+    def _preview(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if len(v) > 16 or any(not 0 < d <= 200 for d in v):
+            raise ValueError("preview_m: at most 16 distances, each in (0, 200] m")
+        return v
+
+
 SensorConfig = Annotated[
-    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig,
+    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig | LaneSensorConfig,
     Field(discriminator="type"),
 ]
 
@@ -295,6 +336,13 @@ class ExpertConfig(_Frozen):
         ge=0,
         le=10,
         description="keep IDLE unless another first action's best plan is cheaper by more than this",
+    )
+    route_change_m: float = Field(
+        default=20.0,
+        gt=0,
+        le=500,
+        description="road allowed for each lane change the ego's route still needs (an exit to reach) [m] "
+        "(exit, validation seeds 200000-200019: 20 m took 20/20 exits, 30 m 19/20, 40 m 9/10 and slower)",
     )
 
 
@@ -504,6 +552,18 @@ class Scenario(_Frozen):
             )
         return self
 
+    @model_validator(mode="after")
+    def _destination_needs_meta_actions(self) -> Scenario:
+        """highway-env routes only its controlled vehicles (meta-actions); a continuous ego is a plain one."""
+        road = self.road
+        if (
+            road is not None
+            and road.ego_destination is not None
+            and self.action.space is not ActionSpace.DISCRETE_META
+        ):
+            raise ValueError("road.ego_destination: needs action.space: discrete_meta")
+        return self
+
     @property
     def timing(self) -> RoadConfig | SumoConfig:
         """The backend section that holds ``duration_s``, ``decision_hz`` and ``decisions_per_episode``."""
@@ -520,6 +580,8 @@ class Scenario(_Frozen):
         does not make earlier demonstrations unusable, while changing the world does.
         """
         document = self.model_dump(mode="json", include={"backend", "road", "action", "sensor"})
+        if document.get("road") and document["road"].get("ego_destination") is None:
+            document["road"].pop("ego_destination", None)  # worlds from before the field hash as they did
         if self.sumo is not None:  # the network and demand files' content, not their paths
             document["sumo"] = self.sumo.fingerprint()
         return _sha256(document)
@@ -580,6 +642,7 @@ def _model_at(loc: tuple[Any, ...], document: Any) -> type[BaseModel] | None:
                 SensorKind.KINEMATICS.value: KinematicsSensorConfig,
                 SensorKind.LIDAR.value: LidarSensorConfig,
                 SensorKind.OCCUPANCY_GRID.value: OccupancyGridSensorConfig,
+                SensorKind.LANE.value: LaneSensorConfig,
             }.get(kind, KinematicsSensorConfig)
         elif isinstance(annotation, type) and issubclass(annotation, BaseModel):
             model = annotation

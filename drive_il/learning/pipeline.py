@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -27,18 +28,19 @@ import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
-from drive_il.evaluation.metrics import path_length_m, summarize
+from drive_il.evaluation.metrics import episode_progress_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
-from drive_il.learning.dagger import run_dagger
+from drive_il.learning.dagger import agreement_on, run_dagger
 from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor, InProcess
+from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
 from drive_il.sim.factory import make_backend
@@ -51,7 +53,7 @@ def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
             "collided": r.collided,
             "offroad": bool(r.offroad.any()),
             "mean_speed_mps": float(r.speed_mps.mean()),
-            "progress_m": path_length_m(r.position_m),
+            "progress_m": episode_progress_m(r),
             "return": float(r.reward.sum()),
             "min_ttc_s": float(r.ttc_s.min()),
             "steps": r.steps,
@@ -69,13 +71,19 @@ def evaluate(
     seeds: list[int],
     out: Path,
     executor: Executor | None = None,
+    on_event: Callable[[str], None] | None = None,
 ) -> dict:
     """Drive ``seeds`` with the policy; write and return its ``eval/<name>.json`` document."""
-    records = run_episodes(scenario, factory, seeds, executor=executor)
+    heartbeat = Heartbeat(on_event, f"evaluating {name}", len(seeds)) if on_event is not None else None
+    records = run_episodes(scenario, factory, seeds, executor=executor, on_episode=heartbeat)
     summary = summarize(records).to_json() | {"policy": name}
     doc = {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)}
     files.write_json(out / f"{name}.json", doc)
     return doc
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
 
 
 def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None:
@@ -139,8 +147,9 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     else:
         on_event(f"demonstrations: the expert drives {total} episodes ({executor})")
         chunks = record_episodes(
-            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
-        )
+            scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor,
+            on_episode=Heartbeat(on_event, "demonstrations", total),
+        )  # fmt: skip
         demos = [c.path for c in chunks]
         job.complete("demonstrations", outputs=demos, data={"logs": [job.relative(p) for p in demos]})
     holdout = load_dataset(demos, seeds=set(demo_seeds[budget_episodes[-1] :]))
@@ -172,6 +181,13 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
         bc_names.append((done["name"], done["labels"]))
 
+    # The realizability gap of BC at every budget: its agreement with the expert on the held-out
+    # expert states (a forward pass over a few hundred states per student: cheap, and redone on resume).
+    held_out = [
+        {"policy": name, "labels": labels, "holdout_states": len(holdout),
+         "agreement_on_expert": _finite(agreement_on(Student.load(out_dir / name), holdout, scenario))}
+        for name, labels in bc_names
+    ]  # fmt: skip
     mark = lap("BC at every budget", mark)
     seeds = scenario.seeds.eval.seeds(cfg.final_episodes)
     quick = seeds[: cfg.eval_episodes]  # intermediate budgets: fewer episodes, the same first seeds
@@ -188,8 +204,9 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         step, path = f"eval_{name}", out_dir / "eval" / f"{name}.json"
         if job.done(step) is None:
             doc = evaluate(
-                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor
-            )
+                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor,
+                on_event,
+            )  # fmt: skip
             job.complete(step, outputs=[path])
             s = doc["summary"]
             on_event(f"evaluated {name}: {s['collision_rate']:.1%} collisions, {s['mean_speed_mps']:.1f} m/s")
@@ -232,6 +249,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             "animations": [job.relative(p) for p in gifs],
             "rounds": "rounds.json",
             "decision_time": job.relative(timing_path),
+            "realizability": held_out,
         },
     )
     from drive_il.evaluation.run_report import write_report

@@ -30,9 +30,15 @@ from drive_il.config_sumo import SumoConfig
 from drive_il.errors import BackendError
 from drive_il.sim.world import Lane
 
-NETCONVERT_OPTIONS = ("--no-internal-links", "true", "--no-turnarounds", "true")
-"""No internal junction lanes: a vehicle goes from one edge straight onto the next, so every lane the
-planner sees belongs to a real road segment. No turnarounds: a highway has none."""
+NETCONVERT_OPTIONS = ("--no-turnarounds", "true")
+"""No turnarounds: a highway has none."""
+
+
+def netconvert_options(config: SumoConfig) -> tuple[str, ...]:
+    """By default no internal junction lanes: a vehicle goes from one edge straight onto the next, so
+    every lane the planner sees belongs to a real road segment (highways, ramps). ``internal_lanes``
+    keeps them, for junctions where crossing paths must meet inside the junction."""
+    return ("--no-internal-links", "false" if config.internal_lanes else "true", *NETCONVERT_OPTIONS)
 
 
 def sumo_binary(name: str) -> str:
@@ -59,7 +65,8 @@ def network_file(config: SumoConfig) -> Path:
     inputs = [p for p in (config.network, config.edges, config.connections) if p is not None]
     from importlib.metadata import version
 
-    key = _digest(inputs, f"{version('eclipse-sumo')} {' '.join(NETCONVERT_OPTIONS)}")
+    options = netconvert_options(config)
+    key = _digest(inputs, f"{version('eclipse-sumo')} {' '.join(options)}")
     cache = Path(config.cache_dir)
     target = cache / f"{Path(config.network).name.removesuffix('.nod.xml')}-{key}.net.xml"
     if target.is_file():
@@ -69,7 +76,7 @@ def network_file(config: SumoConfig) -> Path:
     command = [sumo_binary("netconvert"), "--node-files", config.network, "--edge-files", config.edges]
     if config.connections is not None:
         command += ["--connection-files", config.connections]
-    command += [*NETCONVERT_OPTIONS, "--output-file", str(partial), "--no-warnings", "true"]
+    command += [*options, "--output-file", str(partial), "--no-warnings", "true"]
     done = subprocess.run(command, capture_output=True, text=True, check=False, env=sumo_env())
     if done.returncode != 0 or not partial.is_file():
         partial.unlink(missing_ok=True)
@@ -186,10 +193,22 @@ class RoadNetwork:
     """SUMO lane id -> index into :attr:`lanes`."""
     edge_lanes: dict[str, tuple[int, ...]]
     """SUMO edge id -> its lanes' indices, SUMO lane index order."""
+    links: tuple[tuple[tuple[int, str], ...], ...] = ()
+    """Per lane, SUMO's connections out of it in the network file's order: ``(next lane, to edge)``, the
+    next lane being the junction's internal lane where the network has them (else the to-lane) and the
+    to edge the normal edge the connection leads onto. What routes are followed through."""
 
     def bounds_m(self) -> tuple[np.ndarray, np.ndarray]:
         points = np.concatenate([g.points_m for g in self.geometry])
         return points.min(axis=0), points.max(axis=0)
+
+    def is_internal(self, lane: int) -> bool:
+        """Whether ``lane`` lies inside a junction (SUMO names internal edges ``:junction_n``)."""
+        return self.lanes[lane].segment.startswith(":")
+
+
+MAJOR_LINK_STATES = frozenset("MO=")
+"""SUMO link states with the right of way (major, off/uncontrolled, equal); the others yield."""
 
 
 def mirror(points: np.ndarray) -> np.ndarray:
@@ -200,23 +219,45 @@ def mirror(points: np.ndarray) -> np.ndarray:
 
 
 def read_network(path: Path) -> RoadNetwork:
-    """Lanes, centre lines and successors of every normal (non-internal) edge of ``path``."""
+    """Lanes, centre lines, successors and priorities of every vehicle edge of ``path``.
+
+    Normal edges come first, in the file's order, then the junctions' internal edges where the
+    network has them (netconvert without ``--no-internal-links``): a vehicle crossing a junction is
+    then on a lane of the World, and a normal lane's successors are the internal lanes it leads to.
+    A normal lane's priority is its edge's; an internal lane's is its incoming edge's, one less
+    where SUMO's link must yield (a minor link: a turn across oncoming traffic, a minor road).
+    """
     import sumolib
 
     try:
-        net = sumolib.net.readNet(str(path))
+        net = sumolib.net.readNet(str(path), withInternal=True)
     except Exception as exc:  # sumolib raises whatever its XML parser raised
         raise BackendError(f"{path}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
-    edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
-    order = [(e, lane) for e in edges for lane in e.getLanes()]
+    normal = [e for e in net.getEdges(withInternal=False) if e.getFunction() in ("", "normal")]
+    internal = [e for e in net.getEdges() if e.getFunction() == "internal"]
+    order = [(e, lane) for e in (*normal, *internal) for lane in e.getLanes()]
     lane_ids = {lane.getID(): n for n, (_, lane) in enumerate(order)}
-    lanes, geometry, edge_lanes = [], [], {}
+    via_priority = {
+        c.getViaLaneID(): e.getPriority() - (0 if c.getState() in MAJOR_LINK_STATES else 1)
+        for e in normal
+        for lane in e.getLanes()
+        for c in lane.getOutgoing()
+        if c.getViaLaneID()
+    }
+    for lane in (lane for e in internal for lane in e.getLanes()):  # an internal junction's second part
+        for c in lane.getOutgoing():
+            if c.getViaLaneID() and lane.getID() in via_priority:
+                via_priority.setdefault(c.getViaLaneID(), via_priority[lane.getID()])
+    lanes, geometry, edge_lanes, links = [], [], {}, []
     for n, (edge, lane) in enumerate(order):
         points = mirror(np.asarray(lane.getShape(), np.float64)[:, :2])
         count = len(edge.getLanes())
-        successors = tuple(
-            lane_ids[c.getToLane().getID()] for c in lane.getOutgoing() if c.getToLane().getID() in lane_ids
+        out = tuple(
+            (lane_ids.get(c.getViaLaneID(), lane_ids[c.getToLane().getID()]), c.getTo().getID())
+            for c in lane.getOutgoing()
+            if c.getToLane().getID() in lane_ids
         )
+        links.append(out)
         lanes.append(
             Lane(
                 id=n,
@@ -227,12 +268,15 @@ def read_network(path: Path) -> RoadNetwork:
                 width_m=float(lane.getWidth()),
                 speed_limit_mps=float(lane.getSpeed()),
                 length_m=float(lane.getLength()),
-                successor_ids=successors,
+                successor_ids=tuple(dict.fromkeys(next_lane for next_lane, _ in out)),
+                priority=int(via_priority.get(lane.getID(), edge.getPriority())),
             )
         )
         geometry.append(LaneGeometry.of(points))
         edge_lanes.setdefault(edge.getID(), []).append(n)
-    return RoadNetwork(tuple(lanes), tuple(geometry), lane_ids, {k: tuple(v) for k, v in edge_lanes.items()})
+    return RoadNetwork(
+        tuple(lanes), tuple(geometry), lane_ids, {k: tuple(v) for k, v in edge_lanes.items()}, tuple(links)
+    )
 
 
 def _xml_root(path: str):
