@@ -76,8 +76,14 @@ BARS: list[Bar] = [
     Bar("highway-dense", "collision_rate", "<=", 0.01),
     Bar("highway-dense", "mean_speed_mps", ">=", 3.0, relative_to="autopilot"),
     Bar("merge", "collision_rate", "<=", 0.02),
-    Bar("roundabout", "collision_rate", None),
+    # issue 14: the paths-frame expert crashes no more often than highway-env's autopilot (at most 2% where
+    # the autopilot never does) and gets at least as far
+    Bar("roundabout", "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+    Bar("roundabout", "progress_m", ">=", 0.0, relative_to="autopilot"),
     Bar("roundabout", "mean_speed_mps", None),
+    Bar("intersection", "collision_rate", "<=", 0.0, relative_to="autopilot", when_zero=0.02),
+    Bar("intersection", "progress_m", ">=", 0.0, relative_to="autopilot"),
+    Bar("intersection", "mean_speed_mps", None),
     Bar("highway-continuous", "collision_rate", "<=", 0.02),
     Bar("highway-continuous", "mean_speed_mps", ">=", 24.0),
     # Issue 14: routes that need a lane. Collisions at most the autopilot's (2% where it has none),

@@ -11,6 +11,7 @@ from sim.route_worlds import ego_world, exit_road, merge_road
 
 from drive_il.experts.expert import Expert
 from drive_il.experts.frame import lane_frame
+from drive_il.experts.planner import Planner
 from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
@@ -82,11 +83,12 @@ def test_on_the_other_shipped_scenarios_their_routes_change_no_plan(name):
     """Real highway-env worlds with their real routes: every plan is the plan of the same world without them."""
     scenario = load_scenario(name)
     expert = Expert.for_scenario(scenario)
+    # the straight frame's plans (the roundabout's expert plans along the routes: expert.frame: paths)
+    planner = Planner(config=scenario.expert, decision_dt_s=1.0 / scenario.timing.decision_hz)
     with make_backend(scenario) as backend:
         world = backend.reset(scenario.seeds.validation.start)
         for _ in range(6):
             assert world.routes and world.routes[0]
-            planner = expert.planner
             speeds = expert.target_speeds if scenario.action.target_speeds_mps else expert.speed_grid
             known = planner.plan(world, target_speeds=speeds).arrays()
             unknown = planner.plan(dataclasses.replace(world, routes=()), target_speeds=speeds).arrays()
