@@ -27,6 +27,7 @@ from drive_il.sim import highway_onramp  # noqa: F401  (registers drive-il's own
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 from drive_il.sim.backend import Backend, EgoDriver, Event, EventKind, StepResult, check_action
 from drive_il.sim.fast import accelerate
+from drive_il.sim.highway_globals import restore_class_defaults
 from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
@@ -175,6 +176,7 @@ class HighwayBackend(Backend):
         return f"highway-env {_pkg_version('highway-env')} ({self._scenario.road.engine.value} engine)"
 
     def reset(self, seed: int, *, ego_driver: EgoDriver = EgoDriver.EXTERNAL) -> World:
+        restore_class_defaults()  # what another scenario's environment left on highway-env's classes
         self._env.reset(seed=int(seed))
         env = self._env
         setattr(env, _NEXT_ID_ATTR, 0)

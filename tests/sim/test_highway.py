@@ -199,3 +199,15 @@ def test_rendering_without_a_desktop_session_prints_nothing(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert "XDG_RUNTIME_DIR" not in done.stderr + done.stdout
+
+
+def test_an_intersection_episode_leaves_other_scenarios_alone():
+    """highway-env's intersection sets IDM class attributes at reset; a highway episode after it is unchanged."""
+    highway = load_scenario("highway")
+    with make_backend(highway) as backend:
+        before = [backend.reset(seed=3)] + [backend.step(MetaAction.IDLE).world for _ in range(5)]
+    with make_backend(load_scenario("intersection")) as other:
+        other.reset(seed=0)
+    with make_backend(highway) as backend:
+        after = [backend.reset(seed=3)] + [backend.step(MetaAction.IDLE).world for _ in range(5)]
+    assert all(a.same_as(b)[0] for a, b in zip(before, after, strict=True))
