@@ -15,6 +15,7 @@ that a positive ``lateral_offset_m`` points to.
 from __future__ import annotations
 
 import abc
+import collections
 from typing import Any
 
 import numpy as np
@@ -93,3 +94,27 @@ class Sensor(abc.ABC):
         if self._rng is None:
             raise RuntimeError(f"{type(self).__name__}.reset(rng) must be called before observe()")
         return self._rng
+
+
+class DelayedSensor(Sensor):
+    """A sensor whose measurements arrive ``latency_steps`` decisions late, as a delayed tracker's do.
+
+    :meth:`observe` at step t returns the measurement made at step t - L (the first one during the
+    first L steps). Subclasses implement :meth:`_measure` (one measurement now, drawing from ``rng``)
+    and set :attr:`spec`.
+    """
+
+    def __init__(self, latency_steps: int) -> None:
+        super().__init__()
+        self._buffer: collections.deque[np.ndarray] = collections.deque(maxlen=latency_steps + 1)
+
+    def _clear(self) -> None:
+        self._buffer.clear()
+
+    def observe(self, world: World) -> np.ndarray:
+        self._buffer.append(self._measure(world, self.rng))
+        return self._buffer[0].copy()
+
+    @abc.abstractmethod
+    def _measure(self, world: World, rng: np.random.Generator) -> np.ndarray:
+        """One measurement of ``world`` now, without latency."""

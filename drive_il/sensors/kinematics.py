@@ -7,12 +7,10 @@ missed detections and a fixed processing delay.
 
 from __future__ import annotations
 
-import collections
-
 import numpy as np
 
 from drive_il.config import KinematicsSensorConfig, SensorKind
-from drive_il.sensors.base import Sensor, config_params, others_in_ego_frame, wrap_angle
+from drive_il.sensors.base import DelayedSensor, config_params, others_in_ego_frame, wrap_angle
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.world import EGO_INDEX, World
 
@@ -44,7 +42,7 @@ def nearest_visible(distance_m: np.ndarray, visible: np.ndarray, range_m: float,
     return candidates[order][:k]
 
 
-class KinematicsSensor(Sensor):
+class KinematicsSensor(DelayedSensor):
     """Ego odometry and the K nearest other vehicles in range, in the ego frame.
 
     Output: float32 ``(1 + K, 5)``.
@@ -71,10 +69,10 @@ class KinematicsSensor(Sensor):
     """
 
     def __init__(self, config: KinematicsSensorConfig | None = None) -> None:
-        super().__init__()
-        self.config = config if config is not None else KinematicsSensorConfig()
+        config = config if config is not None else KinematicsSensorConfig()
+        super().__init__(config.latency_steps)
+        self.config = config
         self._spec = self._make_spec(self.config)
-        self._buffer: collections.deque[np.ndarray] = collections.deque(maxlen=self.config.latency_steps + 1)
 
     @staticmethod
     def _make_spec(config: KinematicsSensorConfig) -> FeatureSpec:
@@ -94,13 +92,6 @@ class KinematicsSensor(Sensor):
     @property
     def spec(self) -> FeatureSpec:
         return self._spec
-
-    def _clear(self) -> None:
-        self._buffer.clear()
-
-    def observe(self, world: World) -> np.ndarray:
-        self._buffer.append(self._measure(world, self.rng))
-        return self._buffer[0].copy()
 
     def _measure(self, world: World, rng: np.random.Generator) -> np.ndarray:
         """One noisy, lossy measurement of ``world`` now, without latency; float32 ``(1 + K, 5)``."""

@@ -8,12 +8,10 @@ distances, which is what a camera's lane detector reports.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from drive_il.config import LaneSensorConfig, SensorKind
-from drive_il.sensors.base import Sensor, config_params
+from drive_il.sensors.base import DelayedSensor, config_params
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.lane_geometry import point_and_heading
@@ -44,15 +42,16 @@ def lane_features(world: World, preview_m: tuple[float, ...]) -> np.ndarray:
     return out
 
 
-class LaneSensor(Sensor):
+class LaneSensor(DelayedSensor):
     """float32 ``(3 + P,)``: :func:`lane_features` plus Gaussian noise, ``latency_steps`` decisions old.
 
     Random draws per step: ``3 + P`` normals, always, in feature order (speed's is drawn and unused).
     """
 
     def __init__(self, config: LaneSensorConfig | None = None) -> None:
-        super().__init__()
-        self.config = config if config is not None else LaneSensorConfig()
+        config = config if config is not None else LaneSensorConfig()
+        super().__init__(config.latency_steps)
+        self.config = config
         previews = tuple(f"lane_heading_change_{d:g}m" for d in self.config.preview_m)
         self._spec = FeatureSpec(
             names=("lateral_offset_m", "heading_error_rad", "speed_mps", *previews),
@@ -65,19 +64,11 @@ class LaneSensor(Sensor):
             [self.config.offset_noise_m, self.config.heading_noise_rad, 0.0]
             + [self.config.heading_noise_rad] * len(previews)
         )
-        self._buffer: deque[np.ndarray] = deque()
 
     @property
     def spec(self) -> FeatureSpec:
         return self._spec
 
-    def _clear(self) -> None:
-        self._buffer.clear()
-
-    def observe(self, world: World) -> np.ndarray:
-        noise = self.rng.standard_normal(self._sigma.shape[0])
-        measured = (lane_features(world, self.config.preview_m) + self._sigma * noise).astype(np.float32)
-        self._buffer.append(measured)
-        while len(self._buffer) > self.config.latency_steps + 1:
-            self._buffer.popleft()
-        return self._buffer[0]
+    def _measure(self, world: World, rng: np.random.Generator) -> np.ndarray:
+        noise = rng.standard_normal(self._sigma.shape[0])
+        return (lane_features(world, self.config.preview_m) + self._sigma * noise).astype(np.float32)
