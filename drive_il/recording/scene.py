@@ -14,6 +14,7 @@ from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 
@@ -64,12 +65,26 @@ def lane_lines(lanes: tuple[Lane, ...]) -> list[LinePrimitive]:
 
 
 def scene_update(
-    world: World, *, log_time_ns: int, expert_drives: bool, plan_path_m: np.ndarray | None, lanes_now: bool
+    world: World,
+    *,
+    log_time_ns: int,
+    expert_drives: bool,
+    plan_path_m: np.ndarray | None,
+    lanes_now: bool,
+    lifetime_ns: int = 0,
 ) -> SceneUpdate:
+    """One step's scene. ``lanes_now`` marks an episode's first step: it first deletes every entity of the
+    episode before, then draws the lanes (which live until then). Vehicles and the plan live ``lifetime_ns``
+    (0: until replaced), so a plan the expert did not make this step, or a scene a seek jumped past, is gone.
+    """
     v = world.vehicles
     update = SceneUpdate()
+    if lanes_now:
+        gone = update.deletions.add(type=SceneEntityDeletion.ALL)
+        gone.timestamp.seconds, gone.timestamp.nanos = divmod(log_time_ns, 1_000_000_000)
     entity = update.entities.add(frame_id=FRAME, id="vehicles")
     entity.timestamp.seconds, entity.timestamp.nanos = divmod(log_time_ns, 1_000_000_000)
+    entity.lifetime.seconds, entity.lifetime.nanos = divmod(lifetime_ns, 1_000_000_000)
     yaw = -v.heading_rad
     qz, qw = np.sin(yaw / 2).tolist(), np.cos(yaw / 2).tolist()
     xs, ys = v.position_m[:, 0].tolist(), (-v.position_m[:, 1]).tolist()
@@ -84,9 +99,8 @@ def scene_update(
         cube.color.CopyFrom(COLORS[role])
     stamp = entity.timestamp
     if plan_path_m is not None:
-        update.entities.add(
-            timestamp=stamp, frame_id=FRAME, id="plan", lines=[_line(plan_path_m, COLORS["plan"], 0.3)]
-        )
+        update.entities.add(timestamp=stamp, lifetime=entity.lifetime, frame_id=FRAME, id="plan",
+                            lines=[_line(plan_path_m, COLORS["plan"], 0.3)])  # fmt: skip
     if lanes_now:
         update.entities.add(timestamp=stamp, frame_id=FRAME, id="lanes", lines=lane_lines(world.lanes))
     return update

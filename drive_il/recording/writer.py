@@ -158,6 +158,8 @@ class LogWriter:
         self._channels: dict[str, int] = {}
         self._spec = sensor_spec
         self._scenario_hash = scenario.world_hash()
+        # a scene entity outlives its step by half a decision, so Foxglove drops what is not redrawn
+        self._scene_lifetime_ns = round(1.5e9 / scenario.timing.decision_hz)
         self._scene = scene
         self._episode = -1
         self._next_start_ns = 0
@@ -384,7 +386,14 @@ class LogWriter:
         path = plan.path_m if plan is not None else None
         self._write(
             Topic.SCENE,
-            scene_update(world, log_time_ns=t, expert_drives=expert, plan_path_m=path, lanes_now=lanes),
+            scene_update(
+                world,
+                log_time_ns=t,
+                expert_drives=expert,
+                plan_path_m=path,
+                lanes_now=lanes,
+                lifetime_ns=self._scene_lifetime_ns,
+            ),
             t,
         )
 

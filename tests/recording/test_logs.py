@@ -19,7 +19,7 @@ from drive_il.jobs.files import partial_path
 from drive_il.policies.autopilot import Autopilot
 from drive_il.recording import writer as writer_module
 from drive_il.recording.dataset import load_dataset
-from drive_il.recording.reader import LogError, episodes, info, recover, scan
+from drive_il.recording.reader import LogError, episodes, info, iter_messages, recover, scan
 from drive_il.recording.replay import replay
 from drive_il.recording.writer import LogWriter, Topic
 from drive_il.rollout.episode import Recording, run_episode
@@ -265,3 +265,19 @@ def test_a_killed_collection_loses_at_most_the_episode_in_progress(tmp_path: Pat
     assert [e.start.episode for e in saved] == list(range(report.episodes_kept))
     assert replay(tmp_path / "saved.mcap", episode=0, verify=True).divergence is None
     assert json.dumps(info(tmp_path / "saved.mcap"))
+
+
+def test_scene_entities_expire_and_each_episode_clears_the_last(log3: Path):
+    """Foxglove drops what is not redrawn: vehicles and plans live 1.5 decisions; an episode's first scene deletes all."""
+    from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
+
+    scenes = [m for _, _, m in iter_messages(log3, [Topic.SCENE])]
+    firsts = [u for u in scenes if any(e.id == "lanes" for e in u.entities)]
+    assert len(firsts) == 3, "one lane drawing per episode"
+    assert all([d.type for d in u.deletions] == [SceneEntityDeletion.ALL] for u in firsts)
+    assert not any(u.deletions for u in scenes if u not in firsts)
+    decision_s = 1.0 / load_scenario("highway").timing.decision_hz
+    for u in scenes:
+        for e in u.entities:
+            life_s = e.lifetime.seconds + e.lifetime.nanos / 1e9
+            assert life_s == (0.0 if e.id == "lanes" else pytest.approx(1.5 * decision_s)), e.id
