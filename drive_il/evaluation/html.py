@@ -13,6 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 _CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px;color:#222}
+@media (max-width:700px){body{margin:.6em}}
+.scroll{overflow-x:auto;max-width:100%}td{white-space:nowrap}
 table{border-collapse:collapse;font-size:13px;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
 th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}img{max-width:100%}
 figure{display:inline-block;margin:.5em}code{background:#f4f4f4;padding:1px 4px}li{margin:.3em 0}"""
@@ -53,7 +55,7 @@ def gif(data: bytes, stem: str) -> Figure:
 def html_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
+    return f"<div class='scroll'><table><tr>{head}</tr>{body}</table></div>"
 
 
 def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -81,7 +83,9 @@ def _html_section(s: Section) -> list[str]:
 def page(title: str, header: str, command: str, sections: Sequence[Section]) -> str:
     esc = html.escape
     parts = [
-        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{esc(title)}</title>"
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>{esc(title)}</title>"
         f"<style>{_CSS}</style></head><body><h1>{esc(title)}</h1>",
         f"<p>{esc(header)}" + (f"<br><code>{esc(command)}</code>" if command else "") + "</p>",
     ]

@@ -426,3 +426,12 @@ def test_metrics_json_has_the_paired_comparisons(good):
     speed = tests[("dagger_round_2", "bc_2400", "mean_speed_mps")]
     assert speed["test"] == "paired bootstrap" and speed["difference"] == pytest.approx(1.0)
     assert ("bc_2400", "expert", "progress_m") in tests
+
+
+def test_the_page_fits_any_screen():
+    """A viewport tag (phones render at their width, not 980 px), tables that scroll instead of being cut, cells that do not wrap."""
+    from drive_il.evaluation.html import html_table, page
+
+    text = page("t", "header", "", [])
+    assert "name='viewport'" in text and "white-space:nowrap" in text and "overflow-x:auto" in text
+    assert html_table(["a"], [["1"]]).startswith("<div class='scroll'><table>")
