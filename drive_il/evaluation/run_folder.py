@@ -37,6 +37,7 @@ class RunMeta:
     label_budgets: tuple[int, ...] = ()
     wall_time_s: float = math.nan
     command: str = ""
+    commit: str = ""
     evaluations: tuple[str, ...] | None = None
     animations: tuple[str, ...] = ()
     realizability: tuple[HeldOutAgreement, ...] = ()

@@ -156,7 +156,7 @@ def write_report(run_dir: Path) -> ReportPaths:
         title = f"drive-il run: {m.scenario}"
         header = (f"scenario hash {m.scenario_hash}, action space {m.action_space}, sensor {m.sensor}, "
                   f"{len(m.eval_seeds)} evaluation seeds, label budgets {list(m.label_budgets)}, "
-                  f"wall time {num(m.wall_time_s, 0)} s")  # fmt: skip
+                  f"wall time {num(m.wall_time_s, 0)} s" + (f", drive-il at commit {m.commit}" if m.commit else ""))  # fmt: skip
         command = m.command
     else:
         title, header, command = f"drive-il experiment: {run_dir.name}", str(run_dir), ""

@@ -36,6 +36,7 @@ from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import agreement_on, run_dagger
 from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
+from drive_il.provenance import command_line, source_commit
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.episode import run_episode
@@ -243,7 +244,8 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             "wall_time_s": time.perf_counter() - start,
             "phase_time_s": phases,
             "resumed_steps": job.resumed_steps,
-            "command": "drive-il run",
+            "command": command_line(),
+            "commit": source_commit(),
             # the report reads these and nothing else in the folder
             "evaluations": [job.relative(p) for p in evaluations.values()],
             "animations": [job.relative(p) for p in gifs],
