@@ -1,0 +1,107 @@
+"""A drive-il scenario as a gymnasium environment: the student's sensor in, the scenario's actions out.
+
+For the RL and imitation ecosystem (SB3, CleanRL, imitation): the observation is what a drive-il
+student sees (the scenario's cheap sensor, seeded as in :func:`~drive_il.rollout.episode.run_episode`,
+so an episode here is the episode the roll-out loop drives from the same seed), the action is the
+scenario's (``Discrete(5)`` meta-actions, or a ``Box`` of physical acceleration [m/s^2] and steering
+[rad]; steering only where the scenario steers only), and the reward is the simulator's (the task
+cost's negation once the scenario defines one). ``info`` has the episode's outcome at its end and,
+with ``expert_labels=True``, the privileged expert's action for the state and, for meta-actions,
+which actions its plan predicts to collide: DAgger from outside drive-il.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from drive_il.config import ActionSpace, Scenario
+from drive_il.evaluation.records import outcome_of
+from drive_il.experts.factory import make_expert
+from drive_il.rollout.episode import sensor_rng
+from drive_il.scenarios import load_scenario
+from drive_il.sensors import make_sensor
+from drive_il.sim.actions import ContinuousAction, MetaAction
+from drive_il.sim.backend import EventKind
+from drive_il.sim.factory import make_backend
+
+
+class DriveILEnv(gym.Env):
+    """One scenario's episodes; ``scenario`` is a shipped name, a file path or a :class:`Scenario`."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"]}
+
+    def __init__(self, scenario: str | Path | Scenario = "highway", *, expert_labels: bool = False,
+                 render_mode: str | None = None) -> None:  # fmt: skip
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.render_mode = render_mode
+        self._backend = make_backend(self.scenario)
+        self._sensor = make_sensor(self.scenario.sensor)
+        self._expert = make_expert(self.scenario) if expert_labels else None
+        shape = self._sensor.spec.shape
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+        action = self.scenario.action
+        if action.space is ActionSpace.DISCRETE_META:
+            self.action_space = gym.spaces.Discrete(len(MetaAction))
+        else:
+            lows = [action.acceleration_range_mps2[0], action.steering_range_rad[0]]
+            highs = [action.acceleration_range_mps2[1], action.steering_range_rad[1]]
+            keep = slice(0, 2) if action.longitudinal else slice(1, 2)
+            self.action_space = gym.spaces.Box(
+                np.float32(lows[keep]), np.float32(highs[keep]), dtype=np.float32
+            )
+        self._world = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """An episode from ``seed`` (a scenario seed, as in ``drive-il eval --seed``); without one, a training seed
+        drawn from the environment's generator."""
+        super().reset(seed=seed)
+        if seed is None:
+            train = self.scenario.seeds.train
+            seed = int(self.np_random.integers(train.start, train.stop))
+        self._sensor.reset(sensor_rng(seed))
+        if self._expert is not None:
+            self._expert.reset(seed=seed)
+        self._world = self._backend.reset(int(seed))
+        return self._sensor.observe(self._world), self._info(seed=int(seed))
+
+    def step(self, action):
+        result = self._backend.step(self._to_action(action))
+        self._world = result.world
+        kinds = {e.kind for e in result.events}
+        ended = bool(kinds & {EventKind.COLLISION, EventKind.TASK_END, EventKind.LEFT_NETWORK})  # not the clock
+        terminated = result.done and ended
+        truncated = result.done and not ended
+        info = self._info()
+        if result.done:
+            info["outcome"] = outcome_of(result.events).value
+        return self._sensor.observe(result.world), float(result.reward), terminated, truncated, info
+
+    def render(self):
+        return self._backend.render() if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        self._backend.close()
+
+    def _to_action(self, action) -> MetaAction | ContinuousAction:
+        if isinstance(self.action_space, gym.spaces.Discrete):
+            return MetaAction(int(action))
+        a = np.asarray(action, np.float64).reshape(-1)
+        if a.shape[0] == 1:
+            return ContinuousAction(0.0, float(a[0]))
+        return ContinuousAction(float(a[0]), float(a[1]))
+
+    def _info(self, **extra) -> dict[str, Any]:
+        info: dict[str, Any] = dict(extra)
+        if self._expert is not None and self._world is not None:
+            decision = self._expert.choose(self._world)
+            label = decision.label.action if decision.label is not None else decision.action
+            info["expert_action"] = int(label) if isinstance(label, MetaAction) else np.asarray(
+                [label.acceleration_mps2, label.steering_rad], np.float32)  # fmt: skip
+            plan = decision.label.plan if decision.label is not None else None
+            if plan is not None and plan.action_collides:
+                info["expert_action_collides"] = np.asarray(plan.action_collides, bool)
+        return info
