@@ -194,13 +194,35 @@ def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
     return agreement(outputs, targets_of(data, scenario), scenario.action.space)
 
 
-def _load(demos: list[Path], rounds: list[Path], scenario: Scenario, mode: LabelMode, demo_seeds) -> Dataset:
-    """The aggregate: the demonstrations, plus every round's labels (takeover segments only for HG-DAgger)."""
+def aggregate(
+    demos: list[Path],
+    rounds: list[Path],
+    scenario: Scenario,
+    mode: LabelMode = LabelMode.ALL,
+    demo_seeds: Collection[int] | None = None,
+) -> Dataset:
+    """DAgger's aggregate, what round K trains on: the demonstrations (those of ``demo_seeds``, all when
+    None), plus every round log's labels (the takeover segments only, for HG-DAgger's ``takeover-only``).
+
+    Public so that a learner from outside drive-il trains on exactly the data DAgger did: pass a run's
+    ``demos_part*.mcap`` and :func:`round_logs` of its folder.
+    """
     world = scenario.world_hash()
     parts = [load_dataset(demos, world_hash=world, seeds=demo_seeds)]
     expert_only = True if mode is LabelMode.TAKEOVER_ONLY else None
     parts += [load_dataset([p], world_hash=world, expert_drove=expert_only) for p in rounds]
     return Dataset.concatenate(parts)
+
+
+def round_logs(folder: Path) -> list[Path]:
+    """A DAgger folder's round logs (``round_K_part*.mcap``) in round order, then part order (round 10
+    after round 9, where sorting the names as text would put it after round 1)."""
+
+    def key(path: Path) -> tuple[int, str]:
+        head = path.name.removeprefix("round_").split("_", 1)[0].split(".", 1)[0]
+        return (int(head) if head.isdigit() else -1, path.name)
+
+    return sorted((p for p in Path(folder).glob("round_*.mcap") if key(p)[0] >= 0), key=key)
 
 
 def make_mixed(student: StudentFiles, beta: float, scenario: Scenario) -> MixedDriver:
@@ -233,7 +255,7 @@ def run_dagger(
     """
     cfg = scenario.dagger
     rollouts = dagger_rollouts(scenario.seeds, cfg)
-    demo_data = _load(demos, [], scenario, cfg.label, demo_seeds)
+    demo_data = aggregate(demos, [], scenario, cfg.label, demo_seeds)
     check_plan(
         [demonstrations(np.unique(demo_data.seed).tolist()), rollouts], scenario.seeds, source=scenario.source
     )
@@ -267,7 +289,7 @@ def run_dagger(
                 scenario, factory, seeds, out_dir / f"round_{k}.mcap", executor=executor, round_=k, beta=beta
             )
             rounds += [c.path for c in chunks]
-        data = demo_data if k == 0 else _load(demos, rounds, scenario, cfg.label, demo_seeds)
+        data = demo_data if k == 0 else aggregate(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))

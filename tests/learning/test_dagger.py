@@ -122,3 +122,22 @@ def test_without_takeover_the_student_drives_and_the_expert_still_labels(tmp_pat
     tally = mixed.tally()
     assert (tally.steps, tally.expert_steps, tally.takeovers) == (1, 0, 0)
     assert tally.agreements == int(decision.action is decision.label.action)
+
+
+def test_round_logs_come_in_round_order(tmp_path):
+    from drive_il.learning.dagger import round_logs
+
+    for name in (
+        "round_10_part0.mcap",
+        "round_2_part1.mcap",
+        "round_2_part0.mcap",
+        "round_1.mcap",
+        "demos_part0.mcap",
+    ):
+        (tmp_path / name).write_bytes(b"")
+    assert [p.name for p in round_logs(tmp_path)] == [
+        "round_1.mcap",
+        "round_2_part0.mcap",
+        "round_2_part1.mcap",
+        "round_10_part0.mcap",
+    ]
