@@ -249,6 +249,10 @@ def train_student(
             "validation_samples": len(val),
             "episodes": len(data.episodes),
             "sources": [{"path": p, "sha256": h} for p, h in data.sources],
+            # with the sources, what rebuilds the data set: every episode's seed, and the rounds they came from
+            "seeds": sorted({int(x) for x in np.unique(data.seed)}),
+            "rounds": sorted({int(x) for x in np.unique(data.round)}),
+            "network_seed": scenario.student.seed,
             "best_epoch": best[1],
             "val_loss": curves["val_loss"][best[1]],
             "val_objective": best[0],
