@@ -14,7 +14,7 @@ from drive_il.evaluation.records import EpisodeRecord
 
 
 class Heartbeat:
-    """``on_episode`` for a phase of ``total`` episodes: ``"{label}: k/total episodes, t s"`` every ``every_s``."""
+    """``on_episode`` for a phase of ``total`` episodes: done and total, elapsed, rate and ETA, every ``every_s``."""
 
     def __init__(self, on_event: Callable[[str], None], label: str, total: int, *, every_s: float = 30.0,
                  clock: Callable[[], float] = time.monotonic) -> None:  # fmt: skip
@@ -33,4 +33,8 @@ class Heartbeat:
         now = self._clock()
         if now - self._last >= self._every_s and self.done < self._total:
             self._last = now
-            self._say(f"{self._label}: {self.done}/{self._total} episodes, {now - self._start:.0f} s")
+            elapsed = now - self._start
+            rate = self.done / max(elapsed, 1e-9)
+            eta = (self._total - self.done) / rate
+            self._say(f"{self._label}: {self.done}/{self._total} episodes, {elapsed:.0f} s, "
+                      f"{rate:.2f} episodes/s, about {eta:.0f} s to go")  # fmt: skip
