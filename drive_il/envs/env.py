@@ -72,7 +72,9 @@ class DriveILEnv(gym.Env):
         result = self._backend.step(self._to_action(action))
         self._world = result.world
         kinds = {e.kind for e in result.events}
-        ended = bool(kinds & {EventKind.COLLISION, EventKind.TASK_END, EventKind.LEFT_NETWORK})  # not the clock
+        ended = bool(
+            kinds & {EventKind.COLLISION, EventKind.TASK_END, EventKind.LEFT_NETWORK}
+        )  # not the clock
         terminated = result.done and ended
         truncated = result.done and not ended
         info = self._info()

@@ -49,7 +49,9 @@ def test_round_trip_gives_identical_decisions(student):
         and card["training"]["sources"][0]["path"] == "synthetic"
     )
     data = random_labels(original.spec, np.random.default_rng(0))
-    assert card["training"]["seeds"] == sorted({int(s) for s in data.seed}), "the card says which episodes it saw"
+    assert card["training"]["seeds"] == sorted({int(s) for s in data.seed}), (
+        "the card says which episodes it saw"
+    )
     assert card["training"]["network_seed"] == small_scenario().student.seed
     assert (folder / "weights.safetensors").read_bytes()[:8] != b"\x80\x04\x95", "not a pickle"
 
