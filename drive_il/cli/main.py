@@ -200,6 +200,19 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_logs_export(args: argparse.Namespace) -> int:
+    from drive_il.recording.export import export_minari, export_npz
+
+    out = Path(args.out)
+    with claimed_file(out, force=args.force):
+        if args.format == "minari":
+            n = export_minari([Path(f) for f in args.files], out, args.dataset_id)
+        else:
+            n = export_npz([Path(f) for f in args.files], out)
+    print(f"wrote {out}: {n} transitions ({args.format})")
+    return 0
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from drive_il.config import Engine
     from drive_il.recording.replay import replay
@@ -383,6 +396,16 @@ def build_parser() -> argparse.ArgumentParser:
     log_recover.add_argument("--out", required=True, metavar="FIXED.mcap")
     log_recover.add_argument("--force", action="store_true", help="replace an existing --out log")
     log_recover.set_defaults(run=_cmd_logs_recover)
+
+    log_export = log_commands.add_parser(
+        "export", help="the logs' labelled states for other tools (imitation)"
+    )
+    log_export.add_argument("files", nargs="+", metavar="LOG")
+    log_export.add_argument("--format", choices=("npz", "minari"), default="npz")
+    log_export.add_argument("--out", required=True, metavar="PATH")
+    log_export.add_argument("--dataset-id", default="drive_il/demo-v0", help="minari only")
+    log_export.add_argument("--force", action="store_true", help="replace an existing --out file")
+    log_export.set_defaults(run=_cmd_logs_export)
 
     replay = commands.add_parser("replay", help="re-simulate a logged episode (and check it, or film it)")
     replay.add_argument("file", metavar="FILE")

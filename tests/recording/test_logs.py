@@ -281,3 +281,18 @@ def test_scene_entities_expire_and_each_episode_clears_the_last(log3: Path):
         for e in u.entities:
             life_s = e.lifetime.seconds + e.lifetime.nanos / 1e9
             assert life_s == (0.0 if e.id == "lanes" else pytest.approx(1.5 * decision_s)), e.id
+
+
+def test_export_npz_is_imitation_s_transitions_of_the_dataset(log3: Path, tmp_path: Path):
+    from drive_il.recording.export import export_npz
+
+    out = tmp_path / "t.npz"
+    n = export_npz([log3], out)
+    data, arrays = load_dataset([log3]), np.load(out)
+    assert n == len(data) == len(arrays["obs"]) and arrays["dones"].sum() == len(data.episodes)
+    order = np.lexsort((data.step, data.episode))
+    assert np.array_equal(arrays["obs"], data.observations[order])
+    assert np.array_equal(arrays["acts"], data.label_meta[order])
+    steps_on = ~arrays["dones"]
+    assert np.array_equal(arrays["next_obs"][steps_on], arrays["obs"][1:][steps_on[:-1]])
+    assert set(arrays["infos_seed"].tolist()) == {1, 2, 3}
