@@ -200,6 +200,28 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+SHOWN_PROBLEMS = 10
+"""Problems ``logs check`` prints per file."""
+
+
+def _cmd_logs_check(args: argparse.Namespace) -> int:
+    from drive_il.recording.doctor import check_log
+
+    failed = 0
+    for name in args.files:
+        path = Path(name)
+        if not path.is_file():
+            raise DriveILError(f"{name}: no such log")
+        problems = check_log(path)
+        failed += bool(problems)
+        print(f"{name}: " + ("ok" if not problems else f"{len(problems)} problem(s)"))
+        for problem in problems[:SHOWN_PROBLEMS]:
+            print(f"  {problem}")
+        if len(problems) > SHOWN_PROBLEMS:
+            print(f"  ... and {len(problems) - SHOWN_PROBLEMS} more (the first usually causes the rest)")
+    return 1 if failed else 0
+
+
 def _cmd_logs_export(args: argparse.Namespace) -> int:
     from drive_il.recording.export import export_minari, export_npz
 
@@ -397,6 +419,11 @@ def build_parser() -> argparse.ArgumentParser:
     log_recover.add_argument("--force", action="store_true", help="replace an existing --out log")
     log_recover.set_defaults(run=_cmd_logs_recover)
 
+    log_check = log_commands.add_parser(
+        "check", help="the structural checks of mcap doctor; exit 1 on a problem"
+    )
+    log_check.add_argument("files", nargs="+", metavar="LOG")
+    log_check.set_defaults(run=_cmd_logs_check)
     log_export = log_commands.add_parser(
         "export", help="the logs' labelled states for other tools (imitation)"
     )

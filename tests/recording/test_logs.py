@@ -296,3 +296,36 @@ def test_export_npz_is_imitation_s_transitions_of_the_dataset(log3: Path, tmp_pa
     steps_on = ~arrays["dones"]
     assert np.array_equal(arrays["next_obs"][steps_on], arrays["obs"][1:][steps_on[:-1]])
     assert set(arrays["infos_seed"].tolist()) == {1, 2, 3}
+
+
+def test_the_doctor_passes_every_log_drive_il_writes_and_fails_damaged_ones(log3: Path, tmp_path: Path):
+    from drive_il.recording.doctor import MAGIC, check_log, split_records
+
+    assert check_log(log3) == []
+    data = log3.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    assert "cut short" in check_log(cut)[0]
+    recover(cut, tmp_path / "recovered.mcap")
+    assert check_log(tmp_path / "recovered.mcap") == [], "a recovered log is sound"
+    records, _ = split_records(data, len(MAGIC), len(data) - len(MAGIC))
+    chunk = next(r for r in records if r.opcode == 6)
+    flipped = bytearray(data)
+    flipped[chunk.offset + 9 + 60] ^= 0xFF
+    (tmp_path / "flipped.mcap").write_bytes(bytes(flipped))
+    assert any("CRC" in p or "decompress" in p for p in check_log(tmp_path / "flipped.mcap"))
+    index = next(r for r in records if r.opcode == 7)
+    moved = bytearray(data)
+    moved[index.offset + 9 + 4 + 4 + 8 + 2] ^= 0x01  # an index entry's message offset
+    (tmp_path / "index.mcap").write_bytes(bytes(moved))
+    assert any("message index" in p for p in check_log(tmp_path / "index.mcap"))
+
+
+def test_logs_check_exits_1_on_a_problem(log3: Path, tmp_path: Path, capsys):
+    from drive_il.cli.main import main
+
+    assert main(["logs", "check", str(log3)]) == 0
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(log3.read_bytes()[:-100])
+    assert main(["logs", "check", str(log3), str(broken)]) == 1
+    assert "broken.mcap: 1 problem(s)" in capsys.readouterr().out
