@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Collection, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
 
@@ -171,6 +171,11 @@ class RoundStats:
     """Decisions in the round's roll-outs: the states ``agreement_on_own`` is over."""
     holdout_states: int = 0
     """Held-out expert states ``agreement_on_expert`` is over (0: measured on the validation split)."""
+    visited_states: int = 0
+    """States the round's roll-outs visited (the student's own distribution d^pi, and the expert's turns)."""
+    expert_labels: int = 0
+    """Labels this round added to the aggregate (every visited state; takeover states only for HG-DAgger);
+    ``labels`` is the running total."""
     expert_s: float = 0.0
     """Wall time the round's roll-outs spent deciding [s]: the expert labelling every state (and the
     student's proposal, ~0.05 ms of a ~10 ms decision). With ``labels``, the budget's currency."""
@@ -293,6 +298,8 @@ def run_dagger(
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
+        if k > 0:  # the round's own share of the aggregate: the labels it asked the expert for
+            stats[-1] = replace(stats[-1], expert_labels=stats[-1].labels - stats[-2].labels)
         students.append(result.student)
         files.write_json(out_dir / "rounds.json", [_json(asdict(s)) for s in stats])
         if job is not None:
@@ -340,7 +347,8 @@ def _stats(
     )
     if chunks is None:
         return RoundStats(**common, episodes=len(data.episodes), takeovers_per_min=0.0, expert_share=1.0,
-                          agreement_on_own=None, collisions=0)  # fmt: skip
+                          agreement_on_own=None, collisions=0, visited_states=len(data),
+                          expert_labels=len(data))  # fmt: skip
     records = [r for c in chunks for r in c.records]
     tally = sum((c.tally for c in chunks), Tally())
     steps = max(tally.steps, 1)
@@ -361,6 +369,7 @@ def _stats(
         takeovers_disagreement_in_risk=tally.takeovers_disagreement_in_risk,
         driven_min=driven_min,
         steps=tally.steps,
+        visited_states=tally.steps,
         expert_s=decision_seconds(records),
     )
 

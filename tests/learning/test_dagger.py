@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -141,3 +142,12 @@ def test_round_logs_come_in_round_order(tmp_path):
         "round_2_part1.mcap",
         "round_10_part0.mcap",
     ]
+
+
+def test_rounds_count_the_labels_they_asked_for(run):
+    """Each round's expert_labels is its own share of the aggregate; visited_states its roll-outs' states."""
+    rounds = run[1].rounds
+    assert rounds[0].expert_labels == rounds[0].labels
+    for before, now in itertools.pairwise(rounds):
+        assert now.expert_labels == now.labels - before.labels
+        assert now.visited_states == now.steps > 0
