@@ -8,7 +8,8 @@ training runs on disjoint slices of the training seeds (:func:`~.horizon.replica
 2. ``dagger``: DAgger from the first of those demonstrations, ``rounds`` rounds making up about half
    the budget (:func:`~.horizon.horizon_budget`), the expert labelling every visited state;
 3. ``hg-dagger``: the same rounds with ``dagger.label: takeover-only`` (HG-DAgger learns from the
-   expert's takeovers alone, so it asks for fewer labels than it drives: its points sit left of B);
+   expert's takeovers alone, so it asks for fewer labels than it drives: its points sit left of B, but
+   not on the seconds axis, since the expert still watches every state to decide when to take over);
 4. ``exp-weights``: Hedge over bootstrap students of the same demonstrations (:mod:`~drive_il.learning.exp_weights`),
    its rounds' labels spent on the losses, not on training;
 
