@@ -3,6 +3,10 @@
 A terminal gets a progress bar from the CLI; a log file (nohup, CI) got nothing between a phase's
 first line and its last, 400 s of silence in ``make demo``'s demonstrations. A :class:`Heartbeat`
 is the ``on_episode`` callback that says how far a phase has got, at most once per ``every_s``.
+
+It hears of an episode when its record reaches the driver: per episode in this process and for
+evaluations on a pool (one seed a chunk), but only when a worker's whole chunk ends for a recording
+on a pool (one part file a worker), so those phases stay quiet until then.
 """
 
 from __future__ import annotations
@@ -11,6 +15,9 @@ import time
 from collections.abc import Callable
 
 from drive_il.evaluation.records import EpisodeRecord
+
+MIN_FOR_RATE = 5
+"""Episodes seen before a line gives a rate and the time to go."""
 
 
 class Heartbeat:
@@ -35,6 +42,7 @@ class Heartbeat:
             self._last = now
             elapsed = now - self._start
             rate = self.done / max(elapsed, 1e-9)
-            eta = (self._total - self.done) / rate
-            self._say(f"{self._label}: {self.done}/{self._total} episodes, {elapsed:.0f} s, "
-                      f"{rate:.2f} episodes/s, about {eta:.0f} s to go")  # fmt: skip
+            line = f"{self._label}: {self.done}/{self._total} episodes, {elapsed:.0f} s"
+            if self.done >= MIN_FOR_RATE:  # one episode's arrival says nothing about the rate
+                line += f", {rate:.2f} episodes/s, about {(self._total - self.done) / rate:.0f} s to go"
+            self._say(line)
