@@ -1,4 +1,4 @@
-"""Report sections of the theory experiments: ``exp_weights.json``, ``select.json``, ``horizon.json``.
+"""Report sections of the theory experiments: ``exp_weights.json``, ``select.json``, ``horizon.json``, ``budget.json``.
 
 ``drive-il dagger --learner exp-weights`` (:mod:`drive_il.learning.exp_weights`), ``drive-il select``
 (:mod:`drive_il.learning.selection`) and ``drive-il experiment horizon``
@@ -18,7 +18,7 @@ from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.tables import num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
 
-EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json")
+EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json", "budget.json")
 
 
 @dataclass(frozen=True)
@@ -134,25 +134,55 @@ class Horizon:
 
 
 @dataclass(frozen=True)
+class BudgetPoint:
+    learner: str
+    budget: int
+    runs: int
+    episodes: int
+    labels: float
+    expert_s: float
+    collision_rate: float
+    collision_rate_ci95: tuple[float, float]
+    cost: float
+    cost_ci95: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Budget:
+    """``budget.json``: each learner at each label budget, over K training runs on the same N episodes."""
+
+    scenario: str
+    budgets: tuple[int, ...]
+    training_seeds: int
+    eval_episodes: int
+    points: tuple[BudgetPoint, ...]
+    intervals: str = ""
+    cost: str = ""
+
+
+@dataclass(frozen=True)
 class Experiments:
     exp_weights: ExpWeights | None = None
     select: Select | None = None
     horizon: Horizon | None = None
+    budget: Budget | None = None
     horizon_png: bytes | None = None
+    budget_png: bytes | None = None
 
     @property
     def any(self) -> bool:
-        return any(x is not None for x in (self.exp_weights, self.select, self.horizon))
+        return any(x is not None for x in (self.exp_weights, self.select, self.horizon, self.budget))
 
 
 def load_experiments(folder: Path) -> Experiments:
     """Whichever of :data:`EXPERIMENT_FILES` the folder holds, each read and checked."""
     found = {}
-    for name, cls in zip(EXPERIMENT_FILES, (ExpWeights, Select, Horizon), strict=True):
+    for name, cls in zip(EXPERIMENT_FILES, (ExpWeights, Select, Horizon, Budget), strict=True):
         if (folder / name).exists():
             found[name.removesuffix(".json")] = parse(cls, read_json(folder / name), str(folder / name))
-    png = folder / "horizon.png"
-    return Experiments(**found, horizon_png=png.read_bytes() if "horizon" in found and png.exists() else None)
+    pngs = {f"{k}_png": (folder / f"{k}.png").read_bytes() for k in ("horizon", "budget")
+            if k in found and (folder / f"{k}.png").exists()}  # fmt: skip
+    return Experiments(**found, **pngs)
 
 
 def exp_weights_section(e: ExpWeights) -> Section:
@@ -238,6 +268,32 @@ def horizon_section(h: Horizon, png: bytes | None) -> Section:
                    tables=((header, rows),), figures=figures)  # fmt: skip
 
 
+def budget_section(b: Budget, png: bytes | None) -> Section:
+    header = (
+        "learner",
+        "budget",
+        "labels (mean)",
+        "expert s (mean)",
+        "collisions [95%]",
+        "cost [95%]",
+        "runs x episodes",
+    )
+    rows = [[p.learner, str(p.budget), num(p.labels, 0), num(p.expert_s, 1),
+             f"{100 * p.collision_rate:.1f}% [{100 * p.collision_rate_ci95[0]:.1f}, {100 * p.collision_rate_ci95[1]:.1f}]",
+             f"{num(p.cost)} [{num(p.cost_ci95[0])}, {num(p.cost_ci95[1])}]",
+             f"{p.runs} x {p.episodes // max(p.runs, 1)}"] for p in b.points]  # fmt: skip
+    summary = (f"{b.scenario}: every learner at label budgets {list(b.budgets)}, trained on {b.training_seeds} disjoint "
+               f"slices of the training seeds, all evaluated on the same {b.eval_episodes} evaluation episodes. "
+               f"Intervals: {b.intervals or '-'}.")  # fmt: skip
+    figures = (
+        (Figure("data:image/png;base64," + base64.b64encode(png).decode("ascii"), "budget curves"),)
+        if png
+        else ()
+    )
+    return Section("Label budget (budget.json)", (summary, b.cost) if b.cost else (summary,),
+                   tables=((header, rows),), figures=figures)  # fmt: skip
+
+
 def experiment_sections(e: Experiments) -> list[Section]:
     out = []
     if e.exp_weights is not None:
@@ -246,10 +302,12 @@ def experiment_sections(e: Experiments) -> list[Section]:
         out.append(select_section(e.select))
     if e.horizon is not None:
         out.append(horizon_section(e.horizon, e.horizon_png))
+    if e.budget is not None:
+        out.append(budget_section(e.budget, e.budget_png))
     return out
 
 
 def experiments_document(e: Experiments) -> dict:
     """The metrics.json ``experiments`` object: each present experiment's fields, as read."""
     return {name: asdict(x) for name, x in (("exp_weights", e.exp_weights), ("select", e.select),
-                                             ("horizon", e.horizon)) if x is not None}  # fmt: skip
+                                             ("horizon", e.horizon), ("budget", e.budget)) if x is not None}  # fmt: skip

@@ -59,3 +59,18 @@ def test_a_tiny_real_budget_run(tmp_path):
     assert all(r["labels"] < 200 for r in hg), (
         "HG-DAgger learns from takeovers only: fewer labels than the budget"
     )
+
+
+def test_the_report_renders_a_budget_folder(tmp_path):
+    from dataclasses import asdict
+
+    from drive_il.evaluation.run_report import write_report
+
+    runs = [_run("dagger", 0, [True, False]), _run("bc", 0, [True, True])]
+    doc = {"scenario": "highway", "budgets": [100], "training_seeds": 1, "eval_episodes": 2,
+           "points": [asdict(p) for p in aggregate(runs, rng=np.random.default_rng(0))]}  # fmt: skip
+    (tmp_path / "budget.json").write_text(json.dumps(doc))
+    paths = write_report(tmp_path)
+    summary = paths.summary_md.read_text()
+    assert "Label budget (budget.json)" in summary and "| dagger | 100 |" in summary
+    assert json.loads(paths.metrics_json.read_text())["experiments"]["budget"]["training_seeds"] == 1
