@@ -17,6 +17,7 @@ from drive_il.evaluation.html import Figure, Section
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.tables import num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
+from drive_il.experiments.budget_point import BudgetPoint
 
 EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json", "budget.json")
 
@@ -131,20 +132,6 @@ class Horizon:
     theory: str = ""
     cost: str = ""
     eval_episodes: int | None = None
-
-
-@dataclass(frozen=True)
-class BudgetPoint:
-    learner: str
-    budget: int
-    runs: int
-    episodes: int
-    labels: float
-    expert_s: float
-    collision_rate: float
-    collision_rate_ci95: tuple[float, float]
-    cost: float
-    cost_ci95: tuple[float, float]
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ import numpy as np
 from drive_il.config import LabelMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.evaluation.records import completed
+from drive_il.experiments.budget_point import BudgetPoint
 from drive_il.experiments.horizon import horizon_budget, replicate_scenario
 from drive_il.experiments.horizon_fit import two_level_bootstrap
 from drive_il.jobs import files
@@ -67,22 +68,6 @@ class BudgetRun:
     folder: str
     collided: tuple[bool, ...]
     cost: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class BudgetPoint:
-    """One (learner, budget) over its K runs: means, and 95% two-level bootstrap intervals."""
-
-    learner: str
-    budget: int
-    runs: int
-    episodes: int
-    labels: float
-    expert_s: float
-    collision_rate: float
-    collision_rate_ci95: tuple[float, float]
-    cost: float
-    cost_ci95: tuple[float, float]
 
 
 def check_options(scenario: Scenario, *, budgets: Sequence[int], train_seeds: int, eval_episodes: int,
