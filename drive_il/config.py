@@ -23,12 +23,11 @@ import itertools
 import json
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import yaml
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     PrivateAttr,
     ValidationError,
@@ -36,7 +35,22 @@ from pydantic import (
     model_validator,
 )
 
-from drive_il.config_seeds import MAX_SEED, Seeds
+from drive_il.config_expert import (  # noqa: F401  (re-exported: the scenario's expert section)
+    CostWeights,
+    ExpertConfig,
+    PlannerBudget,
+    PlanningFrame,
+    RightOfWay,
+)
+from drive_il.config_seeds import MAX_SEED, Seeds, _Frozen
+from drive_il.config_sensors import (
+    KinematicsSensorConfig,
+    LaneSensorConfig,
+    LidarSensorConfig,
+    OccupancyGridSensorConfig,
+    SensorConfig,
+    SensorKind,
+)
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
 
@@ -48,10 +62,6 @@ class ActionSpace(enum.StrEnum):
     """highway-env's five meta-actions: the vehicle's own controllers track a lane and a target speed."""
     CONTINUOUS = "continuous"
     """Acceleration [m/s^2] and front-wheel steering angle [rad], applied directly."""
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
 
 
 class BackendKind(enum.StrEnum):
@@ -67,13 +77,6 @@ class Engine(enum.StrEnum):
     (``drive_il/sim/fast_highway.py``): several times faster."""
     STOCK = "stock"
     """highway-env exactly as released: the reference the fast engine is checked against."""
-
-
-class SensorKind(enum.StrEnum):
-    KINEMATICS = "kinematics"
-    LIDAR = "lidar"
-    OCCUPANCY_GRID = "occupancy_grid"
-    LANE = "lane"
 
 
 class RoadConfig(_Frozen):
@@ -147,203 +150,6 @@ class ActionConfig(_Frozen):
             if not low < 0 < high:
                 raise ValueError(f"{name} must satisfy low < 0 < high, got [{low}, {high}]")
         return self
-
-
-class _SensorBase(_Frozen):
-    """Common settings of the cheap student sensors."""
-
-    range_m: float = Field(default=60.0, gt=0, le=500, description="detection range [m]")
-
-
-class KinematicsSensorConfig(_SensorBase):
-    """The K nearest vehicles within range, ego-relative, noisy, with dropout and latency."""
-
-    type: Literal[SensorKind.KINEMATICS] = SensorKind.KINEMATICS
-    vehicles: int = Field(default=5, ge=1, le=64, description="K, the vehicles reported")
-    position_noise_m: float = Field(default=0.5, ge=0, description="Gaussian sigma on relative position [m]")
-    velocity_noise_mps: float = Field(
-        default=0.3, ge=0, description="Gaussian sigma on relative velocity [m/s]"
-    )
-    dropout: float = Field(default=0.05, ge=0, lt=1, description="probability a vehicle is missed each step")
-    latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
-
-
-class LidarSensorConfig(_SensorBase):
-    """N beams around the ego; each returns the distance to the first vehicle hit."""
-
-    type: Literal[SensorKind.LIDAR] = SensorKind.LIDAR
-    beams: int = Field(default=32, ge=4, le=1024)
-    range_noise_m: float = Field(default=0.3, ge=0, description="Gaussian sigma on each range [m]")
-
-
-class OccupancyGridSensorConfig(_Frozen):
-    """An ego-centred grid of cells marking occupancy and relative velocity."""
-
-    type: Literal[SensorKind.OCCUPANCY_GRID] = SensorKind.OCCUPANCY_GRID
-    cells: tuple[int, int] = Field(default=(12, 5), description="(longitudinal, lateral) cell counts")
-    extent_m: tuple[float, float] = Field(
-        default=(60.0, 15.0), description="(longitudinal, lateral) half-extent around the ego [m]"
-    )
-
-    @field_validator("cells")
-    @classmethod
-    def _cells_positive(cls, v: tuple[int, int]) -> tuple[int, int]:
-        if min(v) < 1 or max(v) > 128:
-            raise ValueError("cells must be between 1 and 128 in each direction")
-        return v
-
-    @field_validator("extent_m")
-    @classmethod
-    def _extent_positive(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if min(v) <= 0:
-            raise ValueError("extent_m must be positive in each direction")
-        return v
-
-
-class LaneSensorConfig(_Frozen):
-    """A lane camera: the ego's offset and heading error to its lane, and the lane's bend a little ahead."""
-
-    type: Literal[SensorKind.LANE] = SensorKind.LANE
-    offset_noise_m: float = Field(
-        default=0.2, ge=0, le=5, description="Gaussian sigma on the lateral offset [m]"
-    )
-    heading_noise_rad: float = Field(
-        default=0.02,
-        ge=0,
-        le=1,
-        description="Gaussian sigma on the heading error and each preview angle [rad]",
-    )
-    preview_m: tuple[float, ...] = Field(
-        default=(5.0,),
-        description="distances ahead at which the lane's heading change is measured [m]; the expert sees "
-        "the whole lane exactly",
-    )
-    latency_steps: int = Field(default=0, ge=0, le=50, description="decision steps of delay")
-
-    @field_validator("preview_m")
-    @classmethod
-    def _preview(cls, v: tuple[float, ...]) -> tuple[float, ...]:
-        if len(v) > 16 or any(not 0 < d <= 200 for d in v):
-            raise ValueError("preview_m: at most 16 distances, each in (0, 200] m")
-        return v
-
-
-SensorConfig = Annotated[
-    KinematicsSensorConfig | LidarSensorConfig | OccupancyGridSensorConfig | LaneSensorConfig,
-    Field(discriminator="type"),
-]
-
-
-class PlannerBudget(_Frozen):
-    """How much computation the expert spends per decision: the cost/quality knob.
-
-    Every sequence of ``depth`` meta-actions (5**depth candidates), each held for one
-    decision interval (at least 1 s), then a reactive tail to the horizon. Continuous control
-    plans the same manoeuvres over a 5 m/s speed grid and tracks the chosen one.
-    """
-
-    horizon_s: float = Field(default=8.0, gt=0, le=30, description="look-ahead [s]")
-    step_s: float = Field(default=0.25, gt=0, le=2, description="prediction resolution [s]")
-    depth: int = Field(default=3, ge=1, le=4, description="meta-actions planned ahead (discrete)")
-
-    @model_validator(mode="after")
-    def _resolution(self) -> PlannerBudget:
-        if self.step_s > self.horizon_s:
-            raise ValueError(f"step_s ({self.step_s}) must not exceed horizon_s ({self.horizon_s})")
-        return self
-
-    @property
-    def steps(self) -> int:
-        return max(1, round(self.horizon_s / self.step_s))
-
-
-class CostWeights(_Frozen):
-    """Weights of the planner's cost terms (each term is normalised to about [0, 1])."""
-
-    collision: float = Field(default=1000.0, ge=0, description="predicted overlap with any vehicle")
-    headway: float = Field(default=4.0, ge=0, description="time-headway shortfall to the vehicle ahead")
-    rear_headway: float = Field(
-        default=2.0, ge=0, description="headway shortfall imposed on a faster follower"
-    )
-    speed: float = Field(default=5.0, ge=0, description="shortfall from the desired speed")
-    right_lane: float = Field(default=0.05, ge=0, description="distance from the rightmost lane")
-    lane_change: float = Field(default=0.05, ge=0, description="per lane change started")
-    comfort: float = Field(default=0.05, ge=0, description="mean squared acceleration / (3 m/s^2)^2")
-    lane_end: float = Field(default=200.0, ge=0, description="being in a lane that ends before the others")
-
-
-Margin = Annotated[float, Field(ge=0, le=20)]
-"""A safety margin [m]: a negative one would shrink the boxes and hide contacts from the planner."""
-Growth = Annotated[float, Field(ge=0, le=1)]
-"""Margin growth per metre travelled: a negative one would shrink far predictions to nothing."""
-
-
-class PlanningFrame(enum.StrEnum):
-    """Where the expert predicts and scores (:mod:`drive_il.experts`)."""
-
-    STRAIGHT = "straight"
-    """One straight lane frame around the ego (:mod:`.frame`): exact on straight roads, and fast."""
-    PATHS = "paths"
-    """Every vehicle along its own lane chain, in world coordinates (:mod:`.path_planner`):
-    curved roads, roundabouts and junctions."""
-
-
-class RightOfWay(enum.StrEnum):
-    """How the simulator resolves crossing and merging paths (``expert.frame: paths`` only)."""
-
-    NONE = "none"
-    """Nobody yields: each vehicle follows its leader on its own lanes (highway-env's plain ``Road``,
-    e.g. the roundabout)."""
-    PRIORITY = "priority"
-    """highway-env's ``RegulatedRoad``: twice a second, of two vehicles whose constant-speed paths
-    conflict within 3 s, the one on the lower-priority lane (the one behind on equal priority) stops;
-    a policy-driven ego never does."""
-
-
-class ExpertConfig(_Frozen):
-    """The privileged planner expert: compute budget, cost weights, safety margins, ego model."""
-
-    frame: PlanningFrame = Field(
-        default=PlanningFrame.STRAIGHT, description="straight | paths: the frame the expert plans in"
-    )
-    right_of_way: RightOfWay = Field(
-        default=RightOfWay.NONE, description="none | priority: who yields where paths cross (paths frame)"
-    )
-    budget: PlannerBudget = Field(default_factory=PlannerBudget)
-    weights: CostWeights = Field(default_factory=CostWeights)
-    desired_speed_mps: float | None = Field(
-        default=None, gt=0, le=60, description="None: the top target speed (discrete) or the lane limit"
-    )
-    safe_time_headway_s: float = Field(default=1.0, ge=0, le=5, description="headway kept to the leader [s]")
-    min_gap_m: float = Field(default=3.0, ge=0, le=50, description="bumper-to-bumper gap at standstill [m]")
-    collision_margin_m: tuple[Margin, Margin] = Field(
-        default=(1.0, 0.3), description="(longitudinal, lateral) margin added to boxes in the check [m]"
-    )
-    margin_growth: tuple[Growth, Growth] = Field(
-        default=(0.04, 0.004),
-        description="margin growth per metre the other vehicle is predicted to travel (longitudinal, lateral)",
-    )
-    lane_band_margin_m: float = Field(
-        default=1.0,
-        ge=0,
-        le=3,
-        description="how far beyond half a lane width a vehicle still counts as in it [m]",
-    )
-    speed_tau_s: float = Field(default=0.6, gt=0, le=5, description="ego speed response time constant [s]")
-    lateral_tau_s: float = Field(default=0.8, gt=0, le=5, description="lateral response time constant [s]")
-    decision_margin: float = Field(
-        default=0.0,
-        ge=0,
-        le=10,
-        description="keep IDLE unless another first action's best plan is cheaper by more than this",
-    )
-    route_change_m: float = Field(
-        default=20.0,
-        gt=0,
-        le=500,
-        description="road allowed for each lane change the ego's route still needs (an exit to reach) [m] "
-        "(exit, validation seeds 200000-200019: 20 m took 20/20 exits, 30 m 19/20, 40 m 9/10 and slower)",
-    )
 
 
 class StudentConfig(_Frozen):
