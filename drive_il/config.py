@@ -35,6 +35,7 @@ from pydantic import (
     model_validator,
 )
 
+from drive_il.config_cost import TaskCost  # noqa: F401  (re-exported: the scenario's cost section)
 from drive_il.config_expert import (  # noqa: F401  (re-exported: the scenario's expert section)
     CostWeights,
     ExpertConfig,
@@ -53,6 +54,10 @@ from drive_il.config_sensors import (
 )
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
+
+
+DEFAULT_TARGET_SPEEDS_MPS = (20.0, 25.0, 30.0)
+"""highway-env's DiscreteMetaAction target speeds [m/s], when the scenario names none."""
 
 
 class ActionSpace(enum.StrEnum):
@@ -328,6 +333,7 @@ class Scenario(_Frozen):
     action: ActionConfig
     sensor: SensorConfig = Field(default_factory=KinematicsSensorConfig)
     expert: ExpertConfig = Field(default_factory=ExpertConfig)
+    cost: TaskCost = Field(default_factory=TaskCost, description="the task cost the expert minimises")
     student: StudentConfig = Field(default_factory=StudentConfig)
     dagger: DAggerConfig = Field(default_factory=DAggerConfig)
     exp_weights: ExpWeightsConfig = Field(default_factory=ExpWeightsConfig)
@@ -369,6 +375,13 @@ class Scenario(_Frozen):
         ):
             raise ValueError("road.ego_destination: needs action.space: discrete_meta")
         return self
+
+    @property
+    def desired_speed_mps(self) -> float:
+        """v* of the task cost's progress term [m/s]: ``cost.desired_speed_mps``, else the top target speed."""
+        return self.cost.desired_speed_mps or float(
+            (self.action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS)[-1]
+        )
 
     @property
     def timing(self) -> RoadConfig | SumoConfig:

@@ -34,18 +34,20 @@ class PlannerBudget(_Frozen):
 
 
 class CostWeights(_Frozen):
-    """Weights of the planner's cost terms (each term is normalised to about [0, 1])."""
+    """Weights of the planner's own shaping terms (each normalised to about [0, 1]).
 
-    collision: float = Field(default=1000.0, ge=0, description="predicted overlap with any vehicle")
-    headway: float = Field(default=4.0, ge=0, description="time-headway shortfall to the vehicle ahead")
+    The task terms (collision, headway, speed = progress, comfort, lane_change) are weighted by the
+    scenario's ``cost:`` section (:class:`~drive_il.config_cost.TaskCost`), the one cost every report
+    measures; these three only steer the planner: they are not part of the task cost.
+    """
+
     rear_headway: float = Field(
-        default=2.0, ge=0, description="headway shortfall imposed on a faster follower"
+        default=2.0, ge=0, description="headway shortfall imposed on a faster follower (planner only)"
     )
-    speed: float = Field(default=5.0, ge=0, description="shortfall from the desired speed")
-    right_lane: float = Field(default=0.05, ge=0, description="distance from the rightmost lane")
-    lane_change: float = Field(default=0.05, ge=0, description="per lane change started")
-    comfort: float = Field(default=0.05, ge=0, description="mean squared acceleration / (3 m/s^2)^2")
-    lane_end: float = Field(default=200.0, ge=0, description="being in a lane that ends before the others")
+    right_lane: float = Field(default=0.05, ge=0, description="distance from the rightmost lane (planner only)")
+    lane_end: float = Field(
+        default=200.0, ge=0, description="being in a lane that ends before the others (planner only)"
+    )
 
 
 Margin = Annotated[float, Field(ge=0, le=20)]
@@ -77,7 +79,11 @@ class RightOfWay(enum.StrEnum):
 
 
 class ExpertConfig(_Frozen):
-    """The privileged planner expert: compute budget, cost weights, safety margins, ego model."""
+    """The privileged planner expert: compute budget, shaping weights, safety margins, ego model.
+
+    What it minimises (the task terms, the desired speed, the headway it keeps) is the scenario's
+    ``cost:`` section (:mod:`drive_il.config_cost`), shared with every report.
+    """
 
     frame: PlanningFrame = Field(
         default=PlanningFrame.STRAIGHT, description="straight | paths: the frame the expert plans in"
@@ -87,11 +93,6 @@ class ExpertConfig(_Frozen):
     )
     budget: PlannerBudget = Field(default_factory=PlannerBudget)
     weights: CostWeights = Field(default_factory=CostWeights)
-    desired_speed_mps: float | None = Field(
-        default=None, gt=0, le=60, description="None: the top target speed (discrete) or the lane limit"
-    )
-    safe_time_headway_s: float = Field(default=1.0, ge=0, le=5, description="headway kept to the leader [s]")
-    min_gap_m: float = Field(default=3.0, ge=0, le=50, description="bumper-to-bumper gap at standstill [m]")
     collision_margin_m: tuple[Margin, Margin] = Field(
         default=(1.0, 0.3), description="(longitudinal, lateral) margin added to boxes in the check [m]"
     )

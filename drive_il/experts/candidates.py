@@ -18,7 +18,7 @@ from typing import Protocol
 
 import numpy as np
 
-from drive_il.config import ExpertConfig
+from drive_il.config import ExpertConfig, TaskCost
 from drive_il.sim.actions import MetaAction
 
 PREFERENCE = (
@@ -74,7 +74,9 @@ class MetaActionController:
         accel_limit_mps2: float,
         tail_floor_mps: float,
         config: ExpertConfig,
+        cost: TaskCost | None = None,
     ) -> None:
+        """``cost``: the task cost whose headway the reactive tail keeps (None: the default section)."""
         self.depth = depth
         self.tail_floor = tail_floor_mps
         self.speeds = target_speeds
@@ -88,6 +90,7 @@ class MetaActionController:
         self.every = max(1, boundary_every)
         self.accel_limit = accel_limit_mps2
         self.config = config
+        self.cost = cost or TaskCost()
 
     @property
     def rows(self) -> np.ndarray:
@@ -144,7 +147,7 @@ class MetaActionController:
         return v_target, lane
 
     def _tail(self, v: np.ndarray, gap_m: np.ndarray) -> None:
-        headway = self.config.min_gap_m + v * self.config.safe_time_headway_s
+        headway = self.cost.min_gap_m + v * self.cost.time_headway_s
         # Below the floor (the lowest cruise speed) the tail only brakes in an emergency: a
         # replanner would change lanes first, and a pessimistic tail would undervalue every plan.
         slower = (gap_m < 1.5 * headway) & ((self.v_target > self.tail_floor) | (gap_m < 0.5 * headway))

@@ -1,6 +1,9 @@
 """The planner's cost terms: how bad each candidate's predicted future is, term by term.
 
-Every term is normalised to about [0, 1] and weighted by :class:`~drive_il.config.CostWeights`.
+Every term is normalised to about [0, 1]. The task terms (collision, headway, speed, comfort,
+lane_change) are weighted by the scenario's task cost (:class:`~drive_il.config.TaskCost`, the cost
+every report measures, :mod:`drive_il.learning.cost`; ``speed`` is its ``progress``), the planner's
+own shaping terms (rear_headway, right_lane, lane_end) by :class:`~drive_il.config.CostWeights`.
 """
 
 from __future__ import annotations
@@ -9,7 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from drive_il.config import CostWeights, ExpertConfig
+from drive_il.config import CostWeights, ExpertConfig, TaskCost
 from drive_il.experts.frame import LaneFrame
 from drive_il.experts.prediction import EgoTrajectories, Traffic
 from drive_il.sim.world import EGO_INDEX
@@ -28,11 +31,22 @@ class CostTerms:
     comfort: np.ndarray
     lane_end: np.ndarray
 
-    def weighted(self, weights: CostWeights) -> dict[str, np.ndarray]:
-        return {f.name: getattr(weights, f.name) * getattr(self, f.name) for f in fields(self)}
+    def weighted(self, weights: CostWeights, cost: TaskCost) -> dict[str, np.ndarray]:
+        """Each term times its weight, in field order: the task cost's, else the planner-only one."""
+        return {f.name: task_weight(f.name, weights, cost) * getattr(self, f.name) for f in fields(self)}
 
-    def total(self, weights: CostWeights) -> np.ndarray:
-        return sum(self.weighted(weights).values())
+    def total(self, weights: CostWeights, cost: TaskCost) -> np.ndarray:
+        return sum(self.weighted(weights, cost).values())
+
+
+TASK_TERMS = {"collision": "collision", "headway": "headway", "speed": "progress", "comfort": "comfort",
+              "lane_change": "lane_change"}  # fmt: skip
+"""Planner term -> the :class:`TaskCost` weight it shares with the task cost."""
+
+
+def task_weight(term: str, weights: CostWeights, cost: TaskCost) -> float:
+    """The weight of planner term ``term``: the task cost's when it is a task term, else the planner's own."""
+    return getattr(cost, TASK_TERMS[term]) if term in TASK_TERMS else getattr(weights, term)
 
 
 def cost_terms(
@@ -42,11 +56,12 @@ def cost_terms(
     *,
     desired_speed_mps: float,
     config: ExpertConfig,
+    cost: TaskCost,
     lane_changes: np.ndarray,
 ) -> CostTerms:
-    """Score every row; each term is normalised to about [0, 1] (see :class:`CostWeights`)."""
+    """Score every row; each term is normalised to about [0, 1] (module docstring)."""
     c, steps = ego.shape
-    others = 1 + np.flatnonzero(_within_cost_reach(frame, ego, traffic, config))
+    others = 1 + np.flatnonzero(_within_cost_reach(frame, ego, traffic, config, cost))
     ex, ey, ev = ego.x_m[:, :, None], ego.y_m[:, :, None], ego.v_mps[:, :, None]
     dx = traffic.x_m[:, :, others] - ex
     dy = traffic.y_m[:, :, others] - ey
@@ -72,14 +87,14 @@ def cost_terms(
     in_band = np.abs(dy) < band
     gap = np.abs(dx) - half_l
     ahead = in_band & (dx > 0)
-    required = config.min_gap_m + ev * config.safe_time_headway_s
+    required = cost.min_gap_m + ev * cost.time_headway_s
     shortfall = np.where(ahead, _unit((required - gap) / np.maximum(required, 1e-6)), 0.0)
     headway = (shortfall.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
     # Rear headway: faster followers the ego's presence forces to close in.
     behind = in_band & (dx < 0)
     vf = traffic.v_mps[:, :, others]
-    required_rear = config.min_gap_m + np.maximum(vf - ev, 0.0) * 2.0 * config.safe_time_headway_s
+    required_rear = cost.min_gap_m + np.maximum(vf - ev, 0.0) * 2.0 * cost.time_headway_s
     rear_short = np.where(behind, _unit((required_rear - gap) / np.maximum(required_rear, 1e-6)), 0.0)
     rear_headway = (rear_short.max(axis=2, initial=0.0) ** 2).mean(axis=1)
 
@@ -112,7 +127,9 @@ def cost_terms(
     )
 
 
-def _within_cost_reach(frame: LaneFrame, ego: EgoTrajectories, traffic: Traffic, config: ExpertConfig):
+def _within_cost_reach(
+    frame: LaneFrame, ego: EgoTrajectories, traffic: Traffic, config: ExpertConfig, cost: TaskCost
+):
     """``(N-1,)`` whether each other vehicle comes near enough to some candidate for a term to see it.
 
     A vehicle farther from every candidate, at every step, than the longest reach of a term (the
@@ -126,11 +143,11 @@ def _within_cost_reach(frame: LaneFrame, ego: EgoTrajectories, traffic: Traffic,
     distance = np.maximum(lo - ego.x_m.max(axis=0)[:, None], ego.x_m.min(axis=0)[:, None] - hi)
     travel = np.maximum(hi - x[0, :1], x[0, :1] - lo).max(initial=0.0)
     ev, vf = ego.v_mps, traffic.v_mps[:, :, 1:]
-    headway = config.safe_time_headway_s
+    headway = cost.time_headway_s
     reach = max(
         config.collision_margin_m[0] + config.margin_growth[0] * travel,
-        config.min_gap_m + ev.max() * headway,
-        config.min_gap_m + max(vf.max(initial=0.0) - ev.min(), 0.0) * 2.0 * headway,
+        cost.min_gap_m + ev.max() * headway,
+        cost.min_gap_m + max(vf.max(initial=0.0) - ev.min(), 0.0) * 2.0 * headway,
     )
     half_l = 0.5 * (frame.length_m[EGO_INDEX] + frame.length_m[1:])
     return (distance < half_l + reach + 1.0).any(axis=0)

@@ -14,7 +14,14 @@ import math
 
 import numpy as np
 
-from drive_il.config import ActionConfig, ExpertConfig, PlanningFrame, Scenario
+from drive_il.config import (  # noqa: F401  (DEFAULT_TARGET_SPEEDS_MPS re-exported)
+    DEFAULT_TARGET_SPEEDS_MPS,
+    ActionConfig,
+    ExpertConfig,
+    PlanningFrame,
+    Scenario,
+    TaskCost,
+)
 from drive_il.experts.path_planner import PathPlanner
 from drive_il.experts.planner import Plan, Planner
 from drive_il.policies.base import Observes, Policy
@@ -23,10 +30,8 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
 from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import EGO_INDEX, World
 
-DEFAULT_TARGET_SPEEDS_MPS = (20.0, 25.0, 30.0)
 CONTINUOUS_LOW_SPEED_STEP_MPS = 5.0
 """Spacing of the speeds below the cruise range that a continuous-control expert may pick [m/s]."""
-"""highway-env's own default when a scenario leaves ``target_speeds_mps`` out."""
 
 KP_LATERAL = 1.0 / 0.6
 """Lateral position gain [1/s] of the continuous tracking controller."""
@@ -70,11 +75,14 @@ class Expert(Policy):
     name = "expert"
     observes = Observes.WORLD
 
-    def __init__(self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float) -> None:
+    def __init__(
+        self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float, cost: TaskCost | None = None
+    ) -> None:
+        """``cost``: the scenario's task cost, which the planner minimises (None: the default section)."""
         self.action_config = action
         self.config = config
         planner = PathPlanner if config.frame is PlanningFrame.PATHS else Planner
-        self.planner = planner(config=config, decision_dt_s=decision_dt_s)
+        self.planner = planner(config=config, decision_dt_s=decision_dt_s, cost=cost)
         speeds = action.target_speeds_mps or DEFAULT_TARGET_SPEEDS_MPS
         self.target_speeds = np.asarray(speeds, dtype=float)
         # Continuous control plans the same manoeuvres, keeps the targets an MDPVehicle would hold
@@ -92,6 +100,7 @@ class Expert(Policy):
             action=scenario.action,
             config=scenario.expert,
             decision_dt_s=1.0 / scenario.timing.decision_hz,
+            cost=scenario.cost,
         )
 
     def reset(self, *, seed: int) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drive_il.config import ExpertConfig
+from drive_il.config import ExpertConfig, TaskCost
 from drive_il.experts.boxes import contacts
 from drive_il.experts.costs import CostTerms, _unit
 from drive_il.experts.path_prediction import EgoPaths, PathTraffic, settle_crashes, simulate_paths
@@ -86,6 +86,7 @@ class PathPlanner(Planner):
             traffic,
             desired_speed_mps=self._desired_speed(target_speeds),
             config=self.config,
+            cost=self.cost,
             lane_changes=lane_changes(lane, ego.lane),
         )
         return self._best(
@@ -106,6 +107,7 @@ def path_cost_terms(
     *,
     desired_speed_mps: float,
     config: ExpertConfig,
+    cost: TaskCost,
     lane_changes: np.ndarray,
 ) -> CostTerms:
     """Score every row with :class:`CostTerms`' terms, normalised as in :func:`.costs.cost_terms`.
@@ -142,11 +144,11 @@ def path_cost_terms(
         first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)
         collision = np.where(first < steps, 1.0 + (steps - first) / steps, 0.0)
 
-    required = config.min_gap_m + ego.v_mps * config.safe_time_headway_s
+    required = cost.min_gap_m + ego.v_mps * cost.time_headway_s
     short = _unit((required - ego.lead_gap_m) / np.maximum(required, 1e-6))
     headway = (short**2).mean(axis=1)
     required_rear = (
-        config.min_gap_m + np.maximum(ego.rear_v_mps - ego.v_mps, 0.0) * 2.0 * config.safe_time_headway_s
+        cost.min_gap_m + np.maximum(ego.rear_v_mps - ego.v_mps, 0.0) * 2.0 * cost.time_headway_s
     )
     rear_short = _unit((required_rear - ego.rear_gap_m) / np.maximum(required_rear, 1e-6))
     rear_headway = (np.where(np.isfinite(ego.rear_gap_m), rear_short, 0.0) ** 2).mean(axis=1)

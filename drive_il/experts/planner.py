@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from drive_il.config import ExpertConfig
+from drive_il.config import ExpertConfig, TaskCost
 from drive_il.experts.candidates import MetaActionController, Road, meta_action_sequences, speed_index
 from drive_il.experts.costs import CostTerms, cost_terms
 from drive_il.experts.frame import lane_frame
@@ -126,8 +126,10 @@ def decide(totals: np.ndarray, first_actions: np.ndarray, *, margin: float) -> i
 class Planner:
     """Scores candidates in one vectorised pass; stateless, so equal inputs give equal plans."""
 
-    def __init__(self, *, config: ExpertConfig, decision_dt_s: float) -> None:
+    def __init__(self, *, config: ExpertConfig, decision_dt_s: float, cost: TaskCost | None = None) -> None:
+        """``cost``: the task cost's weights and references (the scenario's ``cost:``; None: its defaults)."""
         self.config = config
+        self.cost = cost or TaskCost()
         self.manoeuvre_s = max(decision_dt_s, MIN_MANOEUVRE_S)
         self._sequences = meta_action_sequences(config.budget.depth)
 
@@ -179,7 +181,7 @@ class Planner:
         targets = np.where(np.isfinite(frame.merge_centre_m), frame.merge_centre_m, targets)
         top = float(target_speeds[-1])
         frame, idm, targets = within_reach(
-            frame, world.vehicles.idm, targets, top_speed_mps=top, config=self.config
+            frame, world.vehicles.idm, targets, top_speed_mps=top, config=self.config, cost=self.cost
         )
         frame, idm, _ = with_lane_change_hypotheses(frame, idm, targets)
         ego, traffic = simulate(
@@ -198,6 +200,7 @@ class Planner:
             traffic,
             desired_speed_mps=self._desired_speed(target_speeds),
             config=self.config,
+            cost=self.cost,
             lane_changes=lane_changes(lane, ego.lane),
         )
         return self._best(
@@ -253,10 +256,11 @@ class Planner:
             accel_limit_mps2=accel_limit_mps2,
             tail_floor_mps=float(target_speeds[0]) if tail_floor_mps is None else tail_floor_mps,
             config=self.config,
+            cost=self.cost,
         )
 
     def _desired_speed(self, target_speeds: np.ndarray) -> float:
-        return self.config.desired_speed_mps or float(target_speeds[-1])
+        return self.cost.desired_speed_mps or float(target_speeds[-1])
 
     def _best(
         self,
@@ -273,10 +277,10 @@ class Planner:
 
         ``rows`` says which row drives each candidate; ``path_of(row)`` is a row's world-frame path.
         """
-        totals = terms.total(self.config.weights)[rows]
+        totals = terms.total(self.config.weights, self.cost)[rows]
         b = decide(totals, self._sequences[:, 0], margin=self.config.decision_margin)
         r = rows[b]
-        weighted = terms.weighted(self.config.weights)
+        weighted = terms.weighted(self.config.weights, self.cost)
         return Plan(
             times_s=np.arange(v_mps.shape[1]) * self.config.budget.step_s,
             path_m=path_of(r),

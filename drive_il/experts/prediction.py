@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from drive_il.config import ExpertConfig
+from drive_il.config import ExpertConfig, TaskCost
 from drive_il.experts.frame import LaneFrame
 from drive_il.sim.world import EGO_INDEX, IDMParameters
 
@@ -204,6 +204,7 @@ def within_reach(
     *,
     top_speed_mps: float,
     config: ExpertConfig,
+    cost: TaskCost | None = None,
 ) -> tuple[LaneFrame, IDMParameters, np.ndarray]:
     """Drop the vehicles too far from the ego to matter within the horizon; the ego stays row 0.
 
@@ -220,7 +221,8 @@ def within_reach(
     speeds = np.concatenate([frame.vx_mps, idm.desired_speed_mps, [top_speed_mps]])
     v_max = float(np.max(speeds[np.isfinite(speeds)], initial=0.0))
     travel = config.budget.horizon_s * v_max
-    look = max(config.min_gap_m + 2.0 * v_max * config.safe_time_headway_s, config.collision_margin_m[0])
+    cost = cost or TaskCost()  # the headway the cost terms ask for (the scenario's ``cost:``)
+    look = max(cost.min_gap_m + 2.0 * v_max * cost.time_headway_s, config.collision_margin_m[0])
     reach = travel * (1.0 + config.margin_growth[0]) + look
     gap = np.abs(frame.x_m) - 0.5 * (frame.length_m + frame.length_m[EGO_INDEX])
     keep = gap <= reach
