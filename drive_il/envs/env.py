@@ -4,8 +4,10 @@ For the RL and imitation ecosystem (SB3, CleanRL, imitation): the observation is
 student sees (the scenario's cheap sensor, seeded as in :func:`~drive_il.rollout.episode.run_episode`,
 so an episode here is the episode the roll-out loop drives from the same seed), the action is the
 scenario's (``Discrete(5)`` meta-actions, or a ``Box`` of physical acceleration [m/s^2] and steering
-[rad]; steering only where the scenario steers only), and the reward is the simulator's (the task
-cost's negation once the scenario defines one). ``info`` has the episode's outcome at its end and,
+[rad]; steering only where the scenario steers only), and the reward is the task cost negated
+(:mod:`drive_il.learning.cost`: the scenario's ``cost:`` section, the cost the expert minimises and
+the reports measure; -1 for the step that collides; highway-env's own reward is ``info["sim_reward"]``).
+``info`` has the episode's outcome at its end and,
 with ``expert_labels=True``, the privileged expert's action for the state and, for meta-actions,
 which actions its plan predicts to collide: DAgger from outside drive-il.
 """
@@ -21,7 +23,8 @@ import numpy as np
 from drive_il.config import ActionSpace, Scenario
 from drive_il.evaluation.records import outcome_of
 from drive_il.experts.factory import make_expert
-from drive_il.rollout.episode import sensor_rng
+from drive_il.learning.cost import horizon_cost, step_costs
+from drive_il.rollout.episode import EgoTrace, sensor_rng
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import ContinuousAction, MetaAction
@@ -69,6 +72,7 @@ class DriveILEnv(gym.Env):
         return self._sensor.observe(self._world), self._info(seed=int(seed))
 
     def step(self, action):
+        before = self._world
         result = self._backend.step(self._to_action(action))
         self._world = result.world
         kinds = {e.kind for e in result.events}
@@ -77,10 +81,18 @@ class DriveILEnv(gym.Env):
         )  # not the clock
         terminated = result.done and ended
         truncated = result.done and not ended
-        info = self._info()
+        info = self._info(sim_reward=float(result.reward))
         if result.done:
             info["outcome"] = outcome_of(result.events).value
-        return self._sensor.observe(result.world), float(result.reward), terminated, truncated, info
+        cost = self._step_cost(before, result.world, collided=EventKind.COLLISION in kinds)
+        return self._sensor.observe(result.world), -cost, terminated, truncated, info
+
+    def _step_cost(self, before, after, *, collided: bool) -> float:
+        """The task cost of the decision from world ``before`` to ``after`` (1 when it collides)."""
+        trace, segments = EgoTrace.start(), {}
+        trace.add(before, segments)
+        trace.add(after, segments)
+        return horizon_cost(step_costs(trace, self.scenario), collided=collided, horizon_steps=1)
 
     def render(self):
         return self._backend.render() if self.render_mode == "rgb_array" else None

@@ -51,7 +51,9 @@ class EpisodeRecord:
         lane_index: ``(T+1,)`` int, ego's lateral lane position within the segment.
         ttc_s: ``(T+1,)`` time-to-collision to the vehicle ahead, capped [s].
         offroad: ``(T+1,)`` bool.
-        reward: ``(T,)`` the backend's reward (reference only).
+        gap_ahead_m: ``(T+1,)`` bumper gap to the vehicle ahead in the ego's lane, ``inf`` when none [m].
+        lane_offset: ``(T+1,)`` the ego's offset from its lane's centre over the lane's width.
+        reward: ``(T,)`` the backend's reward (reference only: the task cost is :mod:`drive_il.learning.cost`).
         decision_ms: ``(T,)`` wall time the policy took to decide [ms]; NaN when the simulator decided.
         events: every event of the episode.
         error: the failure message when ``outcome`` is ERROR.
@@ -70,6 +72,8 @@ class EpisodeRecord:
     lane_index: np.ndarray
     ttc_s: np.ndarray
     offroad: np.ndarray
+    gap_ahead_m: np.ndarray
+    lane_offset: np.ndarray
     reward: np.ndarray
     decision_ms: np.ndarray
     events: tuple[Event, ...] = ()
@@ -129,6 +133,8 @@ def failed_at_reset(
         lane_index=np.full(1, -1, np.int32),
         ttc_s=nan.copy(),
         offroad=np.zeros(1, bool),
+        gap_ahead_m=nan.copy(),
+        lane_offset=nan.copy(),
         reward=np.zeros(0),
         decision_ms=np.zeros(0),
         error=error_reason(exc),

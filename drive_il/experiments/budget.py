@@ -133,7 +133,7 @@ def run_budget(
         "eval_episodes": eval_episodes,
         "eval_seeds": [eval_seeds[0], eval_seeds[-1]],
         "rounds": rounds,
-        "cost": "sum over the episode of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
+        "cost": "sum over the episode of the task cost (the scenario's cost: section, each step in [0, 1)), a collision costing 1 per decision left (learning/cost.py)",
         "intervals": "95% percentile bootstrap over training runs, then each run's evaluation episodes",
         "points": [asdict(p) for p in points],
         "runs": [asdict(x) for x in runs],
@@ -191,7 +191,7 @@ def _one_budget(scenario: Scenario, budget: int, replicate: int, out_dir: Path, 
         out.append(BudgetRun(
             learner=name, budget=budget, train_seed=replicate, labels=int(labels), expert_s=float(expert_s),
             folder=str(folder), collided=tuple(bool(rec.collided) for rec in kept),
-            cost=tuple(episode_cost(rec, horizon_steps=h) for rec in kept),
+            cost=tuple(episode_cost(rec, scenario, horizon_steps=h) for rec in kept),
         ))  # fmt: skip
     return out
 

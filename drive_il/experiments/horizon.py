@@ -11,8 +11,9 @@ episode; the scenario's ``road.duration_s`` is set to H / decision_hz on a valid
    labelled at every state, so both see n labels but for the steps a crashed DAgger roll-out
    never reached (the exact counts are in ``horizon.json``);
 3. the expert, BC and the last DAgger student drive the same evaluation seeds; J is the mean
-   cost of :mod:`drive_il.learning.cost` (1 - reward per decision, a collision costing 1 for
-   every decision left), and the gap is J(student) - J(expert) (costs, so the sign is that of
+   task cost of :mod:`drive_il.learning.cost` (the scenario's ``cost:`` section, each decision
+   in [0, 1), a collision costing 1 for every decision left; horizon.json files written before
+   that section existed priced 1 - reward instead), and the gap is J(student) - J(expert) (costs, so the sign is that of
    the lecture's J(pi*) - J(pi) for rewards);
 4. sup|A*| is estimated at states the BC student visits: Q_N(s, a) for every action by
    clone-and-expert roll-outs (:func:`drive_il.learning.aggrevate.cost_to_go`), A* = Q_N - Q_N(s, pi*(s)).
@@ -174,7 +175,7 @@ def advantage_range(
         if world.step % every_steps or last or world.vehicles.crashed[0]:
             return
         actions, own = probe_actions(scenario, expert.act(world))
-        costs, _ = cost_to_go(backend, expert, steps=rollout_steps, actions=actions)
+        costs, _ = cost_to_go(backend, expert, scenario, steps=rollout_steps, actions=actions)
         samples.append(costs - costs[own])
 
     with make_backend(scenario) as backend:
@@ -271,7 +272,7 @@ def run_horizon(
         "label_budget": labels,
         "training_seeds": train_seeds,
         "eval_episodes": eval_episodes,
-        "cost": "sum over H decisions of 1 - reward, a collision costing 1 per decision left (learning/cost.py)",
+        "cost": "sum over H decisions of the task cost (the scenario's cost: section, each step in [0, 1)), a collision costing 1 per decision left (learning/cost.py)",
         "gap": "J(student) - J(expert) in that cost",
         "intervals": "95% percentile bootstrap over training runs (disjoint training seeds) and evaluation episodes",
         "per_horizon": per_h,
@@ -358,7 +359,7 @@ def _one_horizon(
     costs, collisions = {}, {}
     for name, factory in factories.items():
         records = completed(run_episodes(scenario, factory, seeds, executor=executor))
-        costs[name] = np.array([episode_cost(r, horizon_steps=h) for r in records])
+        costs[name] = np.array([episode_cost(r, scenario, horizon_steps=h) for r in records])
         collisions[name] = float(np.mean([r.collided for r in records]))
     row = {
         "H": h,

@@ -4,9 +4,10 @@ Ross and Bagnell's AggreVaTe uses the loss l_t(a) = A*(s_t, a) at states s_t ~ d
 (the lecture, section 2). Here, at every ``query_every_steps``-th state the student visits:
 
 1. for each of the 5 meta-actions a, clone the simulator (:meth:`Backend.clone`), take a,
-   then let the expert drive, ``rollout_steps`` decisions in all, and sum the cost of
-   :mod:`.cost` (negated reward in [0, 1] per step, a collision costing 1 for every step left):
-   Q_N(s, a), the expert's N-step cost-to-go;
+   then let the expert drive, ``rollout_steps`` decisions in all, and sum the task cost of
+   :mod:`.cost` (the scenario's ``cost:`` section, the cost the expert's planner minimises: in
+   [0, 1) per step, a collision costing 1 for every step left): Q_N(s, a), the expert's N-step
+   cost-to-go. N must reach past a bad action's collision (``AggreVaTeConfig.rollout_steps``);
 2. A*(s, a) = Q_N(s, a) - Q_N(s, pi*(s)), the advantage over the expert's own action (negative
    where the roll-out found something better than the expert);
 3. the five costs go to the log with the step (topic ``/drive_il/cost_to_go`` and the episode's
@@ -36,44 +37,49 @@ from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Scenario
 from drive_il.errors import PolicyError
 from drive_il.experts.factory import make_expert
 from drive_il.learning.bc import Objective
-from drive_il.learning.cost import step_costs
+from drive_il.learning.cost import horizon_cost, step_costs
 from drive_il.learning.dagger import Learner, MixedDriver, make_mixed
 from drive_il.learning.students import StudentFiles
 from drive_il.policies.base import Observes, Policy
 from drive_il.recording.dataset import Dataset
 from drive_il.rollout.decision import CostToGo, Decision, Tally
+from drive_il.rollout.episode import EgoTrace
 from drive_il.sim.actions import Action, ActionSpace, MetaAction
 from drive_il.sim.backend import Backend, EventKind
 
 ACTIONS = tuple(MetaAction)
 
 
-def rollout_cost(twin: Backend, first: Action, expert: Policy, *, steps: int) -> tuple[float, int]:
-    """(cost, simulator steps) of ``first`` and then the expert on ``twin``, ``steps`` decisions in all.
+def rollout_cost(
+    twin: Backend, first: Action, expert: Policy, scenario: Scenario, *, steps: int
+) -> tuple[float, int]:
+    """(task cost, simulator steps) of ``first`` and then the expert on ``twin``, ``steps`` decisions in all.
 
-    ``twin`` is consumed: pass a clone. A collision makes every remaining decision cost 1.
+    ``twin`` is consumed: pass a clone. Priced by :mod:`.cost` from the roll-out's ego facts, as a
+    recorded episode is: a collision makes its decision and every remaining one cost 1.
     """
-    total, used, action = 0.0, 0, first
-    for k in range(steps):
+    trace, segments = EgoTrace.start(), {}
+    trace.add(twin.world(), segments)
+    used, action, collided = 0, first, False
+    for _ in range(steps):
         result = twin.step(action)
         used += 1
-        total += float(step_costs([result.reward])[0])
-        if any(e.kind is EventKind.COLLISION for e in result.events):
-            return total + (steps - k - 1), used
-        if result.done:
+        trace.add(result.world, segments)
+        collided = any(e.kind is EventKind.COLLISION for e in result.events)
+        if collided or result.done:
             break
         action = expert.act(result.world)
-    return total, used
+    return horizon_cost(step_costs(trace, scenario), collided=collided, horizon_steps=steps), used
 
 
 def cost_to_go(
-    backend: Backend, expert: Policy, *, steps: int, actions: Sequence[Action] = ACTIONS
+    backend: Backend, expert: Policy, scenario: Scenario, *, steps: int, actions: Sequence[Action] = ACTIONS
 ) -> tuple[np.ndarray, int]:
     """Q_N(s, a) for each of ``actions`` (default: every meta-action, by value) at ``backend``'s state,
-    which is left untouched; and the simulator steps it took."""
+    which is left untouched, priced with ``scenario``'s task cost; and the simulator steps it took."""
     costs, used = np.zeros(len(actions)), 0
     for k, a in enumerate(actions):
-        costs[k], n = rollout_cost(backend.clone(), a, expert, steps=steps)
+        costs[k], n = rollout_cost(backend.clone(), a, expert, scenario, steps=steps)
         used += n
     return costs, used
 
@@ -133,6 +139,8 @@ def objective_for(config: AggreVaTeConfig) -> Objective:
 class AggreVaTeDriver(MixedDriver):
     """DAgger's roll-in driver (student, beta-mixing, takeover gate) that also estimates Q_N at its states."""
 
+    scenario: Scenario
+    """Whose task cost the roll-outs measure."""
     rollout_expert: Policy | None = None
     rollout_steps_per: int = 8
     query_every_steps: int = 2
@@ -155,7 +163,7 @@ class AggreVaTeDriver(MixedDriver):
         if not queried:
             return decision
         expert = self.rollout_expert or self.expert
-        costs, used = cost_to_go(backend, expert, steps=self.rollout_steps_per)
+        costs, used = cost_to_go(backend, expert, self.scenario, steps=self.rollout_steps_per)
         self._rollout_steps += used
         return replace(decision, cost_to_go=CostToGo(costs=costs, rollout_steps=used))
 
@@ -171,6 +179,7 @@ def make_aggrevate(student: StudentFiles, beta: float, scenario: Scenario) -> Ag
         expert=mixed.expert,
         gate=mixed.gate,
         beta=beta,
+        scenario=scenario,
         rollout_expert=make_expert(scenario),
         rollout_steps_per=scenario.aggrevate.rollout_steps,
         query_every_steps=scenario.aggrevate.query_every_steps,

@@ -191,7 +191,7 @@ def select(
         )
         disagreement = float((data.executed_meta != data.label_meta).mean()) if len(data) else float("nan")
         records = completed(run_episodes(scenario, factory, eval_seeds, executor=executor))
-        costs = np.array([episode_cost(r, horizon_steps=horizon) for r in records])
+        costs = np.array([episode_cost(r, scenario, horizon_steps=horizon) for r in records])
         rows.append((folder, student, disagreement, costs, np.mean([r.collided for r in records])))
         on_event(f"{folder}: rolled out {episodes} episodes, evaluated {eval_episodes}")
     gaps, witnesses = tournament(np.stack(occupancies), expert)
@@ -228,6 +228,6 @@ def summarize(result: list[Candidate], *, demo_episodes: int, episodes: int, eva
         "demo_episodes": demo_episodes,
         "rollout_episodes": episodes,
         "eval_episodes": eval_episodes,
-        "cost": "sum over the horizon of 1 - reward, a collision costing 1 per missing step (learning/cost.py)",
+        "cost": "sum over the horizon of the task cost (the scenario's cost: section, each step in [0, 1)), a collision costing 1 per missing step (learning/cost.py)",
         "cells": CELLS + 1,
     }

@@ -27,7 +27,7 @@ from drive_il.recording.writer import EpisodeInfo, LogWriter, StepLog
 from drive_il.rollout.decision import Decision, Label
 from drive_il.sensors import make_sensor
 from drive_il.sim.backend import Backend, StepResult
-from drive_il.sim.safety import time_to_collision_s
+from drive_il.sim.safety import gap_ahead_m, lane_offset_ratio, time_to_collision_s
 from drive_il.sim.world import EGO_INDEX, World
 
 SENSOR_STREAM = 1
@@ -40,8 +40,9 @@ def sensor_rng(seed: int) -> np.random.Generator:
 
 
 @dataclass
-class _Trace:
-    """Per-step ego quantities accumulated while driving."""
+class EgoTrace:
+    """Per-step ego quantities accumulated while driving: the record's arrays, and the task cost's facts
+    (:func:`drive_il.learning.cost.trace_costs` prices an AggreVaTe roll-out from one)."""
 
     time_s: list[float]
     position_m: list[np.ndarray]
@@ -50,10 +51,12 @@ class _Trace:
     lane_index: list[int]
     ttc_s: list[float]
     offroad: list[bool]
+    gap_ahead_m: list[float]
+    lane_offset: list[float]
 
     @classmethod
-    def start(cls) -> _Trace:
-        return cls([], [], [], [], [], [], [])
+    def start(cls) -> EgoTrace:
+        return cls([], [], [], [], [], [], [], [], [])
 
     def add(self, world: World, segment_ids: dict[str, int]) -> None:
         v = world.vehicles
@@ -65,6 +68,8 @@ class _Trace:
         self.lane_index.append(lane.index_in_segment if lane else -1)
         self.ttc_s.append(0.0 if v.crashed[EGO_INDEX] else time_to_collision_s(world))
         self.offroad.append(not bool(v.on_road[EGO_INDEX]))
+        self.gap_ahead_m.append(gap_ahead_m(world))
+        self.lane_offset.append(lane_offset_ratio(world))
 
 
 @dataclass(frozen=True)
@@ -122,7 +127,7 @@ def run_episode(
             ),
             world,
         )
-    trace, segments = _Trace.start(), {}
+    trace, segments = EgoTrace.start(), {}
     trace.add(world, segments)
     rewards, decision_ms, events = [], [], []
     outcome, error = Outcome.TIME_LIMIT, ""
@@ -167,6 +172,8 @@ def run_episode(
         lane_index=np.asarray(trace.lane_index, np.int32),
         ttc_s=np.asarray(trace.ttc_s, np.float64),
         offroad=np.asarray(trace.offroad, bool),
+        gap_ahead_m=np.asarray(trace.gap_ahead_m, np.float64),
+        lane_offset=np.asarray(trace.lane_offset, np.float64),
         reward=np.asarray(rewards, np.float64),
         decision_ms=np.asarray(decision_ms, np.float64),
         events=tuple(events),

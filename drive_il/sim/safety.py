@@ -37,3 +37,39 @@ def time_to_collision_s(world: World, *, cap_s: float = TTC_CAP_S) -> float:
     with np.errstate(divide="ignore"):
         ttc = np.where(closing > 0, gap / np.where(closing > 0, closing, 1.0), np.inf)
     return float(min(ttc.min(), cap_s))
+
+
+def gap_ahead_m(world: World) -> float:
+    """Bumper gap to the nearest vehicle ahead in the ego's lane [m]; ``inf`` when there is none.
+
+    In the ego's lane: the ego-frame lateral distance between centres is below half the ego
+    lane's width (the planner's headway band, :mod:`drive_il.experts.costs`). Overlapping
+    vehicles give 0. The task cost's headway term reads it (:mod:`drive_il.learning.cost`).
+    """
+    v = world.vehicles
+    rel_pos, _ = relative_to_ego(world)
+    band_m = 0.5 * ego_lane_width_m(world)
+    others = np.arange(len(v)) != EGO_INDEX
+    ahead = others & (np.abs(rel_pos[:, 1]) < band_m) & (rel_pos[:, 0] > 0)
+    if not ahead.any():
+        return float("inf")
+    half_length = 0.5 * (v.length_m + v.length_m[EGO_INDEX])
+    return float(max((rel_pos[ahead, 0] - half_length[ahead]).min(), 0.0))
+
+
+def lane_offset_ratio(world: World) -> float:
+    """The ego's offset from its lane's centre line over the lane's width (signed; 0 off every lane)."""
+    lane = world.vehicles.lane_id[EGO_INDEX]
+    if lane < 0:
+        return 0.0
+    return float(world.vehicles.lateral_offset_m[EGO_INDEX]) / world.lanes[lane].width_m
+
+
+DEFAULT_LANE_WIDTH_M = 4.0
+"""highway-env's lane width [m], for an ego that is on no lane."""
+
+
+def ego_lane_width_m(world: World) -> float:
+    """Width of the ego's lane [m] (:data:`DEFAULT_LANE_WIDTH_M` off every lane)."""
+    lane = world.vehicles.lane_id[EGO_INDEX]
+    return world.lanes[lane].width_m if lane >= 0 else DEFAULT_LANE_WIDTH_M

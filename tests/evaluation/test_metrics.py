@@ -37,6 +37,8 @@ def record(speeds, *, outcome=Outcome.TIME_LIMIT, dt=1.0, policy="p", offroad=No
         lane_index=np.zeros(t + 1, np.int32),
         ttc_s=np.full(t + 1, 10.0),
         offroad=np.zeros(t + 1, bool) if offroad is None else np.asarray(offroad),
+        gap_ahead_m=np.full(t + 1, np.inf),
+        lane_offset=np.zeros(t + 1),
         reward=np.ones(t),
         decision_ms=np.full(t, 2.0) if decision_ms is None else np.asarray(decision_ms, float),
     )

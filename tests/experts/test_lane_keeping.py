@@ -8,7 +8,7 @@ import pytest
 from drive_il.config import ActionConfig
 from drive_il.experts.factory import make_expert
 from drive_il.experts.lane_keeping import LaneKeepingExpert
-from drive_il.learning.cost import episode_cost
+from drive_il.learning.cost import episode_cost, step_costs
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.episode import run_episode
 from drive_il.scenarios import load_scenario
@@ -37,7 +37,9 @@ def test_the_expert_recovers_from_its_start_and_keeps_the_lane(scenario):
     assert record.outcome.value == "time_limit" and record.steps == scenario.road.decisions_per_episode
     assert not record.offroad.any()
     assert abs(world.vehicles.lateral_offset_m[0]) < 0.3, "settled near the centre line by the end"
-    assert episode_cost(record, horizon_steps=record.steps) < 1.0
+    assert episode_cost(record, scenario, horizon_steps=record.steps) < 1.0
+    # the cost section prices a drift as highway-env's lane-keeping reward does: cost = 1 - reward
+    np.testing.assert_allclose(step_costs(record, scenario), 1.0 - np.clip(record.reward, 0, 1), atol=1e-9)
 
 
 def test_a_car_that_does_not_steer_drifts_off_and_costs_more(scenario):
@@ -49,7 +51,7 @@ def test_a_car_that_does_not_steer_drifts_off_and_costs_more(scenario):
     with make_backend(scenario) as backend:
         steered = run_episode(backend, scenario, make_expert(scenario), 200003)
         straight = run_episode(backend, scenario, Straight(action=scenario.action), 200003)
-    assert episode_cost(straight, horizon_steps=100) > 5 * episode_cost(steered, horizon_steps=100)
+    assert episode_cost(straight, scenario, horizon_steps=100) > 5 * episode_cost(steered, scenario, horizon_steps=100)
 
 
 def test_the_autopilot_drives_lane_keeping(scenario):

@@ -36,9 +36,10 @@ from drive_il.sim.factory import make_backend
 from .conftest import first_state, random_student, tiny_highway
 
 
-def test_a_collision_costs_every_step_left():
-    assert horizon_cost(np.array([1.0, 0.5]), collided=True, horizon_steps=5) == pytest.approx(0.5 + 3)
-    assert horizon_cost(np.array([1.0, 0.5]), collided=False, horizon_steps=5) == pytest.approx(0.5)
+def test_a_collision_costs_its_step_and_every_step_left():
+    assert horizon_cost(np.array([0.25, 0.5]), collided=True, horizon_steps=5) == pytest.approx(0.25 + 1 + 3)
+    assert horizon_cost(np.array([0.25, 0.5]), collided=False, horizon_steps=5) == pytest.approx(0.75)
+    assert horizon_cost(np.array([0.25, 0.5]), collided=True, horizon_steps=1) == pytest.approx(0.25), "after H"
 
 
 def test_advantages_are_relative_to_the_expert_action_and_fall_back_to_scaled_01():
@@ -85,7 +86,7 @@ def test_cost_to_go_leaves_the_live_simulator_untouched():
     with make_backend(scenario) as backend:
         backend.reset(5)
         before = backend.world()
-        costs, used = cost_to_go(backend, Expert.for_scenario(scenario), steps=3)
+        costs, used = cost_to_go(backend, Expert.for_scenario(scenario), scenario, steps=3)
         after = backend.world()
     assert costs.shape == (5,) and ((costs >= 0) & (costs <= 3)).all()
     assert 5 <= used <= 15

@@ -38,7 +38,8 @@ def _record(seed: int, error: bool) -> EpisodeRecord:
         scenario="s", policy="p", seed=seed, decision_dt_s=1.0, outcome=Outcome.TIME_LIMIT,
         time_s=np.zeros(1), position_m=np.zeros((1, 2)), speed_mps=np.zeros(1),
         lane_segment=np.zeros(1, np.int32), lane_index=np.zeros(1, np.int32), ttc_s=np.zeros(1),
-        offroad=np.zeros(1, bool), reward=np.zeros(0), decision_ms=np.zeros(0),
+        offroad=np.zeros(1, bool), gap_ahead_m=np.full(1, np.inf), lane_offset=np.zeros(1),
+        reward=np.zeros(0), decision_ms=np.zeros(0),
     )  # fmt: skip
 
 
