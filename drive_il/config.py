@@ -35,7 +35,7 @@ from pydantic import (
     model_validator,
 )
 
-from drive_il.config_cost import TaskCost  # noqa: F401  (re-exported: the scenario's cost section)
+from drive_il.config_cost import TaskCost
 from drive_il.config_expert import (  # noqa: F401  (re-exported: the scenario's expert section)
     CostWeights,
     ExpertConfig,
@@ -54,7 +54,6 @@ from drive_il.config_sensors import (
 )
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
-
 
 DEFAULT_TARGET_SPEEDS_MPS = (20.0, 25.0, 30.0)
 """highway-env's DiscreteMetaAction target speeds [m/s], when the scenario names none."""

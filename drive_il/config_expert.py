@@ -44,7 +44,9 @@ class CostWeights(_Frozen):
     rear_headway: float = Field(
         default=2.0, ge=0, description="headway shortfall imposed on a faster follower (planner only)"
     )
-    right_lane: float = Field(default=0.05, ge=0, description="distance from the rightmost lane (planner only)")
+    right_lane: float = Field(
+        default=0.05, ge=0, description="distance from the rightmost lane (planner only)"
+    )
     lane_end: float = Field(
         default=200.0, ge=0, description="being in a lane that ends before the others (planner only)"
     )

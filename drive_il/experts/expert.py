@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drive_il.config import (  # noqa: F401  (DEFAULT_TARGET_SPEEDS_MPS re-exported)
+from drive_il.config import (
     DEFAULT_TARGET_SPEEDS_MPS,
     ActionConfig,
     ExpertConfig,
@@ -76,7 +76,12 @@ class Expert(Policy):
     observes = Observes.WORLD
 
     def __init__(
-        self, *, action: ActionConfig, config: ExpertConfig, decision_dt_s: float, cost: TaskCost | None = None
+        self,
+        *,
+        action: ActionConfig,
+        config: ExpertConfig,
+        decision_dt_s: float,
+        cost: TaskCost | None = None,
     ) -> None:
         """``cost``: the scenario's task cost, which the planner minimises (None: the default section)."""
         self.action_config = action

@@ -147,9 +147,7 @@ def path_cost_terms(
     required = cost.min_gap_m + ego.v_mps * cost.time_headway_s
     short = _unit((required - ego.lead_gap_m) / np.maximum(required, 1e-6))
     headway = (short**2).mean(axis=1)
-    required_rear = (
-        cost.min_gap_m + np.maximum(ego.rear_v_mps - ego.v_mps, 0.0) * 2.0 * cost.time_headway_s
-    )
+    required_rear = cost.min_gap_m + np.maximum(ego.rear_v_mps - ego.v_mps, 0.0) * 2.0 * cost.time_headway_s
     rear_short = _unit((required_rear - ego.rear_gap_m) / np.maximum(required_rear, 1e-6))
     rear_headway = (np.where(np.isfinite(ego.rear_gap_m), rear_short, 0.0) ** 2).mean(axis=1)
 

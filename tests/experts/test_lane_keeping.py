@@ -51,7 +51,9 @@ def test_a_car_that_does_not_steer_drifts_off_and_costs_more(scenario):
     with make_backend(scenario) as backend:
         steered = run_episode(backend, scenario, make_expert(scenario), 200003)
         straight = run_episode(backend, scenario, Straight(action=scenario.action), 200003)
-    assert episode_cost(straight, scenario, horizon_steps=100) > 5 * episode_cost(steered, scenario, horizon_steps=100)
+    assert episode_cost(straight, scenario, horizon_steps=100) > 5 * episode_cost(
+        steered, scenario, horizon_steps=100
+    )
 
 
 def test_the_autopilot_drives_lane_keeping(scenario):

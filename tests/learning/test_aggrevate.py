@@ -39,7 +39,9 @@ from .conftest import first_state, random_student, tiny_highway
 def test_a_collision_costs_its_step_and_every_step_left():
     assert horizon_cost(np.array([0.25, 0.5]), collided=True, horizon_steps=5) == pytest.approx(0.25 + 1 + 3)
     assert horizon_cost(np.array([0.25, 0.5]), collided=False, horizon_steps=5) == pytest.approx(0.75)
-    assert horizon_cost(np.array([0.25, 0.5]), collided=True, horizon_steps=1) == pytest.approx(0.25), "after H"
+    assert horizon_cost(np.array([0.25, 0.5]), collided=True, horizon_steps=1) == pytest.approx(0.25), (
+        "after H"
+    )
 
 
 def test_advantages_are_relative_to_the_expert_action_and_fall_back_to_scaled_01():

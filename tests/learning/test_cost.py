@@ -14,7 +14,7 @@ from drive_il.rollout.episode import EgoTrace
 from drive_il.scenarios import load_scenario
 
 
-def _terms(cost=TaskCost(), **facts):
+def _terms(cost: TaskCost | None = None, **facts):
     base = dict(
         time_s=np.array([0.0, 1.0, 2.0]),
         speed_mps=np.array([30.0, 30.0, 30.0]),
@@ -23,7 +23,7 @@ def _terms(cost=TaskCost(), **facts):
         lane_segment=np.zeros(3, int),
         lane_index=np.ones(3, int),
     )
-    return task_terms(**(base | facts), cost=cost, desired_speed_mps=30.0)
+    return task_terms(**(base | facts), cost=cost or TaskCost(), desired_speed_mps=30.0)
 
 
 def test_free_driving_at_the_desired_speed_costs_nothing():
@@ -81,7 +81,7 @@ def test_a_trace_of_real_worlds_is_priced_and_the_env_reward_is_its_negation():
     try:
         env.reset(seed=200000)
         before = env._world
-        _, reward, *_ , info = env.step(1)  # IDLE
+        _, reward, *_, info = env.step(1)  # IDLE
         trace, segments = EgoTrace.start(), {}
         trace.add(before, segments)
         trace.add(env._world, segments)

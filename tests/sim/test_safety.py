@@ -36,6 +36,8 @@ def test_frame_follows_the_ego_heading(make_world):
 
 def test_gap_ahead_is_the_bumper_gap_in_the_ego_lane(make_world):
     # 25 m between centres of two 5 m cars: 20 m; a car in the next lane or behind is no leader
-    assert gap_ahead_m(make_world([[0, 0], [25, 0], [10, 4], [-8, 0]], speeds=[30, 20, 0, 0])) == pytest.approx(20)
+    assert gap_ahead_m(
+        make_world([[0, 0], [25, 0], [10, 4], [-8, 0]], speeds=[30, 20, 0, 0])
+    ) == pytest.approx(20)
     assert gap_ahead_m(make_world([[0, 0], [10, 4]], speeds=[30, 0])) == np.inf
     assert gap_ahead_m(make_world([[0, 0], [3, 0.5]], speeds=[10, 10])) == 0.0
