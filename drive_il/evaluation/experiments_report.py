@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import base64
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from drive_il.evaluation.html import Figure, Section
 from drive_il.evaluation.metrics import wilson_interval
-from drive_il.evaluation.tables import num, ok, rate_ci, text
+from drive_il.evaluation.paired import Comparison
+from drive_il.evaluation.tables import comparison_table, num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
 from drive_il.experiments.budget_point import BudgetPoint
 
@@ -145,6 +146,8 @@ class Budget:
     points: tuple[BudgetPoint, ...]
     intervals: str = ""
     cost: str = ""
+    comparisons: dict[str, tuple[Comparison, ...]] = field(default_factory=dict)
+    """Per budget, paired tests on the shared (training run, evaluation seed) pairs (:mod:`~drive_il.experiments.budget_compare`)."""
 
 
 @dataclass(frozen=True)
@@ -277,8 +280,19 @@ def budget_section(b: Budget, png: bytes | None) -> Section:
         if png
         else ()
     )
-    return Section("Label budget (budget.json)", (summary, b.cost) if b.cost else (summary,),
-                   tables=((header, rows),), figures=figures)  # fmt: skip
+    tables = [(header, rows)]
+    if b.comparisons:
+        head, found = comparison_table([c for tests in b.comparisons.values() for c in tests])
+        budgets = [budget for budget, tests in b.comparisons.items() for _ in tests]
+        tables.append(
+            (("budget", *head), [[budget, *row] for budget, row in zip(budgets, found, strict=True)])
+        )
+        paired = ("Paired tests at each budget, on the (training run, evaluation seed) pairs both learners drove: exact "
+                  "McNemar on collisions, paired bootstrap of the cost; n is the number of pairs.")  # fmt: skip
+    else:
+        paired = "No paired tests in this budget.json (written before they were added)."
+    text_ = (summary, b.cost, paired) if b.cost else (summary, paired)
+    return Section("Label budget (budget.json)", text_, tables=tuple(tables), figures=figures)
 
 
 def experiment_sections(e: Experiments) -> list[Section]:

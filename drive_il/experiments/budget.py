@@ -16,7 +16,9 @@ training runs on disjoint slices of the training seeds (:func:`~.horizon.replica
 then every student drives the same N evaluation seeds. Each point is one (learner, budget) with
 its labels and expert seconds averaged over the K runs, the collision rate and the cost of
 :mod:`drive_il.learning.cost` over all K x N episodes, and 95% intervals from a two-level bootstrap
-(runs with replacement, then each run's episodes with replacement). ``budget.json`` has every run.
+(runs with replacement, then each run's episodes with replacement). ``budget.json`` has every run
+and, per budget, the paired tests of :mod:`.budget_compare` (McNemar on collisions, paired bootstrap
+of the cost; DAgger vs BC and every other learner vs DAgger).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import numpy as np
 from drive_il.config import LabelMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.evaluation.records import completed
+from drive_il.experiments.budget_compare import budget_comparisons
 from drive_il.experiments.budget_point import BudgetPoint
 from drive_il.experiments.horizon import horizon_budget, replicate_scenario
 from drive_il.experiments.horizon_fit import two_level_bootstrap
@@ -58,6 +61,8 @@ class BudgetRun:
         expert_s: the expert's decision time those labels cost [s].
         collided: ``(N,)`` per evaluation seed, in seed order.
         cost: ``(N,)`` per-episode cost (:func:`~drive_il.learning.cost.episode_cost`).
+        seeds: ``(N,)`` the evaluation seed of each entry (the pairs of :mod:`.budget_compare`);
+            empty in runs written before it was kept.
     """
 
     learner: str
@@ -68,6 +73,7 @@ class BudgetRun:
     folder: str
     collided: tuple[bool, ...]
     cost: tuple[float, ...]
+    seeds: tuple[int, ...] = ()
 
 
 def check_options(scenario: Scenario, *, budgets: Sequence[int], train_seeds: int, eval_episodes: int,
@@ -114,8 +120,8 @@ def run_budget(
         for b in sorted(budgets):
             step = f"B{b}_train_seed_{r}"
             if job is not None and (done := job.done(step)) is not None:
-                found = [BudgetRun(**{**d, "collided": tuple(d["collided"]), "cost": tuple(d["cost"])})
-                         for d in done["runs"]]  # fmt: skip
+                found = [BudgetRun(**{**d, "collided": tuple(d["collided"]), "cost": tuple(d["cost"]),
+                                      "seeds": tuple(d.get("seeds", ()))}) for d in done["runs"]]  # fmt: skip
             else:
                 folder = out_dir / f"train_seed_{r}" / f"B{b}"
                 found = _one_budget(replicate, b, r, folder, learners, eval_seeds, rounds, executor)
@@ -126,6 +132,7 @@ def run_budget(
                 f"{x.learner} {np.mean(x.collided):.1%} collisions ({x.labels} labels, {x.expert_s:.0f} s)"
                 for x in found))  # fmt: skip
     points = aggregate(runs, rng=np.random.default_rng(seed))
+    comparisons = budget_comparisons(runs, rng=np.random.default_rng(seed))
     result = {
         "scenario": scenario.name,
         "budgets": sorted(budgets),
@@ -136,6 +143,7 @@ def run_budget(
         "cost": "sum over the episode of the task cost (the scenario's cost: section, each step in [0, 1)), a collision costing 1 per decision left (learning/cost.py)",
         "intervals": "95% percentile bootstrap over training runs, then each run's evaluation episodes",
         "points": [asdict(p) for p in points],
+        "comparisons": {b: [asdict(c) for c in tests] for b, tests in comparisons.items()},
         "runs": [asdict(x) for x in runs],
     }
     files.write_json(out_dir / "budget.json", result)
@@ -192,6 +200,7 @@ def _one_budget(scenario: Scenario, budget: int, replicate: int, out_dir: Path, 
             learner=name, budget=budget, train_seed=replicate, labels=int(labels), expert_s=float(expert_s),
             folder=str(folder), collided=tuple(bool(rec.collided) for rec in kept),
             cost=tuple(episode_cost(rec, scenario, horizon_steps=h) for rec in kept),
+            seeds=tuple(rec.seed for rec in kept),
         ))  # fmt: skip
     return out
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
 
 from drive_il.errors import ConfigError
 from drive_il.experiments.budget import BudgetRun, aggregate, run_budget
+from drive_il.experiments.budget_compare import budget_comparisons, pairs_at
 from drive_il.experiments.horizon_fit import two_level_bootstrap
 from drive_il.scenarios import load_scenario
 
@@ -34,6 +36,36 @@ def test_aggregate_pools_runs_per_learner_and_budget():
     assert [(p.learner, p.runs, p.episodes) for p in points] == [("bc", 1, 2), ("dagger", 2, 4)]
     dagger = points[1]
     assert dagger.collision_rate == pytest.approx(0.25) and dagger.labels == pytest.approx(100.5)
+
+
+def test_paired_tests_at_each_budget_have_known_mcnemar_values():
+    # 2 runs x 5 seeds: BC crashes on 3 pairs DAgger survives, DAgger on none BC survives: p = 2 / 2^3
+    bc = [_run("bc", r, [True, True, False, True, False]) for r in (0, 1)]
+    bc[1] = _run("bc", 1, [True, False, False, True, False])
+    dagger = [_run("dagger", r, [True, False, False, False, False]) for r in (0, 1)]
+    hg = [_run("hg-dagger", r, [True, False, False, False, False]) for r in (0, 1)]
+    found = budget_comparisons([*bc, *dagger, *hg], rng=np.random.default_rng(0))["100"]
+    assert [(c.a, c.b, c.metric) for c in found] == [
+        ("dagger", "bc", "collision_rate"), ("dagger", "bc", "cost"),
+        ("hg-dagger", "dagger", "collision_rate"), ("hg-dagger", "dagger", "cost"),
+    ]  # fmt: skip
+    mcnemar, cost = found[0], found[1]
+    assert (mcnemar.n, mcnemar.only_a, mcnemar.only_b) == (10, 0, 3)
+    assert mcnemar.p_value == pytest.approx(0.25) and mcnemar.value_b == pytest.approx(0.5)
+    assert cost.n == 10 and cost.difference == pytest.approx(0.2 - 0.5)
+    assert found[2].p_value == 1.0 and found[2].only_a == found[2].only_b == 0
+
+
+def test_pairs_follow_the_seeds_a_run_kept():
+    # DAgger lost seed 11 to a simulator error: seed 12 pairs with seed 12, not with the second entry
+    bc = replace(_run("bc", 0, [False, False, True]), seeds=(10, 11, 12))
+    dagger = replace(_run("dagger", 0, [False, True]), seeds=(10, 12))
+    (test, _) = budget_comparisons([bc, dagger], rng=np.random.default_rng(0))["100"]
+    assert test.n == 2 and test.only_a == test.only_b == 0
+    assert pairs_at(["bc", "exp-weights"]) == [] and pairs_at(["dagger", "bc", "query"])[-1] == (
+        "query",
+        "dagger",
+    )
 
 
 def test_bad_options_are_refused_before_anything_runs(tmp_path):
@@ -62,15 +94,17 @@ def test_a_tiny_real_budget_run(tmp_path):
 
 
 def test_the_report_renders_a_budget_folder(tmp_path):
-    from dataclasses import asdict
-
     from drive_il.evaluation.run_report import write_report
 
     runs = [_run("dagger", 0, [True, False]), _run("bc", 0, [True, True])]
+    tests = budget_comparisons(runs, rng=np.random.default_rng(0))
     doc = {"scenario": "highway", "budgets": [100], "training_seeds": 1, "eval_episodes": 2,
-           "points": [asdict(p) for p in aggregate(runs, rng=np.random.default_rng(0))]}  # fmt: skip
+           "points": [asdict(p) for p in aggregate(runs, rng=np.random.default_rng(0))],
+           "comparisons": {b: [asdict(c) for c in found] for b, found in tests.items()}}  # fmt: skip
     (tmp_path / "budget.json").write_text(json.dumps(doc))
     paths = write_report(tmp_path)
     summary = paths.summary_md.read_text()
     assert "Label budget (budget.json)" in summary and "| dagger | 100 |" in summary
+    assert "| 100 | dagger | bc | collision_rate | exact McNemar | 2 |" in summary, "the paired test, with n"
+    assert "| 100 | dagger | bc | cost | paired bootstrap | 2 |" in summary
     assert json.loads(paths.metrics_json.read_text())["experiments"]["budget"]["training_seeds"] == 1

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Gate
+from drive_il.config import AggreVaTeConfig, AggreVaTeLoss, Gate, TaskCost
 from drive_il.errors import PolicyError
 from drive_il.experts.expert import Expert
 from drive_il.learning.aggrevate import (
@@ -93,6 +93,22 @@ def test_cost_to_go_leaves_the_live_simulator_untouched():
     assert costs.shape == (5,) and ((costs >= 0) & (costs <= 3)).all()
     assert 5 <= used <= 15
     np.testing.assert_array_equal(before.vehicles.position_m, after.vehicles.position_m)
+
+
+def test_roll_outs_price_the_scenario_s_task_cost():
+    scenario = load_scenario("highway")
+    bare = scenario.model_copy(
+        update={"cost": TaskCost(progress=0.0, headway=0.0, comfort=0.0, lane_change=0.0)}
+    )
+    with make_backend(scenario) as backend:
+        backend.reset(5)
+        expert = Expert.for_scenario(scenario)
+        full, _ = cost_to_go(backend, expert, scenario, steps=3)
+        collisions_only, _ = cost_to_go(backend, expert, bare, steps=3)
+    assert ((collisions_only == 0) | (collisions_only >= 1)).all(), "nothing but collisions is priced"
+    free = collisions_only == 0
+    assert free.any() and (full[free] > 0).all(), "below the desired speed, every roll-out pays progress"
+    assert (full[free] < 3 * 9.1 / 1000 + 1e-9).all(), "at most the other weights' sum per step"
 
 
 def test_continuous_scenarios_are_refused():
