@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ import numpy as np
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import compare_collisions, compare_means
 from drive_il.evaluation.records import completed
-from drive_il.learning.aggrevate import aggrevate_learner
+from drive_il.learning.aggrevate import aggrevate_learner, soft_targets
 from drive_il.learning.cost import episode_cost
 from drive_il.learning.dagger import run_dagger
 from drive_il.learning.students import student_factory
@@ -38,9 +39,11 @@ from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 
 
-def cost_to_go_diagnostics(costs: np.ndarray, labels: np.ndarray) -> dict:
-    """What the roll-outs told the student at ``(S, 5)`` priced states with expert labels ``(S,)``."""
+def cost_to_go_diagnostics(costs: np.ndarray, labels: np.ndarray, *, temperature: float) -> dict:
+    """What the roll-outs told the student at ``(S, 5)`` priced states with expert labels ``(S,)``:
+    how often the expert's action is the cheapest, and the soft-argmin target's weight on it."""
     rows = np.arange(len(labels))
+    target = soft_targets(costs - costs[rows, labels][:, None], temperature=temperature)
     best = costs.min(axis=1)
     own = costs[rows, labels]
     spread = costs.max(axis=1) - best
@@ -52,6 +55,22 @@ def cost_to_go_diagnostics(costs: np.ndarray, labels: np.ndarray) -> dict:
         "expert_action_collides": float(np.mean(own >= 1.0)),
         "mean_excess_of_expert_action": float(np.mean(own - best)),
         "median_spread": float(np.median(spread)),
+        "soft_target_on_expert_action": float(target[rows, labels].mean()),
+        "soft_target_on_expert_action_no_collision": float(
+            target[rows, labels][costs.max(axis=1) < 1.0].mean()
+        ),
+    }
+
+
+def _spent(rounds: list[dict]) -> dict:
+    """Expert compute of rounds 1..R as ``rounds.json`` counts it (round 0, the shared demonstrations, left out)."""
+    return {
+        "expert_s": sum(r["expert_s"] for r in rounds),
+        "visited_states": sum(r["visited_states"] for r in rounds),
+        "rollout_steps": sum(r["rollout_steps"] for r in rounds),
+        "expert_decisions": sum(r["visited_states"] + r["rollout_steps"] for r in rounds),
+        "labels": rounds[-1]["labels"],
+        "collection_collisions": sum(r["collisions"] for r in rounds),
     }
 
 
@@ -69,6 +88,8 @@ def main() -> None:
     parser.add_argument("--seeds", choices=("validation", "eval"), default="validation")
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--reuse-dagger", type=Path, default=None,
+                        help="an earlier --out: its demonstrations and DAgger students (same options)")  # fmt: skip
     args = parser.parse_args()
     base = load_scenario(args.scenario)
     overrides = {k: v for k, v in (("rollout_steps", args.rollout_steps), ("query_every_steps", args.query_every),
@@ -77,26 +98,26 @@ def main() -> None:
     executor = open_executor(ExecutorKind.POOL, workers=args.workers)
     out = args.out
     demo_seeds = base.seeds.train.seeds(args.demo_episodes)
-    chunks = record_episodes(
-        base, policy_factory("expert"), demo_seeds, out / "demos.mcap", executor=executor
-    )
-    demos = [c.path for c in chunks]
     spent, students = {}, {}
+    if args.reuse_dagger is not None:
+        demos = sorted(args.reuse_dagger.glob("demos_part*.mcap"))
+        rounds = json.loads((args.reuse_dagger / "dagger" / "rounds.json").read_text())[1:]
+        spent["dagger"] = _spent(rounds)
+        students["dagger"] = args.reuse_dagger / "dagger" / f"policy_{args.rounds}"
+    else:
+        chunks = record_episodes(
+            base, policy_factory("expert"), demo_seeds, out / "demos.mcap", executor=executor
+        )
+        demos = [c.path for c in chunks]
     for name, per_round in (("dagger", args.dagger_episodes), ("aggrevate", args.aggrevate_episodes)):
+        if name in students:
+            continue
         cfg = base.dagger.model_copy(update={"rounds": args.rounds, "episodes_per_round": per_round})
         scenario = base.model_copy(update={"dagger": cfg})
         learner = aggrevate_learner(scenario) if name == "aggrevate" else None
         result = run_dagger(scenario, out_dir=out / name, demos=demos, demo_seeds=demo_seeds, executor=executor,
                             learner=learner, on_event=print)  # fmt: skip
-        later = result.rounds[1:]
-        spent[name] = {
-            "expert_s": sum(r.expert_s for r in later),
-            "visited_states": sum(r.visited_states for r in later),
-            "rollout_steps": sum(r.rollout_steps for r in later),
-            "expert_decisions": sum(r.visited_states + r.rollout_steps for r in later),
-            "labels": result.rounds[-1].labels,
-            "collection_collisions": sum(r.collisions for r in later),
-        }
+        spent[name] = _spent([asdict(r) for r in result.rounds[1:]])
         students[name] = out / name / f"policy_{args.rounds}"
         print(name, spent[name])
     seeds = (base.seeds.validation if args.seeds == "validation" else base.seeds.eval).seeds(
@@ -104,6 +125,7 @@ def main() -> None:
     )
     h = base.timing.decisions_per_episode
     collided, cost, summary = {}, {}, {}
+    students["bc"] = students["dagger"].parent / "policy_0"  # round 0: BC on the shared demonstrations
     for name, folder in students.items():
         records = completed(run_episodes(base, student_factory(folder), seeds, executor=executor))
         collided[name] = {r.seed: r.collided for r in records}
@@ -112,24 +134,30 @@ def main() -> None:
         summary[name] = {"collisions": k, "n": n, "rate": k / n, "wilson95": wilson_interval(k, n),
                          "mean_cost": float(np.mean(list(cost[name].values())))}  # fmt: skip
         print(name, summary[name])
-    mcnemar = compare_collisions("aggrevate", "dagger", collided["aggrevate"], collided["dagger"])
-    paired_cost = compare_means("aggrevate", "dagger", "cost", cost["aggrevate"], cost["dagger"],
-                                rng=np.random.default_rng(0))  # fmt: skip
+    tests = []
+    for a, b in (("aggrevate", "dagger"), ("aggrevate", "bc"), ("dagger", "bc")):
+        tests.append(compare_collisions(a, b, collided[a], collided[b]))
+        tests.append(compare_means(a, b, "cost", cost[a], cost[b], rng=np.random.default_rng(0)))
     data = load_dataset(sorted((out / "aggrevate").glob("round_*_part*.mcap")))
     priced = np.isfinite(data.cost_to_go).all(axis=1)
     why = cost_to_go_diagnostics(
-        np.asarray(data.cost_to_go[priced], float), np.asarray(data.label_meta[priced], int)
+        np.asarray(data.cost_to_go[priced], float),
+        np.asarray(data.label_meta[priced], int),
+        temperature=base.aggrevate.temperature,
     )
     doc = {"scenario": base.name, "seeds": args.seeds, "aggrevate": base.aggrevate.model_dump(mode="json"),
            "rounds": args.rounds, "demo_episodes": args.demo_episodes, "expert_compute": spent,
-           "evaluation": summary, "mcnemar": mcnemar.__dict__, "paired_cost": paired_cost.__dict__,
-           "cost_to_go": why}  # fmt: skip
+           "evaluation": summary, "comparisons": [asdict(c) for c in tests], "cost_to_go": why}  # fmt: skip
     (out / "aggrevate_vs_dagger.json").write_text(json.dumps(doc, indent=2, default=float))
-    print(f"McNemar aggrevate vs dagger: n={mcnemar.n}, only aggrevate {mcnemar.only_a}, only dagger "
-          f"{mcnemar.only_b}, p {mcnemar.p_text}")  # fmt: skip
-    print(
-        f"paired cost: {paired_cost.difference:+.3f} {paired_cost.ci95}, p {paired_cost.p_text}, n={paired_cost.n}"
-    )
+    for c in tests:
+        extra = (
+            f"only a {c.only_a}, only b {c.only_b}"
+            if c.only_a is not None
+            else f"diff {c.difference:+.3f} {c.ci95}"
+        )
+        print(
+            f"{c.a} vs {c.b} {c.metric} ({c.test}): n={c.n}, {c.value_a:.3f} vs {c.value_b:.3f}, {extra}, p {c.p_text}"
+        )
     print("cost-to-go at AggreVaTe's priced states:", why)
     executor.close()
 

@@ -307,17 +307,36 @@ class AggreVaTeLoss(enum.StrEnum):
 
 
 class AggreVaTeConfig(_Frozen):
-    """AggreVaTe: the expert's cost-to-go for every action, by roll-outs on simulator clones."""
+    """AggreVaTe: the expert's cost-to-go for every action, by roll-outs on simulator clones.
+
+    ``rollout_steps`` must reach a bad action's collision, or the roll-out prices a doomed action as
+    safe. Measured on highway (``benchmarks/collision_delay.py``, validation seeds 200000-200011, every
+    3rd state of expert episodes, each meta-action then the expert for up to 15 decisions): 52 of 600
+    first actions collided, 35 at the action's own decision, 13 one decision later, 4 two later, none
+    later, so 3 decisions saw all of them. 6 (twice the longest delay seen, 6 s at 1 Hz) leaves a
+    margin for the student's more crowded states while costing 25% less than the former 8 per state.
+
+    ``temperature`` is on the task cost's scale (:mod:`drive_il.config_cost`): with the default weights a
+    step that does not collide costs below 0.0091, so differences between safe actions are thousandths.
+    At 0.5 the soft-argmin target is nearly uniform over every action that does not collide; at 0.005
+    progress and headway differences count. On validation seeds 200000-200049 (highway, equal expert
+    compute with DAgger, ``benchmarks/aggrevate_vs_dagger.py``) 0.5 collided in 10/50 and 0.005 in 9/50:
+    no measurable difference; 0.005 is chosen for its scale.
+    """
 
     rollout_steps: int = Field(
-        default=8, ge=1, le=1000, description="decision steps per roll-out: the action, then the expert"
+        default=6, ge=1, le=1000, description="decision steps per roll-out: the action, then the expert"
     )
     query_every_steps: int = Field(
         default=2, ge=1, le=1000, description="estimate the cost-to-go at every k-th visited state"
     )
     loss: AggreVaTeLoss = AggreVaTeLoss.SOFT_ARGMIN
     temperature: float = Field(
-        default=0.5, gt=0, le=100, description="soft-argmin: advantage scale [cost units, one step = 1]"
+        default=0.005,
+        gt=0,
+        le=100,
+        description="soft-argmin: advantage scale [task-cost units: a collision step 1, any other step "
+        "below 0.0091 with the default weights, so 0.5 would tell actions apart only by collisions]",
     )
 
 

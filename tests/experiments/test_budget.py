@@ -79,13 +79,19 @@ def test_bad_options_are_refused_before_anything_runs(tmp_path):
 @pytest.mark.slow
 def test_a_tiny_real_budget_run(tmp_path):
     result = run_budget(load_scenario("lane-keeping"), budgets=[200], out_dir=tmp_path, train_seeds=2,
-                        eval_episodes=3, rounds=1, learners=["bc", "hg-dagger"])  # fmt: skip
+                        eval_episodes=3, rounds=1, learners=["bc", "dagger", "hg-dagger"])  # fmt: skip
     doc = json.loads((tmp_path / "budget.json").read_text())
     assert doc == json.loads(json.dumps(result))
     assert (tmp_path / "budget.png").stat().st_size > 0
     assert {(r["learner"], r["train_seed"]) for r in doc["runs"]} == {
-        (a, s) for a in ("bc", "hg-dagger") for s in (0, 1)
+        (a, s) for a in ("bc", "dagger", "hg-dagger") for s in (0, 1)
     }
+    tests = doc["comparisons"]["200"]
+    assert [(c["a"], c["b"], c["metric"], c["n"]) for c in tests] == [
+        ("dagger", "bc", "collision_rate", 6), ("dagger", "bc", "cost", 6),
+        ("hg-dagger", "dagger", "collision_rate", 6), ("hg-dagger", "dagger", "cost", 6),
+    ]  # fmt: skip
+    assert all(0 < c["p_value"] <= 1 for c in tests if c["metric"] == "cost")
     assert all(len(r["collided"]) == 3 and r["expert_s"] > 0 for r in doc["runs"])
     hg = [r for r in doc["runs"] if r["learner"] == "hg-dagger"]
     assert all(r["labels"] < 200 for r in hg), (
