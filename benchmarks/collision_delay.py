@@ -16,7 +16,7 @@ import argparse
 import numpy as np
 
 from drive_il.experts.factory import make_expert
-from drive_il.learning.aggrevate import ACTIONS, rollout_cost
+from drive_il.learning.aggrevate import ACTIONS, cost_to_go
 from drive_il.rollout.episode import run_episode
 from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
@@ -43,14 +43,18 @@ def main() -> None:
     parser.add_argument("--seeds", default="200000:200006", help="START:STOP (validation seeds)")
     parser.add_argument("--every", type=int, default=3, help="probe every k-th decision")
     parser.add_argument("--max-steps", type=int, default=15, help="longest roll-out [decisions]")
+    parser.add_argument(
+        "--short", type=int, default=6, help="AggreVaTe's roll-out length, compared with the longest"
+    )
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     expert = make_expert(scenario)
     start, stop = (int(x) for x in args.seeds.split(":"))
     delays, states, expert_cheapest, costs_all = [], 0, 0, []
+    short_cheapest, same_choice, repeat_gap = 0, 0, 0.0
 
     def probe(backend) -> None:
-        nonlocal states, expert_cheapest
+        nonlocal states, expert_cheapest, short_cheapest, same_choice, repeat_gap
         world = backend.world()
         if (
             world.step % args.every
@@ -64,11 +68,14 @@ def main() -> None:
             k = collision_step(backend, a, expert, max_steps=args.max_steps)
             if k:
                 delays.append(k)
-        costs = np.array(
-            [rollout_cost(backend.clone(), a, expert, scenario, steps=args.max_steps)[0] for a in ACTIONS]
-        )
+        costs, _ = cost_to_go(backend, expert, scenario, steps=args.max_steps)
         costs_all.append(costs)
         expert_cheapest += int(costs[own] <= costs.min() + 1e-12)
+        short, _ = cost_to_go(backend, expert, scenario, steps=args.short)
+        again, _ = cost_to_go(backend, expert, scenario, steps=args.short)
+        repeat_gap = max(repeat_gap, float(np.abs(short - again).max()))
+        short_cheapest += int(short[own] <= short.min() + 1e-12)
+        same_choice += int(costs[int(np.argmin(short))] <= costs.min() + 1e-12)
 
     with make_backend(scenario) as backend:
         for seed in range(start, stop):
@@ -85,6 +92,11 @@ def main() -> None:
     spread = c.max(axis=1) - c.min(axis=1)
     print(f"expert's own action the cheapest (N={args.max_steps}): {expert_cheapest}/{states}")
     print(f"states where the 5 costs differ by > 0.01: {(spread > 0.01).sum()}/{states}")
+    print(f"expert's own action the cheapest (N={args.short}): {short_cheapest}/{states}")
+    print(f"N={args.short}'s cheapest action also the cheapest at N={args.max_steps}: {same_choice}/{states}")
+    print(
+        f"largest difference between two roll-outs of the same state and action (N={args.short}): {repeat_gap:.3g}"
+    )
 
 
 if __name__ == "__main__":
