@@ -45,6 +45,9 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 CARD_VERSION = 1
 N_META_ACTIONS = len(MetaAction)
 META_ACTIONS = tuple(MetaAction)
+_META_DECISIONS = {a: Decision(action=a, driver=Driver.STUDENT) for a in META_ACTIONS}
+"""A student's meta-action decisions, built once: a :class:`Decision` is immutable, and building one
+on caches the simulator has just cold costs more than the network (2 us warm, about 9 us cold)."""
 """By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 LOG_STD_RANGE = (-5.0, 2.0)
 
@@ -151,7 +154,10 @@ class Student(Policy):
     observes = Observes.SENSOR
 
     def choose(self, observation: np.ndarray) -> Decision:
-        return Decision(action=self.act(observation), driver=Driver.STUDENT)
+        action = self.act(observation)
+        if self._meta:
+            return _META_DECISIONS[action]
+        return Decision(action=action, driver=Driver.STUDENT)
 
     def act(self, observation: np.ndarray) -> Action:
         """The action alone, without building a :class:`Decision`: one call into :mod:`.kernels`."""
