@@ -2,11 +2,12 @@
 
 For the RL and imitation ecosystem (SB3, CleanRL, imitation): the observation is what a drive-il
 student sees (the scenario's cheap sensor, seeded as in :func:`~drive_il.rollout.episode.run_episode`,
-so an episode here is the episode the roll-out loop drives from the same seed), the action is the
+so an episode here is the episode the roll-out loop drives from the same seed; a ``Box`` with the finite
+bounds the sensor guarantees, :func:`~drive_il.sensors.bounds.feature_bounds`), the action is the
 scenario's (``Discrete(5)`` meta-actions, or a ``Box`` of physical acceleration [m/s^2] and steering
 [rad]; steering only where the scenario steers only), and the reward is the simulator's (the task
 cost's negation once the scenario defines one). ``info`` has the episode's outcome at its end and,
-with ``expert_labels=True``, the privileged expert's action for the state and, for meta-actions,
+with ``expert_labels=True``, the privileged expert's action for the state (in the action space's layout) and, for meta-actions,
 which actions its plan predicts to collide: DAgger from outside drive-il.
 """
 
@@ -24,6 +25,7 @@ from drive_il.experts.factory import make_expert
 from drive_il.rollout.episode import sensor_rng
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
+from drive_il.sensors.bounds import feature_bounds
 from drive_il.sim.actions import ContinuousAction, MetaAction
 from drive_il.sim.backend import EventKind
 from drive_il.sim.factory import make_backend
@@ -41,19 +43,29 @@ class DriveILEnv(gym.Env):
         self._backend = make_backend(self.scenario)
         self._sensor = make_sensor(self.scenario.sensor)
         self._expert = make_expert(self.scenario) if expert_labels else None
-        shape = self._sensor.spec.shape
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+        bounds = feature_bounds(self._sensor.spec)
+        self.observation_space = gym.spaces.Box(bounds.low, bounds.high, dtype=np.float32)
         action = self.scenario.action
+        self._kept = slice(0, 2)
         if action.space is ActionSpace.DISCRETE_META:
             self.action_space = gym.spaces.Discrete(len(MetaAction))
         else:
             lows = [action.acceleration_range_mps2[0], action.steering_range_rad[0]]
             highs = [action.acceleration_range_mps2[1], action.steering_range_rad[1]]
-            keep = slice(0, 2) if action.longitudinal else slice(1, 2)
+            keep = self._kept = slice(0, 2) if action.longitudinal else slice(1, 2)
             self.action_space = gym.spaces.Box(
                 np.float32(lows[keep]), np.float32(highs[keep]), dtype=np.float32
             )
         self._world = None
+        self._expert_action: int | np.ndarray | None = None
+
+    @property
+    def expert_action(self) -> int | np.ndarray:
+        """The expert's action for the current state (``info["expert_action"]``), for policies that
+        roll the expert out (:class:`~drive_il.envs.expert_policy.ExpertPolicy`); planned once per state."""
+        if self._expert_action is None:
+            raise RuntimeError("expert_action needs expert_labels=True and a reset()")
+        return self._expert_action
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """An episode from ``seed`` (a scenario seed, as in ``drive-il eval --seed``); without one, a training seed
@@ -101,8 +113,9 @@ class DriveILEnv(gym.Env):
         if self._expert is not None and self._world is not None:
             decision = self._expert.choose(self._world)
             label = decision.label.action if decision.label is not None else decision.action
-            info["expert_action"] = int(label) if isinstance(label, MetaAction) else np.asarray(
-                [label.acceleration_mps2, label.steering_rad], np.float32)  # fmt: skip
+            self._expert_action = int(label) if isinstance(label, MetaAction) else np.asarray(
+                [label.acceleration_mps2, label.steering_rad], np.float32)[self._kept]  # fmt: skip
+            info["expert_action"] = self._expert_action
             plan = decision.label.plan if decision.label is not None else None
             if plan is not None and plan.action_collides:
                 info["expert_action_collides"] = np.asarray(plan.action_collides, bool)

@@ -57,3 +57,58 @@ def test_a_scenario_file_opens_through_the_generic_id():
     env = gym.make("drive_il/scenario", scenario="scenarios/merge.yaml")
     assert env.unwrapped.scenario.name == "merge"
     env.close()
+
+
+def _drive(env: gym.Env, seed: int, action) -> np.ndarray:
+    """Every observation of one episode driven with a constant ``action``, stacked."""
+    obs, _ = env.reset(seed=seed)
+    seen, done = [obs], False
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(action)
+        seen.append(obs)
+        done = terminated or truncated
+    return np.stack(seen)
+
+
+@pytest.mark.parametrize(
+    "sensor",
+    [
+        {"type": "kinematics", "position_noise_m": 0.0},
+        {"type": "lidar", "beams": 16, "range_m": 40.0},
+        {"type": "occupancy_grid"},
+    ],
+    ids=["noise-free kinematics", "lidar", "occupancy grid"],
+)
+def test_observations_lie_in_the_box_on_real_episodes(sensor):
+    """Highway episodes (IDLE throughout) read with each sensor: every observation is in the Box."""
+    from drive_il.config import Scenario
+
+    base = load_scenario("highway")
+    scenario = Scenario.model_validate({**base.model_dump(mode="json"), "sensor": sensor})
+    env = drive_il.envs.DriveILEnv(scenario)
+    space = env.observation_space
+    observations = _drive(env, 200002, 1)
+    env.close()
+    assert np.isfinite(space.high).any() and all(space.contains(o) for o in observations)
+    # some finite bound is reached, not just respected: presence flags of 1, empty lidar beams at range_m
+    assert (observations.max(axis=0) == space.high).any()
+
+
+def test_the_lane_camera_s_box_holds_its_episode_and_its_noisy_readings_are_unbounded():
+    env = gym.make("drive_il/lane-keeping")
+    space = env.observation_space
+    observations = _drive(env, 200003, np.zeros(1, np.float32))
+    env.close()
+    assert all(space.contains(o) for o in observations)
+    assert not np.isfinite(space.high[:2]).any()  # Gaussian noise on offset and heading error: no bound
+
+
+def test_the_kinematics_box_bounds_presence_heading_and_lane_counts():
+    from drive_il.sensors.bounds import feature_bounds
+    from drive_il.sensors.kinematics import KinematicsSensor
+
+    b = feature_bounds(KinematicsSensor().spec)  # default noise: positions and velocities unbounded
+    assert b.low.shape == (6, 5) and b.low[0, 0] == 0 and b.high[0, 0] == np.inf
+    assert b.high[0, 3] == np.float32(np.pi) and b.low[0, 3] == -np.float32(np.pi)
+    assert (b.low[1:, 0] == 0).all() and (b.high[1:, 0] == 1).all()
+    assert not np.isfinite(b.high[1:, 1:]).any()
