@@ -19,13 +19,13 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from drive_il.config import ActionSpace, Scenario
+from drive_il.config import Scenario
+from drive_il.envs.spaces import action_space, observation_space
 from drive_il.evaluation.records import outcome_of
 from drive_il.experts.factory import make_expert
 from drive_il.rollout.episode import sensor_rng
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
-from drive_il.sensors.bounds import feature_bounds
 from drive_il.sim.actions import ContinuousAction, MetaAction
 from drive_il.sim.backend import EventKind
 from drive_il.sim.factory import make_backend
@@ -43,19 +43,8 @@ class DriveILEnv(gym.Env):
         self._backend = make_backend(self.scenario)
         self._sensor = make_sensor(self.scenario.sensor)
         self._expert = make_expert(self.scenario) if expert_labels else None
-        bounds = feature_bounds(self._sensor.spec)
-        self.observation_space = gym.spaces.Box(bounds.low, bounds.high, dtype=np.float32)
-        action = self.scenario.action
-        self._kept = slice(0, 2)
-        if action.space is ActionSpace.DISCRETE_META:
-            self.action_space = gym.spaces.Discrete(len(MetaAction))
-        else:
-            lows = [action.acceleration_range_mps2[0], action.steering_range_rad[0]]
-            highs = [action.acceleration_range_mps2[1], action.steering_range_rad[1]]
-            keep = self._kept = slice(0, 2) if action.longitudinal else slice(1, 2)
-            self.action_space = gym.spaces.Box(
-                np.float32(lows[keep]), np.float32(highs[keep]), dtype=np.float32
-            )
+        self.observation_space = observation_space(self._sensor.spec)
+        self.action_space, self._kept = action_space(self.scenario.action)
         self._world = None
         self._expert_action: int | np.ndarray | None = None
 

@@ -1,4 +1,4 @@
-"""Logs out to other tools: imitation's ``Transitions`` layout as ``.npz`` (Minari when it is installed).
+"""Logs out to other tools: imitation's ``Transitions`` layout as ``.npz`` (Minari: :mod:`.minari_export`).
 
 The arrays are what :func:`~drive_il.recording.dataset.load_dataset` reads, laid out as the
 ``imitation`` library's ``Transitions`` (``obs``, ``acts``, ``next_obs``, ``dones``, plus ``infos``
@@ -59,12 +59,3 @@ def export_npz(logs: list[Path], out: Path) -> int:
     np.savez_compressed(buffer, **arrays)
     files.write_bytes(out, buffer.getvalue())
     return len(arrays["dones"])
-
-
-def export_minari(logs: list[Path], out: Path, dataset_id: str) -> int:
-    """Minari needs its package; refuse in one line where it is missing (``pip install minari``)."""
-    try:
-        import minari  # noqa: F401
-    except ImportError:
-        raise ExportError("--format minari: Minari is not installed (pip install 'minari>=0.5')") from None
-    raise ExportError("--format minari: not written yet; --format npz gives imitation's Transitions layout")

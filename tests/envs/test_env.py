@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import drive_il.envs  # noqa: F401  (registers drive_il/<scenario>)
+import drive_il.envs  # registers drive_il/<scenario>
 from drive_il.experts.factory import make_expert
 from drive_il.rollout.episode import run_episode
 from drive_il.scenarios import load_scenario, shipped_scenarios

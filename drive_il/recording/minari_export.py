@@ -1,0 +1,188 @@
+"""Logs to a Minari 0.5 dataset: ``MINARI_DATASETS_PATH=OUT minari.load_dataset(ID)`` opens it.
+
+One Minari episode per logged episode, every step of it (labelled or not: an episode is a trajectory,
+not a bag of samples), with the environment's spaces (:mod:`drive_il.envs.spaces`):
+
+- ``observations`` ``(T + 1, *shape)``: the student's sensor array at each decision, then once more the
+  last one: a log holds the terminal *world* but no sensor reading of it (the sensor is not read after
+  the last action), and Minari needs T + 1 rows;
+- ``actions`` ``(T,)`` or ``(T, A)``: the expert's labels, what a learner imitates; at a step nobody
+  labelled (the autopilot's logs), the executed action, with ``infos["labelled"]`` false;
+- ``rewards``: the simulator's, as logged; ``terminations`` true at the last step of an episode that ended
+  in a collision or at the task's end, ``truncations`` true at the last step of one that ran out of time
+  (or that the simulator refused);
+- ``infos`` (T rows, row t about the action taken from observation t): ``executed_action``,
+  ``expert_drove``, ``labelled``, ``step``, and per episode (repeated) ``seed`` and ``round``.
+
+Minari is imported here only; :func:`export_minari` is the one entry point.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.config import ActionConfig
+from drive_il.envs.spaces import action_space, observation_space
+from drive_il.evaluation.records import Outcome
+from drive_il.recording.dataset import Dataset, load_dataset
+from drive_il.recording.export import ExportError
+from drive_il.recording.reader import iter_messages, read_metadata
+from drive_il.recording.writer import Topic
+
+TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION.value, Outcome.TASK_END.value})
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeEnding:
+    """What a log says of an episode besides its samples: per-step rewards ``(T,)`` and its outcome."""
+
+    rewards: np.ndarray
+    outcome: str
+
+    @property
+    def terminated(self) -> bool:
+        return self.outcome in TERMINAL_OUTCOMES
+
+
+def episode_endings(path: Path) -> list[EpisodeEnding]:
+    """The rewards and outcome of each episode of ``path`` with at least one step, in file order.
+
+    The order is :func:`load_dataset`'s episode numbering of the same file.
+    """
+    rewards: dict[int, dict[int, float]] = {}
+    endings: list[EpisodeEnding] = []
+    for topic, _, message in iter_messages(path, [Topic.REWARD, Topic.EPISODE_END]):
+        if topic == Topic.REWARD:
+            rewards.setdefault(message.episode, {})[message.step] = message.reward
+        elif message.steps > 0:
+            by_step = rewards.pop(message.episode, {})
+            values = np.array([by_step.get(k, np.nan) for k in range(message.steps)], np.float64)
+            endings.append(EpisodeEnding(rewards=values, outcome=message.outcome))
+    return endings
+
+
+def _actions(data: Dataset, kept: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(actions, executed, labelled)`` of ``data``'s rows in the action space's layout."""
+    if data.action_space == "discrete_meta":
+        labelled = data.label_meta >= 0
+        executed = data.executed_meta.astype(np.int64)
+        return np.where(labelled, data.label_meta, executed).astype(np.int64), executed, labelled
+    labelled = np.isfinite(data.label_continuous[:, 0])
+    executed = data.executed_continuous[:, kept]
+    return np.where(labelled[:, None], data.label_continuous[:, kept], executed), executed, labelled
+
+
+def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
+    """Minari ``EpisodeBuffer`` s of every episode in ``path``, numbered from ``first_id``."""
+    from minari.data_collector.episode_buffer import EpisodeBuffer
+
+    data = load_dataset([path], labelled_only=False)
+    endings = episode_endings(path)
+    if len(endings) != len(data.episodes):
+        raise ExportError(f"{path}: {len(data.episodes)} episodes of samples but {len(endings)} episode ends")
+    actions, executed, labelled = _actions(data, kept)
+    buffers = []
+    for k, ending in enumerate(endings):
+        rows = np.flatnonzero(data.episode == k)
+        rows = rows[np.argsort(data.step[rows], kind="stable")]
+        if len(rows) != len(ending.rewards) or np.isnan(ending.rewards).any():
+            raise ExportError(
+                f"{path}: episode {k} has {len(rows)} samples but {len(ending.rewards)} rewards"
+            )
+        last = np.arange(len(rows)) == len(rows) - 1
+        buffers.append(
+            EpisodeBuffer(
+                id=first_id + k,
+                seed=int(data.seed[rows[0]]),
+                observations=np.concatenate([data.observations[rows], data.observations[rows[-1:]]]),
+                actions=actions[rows],
+                rewards=ending.rewards,
+                terminations=last & ending.terminated,
+                truncations=last & (not ending.terminated),
+                infos={
+                    "executed_action": executed[rows],
+                    "expert_drove": data.expert_drove[rows],
+                    "labelled": labelled[rows],
+                    "step": data.step[rows].astype(np.int64),
+                    "seed": data.seed[rows],
+                    "round": data.round[rows].astype(np.int64),
+                },
+            )
+        )
+    return buffers
+
+
+@contextlib.contextmanager
+def _datasets_root(out: Path) -> Iterator[None]:
+    """``MINARI_DATASETS_PATH`` set to ``out`` (Minari finds its root only there), restored afterwards.
+
+    Minari's advice to give an author, a code link and an environment spec is silenced: a dataset made
+    from logs has none of them to give.
+    """
+    previous = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(out)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=UserWarning, module="minari")
+            yield
+    finally:
+        if previous is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = previous
+
+
+def export_minari(logs: list[Path], out: Path, dataset_id: str, *, force: bool = False) -> int:
+    """Write the Minari dataset ``dataset_id`` under the folder ``out``; the number of steps written.
+
+    ``out`` plays ``MINARI_DATASETS_PATH``; the dataset lands in ``out/<dataset_id>/``, which must not
+    exist yet (Minari never overwrites a dataset) unless ``force`` (then it is deleted first). Minari
+    writes in place: a failed export can leave a partial dataset behind, which ``force`` replaces.
+    """
+    try:
+        import minari
+    except ImportError:
+        raise ExportError(
+            "--format minari: Minari is not installed (pip install -e '.[ecosystem]')"
+        ) from None
+    meta = read_metadata(logs[0])
+    obs_space = observation_space(meta.sensor_spec)
+    act_space, kept = action_space(ActionConfig.model_validate(meta.scenario_config["action"]))
+    buffers = []
+    for path in logs:
+        theirs = read_metadata(path)
+        if theirs.sensor_spec != meta.sensor_spec or theirs.action_space != meta.action_space:
+            raise ExportError(
+                f"{path}: sensor or action space differs from {logs[0]}'s; one dataset, one env"
+            )
+        buffers += episode_buffers(path, kept, len(buffers))
+    if not buffers:
+        raise ExportError(f"{logs[0]}: no episode with a step to export")
+    target = out / dataset_id
+    if target.exists() and not force:
+        raise ExportError(f"{target}: a Minari dataset of that id exists; --force replaces it")
+    if target.exists():
+        shutil.rmtree(target)
+    try:
+        with _datasets_root(out):
+            minari.create_dataset_from_buffers(
+                dataset_id=dataset_id,
+                buffer=buffers,
+                observation_space=obs_space,
+                action_space=act_space,
+                algorithm_name=f"drive-il {meta.scenario_name}: the privileged expert's labels",
+                description=f"drive-il logs of scenario {meta.scenario_name} (world hash "
+                f"{meta.world_hash[:12]}): actions are the expert's labels, infos hold the executed actions",
+                jpeg_encoding=False,
+            )
+    except ValueError as exc:  # Minari's own refusals (a malformed id): one line
+        raise ExportError(f"--format minari: {exc}") from None
+    return sum(len(b.rewards) for b in buffers)
