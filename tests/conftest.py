@@ -200,3 +200,19 @@ def apply_mutations(doc, data, *, at_least: int = 0, at_most: int = 3) -> None:
 def mutations() -> SimpleNamespace:
     """The document mutations of the property tests (dropped, replaced, retyped keys; out-of-range values)."""
     return SimpleNamespace(apply=apply_mutations, mutate=mutate, values=values)
+
+
+def collect_log(folder: Path, scenario: str, episodes: int, seed: int, policy: str = "expert") -> Path:
+    """``episodes`` episodes from ``seed`` on, labelled by the expert, through the real ``collect`` command."""
+    from drive_il.cli.main import main
+
+    log = folder / f"{scenario}-{policy}-{seed}.mcap"
+    args = ["collect", scenario, "--policy", policy, "--episodes", str(episodes), "--seed", str(seed)]
+    assert main([*args, "--out", str(log), "--no-scene"]) == 0
+    return log
+
+
+@pytest.fixture(scope="session")
+def collect() -> Callable[..., Path]:
+    """:func:`collect_log`, for tests: ``collect(folder, scenario, episodes, seed, policy="expert")``."""
+    return collect_log

@@ -22,7 +22,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from drive_il import __version__
-from drive_il.cli import theory
+from drive_il.cli import export, theory
 from drive_il.cli.options import (
     add_executor_options,
     add_output_options,
@@ -500,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("run_dir", metavar="RUN_DIR")
     report.set_defaults(run=_cmd_report)
     theory.add_commands(commands)
+    export.add_commands(commands)
     return parser
 
 

@@ -200,6 +200,11 @@ class Student(Policy):
     def reset(self, *, seed: int) -> None:
         self._memory[:] = 0.0
 
+    @property
+    def folded_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded into the first."""
+        return list(self._layers)
+
     def forward(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
         """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh.
 

@@ -19,17 +19,9 @@ from drive_il.sensors import make_sensor
 minari = pytest.importorskip("minari", reason="the ecosystem extra (pip install -e '.[ecosystem]')")
 
 
-def _collect(folder: Path, scenario: str, episodes_: int, seed: int) -> Path:
-    """The expert's episodes on validation seeds, through the real ``collect`` command."""
-    log = folder / f"{scenario}.mcap"
-    assert main(["collect", scenario, "--episodes", str(episodes_), "--seed", str(seed), "--out", str(log),
-                 "--no-scene"]) == 0  # fmt: skip
-    return log
-
-
 @pytest.fixture(scope="module")
-def highway_log(tmp_path_factory) -> Path:
-    return _collect(tmp_path_factory.mktemp("minari"), "highway", 2, 200005)
+def highway_log(tmp_path_factory, collect) -> Path:
+    return collect(tmp_path_factory.mktemp("minari"), "highway", 2, 200005)
 
 
 def _load(root: Path, dataset_id: str, monkeypatch):
@@ -62,8 +54,8 @@ def test_a_minari_dataset_of_expert_logs_is_the_logs_dataset(highway_log: Path, 
         assert all(dataset.observation_space.contains(o) for o in episode.observations)
 
 
-def test_continuous_steering_labels_keep_the_environment_s_layout(tmp_path: Path, monkeypatch):
-    log = _collect(tmp_path, "lane-keeping", 1, 200006)
+def test_continuous_steering_labels_keep_the_environment_s_layout(tmp_path: Path, monkeypatch, collect):
+    log = collect(tmp_path, "lane-keeping", 1, 200006)
     export_minari([log], tmp_path / "datasets", "lane-keeping-v0")
     episode = next(_load(tmp_path / "datasets", "lane-keeping-v0", monkeypatch).iterate_episodes())
     data = load_dataset([log])

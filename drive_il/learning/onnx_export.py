@@ -1,0 +1,158 @@
+"""A saved student as one ONNX file, and that file driving as a drive-il policy through onnxruntime.
+
+``drive-il export onnx STUDENT --out FILE`` writes :func:`student_model`: the whole decision from the
+sensor's array to the action (features, normalisation, MLP, safety veto; see
+:mod:`drive_il.learning.onnx_graph`), so a car's computer needs only an ONNX runtime. The file's
+interface, batch size free:
+
+- input ``observation``: float32 ``(B, *spec.shape)``, the sensor's array;
+- input ``previous_observation`` (students with held lane slots only): the same sensor's array one
+  decision earlier; at an episode's first decision, the observation itself (what the student does
+  after a reset);
+- output ``action``: int64 ``(B,)`` meta-action indices (``LANE_LEFT, IDLE, LANE_RIGHT, FASTER,
+  SLOWER``), veto applied; or float64 ``(B, 2)`` (acceleration [m/s^2], steering [rad]);
+- output ``outputs``: float32 ``(B, H)``, the network's head: 5 logits, then 5 collision logits with a
+  safety head; or the Gaussian head's 2 means and 2 log-stds (pre-tanh).
+
+The model's metadata carries the student's card fields a user needs: the sensor spec (and its
+fingerprint), the feature map, the safety threshold, the action config.
+
+onnx and onnxruntime are imported only when called (the ``ecosystem`` extra); without them the
+command is one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.errors import PolicyError
+from drive_il.learning import kernels
+from drive_il.learning.features import SLOTS, FeatureMap
+from drive_il.learning.students import META_ACTIONS, N_META_ACTIONS, Student
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
+from drive_il.sim.actions import Action, ActionSpace, ContinuousAction
+
+OBSERVATION, PREVIOUS, ACTION, OUTPUTS = "observation", "previous_observation", "action", "outputs"
+MISSING = "ONNX export needs onnx and onnxruntime (pip install -e '.[ecosystem]')"
+
+
+def require_onnx() -> None:
+    """Refuse in one line where the ``ecosystem`` extra is not installed."""
+    try:
+        import onnx  # noqa: F401
+        import onnxruntime  # noqa: F401
+    except ImportError:
+        raise PolicyError(MISSING) from None
+
+
+def needs_previous(student: Student) -> bool:
+    return student.feature_map is FeatureMap.HELD_LANE_SLOTS
+
+
+def student_model(student: Student):
+    """The student's decision as an ``onnx.ModelProto`` (checked by ``onnx.checker``)."""
+    require_onnx()
+    import onnx
+    from onnx import TensorProto, helper
+
+    from drive_il.learning import onnx_graph as og
+
+    g = og.Graph()
+    shape = ["batch", *student.spec.shape]
+    inputs = [helper.make_tensor_value_info(OBSERVATION, TensorProto.FLOAT, shape)]
+    if student.feature_map is FeatureMap.RAW:
+        x = g.op("Flatten", OBSERVATION, axis=1)
+    else:
+        x = og.lane_slot_nodes(g, OBSERVATION)
+        if needs_previous(student):
+            inputs.append(helper.make_tensor_value_info(PREVIOUS, TensorProto.FLOAT, shape))
+            x = og.hold_nodes(g, x, og.lane_slot_nodes(g, PREVIOUS), SLOTS)
+        x = g.op("Cast", x, to=TensorProto.FLOAT)
+    layers = student.folded_layers  # what the student drives with, so both compute the same
+    og.mlp_nodes(g, x, layers, OUTPUTS)
+    head = layers[-1][1].shape[0]
+    if student.action.space is ActionSpace.DISCRETE_META:
+        og.veto_nodes(g, OUTPUTS, N_META_ACTIONS, None if student.safety_threshold is None else kernels.risk_limit(student.safety_threshold),
+                      ACTION)  # fmt: skip
+        action_info = helper.make_tensor_value_info(ACTION, TensorProto.INT64, ["batch"])
+    else:
+        cfg = student.action
+        lows = np.array([cfg.acceleration_range_mps2[0], cfg.steering_range_rad[0]])
+        highs = np.array([cfg.acceleration_range_mps2[1], cfg.steering_range_rad[1]])
+        og.continuous_nodes(g, OUTPUTS, lows, highs, ACTION)
+        action_info = helper.make_tensor_value_info(ACTION, TensorProto.DOUBLE, ["batch", 2])
+    outputs = [action_info, helper.make_tensor_value_info(OUTPUTS, TensorProto.FLOAT, ["batch", head])]
+    graph = helper.make_graph(g.nodes, f"drive_il_{student.name}", inputs, outputs, g.initializers)
+    model = helper.make_model(
+        graph, opset_imports=[helper.make_opsetid("", og.OPSET)], producer_name="drive-il"
+    )
+    model.ir_version = 8  # what opset 17 needs; readable by onnxruntime 1.14 and later
+    helper.set_model_props(model, {
+        "name": student.name,
+        "features": student.feature_map.value,
+        "safety_threshold": json.dumps(student.safety_threshold),
+        "sensor_spec": student.spec.canonical_json(),
+        "sensor_spec_fingerprint": student.spec.fingerprint(),
+        "action": json.dumps(student.action.model_dump(mode="json"), sort_keys=True),
+    })  # fmt: skip
+    onnx.checker.check_model(model, full_check=True)
+    return model
+
+
+def export_onnx(student_folder: Path, out: Path) -> Path:
+    """Write the student in ``student_folder`` to the ONNX file ``out`` (atomically)."""
+    from drive_il.jobs import files
+
+    model = student_model(Student.load(student_folder))
+    files.write_bytes(out, model.SerializeToString())
+    return out
+
+
+class OnnxStudent(Policy):
+    """An exported student driving through onnxruntime, one decision per call (batch 1, one thread).
+
+    It keeps the last observation for ``previous_observation``, as the student keeps its memory.
+    """
+
+    observes = Observes.SENSOR
+
+    def __init__(self, path: Path, student: Student, *, name: str = "onnx") -> None:
+        require_onnx()
+        import onnxruntime
+
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = options.inter_op_num_threads = 1
+        self.session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        self.name = name
+        self.action = student.action
+        self._meta = student.action.space is ActionSpace.DISCRETE_META
+        self._previous: np.ndarray | None = None
+        self._needs_previous = needs_previous(student)
+
+    def reset(self, *, seed: int) -> None:
+        self._previous = None
+
+    def run(
+        self, observations: np.ndarray, previous: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(action, outputs)`` for a batch (``previous``: see the module docstring; default the batch itself)."""
+        feeds = {OBSERVATION: observations}
+        if self._needs_previous:
+            feeds[PREVIOUS] = observations if previous is None else previous
+        action, outputs = self.session.run([ACTION, OUTPUTS], feeds)
+        return action, outputs
+
+    def choose(self, observation: np.ndarray) -> Decision:
+        batch = observation[None].astype(np.float32, copy=False)
+        action, _ = self.run(batch, batch if self._previous is None else self._previous)
+        self._previous = batch
+        return Decision(action=self._to_action(action[0]), driver=Driver.STUDENT)
+
+    def _to_action(self, value: np.ndarray) -> Action:
+        if self._meta:
+            return META_ACTIONS[int(value)]
+        return ContinuousAction(float(value[0]), float(value[1]))  # the graph scaled to physical units

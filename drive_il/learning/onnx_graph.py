@@ -1,0 +1,161 @@
+"""A student's decision as an ONNX graph: the same arithmetic as :mod:`drive_il.learning.kernels`, in ONNX ops.
+
+Every piece of a decision is expressible in standard ONNX (opset 17), so the graph starts at the
+sensor's array, not at a feature vector:
+
+- lane slots (:func:`lane_slot_nodes`): in float64, as the kernel computes them (presence test, lane
+  bands by ``Round`` of ``dy / 4 m``, which rounds half to even like ``np.rint``, the nearest car
+  ahead and behind per band by ``ArgMin``, whose first-minimum rule is the kernel's strict ``<``);
+- the one-frame hold: per slot, the previous frame's reading where its car was closer;
+- the MLP in float32, the normalisation folded into the first layer exactly as
+  :class:`~drive_il.learning.students.Student` folds it;
+- the safety veto (the best logit among actions whose collision logit is at most the limit, compared
+  in float64 as the kernel does; the least risky action when all are vetoed), or the continuous head's
+  tanh and scaling to physical units.
+
+What may differ from the compiled kernel is the last bit of a float32 matrix product and of ``tanh``
+(onnxruntime's own kernels), so logits agree to a tolerance and chosen actions agree except at exact
+near-ties (tests measure both on recorded states).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import onnx
+from onnx import TensorProto, helper, numpy_helper
+
+from drive_il.learning.features import BANDS, CAR_LENGTH_M, EGO_FEATURES, LANE_WIDTH_M, NO_GAP_M, PER_SLOT
+
+OPSET = 17
+
+
+class Graph:
+    """Nodes and constants under fresh names: ``op`` adds one node and returns its output's name."""
+
+    def __init__(self) -> None:
+        self.nodes: list[onnx.NodeProto] = []
+        self.initializers: list[onnx.TensorProto] = []
+        self._names = itertools.count()
+
+    def _fresh(self, stem: str) -> str:
+        return f"{stem}_{next(self._names)}"
+
+    def const(self, value, dtype) -> str:
+        """A constant tensor (an initializer) of ``value`` as ``dtype``."""
+        name = self._fresh("c")
+        self.initializers.append(numpy_helper.from_array(np.asarray(value, dtype), name))
+        return name
+
+    def op(self, op_type: str, *inputs: str, out: str | None = None, **attrs) -> str:
+        name = out if out is not None else self._fresh(op_type.lower())
+        self.nodes.append(helper.make_node(op_type, list(inputs), [name], **attrs))
+        return name
+
+    def columns(self, x: str, start: int, stop: int, axis: int) -> str:
+        """``x[..., start:stop, ...]`` along ``axis``."""
+        ints = np.int64
+        return self.op(
+            "Slice", x, self.const([start], ints), self.const([stop], ints), self.const([axis], ints)
+        )
+
+    def where(self, condition: str, a: str, b: str) -> str:
+        return self.op("Where", condition, a, b)
+
+
+def _slot(g: Graph, found: str, centre_m: str, closing_mps: str) -> list[str]:
+    """The five slot features of :func:`~drive_il.learning.features.slot_values`, ``(B, 1)`` float64 each."""
+    d = np.float64
+    zero = g.const(0.0, d)
+    gap = g.where(found, g.op("Sub", centre_m, g.const(CAR_LENGTH_M, d)), g.const(NO_GAP_M, d))
+    closing = g.where(found, closing_mps, zero)
+    inverse_ttc = g.op("Div", g.op("Max", closing, zero), g.op("Max", gap, g.const(0.5, d)))
+    one = g.const(1.0, d)
+    proximity = g.where(found, g.op("Div", one, g.op("Add", one, g.op("Max", gap, zero))), zero)
+    overlap = g.op("Clip", g.op("Div", g.op("Neg", gap), g.const(CAR_LENGTH_M, d)), zero, one)
+    return [gap, closing, inverse_ttc, proximity, g.where(found, overlap, zero)]
+
+
+def lane_slot_nodes(g: Graph, observation: str) -> str:
+    """``(B, 1+K, 5)`` float32 kinematics observations to ``(B, 35)`` float64 lane-slot features."""
+    d = np.float64
+    obs = g.op("Cast", observation, to=TensorProto.DOUBLE)
+    ego = g.op("Flatten", g.columns(obs, 0, 1, axis=1), axis=1)
+    others = g.columns(obs, 1, 1 << 30, axis=1)
+
+    def column(k: int) -> str:
+        return g.op("Squeeze", g.columns(others, k, k + 1, axis=2), g.const([2], np.int64))
+
+    present = g.op("Greater", column(0), g.const(0.5, d))
+    dx, dvx = column(1), column(3)
+    band = g.op("Round", g.op("Div", column(2), g.const(LANE_WIDTH_M, d)))
+    ahead = g.op("Greater", dx, g.const(0.0, d))
+    distance_all = g.op("Abs", dx)
+    inf = g.const(np.inf, d)
+    features = [ego]
+    for b in BANDS:
+        in_band = g.op("And", present, g.op("Equal", band, g.const(float(b), d)))
+        for is_ahead in (True, False):
+            side = ahead if is_ahead else g.op("Not", ahead)
+            distance = g.where(g.op("And", in_band, side), distance_all, inf)
+            nearest = g.op("ArgMin", distance, axis=1, keepdims=1, select_last_index=0)
+            centre = g.op("GatherElements", distance, nearest, axis=1)
+            rel = g.op("GatherElements", dvx, nearest, axis=1)
+            found = g.op("Less", centre, inf)
+            features += _slot(
+                g, found, g.where(found, centre, g.const(0.0, d)), g.op("Neg", rel) if is_ahead else rel
+            )
+    return g.op("Concat", *features, axis=1)
+
+
+def hold_nodes(g: Graph, current: str, previous: str, slots: int) -> str:
+    """:func:`~drive_il.learning.features.hold` on ``(B, 35)`` lane slots: a closer car last frame is kept."""
+    ints = np.int64
+    shape = g.const([0, slots, PER_SLOT], ints)
+    cur = g.op("Reshape", g.columns(current, EGO_FEATURES, 1 << 30, axis=1), shape)
+    prev = g.op("Reshape", g.columns(previous, EGO_FEATURES, 1 << 30, axis=1), shape)
+    closer = g.op("Less", g.columns(prev, 0, 1, axis=2), g.columns(cur, 0, 1, axis=2))
+    held = g.op("Reshape", g.where(closer, prev, cur), g.const([0, slots * PER_SLOT], ints))
+    return g.op("Concat", g.columns(current, 0, EGO_FEATURES, axis=1), held, axis=1)
+
+
+def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out: str) -> str:
+    """tanh MLP over float32 ``x``: ``x @ W + b`` per layer, tanh between layers; the last layer's output ``out``."""
+    for k, (w, b) in enumerate(layers):
+        last = k == len(layers) - 1
+        y = g.op(
+            "Add",
+            g.op("MatMul", x, g.const(w, np.float32)),
+            g.const(b, np.float32),
+            out=out if last else None,
+        )
+        x = y if last else g.op("Tanh", y)
+    return x
+
+
+def veto_nodes(g: Graph, outputs: str, actions: int, limit: float | None, out: str) -> str:
+    """``(B,)`` int64 meta-action indices from ``(B, actions[*2])`` head outputs (``kernels.meta_choice``)."""
+    logits = g.columns(outputs, 0, actions, axis=1)
+    if limit is None:
+        return g.op("ArgMax", logits, axis=1, keepdims=0, select_last_index=0, out=out)
+    risk = g.columns(outputs, actions, 2 * actions, axis=1)
+    allowed = g.op("LessOrEqual", g.op("Cast", risk, to=TensorProto.DOUBLE), g.const(limit, np.float64))
+    masked = g.where(allowed, logits, g.const(-np.inf, np.float32))
+    best = g.op("ArgMax", masked, axis=1, keepdims=0, select_last_index=0)
+    least_risky = g.op("ArgMin", risk, axis=1, keepdims=0, select_last_index=0)
+    any_allowed = g.op("Cast", g.op("ReduceMax", g.op("Cast", allowed, to=TensorProto.INT64), axes=[1], keepdims=0),
+                       to=TensorProto.BOOL)  # fmt: skip
+    return g.op("Where", any_allowed, best, least_risky, out=out)
+
+
+def continuous_nodes(g: Graph, outputs: str, lows: np.ndarray, highs: np.ndarray, out: str) -> str:
+    """``(B, 2)`` float64 (acceleration [m/s^2], steering [rad]): ``unit_to_action(tanh(mean))``, float32 then float64."""
+    f = np.float32
+    unit = g.op("Clip", g.op("Tanh", g.columns(outputs, 0, 2, axis=1)), g.const(-1.0, f), g.const(1.0, f))
+    half = g.op(
+        "Cast", g.op("Mul", g.op("Add", unit, g.const(1.0, f)), g.const(0.5, f)), to=TensorProto.DOUBLE
+    )
+    return g.op(
+        "Add", g.const(lows, np.float64), g.op("Mul", half, g.const(highs - lows, np.float64)), out=out
+    )
