@@ -4,7 +4,9 @@ Measured as the run report measures it (drive_il.evaluation.decision_time): each
 evaluation seeds in turn, episode by episode in this process, and the runner times one act() per
 decision (the student from its sensor's array, features and safety veto included; the expert from
 the privileged world; the simulator excluded). The ratio is the point (bars: student <= 0.2 ms per
-decision, >= 1000x cheaper than the expert). For reference it also prints what 200 back-to-back
+decision, >= 1000x cheaper than the expert). With the ecosystem extra installed it also times the same
+student exported to ONNX (``drive-il export onnx``) and run by onnxruntime (one thread, batch 1), timed
+the same way, beside the student's line. For reference it also prints what 200 back-to-back
 repeats of one recorded state cost the student, how this script used to time it: warm caches that no
 decision made while driving finds, 7-10x cheaper.
 
@@ -27,6 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from drive_il.errors import PolicyError
 from drive_il.evaluation.decision_time import time_decisions
 from drive_il.experts.expert import Expert
 from drive_il.learning.bc import train_student
@@ -40,6 +43,23 @@ from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
+
+
+def onnx_policy(student: Student, path: Path) -> Policy | None:
+    """``student`` exported to ``path`` and driven by onnxruntime; None without the ecosystem extra."""
+    try:
+        from drive_il.learning.onnx_export import OnnxStudent, require_onnx, write_onnx
+
+        require_onnx()
+    except PolicyError:
+        return None
+    return OnnxStudent(write_onnx(student, path), student)
+
+
+def onnx_version() -> str:
+    import onnxruntime
+
+    return onnxruntime.__version__
 
 
 class Constant(Policy):
@@ -82,8 +102,12 @@ def main() -> None:
             if args.student
             else train_student(load_dataset([log_path]), scenario=scenario, name="bench").student
         )
-    seeds = scenario.seeds.eval.seeds(args.episodes)
-    timing = time_decisions(scenario, {"expert": expert, "student": student, "floor": Constant()}, seeds)
+        policies = {"expert": expert, "student": student, "floor": Constant()}
+        onnx = onnx_policy(student, Path(tmp) / "student.onnx")
+        if onnx is not None:
+            policies["onnx"] = onnx
+        seeds = scenario.seeds.eval.seeds(args.episodes)
+        timing = time_decisions(scenario, policies, seeds)
     e, s, floor = timing["expert"], timing["student"], timing["floor"]
     print(
         f"{args.episodes} episodes of {scenario.name} (seeds {seeds[0]}..{seeds[-1]}), batch 1, CPU, serial"
@@ -92,6 +116,12 @@ def main() -> None:
           f" {expert.planner.candidates} candidates)")  # fmt: skip
     print(f"student {s.decision_ms_mean:9.4f} ms per decision (p95 {s.decision_ms_p95:.4f}, {s.steps} decisions,"
           f" MLP {student.hidden}, compiled)")  # fmt: skip
+    if "onnx" in timing:
+        o = timing["onnx"]
+        print(f"onnx    {o.decision_ms_mean:9.4f} ms per decision (p95 {o.decision_ms_p95:.4f}, {o.steps} decisions,"
+              f" the same student in onnxruntime {onnx_version()}, 1 thread)")  # fmt: skip
+    else:
+        print("onnx    not timed: onnxruntime is not installed (pip install -e '.[ecosystem]')")
     print(f"floor   {floor.decision_ms_mean:9.4f} ms per decision (p95 {floor.decision_ms_p95:.4f}): a policy that"
           " reads the sensor's array and returns IDLE, timed the same way")  # fmt: skip
     print(f"student is {e.decision_ms_mean / s.decision_ms_mean:,.0f}x cheaper (bars: <= 0.2 ms, >= 1000x);"

@@ -30,7 +30,7 @@ import numpy as np
 
 from drive_il.errors import PolicyError
 from drive_il.learning import kernels
-from drive_il.learning.features import SLOTS, FeatureMap
+from drive_il.learning.features import FeatureMap
 from drive_il.learning.students import META_ACTIONS, N_META_ACTIONS, Student
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
@@ -67,11 +67,9 @@ def student_model(student: Student):
     if student.feature_map is FeatureMap.RAW:
         x = g.op("Flatten", OBSERVATION, axis=1)
     else:
-        x = og.lane_slot_nodes(g, OBSERVATION)
         if needs_previous(student):
             inputs.append(helper.make_tensor_value_info(PREVIOUS, TensorProto.FLOAT, shape))
-            x = og.hold_nodes(g, x, og.lane_slot_nodes(g, PREVIOUS), SLOTS)
-        x = g.op("Cast", x, to=TensorProto.FLOAT)
+        x = og.features_nodes(g, OBSERVATION, PREVIOUS if needs_previous(student) else None)
     layers = student.folded_layers  # what the student drives with, so both compute the same
     og.mlp_nodes(g, x, layers, OUTPUTS)
     head = layers[-1][1].shape[0]
@@ -103,13 +101,17 @@ def student_model(student: Student):
     return model
 
 
-def export_onnx(student_folder: Path, out: Path) -> Path:
-    """Write the student in ``student_folder`` to the ONNX file ``out`` (atomically)."""
+def write_onnx(student: Student, out: Path) -> Path:
+    """Write ``student`` to the ONNX file ``out`` (atomically)."""
     from drive_il.jobs import files
 
-    model = student_model(Student.load(student_folder))
-    files.write_bytes(out, model.SerializeToString())
+    files.write_bytes(out, student_model(student).SerializeToString())
     return out
+
+
+def export_onnx(student_folder: Path, out: Path) -> Path:
+    """Write the student saved in ``student_folder`` to the ONNX file ``out``."""
+    return write_onnx(Student.load(student_folder), out)
 
 
 class OnnxStudent(Policy):
@@ -126,6 +128,7 @@ class OnnxStudent(Policy):
 
         options = onnxruntime.SessionOptions()
         options.intra_op_num_threads = options.inter_op_num_threads = 1
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")  # batch 1: nothing to wait for
         self.session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
         self.name = name
         self.action = student.action

@@ -26,7 +26,7 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from drive_il.learning.features import BANDS, CAR_LENGTH_M, EGO_FEATURES, LANE_WIDTH_M, NO_GAP_M, PER_SLOT
+from drive_il.learning.features import BANDS, CAR_LENGTH_M, LANE_WIDTH_M, NO_GAP_M, PER_SLOT, SLOTS
 
 OPSET = 17
 
@@ -64,60 +64,84 @@ class Graph:
         return self.op("Where", condition, a, b)
 
 
-def _slot(g: Graph, found: str, centre_m: str, closing_mps: str) -> list[str]:
-    """The five slot features of :func:`~drive_il.learning.features.slot_values`, ``(B, 1)`` float64 each."""
+SLOT_BANDS = np.array([b for b in BANDS for _ in (True, False)], np.float64)
+"""Per slot (band -1 ahead, band -1 behind, band 0 ahead, ...): its lane band, as the kernel numbers slots."""
+SLOT_AHEAD = np.array([ahead for _ in BANDS for ahead in (True, False)])
+SLOT_SIGN = np.where(SLOT_AHEAD, -1.0, 1.0)
+"""Closing speed = sign * (other's dvx): a car ahead closes in when slower, one behind when faster."""
+
+
+def _slot_features(g: Graph, found: str, centre_m: str, closing_mps: str) -> str:
+    """:func:`~drive_il.learning.features.slot_values` on ``(B, 6, 1)`` float64 tensors, as ``(B, 6, 5)``."""
     d = np.float64
-    zero = g.const(0.0, d)
+    zero, one = g.const(0.0, d), g.const(1.0, d)
     gap = g.where(found, g.op("Sub", centre_m, g.const(CAR_LENGTH_M, d)), g.const(NO_GAP_M, d))
     closing = g.where(found, closing_mps, zero)
     inverse_ttc = g.op("Div", g.op("Max", closing, zero), g.op("Max", gap, g.const(0.5, d)))
-    one = g.const(1.0, d)
     proximity = g.where(found, g.op("Div", one, g.op("Add", one, g.op("Max", gap, zero))), zero)
     overlap = g.op("Clip", g.op("Div", g.op("Neg", gap), g.const(CAR_LENGTH_M, d)), zero, one)
-    return [gap, closing, inverse_ttc, proximity, g.where(found, overlap, zero)]
+    return g.op("Concat", gap, closing, inverse_ttc, proximity, g.where(found, overlap, zero), axis=2)
 
 
-def lane_slot_nodes(g: Graph, observation: str) -> str:
-    """``(B, 1+K, 5)`` float32 kinematics observations to ``(B, 35)`` float64 lane-slot features."""
+def lane_slot_nodes(g: Graph, observation: str) -> tuple[str, str]:
+    """``(B, 1+K, 5)`` float32 kinematics observations to float64 ``(ego (B, 5), slots (B, 6, 5))``.
+
+    All six slots at once: each car's row is matched against every slot's band and side, ``(B, 6, K)``,
+    and the nearest matching car per slot is found by one ``ArgMin`` over the cars.
+    """
     d = np.float64
     obs = g.op("Cast", observation, to=TensorProto.DOUBLE)
     ego = g.op("Flatten", g.columns(obs, 0, 1, axis=1), axis=1)
     others = g.columns(obs, 1, 1 << 30, axis=1)
 
     def column(k: int) -> str:
-        return g.op("Squeeze", g.columns(others, k, k + 1, axis=2), g.const([2], np.int64))
+        """Column ``k`` of every car, ``(B, 1, K)``: a row to match against the six slots."""
+        return g.op("Transpose", g.columns(others, k, k + 1, axis=2), perm=[0, 2, 1])
 
-    present = g.op("Greater", column(0), g.const(0.5, d))
     dx, dvx = column(1), column(3)
     band = g.op("Round", g.op("Div", column(2), g.const(LANE_WIDTH_M, d)))
-    ahead = g.op("Greater", dx, g.const(0.0, d))
-    distance_all = g.op("Abs", dx)
+    match = g.op("And", g.op("Greater", column(0), g.const(0.5, d)),
+                 g.op("Equal", band, g.const(SLOT_BANDS[None, :, None], d)))  # fmt: skip
+    side = g.op("Equal", g.op("Greater", dx, g.const(0.0, d)), g.const(SLOT_AHEAD[None, :, None], bool))
     inf = g.const(np.inf, d)
-    features = [ego]
-    for b in BANDS:
-        in_band = g.op("And", present, g.op("Equal", band, g.const(float(b), d)))
-        for is_ahead in (True, False):
-            side = ahead if is_ahead else g.op("Not", ahead)
-            distance = g.where(g.op("And", in_band, side), distance_all, inf)
-            nearest = g.op("ArgMin", distance, axis=1, keepdims=1, select_last_index=0)
-            centre = g.op("GatherElements", distance, nearest, axis=1)
-            rel = g.op("GatherElements", dvx, nearest, axis=1)
-            found = g.op("Less", centre, inf)
-            features += _slot(
-                g, found, g.where(found, centre, g.const(0.0, d)), g.op("Neg", rel) if is_ahead else rel
-            )
-    return g.op("Concat", *features, axis=1)
+    distance = g.where(g.op("And", match, side), g.op("Abs", dx), inf)
+    nearest = g.op("ArgMin", distance, axis=2, keepdims=1, select_last_index=0)
+    centre = g.op("GatherElements", distance, nearest, axis=2)
+    rel = g.op("GatherElements", g.op("Expand", dvx, g.op("Shape", distance)), nearest, axis=2)
+    found = g.op("Less", centre, inf)
+    closing = g.op("Mul", rel, g.const(SLOT_SIGN[None, :, None], d))
+    return ego, _slot_features(g, found, g.where(found, centre, g.const(0.0, d)), closing)
 
 
-def hold_nodes(g: Graph, current: str, previous: str, slots: int) -> str:
-    """:func:`~drive_il.learning.features.hold` on ``(B, 35)`` lane slots: a closer car last frame is kept."""
-    ints = np.int64
-    shape = g.const([0, slots, PER_SLOT], ints)
-    cur = g.op("Reshape", g.columns(current, EGO_FEATURES, 1 << 30, axis=1), shape)
-    prev = g.op("Reshape", g.columns(previous, EGO_FEATURES, 1 << 30, axis=1), shape)
-    closer = g.op("Less", g.columns(prev, 0, 1, axis=2), g.columns(cur, 0, 1, axis=2))
-    held = g.op("Reshape", g.where(closer, prev, cur), g.const([0, slots * PER_SLOT], ints))
-    return g.op("Concat", g.columns(current, 0, EGO_FEATURES, axis=1), held, axis=1)
+def hold_nodes(g: Graph, current: str, previous: str) -> str:
+    """:func:`~drive_il.learning.features.hold` on ``(B, 6, 5)`` slots: a slot whose car was closer last frame
+    keeps last frame's reading."""
+    closer = g.op("Less", g.columns(previous, 0, 1, axis=2), g.columns(current, 0, 1, axis=2))
+    return g.where(closer, previous, current)
+
+
+def rows(g: Graph, x: str, start: str, stop: str) -> str:
+    """``x[start:stop]`` along the batch axis, with ``start`` / ``stop`` computed ``(1,)`` int64 tensors."""
+    return g.op("Slice", x, start, stop, g.const([0], np.int64))
+
+
+def features_nodes(g: Graph, observation: str, previous: str | None) -> str:
+    """The lane-slot feature vector ``(B, 35)`` float32; held over ``previous`` when given.
+
+    With ``previous``, both frames go through the slot nodes as one ``(2B, ...)`` batch (half the nodes,
+    which is what a single decision costs onnxruntime).
+    """
+    if previous is None:
+        ego, slots = lane_slot_nodes(g, observation)
+    else:
+        batch = g.columns(g.op("Shape", observation), 0, 1, axis=0)
+        ego_both, slots_both = lane_slot_nodes(g, g.op("Concat", observation, previous, axis=0))
+        end = g.const([1 << 62], np.int64)
+        zero = g.const([0], np.int64)
+        ego = rows(g, ego_both, zero, batch)
+        slots = hold_nodes(g, rows(g, slots_both, zero, batch), rows(g, slots_both, batch, end))
+    flat = g.op("Reshape", slots, g.const([0, SLOTS * PER_SLOT], np.int64))
+    return g.op("Cast", g.op("Concat", ego, flat, axis=1), to=TensorProto.FLOAT)
 
 
 def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out: str) -> str:
