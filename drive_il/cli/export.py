@@ -1,4 +1,4 @@
-"""``drive-il export onnx``: a saved student for runtimes outside drive-il."""
+"""Out to other tools: ``drive-il logs export`` (imitation's npz, Minari) and ``drive-il export onnx`` (a student)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,45 @@ observation itself at an episode's first decision), for students with held lane 
 action (int64 (B,) meta-action indices, veto applied; or float64 (B, 2) acceleration [m/s^2], steering
 [rad]) and outputs (float32, the network's head: logits, then collision logits). Features, normalisation,
 MLP and safety veto are all in the graph: nothing is left to compute outside it."""
+
+
+def _cmd_logs_export(args: argparse.Namespace) -> int:
+    from drive_il.recording.export import export_npz
+
+    out, logs = Path(args.out), [Path(f) for f in args.files]
+    if args.format == "minari":  # --out is Minari's datasets root, shared with other datasets: no claim on it
+        from drive_il.recording.minari_export import export_minari
+
+        n = export_minari(logs, out, args.dataset_id, force=args.force)
+        print(f"wrote {out / args.dataset_id}: {n} steps (minari; MINARI_DATASETS_PATH={out})")
+        return 0
+    with claimed_file(out, force=args.force):
+        n = export_npz(logs, out)
+    print(f"wrote {out}: {n} transitions ({args.format})")
+    return 0
+
+
+def add_logs_export(log_commands) -> None:
+    """Register ``logs export`` on the ``logs`` subparsers."""
+    log_export = log_commands.add_parser(
+        "export",
+        help="the logs' labelled states for other tools (imitation's Transitions as npz, a Minari dataset)",
+    )
+    log_export.add_argument("files", nargs="+", metavar="LOG")
+    log_export.add_argument("--format", choices=("npz", "minari"), default="npz")
+    log_export.add_argument(
+        "--out",
+        required=True,
+        metavar="PATH",
+        help="npz: the file; minari: the datasets folder (MINARI_DATASETS_PATH)",
+    )
+    log_export.add_argument(
+        "--dataset-id", default="drive_il/demo-v0", help="minari only: the id minari.load_dataset opens"
+    )
+    log_export.add_argument(
+        "--force", action="store_true", help="replace an existing --out file (minari: the dataset of that id)"
+    )
+    log_export.set_defaults(run=_cmd_logs_export)
 
 
 def _cmd_export_onnx(args: argparse.Namespace) -> int:

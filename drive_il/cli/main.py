@@ -222,22 +222,6 @@ def _cmd_logs_check(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _cmd_logs_export(args: argparse.Namespace) -> int:
-    from drive_il.recording.export import export_npz
-
-    out, logs = Path(args.out), [Path(f) for f in args.files]
-    if args.format == "minari":  # --out is Minari's datasets root, shared with other datasets: no claim on it
-        from drive_il.recording.minari_export import export_minari
-
-        n = export_minari(logs, out, args.dataset_id, force=args.force)
-        print(f"wrote {out / args.dataset_id}: {n} steps (minari; MINARI_DATASETS_PATH={out})")
-        return 0
-    with claimed_file(out, force=args.force):
-        n = export_npz(logs, out)
-    print(f"wrote {out}: {n} transitions ({args.format})")
-    return 0
-
-
 def _cmd_replay(args: argparse.Namespace) -> int:
     from drive_il.config import Engine
     from drive_il.recording.replay import replay
@@ -427,25 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     log_check.add_argument("files", nargs="+", metavar="LOG")
     log_check.set_defaults(run=_cmd_logs_check)
-    log_export = log_commands.add_parser(
-        "export",
-        help="the logs' labelled states for other tools (imitation's Transitions as npz, a Minari dataset)",
-    )
-    log_export.add_argument("files", nargs="+", metavar="LOG")
-    log_export.add_argument("--format", choices=("npz", "minari"), default="npz")
-    log_export.add_argument(
-        "--out",
-        required=True,
-        metavar="PATH",
-        help="npz: the file; minari: the datasets folder (MINARI_DATASETS_PATH)",
-    )
-    log_export.add_argument(
-        "--dataset-id", default="drive_il/demo-v0", help="minari only: the id minari.load_dataset opens"
-    )
-    log_export.add_argument(
-        "--force", action="store_true", help="replace an existing --out file (minari: the dataset of that id)"
-    )
-    log_export.set_defaults(run=_cmd_logs_export)
+    export.add_logs_export(log_commands)
 
     replay = commands.add_parser("replay", help="re-simulate a logged episode (and check it, or film it)")
     replay.add_argument("file", metavar="FILE")

@@ -128,7 +128,9 @@ class OnnxStudent(Policy):
 
         options = onnxruntime.SessionOptions()
         options.intra_op_num_threads = options.inter_op_num_threads = 1
-        options.add_session_config_entry("session.intra_op.allow_spinning", "0")  # batch 1: nothing to wait for
+        options.add_session_config_entry(
+            "session.intra_op.allow_spinning", "0"
+        )  # batch 1: nothing to wait for
         self.session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
         self.name = name
         self.action = student.action
