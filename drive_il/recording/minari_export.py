@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from drive_il.config import ActionConfig
@@ -34,8 +35,9 @@ from drive_il.envs.spaces import action_space, observation_space
 from drive_il.evaluation.records import Outcome
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.recording.export import ExportError
-from drive_il.recording.reader import iter_messages, read_metadata
+from drive_il.recording.reader import LogMetadata, iter_messages, read_metadata
 from drive_il.recording.writer import Topic
+from drive_il.scenarios import load_scenario, shipped_scenarios
 
 TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION.value, Outcome.TASK_END.value})
 
@@ -121,11 +123,28 @@ def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
 
 
 @contextlib.contextmanager
+def shipped_env(meta: LogMetadata) -> Iterator[gym.Env | None]:
+    """The registered environment of the log's scenario when it is a shipped scenario, unchanged (same
+    content hash), so that ``dataset.recover_environment()`` makes it; None for any other scenario."""
+    import drive_il.envs  # noqa: F401  (registers drive_il/<scenario>)
+
+    path = shipped_scenarios().get(meta.scenario_name)
+    if path is None or load_scenario(path).content_hash() != meta.scenario_hash:
+        yield None
+        return
+    env = gym.make(f"drive_il/{meta.scenario_name}")
+    try:
+        yield env
+    finally:
+        env.close()
+
+
+@contextlib.contextmanager
 def _datasets_root(out: Path) -> Iterator[None]:
     """``MINARI_DATASETS_PATH`` set to ``out`` (Minari finds its root only there), restored afterwards.
 
-    Minari's advice to give an author, a code link and an environment spec is silenced: a dataset made
-    from logs has none of them to give.
+    Minari's advice to give an author, a code link and an evaluation environment is silenced: a dataset
+    made from logs has none of them to give.
     """
     previous = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(out)
@@ -172,10 +191,11 @@ def export_minari(logs: list[Path], out: Path, dataset_id: str, *, force: bool =
     if target.exists():
         shutil.rmtree(target)
     try:
-        with _datasets_root(out):
+        with _datasets_root(out), shipped_env(meta) as env:
             minari.create_dataset_from_buffers(
                 dataset_id=dataset_id,
                 buffer=buffers,
+                env=env,
                 observation_space=obs_space,
                 action_space=act_space,
                 algorithm_name=f"drive-il {meta.scenario_name}: the privileged expert's labels",

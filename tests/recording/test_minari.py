@@ -52,6 +52,9 @@ def test_a_minari_dataset_of_expert_logs_is_the_logs_dataset(highway_log: Path, 
         )
         assert episode.truncations[-1] == (end.outcome == "time_limit") and not episode.truncations[:-1].any()
         assert all(dataset.observation_space.contains(o) for o in episode.observations)
+    env = dataset.recover_environment()  # a shipped scenario's log names its registered environment
+    assert env.spec.id == "drive_il/highway" and env.observation_space == dataset.observation_space
+    env.close()
 
 
 def test_continuous_steering_labels_keep_the_environment_s_layout(tmp_path: Path, monkeypatch, collect):
