@@ -71,7 +71,7 @@ def episode_endings(path: Path) -> list[EpisodeEnding]:
     return endings
 
 
-def _actions(data: Dataset, kept: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def step_actions(data: Dataset, kept: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(actions, executed, labelled)`` of ``data``'s rows in the action space's layout."""
     if data.action_space == "discrete_meta":
         labelled = data.label_meta >= 0
@@ -90,7 +90,7 @@ def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
     endings = episode_endings(path)
     if len(endings) != len(data.episodes):
         raise ExportError(f"{path}: {len(data.episodes)} episodes of samples but {len(endings)} episode ends")
-    actions, executed, labelled = _actions(data, kept)
+    actions, executed, labelled = step_actions(data, kept)
     buffers = []
     for k, ending in enumerate(endings):
         rows = np.flatnonzero(data.episode == k)

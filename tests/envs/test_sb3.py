@@ -19,6 +19,16 @@ from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 
+@pytest.mark.parametrize("name", ["highway", "lane-keeping"])
+def test_the_environment_passes_sb3_s_checker(name):
+    """SB3's own checker (spaces, dtypes, reset and step contracts); its advice (flatten, normalise) only warns."""
+    from stable_baselines3.common.env_checker import check_env
+
+    env = gym.make(f"drive_il/{name}", expert_labels=True)
+    check_env(env.unwrapped, warn=False)
+    env.close()
+
+
 def test_ppo_trains_on_the_lane_keeping_environment_for_a_few_thousand_steps():
     """Two vector envs, 2,048 steps: PPO's loop, rollout buffer and updates run on drive-il's spaces."""
     venv = DummyVecEnv([lambda: Monitor(gym.make("drive_il/lane-keeping")) for _ in range(2)])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -93,3 +94,27 @@ def test_without_minari_the_command_is_one_line_and_exit_2(highway_log, tmp_path
     assert capsys.readouterr().err.strip() == (
         "--format minari: Minari is not installed (pip install -e '.[ecosystem]')"
     )
+
+
+def test_unlabelled_steps_carry_the_executed_action_and_say_so():
+    """Pure logic on synthetic rows: where nobody labelled a step, the action is what ran."""
+    from drive_il.recording.minari_export import step_actions
+    from tests.learning.conftest import random_labels
+
+    spec = make_sensor(load_scenario("highway").sensor).spec
+    data = random_labels(spec, np.random.default_rng(0), n=40)
+    label = data.label_meta.copy()
+    label[::3] = -1
+    executed = np.random.default_rng(1).integers(0, 5, 40).astype(np.int8)
+    data = dataclasses.replace(data, label_meta=label, executed_meta=executed)
+    actions, executed_out, labelled = step_actions(data, slice(0, 2))
+    assert np.array_equal(labelled, label >= 0) and np.array_equal(executed_out, executed)
+    assert np.array_equal(actions, np.where(label >= 0, label, executed))
+    steering = random_labels(spec, np.random.default_rng(2), n=10, continuous=True)
+    cont = steering.label_continuous.copy()
+    cont[0] = np.nan
+    ran = np.random.default_rng(3).normal(size=(10, 2)).astype(np.float32)
+    steering = dataclasses.replace(steering, label_continuous=cont, executed_continuous=ran)
+    actions, _, labelled = step_actions(steering, slice(1, 2))
+    assert actions.shape == (10, 1) and not labelled[0] and labelled[1:].all()
+    assert actions[0, 0] == ran[0, 1] and np.array_equal(actions[1:, 0], cont[1:, 1])
