@@ -16,7 +16,8 @@ from drive_il.learning.students import Student
 from drive_il.recording.dataset import load_dataset
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
-from tests.learning.conftest import random_labels, tiny_highway
+
+from .conftest import random_labels, tiny_highway
 
 pytest.importorskip("onnxruntime", reason="the ecosystem extra (pip install -e '.[ecosystem]')")
 from drive_il.learning.onnx_export import OnnxStudent, export_onnx

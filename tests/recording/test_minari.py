@@ -98,8 +98,9 @@ def test_without_minari_the_command_is_one_line_and_exit_2(highway_log, tmp_path
 
 def test_unlabelled_steps_carry_the_executed_action_and_say_so():
     """Pure logic on synthetic rows: where nobody labelled a step, the action is what ran."""
+    from learning.conftest import random_labels
+
     from drive_il.recording.minari_export import step_actions
-    from tests.learning.conftest import random_labels
 
     spec = make_sensor(load_scenario("highway").sensor).spec
     data = random_labels(spec, np.random.default_rng(0), n=40)
