@@ -22,7 +22,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from drive_il import __version__
-from drive_il.cli import theory
+from drive_il.cli import export, theory
 from drive_il.cli.options import (
     add_executor_options,
     add_output_options,
@@ -222,19 +222,6 @@ def _cmd_logs_check(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _cmd_logs_export(args: argparse.Namespace) -> int:
-    from drive_il.recording.export import export_minari, export_npz
-
-    out = Path(args.out)
-    with claimed_file(out, force=args.force):
-        if args.format == "minari":
-            n = export_minari([Path(f) for f in args.files], out, args.dataset_id)
-        else:
-            n = export_npz([Path(f) for f in args.files], out)
-    print(f"wrote {out}: {n} transitions ({args.format})")
-    return 0
-
-
 def _cmd_replay(args: argparse.Namespace) -> int:
     from drive_il.config import Engine
     from drive_il.recording.replay import replay
@@ -424,15 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     log_check.add_argument("files", nargs="+", metavar="LOG")
     log_check.set_defaults(run=_cmd_logs_check)
-    log_export = log_commands.add_parser(
-        "export", help="the logs' labelled states for other tools (imitation)"
-    )
-    log_export.add_argument("files", nargs="+", metavar="LOG")
-    log_export.add_argument("--format", choices=("npz", "minari"), default="npz")
-    log_export.add_argument("--out", required=True, metavar="PATH")
-    log_export.add_argument("--dataset-id", default="drive_il/demo-v0", help="minari only")
-    log_export.add_argument("--force", action="store_true", help="replace an existing --out file")
-    log_export.set_defaults(run=_cmd_logs_export)
+    export.add_logs_export(log_commands)
 
     replay = commands.add_parser("replay", help="re-simulate a logged episode (and check it, or film it)")
     replay.add_argument("file", metavar="FILE")
@@ -487,6 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("run_dir", metavar="RUN_DIR")
     report.set_defaults(run=_cmd_report)
     theory.add_commands(commands)
+    export.add_commands(commands)
     return parser
 
 
