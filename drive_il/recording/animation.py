@@ -1,0 +1,185 @@
+"""Episode animations from MCAP logs: the logged worlds, in between at the simulation rate, and who drove.
+
+A log holds one world per *decision* (``/drive_il/world``; 1 Hz on ``highway``) while the simulator
+steps ``simulation_hz / decision_hz`` times in between. Animations play at the simulation rate by
+**interpolating** between consecutive logged worlds: positions, speeds and headings linearly (headings
+the short way round), vehicles matched by id. The in-between frames are therefore an approximation of
+the simulated sub-steps, not the sub-steps themselves; every logged world is shown exactly, and
+captions say so (:data:`INTERPOLATION_NOTE`). Drawing is in :mod:`.drawing`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drive_il.recording import codec
+from drive_il.recording.reader import LogError, episodes, iter_messages
+from drive_il.recording.replay import scenario_of
+from drive_il.recording.writer import Topic
+from drive_il.sim.actions import ContinuousAction, MetaAction
+from drive_il.sim.world import Lane, World
+
+INTERPOLATION_NOTE = (
+    "Frames play at the simulation rate; between two logged decisions (one world each) positions, speeds "
+    "and headings are interpolated linearly, so in-between frames approximate the simulated sub-steps."
+)
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """One logged episode as an animation needs it.
+
+    Attributes:
+        seed, policy: the episode's seed and the policy that drove it.
+        collided: the episode ended in a collision of the ego.
+        worlds: the logged worlds, one per decision step and the terminal one (``steps + 1``).
+        actions: the executed action's name per decision step (``steps``).
+        drivers: who drove each decision step (``student``, ``expert``, ``native``...).
+        reasons: why the expert took over at that step; empty when it did not.
+        substeps: frames per decision, ``simulation_hz / decision_hz``.
+    """
+
+    seed: int
+    policy: str
+    collided: bool
+    worlds: tuple[World, ...]
+    actions: tuple[str, ...]
+    drivers: tuple[str, ...]
+    reasons: tuple[str, ...]
+    substeps: int
+
+    @property
+    def lanes(self) -> tuple[Lane, ...]:
+        return self.worlds[0].lanes
+
+    @property
+    def decision_dt_s(self) -> float:
+        return float(self.worlds[1].time_s - self.worlds[0].time_s) if len(self.worlds) > 1 else 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """Where every vehicle is in one frame; row 0 is the ego. Arrays ``(N,)`` unless noted.
+
+    Attributes:
+        position_m: ``(N, 2)`` centres in the world frame [m].
+        heading_rad, length_m, width_m: [rad], [m], [m].
+        crashed: drawn as crashed.
+        time_s: simulation time of the frame [s].
+        ego_speed_mps: the ego's speed [m/s].
+        step: the decision step whose action, driver and reason the frame shows.
+        final: the terminal frame (the crash marker goes here).
+    """
+
+    position_m: np.ndarray
+    heading_rad: np.ndarray
+    length_m: np.ndarray
+    width_m: np.ndarray
+    crashed: np.ndarray
+    time_s: float
+    ego_speed_mps: float
+    step: int
+    final: bool = False
+
+
+def action_name(action: MetaAction | ContinuousAction) -> str:
+    """``FASTER`` for a meta-action, ``a +1.2 m/s2, steer -0.03 rad`` for a continuous one."""
+    if isinstance(action, MetaAction):
+        return action.name
+    return f"a {action.acceleration_mps2:+.1f} m/s2, steer {action.steering_rad:+.2f} rad"
+
+
+def read_track(path: str | Path, *, seed: int) -> Track:
+    """The first complete episode of ``seed`` in the log at ``path``; a :class:`LogError` when there is none."""
+    path = Path(path)
+    entry = next((e for e in episodes(path) if int(e.start.seed) == int(seed)), None)
+    if entry is None:
+        raise LogError(path, f"no complete episode with seed {seed}")
+    scenario = scenario_of(path)
+    road, sumo = scenario.road, scenario.sumo
+    substeps = road.simulation_hz // road.decision_hz if road is not None else sumo.steps_per_decision
+    number = entry.start.episode
+    lanes: tuple[Lane, ...] = ()
+    worlds, actions, drivers, reasons = [], [], [], []
+    topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION, Topic.CONTROL]
+    for topic, _, message in iter_messages(path, topics):
+        if message.episode != number:
+            continue
+        if topic == Topic.ROAD:
+            lanes = codec.lanes_from_message(message)
+        elif topic == Topic.WORLD:
+            worlds.append(codec.world_from_message(message, lanes))
+        elif topic == Topic.EXECUTED_ACTION:
+            actions.append(action_name(codec.action_from_message(message)))
+        else:
+            drivers.append(message.driver)
+            reasons.append(message.reason if message.driver == "expert" else "")
+    return Track(
+        seed=int(seed),
+        policy=str(entry.start.policy),
+        collided=bool(entry.end.collided),
+        worlds=tuple(worlds),
+        actions=tuple(actions),
+        drivers=tuple(drivers),
+        reasons=tuple(reasons),
+        substeps=max(1, substeps),
+    )
+
+
+def blend(a: np.ndarray, b: np.ndarray, alpha: float) -> np.ndarray:
+    """``(1 - alpha) a + alpha b``, elementwise."""
+    return (1.0 - alpha) * a + alpha * b
+
+
+def blend_angle(a_rad: np.ndarray, b_rad: np.ndarray, alpha: float) -> np.ndarray:
+    """Angles interpolated the short way round [rad]: from pi - 0.1 to -pi + 0.1 passes through pi."""
+    return a_rad + alpha * ((b_rad - a_rad + np.pi) % (2 * np.pi) - np.pi)
+
+
+def pose_between(before: World, after: World, alpha: float, *, step: int) -> Pose:
+    """The frame ``alpha`` (0..1) of the way from ``before`` to ``after``.
+
+    A vehicle in both worlds (matched by id) moves in between; one in ``before`` only is shown where
+    it was (it leaves the scene at the next logged world), one in ``after`` only appears there.
+    """
+    v, w = before.vehicles, after.vehicles
+    rows = {int(i): r for r, i in enumerate(w.id)}
+    match = np.array([rows.get(int(i), -1) for i in v.id])
+    both = match >= 0
+    position = v.position_m.copy()
+    heading = v.heading_rad.copy()
+    speed = v.speed_mps.copy()
+    position[both] = blend(v.position_m[both], w.position_m[match[both]], alpha)
+    heading[both] = blend_angle(v.heading_rad[both], w.heading_rad[match[both]], alpha)
+    speed[both] = blend(v.speed_mps[both], w.speed_mps[match[both]], alpha)
+    return Pose(
+        position_m=position,
+        heading_rad=heading,
+        length_m=v.length_m,
+        width_m=v.width_m,
+        crashed=v.crashed.copy(),
+        time_s=float(blend(np.float64(before.time_s), np.float64(after.time_s), alpha)),
+        ego_speed_mps=float(speed[0]),
+        step=step,
+    )
+
+
+def pose_at(world: World, *, step: int, final: bool = False) -> Pose:
+    """A logged world as it is."""
+    v = world.vehicles
+    return Pose(v.position_m, v.heading_rad, v.length_m, v.width_m, v.crashed, float(world.time_s),
+                float(v.speed_mps[0]), step, final)  # fmt: skip
+
+
+def poses(track: Track) -> Iterator[Pose]:
+    """Every frame of the episode at the simulation rate: ``substeps`` per decision step, then the terminal world."""
+    last = len(track.worlds) - 1
+    for k in range(last):
+        yield pose_at(track.worlds[k], step=k)
+        for j in range(1, track.substeps):
+            yield pose_between(track.worlds[k], track.worlds[k + 1], j / track.substeps, step=k)
+    yield pose_at(track.worlds[last], step=max(last - 1, 0), final=True)
