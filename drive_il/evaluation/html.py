@@ -17,18 +17,20 @@ _CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px;colo
 .scroll{overflow-x:auto;max-width:100%}td{white-space:nowrap}
 table{border-collapse:collapse;font-size:13px;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
 th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}img{max-width:100%}
-figure{display:inline-block;margin:.5em}code{background:#f4f4f4;padding:1px 4px}li{margin:.3em 0}"""
+figure{display:inline-block;margin:.5em;max-width:100%}figcaption{font-size:13px}
+figure.thumb{width:240px}figure.thumb img{width:100%}code{background:#f4f4f4;padding:1px 4px}li{margin:.3em 0}"""
 
 Table = tuple[Sequence[str], Sequence[Sequence[str]]]
 
 
 @dataclass(frozen=True)
 class Figure:
-    """An image as a data URI, with its alt text (and a caption for animations)."""
+    """An image as a data URI, with its alt text (and a caption for animations); ``thumb`` shows it small."""
 
     uri: str
     alt: str
     caption: str = ""
+    thumb: bool = False
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,10 @@ def _html_section(s: Section) -> list[str]:
     out += [html_table(*t) for t in s.tables]
     for f in s.figures:
         img = f"<img alt='{esc(f.alt)}' src='{f.uri}'>"
-        out.append(f"<figure>{img}<figcaption>{esc(f.caption)}</figcaption></figure>" if f.caption else img)
+        cls = " class='thumb'" if f.thumb else ""
+        out.append(
+            f"<figure{cls}>{img}<figcaption>{esc(f.caption)}</figcaption></figure>" if f.caption else img
+        )
     if not (s.bullets or s.tables or s.figures) and s.empty:
         out.append(f"<p>{esc(s.empty)}</p>")
     out += [f"<p>{esc(p)}</p>" for p in s.extra]

@@ -10,6 +10,7 @@ naming the file and the field.
 
 from __future__ import annotations
 
+import enum
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -23,6 +24,40 @@ from drive_il.evaluation.typed_json import RunFolderError, parse, read_json
 
 _BC = re.compile(r"bc_(\d+)")
 _DAGGER = re.compile(r"dagger_round_(\d+)")
+
+
+class ClipKind(enum.StrEnum):
+    """What an episode clip of the report shows (:mod:`drive_il.learning.clips` chooses them)."""
+
+    BEST = "best"
+    WORST = "worst"
+    PAIR = "pair"
+    """BC and DAgger side by side on one seed."""
+    CRASH = "crash"
+    """A thumbnail of the terminal world of a collision."""
+
+
+@dataclass(frozen=True)
+class Clip:
+    """One picture of the report's episodes, listed in ``run.json``'s ``clips``.
+
+    Attributes:
+        path: the GIF or PNG, relative to the run folder.
+        kind: what it shows.
+        policies: who drove (two for a pair: BC first).
+        seed: the evaluation seed.
+        collided: per policy, whether that episode ended in a collision.
+        progress_m: per policy, the episode's progress [m].
+        logs: the MCAP files it was drawn from, one per policy, relative to the run folder.
+    """
+
+    path: str
+    kind: ClipKind
+    policies: tuple[str, ...]
+    seed: int
+    collided: tuple[bool, ...]
+    progress_m: tuple[float, ...]
+    logs: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -40,6 +75,7 @@ class RunMeta:
     commit: str = ""
     evaluations: tuple[str, ...] | None = None
     animations: tuple[str, ...] = ()
+    clips: tuple[Clip, ...] = ()
     realizability: tuple[HeldOutAgreement, ...] = ()
 
 
@@ -171,6 +207,7 @@ class Run:
     rounds: tuple[Round, ...] = ()
     gifs: dict[str, bytes] = field(default_factory=dict)  # "<policy>_best" / "<policy>_worst" -> GIF
     decision_time: DecisionTime | None = None  # None in folders written before it
+    clips: tuple[tuple[Clip, bytes], ...] = ()  # run.json's clips with their files' bytes, in its order
 
     def bc_by_labels(self) -> dict[int, PolicyResult]:
         return {int(m[1]): p for n, p in self.policies.items() if (m := _BC.fullmatch(n))}
@@ -217,7 +254,7 @@ def _listed(run_dir: Path, meta: RunMeta) -> tuple[list[Path], list[Path]]:
             sorted((run_dir / "eval").glob("*.json"), key=lambda f: _order(f.stem)),
             sorted((run_dir / "eval").glob("*.gif"), key=lambda f: f.stem),
         )
-    for name in (*meta.evaluations, *meta.animations):
+    for name in (*meta.evaluations, *meta.animations, *(c.path for c in meta.clips)):
         if Path(name).is_absolute() or ".." in Path(name).parts:
             raise RunFolderError(
                 f"{run_dir / 'run.json'}: {name}: listed files must lie inside the run folder"
@@ -284,6 +321,7 @@ def load_run(run_dir: Path) -> Run:
     policies = {p.name: p for p in (_policy(f, round_labels) for f in evaluations)}
     try:
         gifs = {f.stem: f.read_bytes() for f in animations}
+        clips = tuple((c, (run_dir / c.path).read_bytes()) for c in meta.clips)
     except OSError as exc:
         raise RunFolderError(
             f"{exc.filename}: listed in run.json but cannot be read: {exc.strerror}"
@@ -295,7 +333,7 @@ def load_run(run_dir: Path) -> Run:
         if not (isinstance(doc, dict) and isinstance(doc.get("policies"), dict)):
             raise RunFolderError(f"{timing_file}: expected an object with a 'policies' object")
         timing = parse(DecisionTime, doc, str(timing_file))
-    return Run(meta, policies, rounds, gifs, timing)
+    return Run(meta, policies, rounds, gifs, timing, clips)
 
 
 def load_dagger_folder(folder: Path) -> Run:

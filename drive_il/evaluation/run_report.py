@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from drive_il.evaluation.bootstrap import nan_to_none
+from drive_il.evaluation.clips_report import clip_sections
 from drive_il.evaluation.experiments_report import (
     EXPERIMENT_FILES,
     Experiments,
@@ -21,7 +22,7 @@ from drive_il.evaluation.experiments_report import (
     load_experiments,
 )
 from drive_il.evaluation.findings import comparisons, findings
-from drive_il.evaluation.html import Figure, Section, gif, markdown, page
+from drive_il.evaluation.html import Figure, Section, markdown, page
 from drive_il.evaluation.plots import budget_figure, curves_figure, rounds_figure
 from drive_il.evaluation.run_folder import PolicyResult, Run, load_dagger_folder, load_run
 from drive_il.evaluation.tables import (
@@ -96,10 +97,7 @@ def run_sections(run: Run, found: list[str], tests: list) -> list[Section]:
                  "pooled evaluations, where the workers share the cores.",)  # fmt: skip
     sections.append(Section("Decision time", tables=(timing,) if timing else (), extra=extra,
                             empty="No expert or student to compare."))  # fmt: skip
-    if run.gifs:
-        sections.append(Section("Episodes", figures=tuple(gif(data, stem) for stem, data in run.gifs.items()),
-                                in_markdown=False))  # fmt: skip
-    return sections
+    return sections + clip_sections(run)
 
 
 def _entry(p: PolicyResult) -> dict:

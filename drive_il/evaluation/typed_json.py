@@ -9,6 +9,7 @@ project grows, and a report of an older or newer folder must still read what it 
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import types
@@ -44,7 +45,7 @@ def _number(value: Any, where: str) -> float:
 
 def coerce(value: Any, hint: Any, where: str) -> Any:
     """``value`` as type ``hint``: int, float (null is NaN), bool, str, ``X | None``, ``tuple[X, ...]``,
-    ``tuple[X, Y]``, ``dict[str, X]`` or a dataclass (recursively)."""
+    ``tuple[X, Y]``, ``dict[str, X]``, an enum (by value) or a dataclass (recursively)."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
@@ -76,6 +77,12 @@ def coerce(value: Any, hint: Any, where: str) -> Any:
         if not isinstance(value, dict):
             raise RunFolderError(f"{where}: expected an object, got {value!r}"[:200])
         return {str(k): coerce(v, args[1], at(where, str(k))) for k, v in value.items()}
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        try:
+            return hint(value)
+        except ValueError:
+            choices = ", ".join(str(m.value) for m in hint)
+            raise RunFolderError(f"{where}: expected one of {choices}, got {value!r}"[:200]) from None
     if isinstance(hint, type) and hasattr(hint, "__dataclass_fields__"):
         return parse(hint, value, where)
     raise TypeError(f"{where}: no reader for {hint!r}")  # a bug in a dataclass of this package

@@ -12,7 +12,9 @@
    that comparisons are paired; no takeover; per-episode numbers go to ``eval/``.
 5. The expert's and the final student's decision time, measured alone (serially, episode by episode,
    :mod:`drive_il.evaluation.decision_time`): the pooled evaluations share the cores.
-6. Animated images of the final student's best and worst evaluation episodes; the report.
+6. The report's episode clips (:mod:`.clips`): the final DAgger student's best and worst evaluation
+   episodes, BC and DAgger on one seed, every crash of the final policies, each driven again into
+   ``eval/clips_*.mcap`` and drawn from those logs; the report.
 """
 
 from __future__ import annotations
@@ -22,29 +24,29 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
-
-import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
 from drive_il.evaluation.metrics import episode_progress_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
+from drive_il.evaluation.run_folder import Episode
+from drive_il.evaluation.typed_json import parse
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
+from drive_il.learning.clips import Wanted, choose, record_clips
 from drive_il.learning.dagger import agreement_on, run_dagger
 from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.provenance import command_line, source_commit
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
-from drive_il.rollout.episode import run_episode
 from drive_il.rollout.executors import Executor, InProcess
 from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
-from drive_il.sim.factory import make_backend
 
 
 def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
@@ -83,21 +85,15 @@ def evaluate(
     return doc
 
 
+def _rows(path: Path) -> tuple[Episode, ...]:
+    """The episodes of an ``eval/<name>.json`` this job wrote."""
+    rows = json.loads(path.read_text())["episodes"]
+    return tuple(parse(Episode, e, f"{path}: episodes[{i}]", renamed={"return": "episode_return"})
+                 for i, e in enumerate(rows))  # fmt: skip
+
+
 def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
-
-
-def animate(scenario: Scenario, student: Student, seed: int, path: Path) -> None:
-    """Re-drive one evaluation episode (deterministic) and save it as an animated GIF."""
-    import imageio.v3 as iio
-
-    frames: list[np.ndarray] = []
-    with make_backend(scenario) as backend:
-        run_episode(backend, scenario, student, seed, on_state=lambda b: frames.append(b.render()))
-    files.write_bytes(
-        path,
-        iio.imwrite("<bytes>", frames, extension=".gif", duration=1000 / scenario.timing.decision_hz, loop=0),
-    )
 
 
 def run_job(
@@ -223,14 +219,15 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         files.write_json(timing_path, decision_time_document(timing, timed))
         job.complete("decision_time", outputs=[timing_path])
     mark = lap("decision time", mark)
-    episodes = json.loads(evaluations[final_name].read_text())["episodes"]
-    driven = [e for e in episodes if not e.get("error")]  # an error episode was never driven to an end
-    ranked = sorted(driven, key=lambda e: (e["collided"], -e["progress_m"]))
-    gifs = [out_dir / "eval" / f"{final_name}_{which}.gif" for which in ("best", "worst")] if ranked else []
-    if job.done("animations") is None:
-        for gif, episode in zip(gifs, (ranked[0], ranked[-1]), strict=True):
-            animate(scenario, final, int(episode["seed"]), gif)
-        job.complete("animations", outputs=gifs)
+    if (done := job.done("clips")) is None:
+        rows = {name: _rows(evaluations[name]) for name in full}
+        factories = dict((name, factory) for name, factory, _ in jobs)
+        wanted = {name: Wanted(name, factories[name], rows[name]) for name in full}
+        chosen = choose(wanted[final_name], wanted[bc_names[-1][0]], [wanted["expert"]])
+        clips = record_clips(scenario, out_dir, chosen, list(wanted.values()), executor)
+        done = {"clips": [asdict(c) for c in clips]}
+        job.complete("clips", outputs=[out_dir / c.path for c in clips], data=done)
+    mark = lap("clips", mark)
 
     files.write_json(
         out_dir / "run.json",
@@ -248,7 +245,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             "commit": source_commit(),
             # the report reads these and nothing else in the folder
             "evaluations": [job.relative(p) for p in evaluations.values()],
-            "animations": [job.relative(p) for p in gifs],
+            "clips": done["clips"],
             "rounds": "rounds.json",
             "decision_time": job.relative(timing_path),
             "realizability": held_out,

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
@@ -21,6 +22,8 @@ from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from drive_il.sim.world import EGO_INDEX, Lane, World
 
 FRAME = "map"
+EGO_FRAME = "ego"
+"""The ego's frame (``/foxglove/ego``): Foxglove's 3D panel follows it (``foxglove/drive_il.json``)."""
 VEHICLE_HEIGHT_M = 1.5
 COLORS = {
     "ego_student": Color(r=0.15, g=0.45, b=0.95, a=1.0),
@@ -104,3 +107,14 @@ def scene_update(
     if lanes_now:
         update.entities.add(timestamp=stamp, frame_id=FRAME, id="lanes", lines=lane_lines(world.lanes))
     return update
+
+
+def ego_transform(world: World, *, log_time_ns: int) -> FrameTransform:
+    """``map`` to ``ego``: the ego's pose, mirrored like the scene, so a 3D panel can follow the ego."""
+    v = world.vehicles
+    x, y = (float(c) for c in v.position_m[EGO_INDEX])
+    pose = _pose(x, y, float(v.heading_rad[EGO_INDEX]))
+    out = FrameTransform(parent_frame_id=FRAME, child_frame_id=EGO_FRAME, translation=pose.position,
+                         rotation=pose.orientation)  # fmt: skip
+    out.timestamp.seconds, out.timestamp.nanos = divmod(log_time_ns, 1_000_000_000)
+    return out

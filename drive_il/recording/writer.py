@@ -34,7 +34,7 @@ from drive_il.evaluation.records import EpisodeRecord
 from drive_il.experts.planner import Plan
 from drive_il.jobs import files
 from drive_il.recording import codec, sumo_inputs
-from drive_il.recording.scene import scene_update
+from drive_il.recording.scene import ego_transform, scene_update
 from drive_il.recording.schema import SCHEMA_VERSION, message_class
 from drive_il.rollout.decision import Driver
 from drive_il.sensors.spec import FeatureSpec
@@ -61,6 +61,8 @@ class Topic(enum.StrEnum):
     REWARD = "/drive_il/reward"
     COST_TO_GO = "/drive_il/cost_to_go"
     SCENE = "/foxglove/scene"
+    EGO_FRAME = "/foxglove/ego"
+    """The ego's pose as a ``foxglove.FrameTransform`` (map -> ego), written with the scene."""
 
 
 @dataclass(frozen=True)
@@ -396,6 +398,7 @@ class LogWriter:
             ),
             t,
         )
+        self._write(Topic.EGO_FRAME, ego_transform(world, log_time_ns=t), t)
 
     def _write(self, topic: str, message, log_time_ns: int) -> None:
         channel = self._channels.get(topic)

@@ -40,6 +40,9 @@ class LogTarget:
         command: the command line recorded in the log's metadata (the driver's, wherever the chunk runs).
         round, beta: the DAgger round and mixing probability recorded with every episode.
         scene: also write the ``/foxglove/scene`` topic.
+        label: the expert labels every state the policy does not label itself; False records
+            the drive alone (the report's episode clips: pictures need no labels, and labelling
+            a student's episode costs an expert plan per step).
     """
 
     path: Path
@@ -48,6 +51,7 @@ class LogTarget:
     round: int = 0
     beta: float = 1.0
     scene: bool = False
+    label: bool = True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -137,7 +141,7 @@ def _record(
 ) -> list[EpisodeRecord]:
     target = job.log
     # Asked only for states whose decision carries no label: the expert and DAgger's mixtures label their own.
-    labeler = make_expert(job.scenario)
+    labeler = make_expert(job.scenario) if target.label else None
     spec = make_sensor(job.scenario.sensor).spec
     with LogWriter(
         path,

@@ -32,9 +32,12 @@ def record_episodes(
     beta: float = 1.0,
     scene: bool = False,
     whole: bool = False,
+    label: bool = True,
     on_episode: Callable[[EpisodeRecord], None] | None = None,
 ) -> list[Chunk]:
     """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state; chunks in seed order.
+
+    ``label=False`` records the drive without labels (see :class:`~.chunk.LogTarget`).
 
     One chunk per worker of ``executor`` (default: this process), each into
     ``<stem>_part<k>.mcap``; with ``whole`` a single chunk writes ``stem`` itself (``drive-il collect --out``).
@@ -57,7 +60,13 @@ def record_episodes(
             factory=factory,
             seeds=part,
             log=LogTarget(
-                path=path, ship=executor.ships_logs, command=command, round=round_, beta=beta, scene=scene
+                path=path,
+                ship=executor.ships_logs,
+                command=command,
+                round=round_,
+                beta=beta,
+                scene=scene,
+                label=label,
             ),
         )
         for part, path in zip(parts, paths, strict=True)

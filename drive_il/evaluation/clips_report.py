@@ -1,0 +1,84 @@
+"""The report's episode sections: best and worst, BC and DAgger on one seed, every crash.
+
+The pictures are ``run.json``'s ``clips`` (:class:`~.run_folder.Clip`), drawn from MCAP logs by
+:mod:`drive_il.learning.clips`, whose rules the text quotes so that "best" and "worst" mean
+something on the page. Older folders with bare ``animations`` keep their one section.
+"""
+
+from __future__ import annotations
+
+import base64
+
+from drive_il.evaluation.html import Figure, Section, gif
+from drive_il.evaluation.run_folder import Clip, ClipKind, Run
+from drive_il.learning.clips import BEST_RULE, PAIR_RULE, WORST_RULE
+from drive_il.recording.animation import INTERPOLATION_NOTE
+
+LEGEND = (
+    "Overlay: simulation time, the ego's speed, the executed action and who drives; the ego is green while "
+    "the student drives and orange while the expert does, the road is shaded orange during an expert "
+    "takeover (evaluation episodes have none), and a collision's last frame carries a red cross and CRASH, "
+    "held for 2 s. The camera follows the ego along the road and never sideways."
+)
+
+
+def _uri(clip: Clip, data: bytes) -> str:
+    kind = "gif" if clip.path.lower().endswith(".gif") else "png"
+    return f"data:image/{kind};base64," + base64.b64encode(data).decode("ascii")
+
+
+def _outcome(clip: Clip, row: int) -> str:
+    return f"{'collision' if clip.collided[row] else 'no collision'}, {clip.progress_m[row]:.0f} m"
+
+
+def caption(clip: Clip) -> str:
+    """``dagger_round_6, best: seed 100012, no collision, 812 m``; a pair names both outcomes."""
+    if clip.kind is ClipKind.PAIR:
+        both = "; ".join(f"{p} {_outcome(clip, i)}" for i, p in enumerate(clip.policies))
+        return f"seed {clip.seed}: top {clip.policies[0]}, bottom {clip.policies[1]} ({both})"
+    name = clip.policies[0]
+    kind = "" if clip.kind is ClipKind.CRASH else f", {clip.kind.value}"
+    return f"{name}{kind}: seed {clip.seed}, {_outcome(clip, 0)}"
+
+
+def _bullet(clip: Clip) -> str:
+    return f"{caption(clip)}; drawn from {', '.join(clip.logs)}" if clip.logs else caption(clip)
+
+
+def _of(run: Run, *kinds: ClipKind) -> list[tuple[Clip, bytes]]:
+    return [(c, data) for c, data in run.clips if c.kind in kinds]
+
+
+def clip_sections(run: Run) -> list[Section]:
+    """The episode sections of a run; an older folder's bare GIFs get the one ``Episodes`` section."""
+    if not run.clips:
+        if not run.gifs:
+            return []
+        figures = tuple(gif(data, stem) for stem, data in run.gifs.items())
+        return [Section("Episodes", figures=figures, in_markdown=False)]
+    sections = []
+    extremes = _of(run, ClipKind.BEST, ClipKind.WORST)
+    if extremes:
+        who = extremes[0][0].policies[0]
+        sections.append(Section(
+            "Episodes", (f"The final DAgger student ({who}) on its evaluation seeds. Best and worst are defined: "
+                         f"{BEST_RULE}; {WORST_RULE}.", INTERPOLATION_NOTE, LEGEND),
+            bullets=tuple(_bullet(c) for c, _ in extremes),
+            figures=tuple(Figure(_uri(c, d), caption(c), caption(c)) for c, d in extremes)))  # fmt: skip
+    pairs = _of(run, ClipKind.PAIR)
+    if pairs:
+        sections.append(Section(
+            "BC and DAgger on the same seed", (f"The seed is chosen by a fixed rule: {PAIR_RULE}. Both panels run "
+                                               "on one clock; the one that ends first holds its last frame.",),
+            bullets=tuple(_bullet(c) for c, _ in pairs),
+            figures=tuple(Figure(_uri(c, d), caption(c), caption(c)) for c, d in pairs)))  # fmt: skip
+    crashes = _of(run, ClipKind.CRASH)
+    policies = ", ".join(p.name for p in (run.policies.get("expert"), run.bc, run.dagger) if p is not None)
+    sections.append(Section(
+        "Crashes", (f"Every collision of the final policies' evaluation ({policies}): {len(crashes)}, each the terminal world "
+                    "of the episode (the red cross marks the ego), with its policy and seed; the logs are in "
+                    f"the run folder ({', '.join(sorted({log for c, _ in crashes for log in c.logs})) or 'none'}).",),
+        bullets=tuple(caption(c) for c, _ in crashes),
+        figures=tuple(Figure(_uri(c, d), caption(c), caption(c), thumb=True) for c, d in crashes),
+        empty=f"No collisions in the final evaluation of {policies}."))  # fmt: skip
+    return sections
