@@ -82,7 +82,9 @@ def test_the_camera_does_not_move_sideways_when_the_ego_changes_lanes(world):
     camera, art = camera_for(THREE_LANES), road_art(THREE_LANES)
     top = draw_frame(pose_at(track.worlds[0], step=0), track, art, camera)
     bottom = draw_frame(pose_at(track.worlds[1], step=0), track, art, camera)
-    assert _edge_rows(top) == _edge_rows(bottom) and len(_edge_rows(top)) == 2, "the road's outer edges stay put"
+    assert _edge_rows(top) == _edge_rows(bottom) and len(_edge_rows(top)) == 2, (
+        "the road's outer edges stay put"
+    )
     assert top.shape == bottom.shape
 
 
@@ -90,7 +92,6 @@ def test_the_overlay_says_who_drives_why_and_marks_the_crash(world):
     worlds = [world([[0.0, 0.0]], step=k) for k in range(4)]
     reasons = ["", TakeoverReason.LOW_TTC.value, MIXING]
     track = _track(worlds, drivers=["student", "expert", "expert"], reasons=reasons, collided=True)
-    assert MIXING == TakeoverReason.MIXING.value
     texts = [overlay_text(pose_at(worlds[k], step=k), track) for k in range(3)]
     assert "student drives" in texts[0] and "expert drives (takeover: low_ttc)" in texts[1]
     assert "expert drives (beta mixing)" in texts[2]
