@@ -13,6 +13,7 @@ from drive_il.evaluation.metrics import mcnemar_exact_p
 from drive_il.evaluation.plots import on_seeds
 from drive_il.evaluation.run_report import RunFolderError, load_run, write_report
 from drive_il.learning.pipeline import run_job
+from drive_il.recording.doctor import check_log
 
 from .conftest import tiny_highway
 
@@ -40,8 +41,23 @@ def test_every_section_is_there_and_every_figure_embedded(real_run):
                   "Realizability gap and distribution-shift gap", "Decision time"):  # fmt: skip
         assert f"## {title}\n" in md, title
     page = (real_run / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 3  # label budget, rounds, training curves
-    assert page.count("data:image/gif;base64,") == 2
+    crashes = [c for c in json.loads((real_run / "run.json").read_text())["clips"] if c["kind"] == "crash"]
+    # label budget, rounds, training curves, and one thumbnail per crash
+    assert page.count("data:image/png;base64,") == 3 + len(crashes)
+    assert page.count("data:image/gif;base64,") == 3  # best, worst, BC and DAgger on one seed
+
+
+def test_every_crash_of_the_final_policies_has_its_picture_drawn_from_a_clean_log(real_run):
+    meta = json.loads((real_run / "run.json").read_text())
+    run = load_run(real_run)
+    finals = [run.policies["expert"], run.bc, run.dagger]
+    expected = sorted((p.name, e.seed) for p in finals for e in p.episodes if e.collided and not e.error)
+    crashes = sorted((c["policies"][0], c["seed"]) for c in meta["clips"] if c["kind"] == "crash")
+    assert crashes == expected
+    logs = {log for c in meta["clips"] for log in c["logs"]}
+    assert logs and all(check_log(real_run / log) == [] for log in logs)
+    kinds = [c["kind"] for c in meta["clips"]]
+    assert kinds[:3] == ["best", "worst", "pair"]
 
 
 def test_metrics_json_keeps_its_keys_and_adds_paired_comparisons(real_run):
