@@ -95,7 +95,7 @@ def test_every_message_decodes_with_a_generic_reader_and_only_the_embedded_schem
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd="/", timeout=120)
     assert out.returncode == 0, out.stderr
     total, topics = map(int, out.stdout.split())
-    assert topics == 12 and total == sum(info(log3)["topics"].values())
+    assert topics == 13 and total == sum(info(log3)["topics"].values())  # /foxglove/ego included
 
 
 def test_replay_verify_reproduces_every_step(log3: Path, tmp_path: Path):
