@@ -41,8 +41,28 @@ def caption(clip: Clip) -> str:
     return f"{name}{kind}: seed {clip.seed}, {_outcome(clip, 0)}"
 
 
-def _bullet(clip: Clip) -> str:
-    return f"{caption(clip)}; drawn from {', '.join(clip.logs)}" if clip.logs else caption(clip)
+def _drawn_from(clips: list[tuple[Clip, bytes]]) -> str:
+    logs = sorted({log for c, _ in clips for log in c.logs})
+    return (
+        f"Drawn from {', '.join(logs)} in the run folder (Foxglove opens them: README, Foxglove)."
+        if logs
+        else ""
+    )
+
+
+def _section(
+    title: str,
+    clips: list[tuple[Clip, bytes]],
+    text: tuple[str, ...],
+    *,
+    thumb: bool = False,
+    empty: str = "",
+) -> Section:
+    """A section of clips: the text and where they were drawn from; captions on the page, a list in markdown."""
+    drawn = _drawn_from(clips)
+    figures = tuple(Figure(_uri(c, d), caption(c), caption(c), thumb=thumb) for c, d in clips)
+    return Section(title, text + ((drawn,) if drawn else ()), bullets=tuple(caption(c) for c, _ in clips),
+                   figures=figures, empty=empty, bullets_in_html=False)  # fmt: skip
 
 
 def _of(run: Run, *kinds: ClipKind) -> list[tuple[Clip, bytes]]:
@@ -56,29 +76,21 @@ def clip_sections(run: Run) -> list[Section]:
             return []
         figures = tuple(gif(data, stem) for stem, data in run.gifs.items())
         return [Section("Episodes", figures=figures, in_markdown=False)]
-    sections = []
-    extremes = _of(run, ClipKind.BEST, ClipKind.WORST)
-    if extremes:
-        who = extremes[0][0].policies[0]
-        sections.append(Section(
-            "Episodes", (f"The final DAgger student ({who}) on its evaluation seeds. Best and worst are defined: "
-                         f"{BEST_RULE}; {WORST_RULE}.", INTERPOLATION_NOTE, LEGEND),
-            bullets=tuple(_bullet(c) for c, _ in extremes),
-            figures=tuple(Figure(_uri(c, d), caption(c), caption(c)) for c, d in extremes)))  # fmt: skip
-    pairs = _of(run, ClipKind.PAIR)
-    if pairs:
-        sections.append(Section(
-            "BC and DAgger on the same seed", (f"The seed is chosen by a fixed rule: {PAIR_RULE}. Both panels run "
-                                               "on one clock; the one that ends first holds its last frame.",),
-            bullets=tuple(_bullet(c) for c, _ in pairs),
-            figures=tuple(Figure(_uri(c, d), caption(c), caption(c)) for c, d in pairs)))  # fmt: skip
+    extremes, pairs = _of(run, ClipKind.BEST, ClipKind.WORST), _of(run, ClipKind.PAIR)
     crashes = _of(run, ClipKind.CRASH)
     policies = ", ".join(p.name for p in (run.policies.get("expert"), run.bc, run.dagger) if p is not None)
-    sections.append(Section(
-        "Crashes", (f"Every collision of the final policies' evaluation ({policies}): {len(crashes)}, each the terminal world "
-                    "of the episode (the red cross marks the ego), with its policy and seed; the logs are in "
-                    f"the run folder ({', '.join(sorted({log for c, _ in crashes for log in c.logs})) or 'none'}).",),
-        bullets=tuple(caption(c) for c, _ in crashes),
-        figures=tuple(Figure(_uri(c, d), caption(c), caption(c), thumb=True) for c, d in crashes),
-        empty=f"No collisions in the final evaluation of {policies}."))  # fmt: skip
+    sections = []
+    if extremes:
+        who = extremes[0][0].policies[0]
+        sections.append(_section("Episodes", extremes, (
+            f"The final DAgger student ({who}) on its evaluation seeds. Best and worst are defined: {BEST_RULE}; "
+            f"{WORST_RULE}.", INTERPOLATION_NOTE, LEGEND)))  # fmt: skip
+    if pairs:
+        sections.append(_section("BC and DAgger on the same seed", pairs, (
+            f"The seed is chosen by a fixed rule: {PAIR_RULE}. Both panels run on one clock; the one that ends "
+            "first holds its last frame.",)))  # fmt: skip
+    sections.append(_section("Crashes", crashes, (
+        f"Every collision of the final policies' evaluation ({policies}): {len(crashes)}, each the terminal world "
+        "of the episode (the red cross marks the ego), with its policy and seed.",),
+        thumb=True, empty=f"No collisions in the final evaluation of {policies}."))  # fmt: skip
     return sections

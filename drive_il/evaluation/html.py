@@ -17,6 +17,7 @@ _CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px;colo
 .scroll{overflow-x:auto;max-width:100%}td{white-space:nowrap}
 table{border-collapse:collapse;font-size:13px;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
 th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}img{max-width:100%}
+p,li,figcaption,code{overflow-wrap:anywhere}
 figure{display:inline-block;margin:.5em;max-width:100%}figcaption{font-size:13px}
 figure.thumb{width:240px}figure.thumb img{width:100%}code{background:#f4f4f4;padding:1px 4px}li{margin:.3em 0}"""
 
@@ -47,6 +48,8 @@ class Section:
     """Said instead when the section has nothing else (e.g. 'No DAgger rounds in this run.')."""
     extra: tuple[str, ...] = ()
     """Paragraphs after the tables and figures."""
+    bullets_in_html: bool = True
+    """False: the bullets go to markdown only (they repeat the figures' captions, which the page shows)."""
 
 
 def gif(data: bytes, stem: str) -> Figure:
@@ -70,7 +73,7 @@ def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 def _html_section(s: Section) -> list[str]:
     esc = html.escape
     out = [f"<h2>{esc(s.title)}</h2>", *(f"<p>{esc(p)}</p>" for p in s.paragraphs)]
-    if s.bullets:
+    if s.bullets and s.bullets_in_html:
         out.append("<ul>" + "".join(f"<li>{esc(t)}</li>" for t in s.bullets) + "</ul>")
     out += [html_table(*t) for t in s.tables]
     for f in s.figures:
