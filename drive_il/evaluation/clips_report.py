@@ -44,7 +44,7 @@ def caption(clip: Clip) -> str:
 def _drawn_from(clips: list[tuple[Clip, bytes]]) -> str:
     logs = sorted({log for c, _ in clips for log in c.logs})
     return (
-        f"Drawn from {', '.join(logs)} in the run folder (Foxglove opens them: README, Foxglove)."
+        f"Drawn from {', '.join(logs)} in the run folder; Foxglove opens them with foxglove/drive_il.json (README, Opening a log in Foxglove)."
         if logs
         else ""
     )

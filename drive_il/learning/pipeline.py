@@ -254,5 +254,6 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     from drive_il.evaluation.run_report import write_report
 
     write_report(out_dir)
+    lap("report", mark)  # printed only: run.json is written before the report that reads it
     on_event(f"done in {time.perf_counter() - start:.0f} s: {out_dir / 'report.html'}")
     return out_dir
