@@ -21,7 +21,7 @@ from drive_il.config import Scenario
 from drive_il.evaluation.run_folder import Clip, ClipKind, Episode
 from drive_il.jobs import files
 from drive_il.policies.registry import PolicyFactory
-from drive_il.recording.animation import read_track
+from drive_il.recording.animation import Track, read_tracks
 from drive_il.recording.clip_files import episode_gif, last_frame_png, side_by_side_gif
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.executors import Executor
@@ -121,6 +121,7 @@ def record_clips(
     bug (determinism lost), raised as a ``RuntimeError``.
     """
     by_name = {w.name: w for w in policies}
+    tracks: dict[tuple[str, int], Track] = {}
     logs: dict[tuple[str, int], Path] = {}
     for name in dict.fromkeys(p for c in clips for p in c.policies):
         seeds = sorted({c.seed for c in clips if name in c.policies})
@@ -132,16 +133,18 @@ def record_clips(
                 if record.collided != expected.collided or record.steps != expected.steps:
                     raise RuntimeError(f"{name} on seed {record.seed} ended otherwise than in its evaluation "
                                        f"(collided {record.collided}, {record.steps} steps): not deterministic")  # fmt: skip
-                logs[(name, record.seed)] = chunk.path
+            read = read_tracks(chunk.path, [r.seed for r in chunk.records])
+            tracks |= {(name, seed): track for seed, track in read.items()}
+            logs |= {(name, seed): chunk.path for seed in read}
     out = []
     for c in clips:
-        tracks = [read_track(logs[(p, c.seed)], seed=c.seed) for p in c.policies]
+        drawn = [tracks[(p, c.seed)] for p in c.policies]
         if c.kind is ClipKind.CRASH:
-            data = last_frame_png(tracks[0], label=f"{c.policies[0]} seed {c.seed}")
+            data = last_frame_png(drawn[0], label=f"{c.policies[0]} seed {c.seed}")
         elif c.kind is ClipKind.PAIR:
-            data = side_by_side_gif(tracks, [f"{p}" for p in c.policies])
+            data = side_by_side_gif(drawn, list(c.policies))
         else:
-            data = episode_gif(tracks[0], label=f"{c.policies[0]} seed {c.seed}")
+            data = episode_gif(drawn[0], label=f"{c.policies[0]} seed {c.seed}")
         files.write_bytes(run_dir / c.path, data)
         used = tuple(logs[(p, c.seed)].relative_to(run_dir).as_posix() for p in c.policies)
         out.append(Clip(c.path, c.kind, c.policies, c.seed, c.collided, c.progress_m, used))

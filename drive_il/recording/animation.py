@@ -10,14 +10,14 @@ captions say so (:data:`INTERPOLATION_NOTE`). Drawing is in :mod:`.drawing`.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from drive_il.recording import codec
-from drive_il.recording.reader import LogError, episodes, iter_messages
+from drive_il.recording.reader import EpisodeEntry, LogError, episodes, iter_messages
 from drive_il.recording.replay import scenario_of
 from drive_il.recording.writer import Topic
 from drive_il.sim.actions import ContinuousAction, MetaAction
@@ -95,39 +95,48 @@ def action_name(action: MetaAction | ContinuousAction) -> str:
 
 def read_track(path: str | Path, *, seed: int) -> Track:
     """The first complete episode of ``seed`` in the log at ``path``; a :class:`LogError` when there is none."""
+    return read_tracks(path, [seed])[int(seed)]
+
+
+def read_tracks(path: str | Path, seeds: Iterable[int]) -> dict[int, Track]:
+    """The first complete episode of each of ``seeds`` in the log at ``path``, in one pass over the file.
+
+    One pass, not one per episode: the report draws every crash of a policy from one log.
+    """
     path = Path(path)
-    entry = next((e for e in episodes(path) if int(e.start.seed) == int(seed)), None)
-    if entry is None:
-        raise LogError(path, f"no complete episode with seed {seed}")
+    wanted = {int(s) for s in seeds}
+    entries: dict[int, EpisodeEntry] = {}
+    for e in episodes(path):
+        if int(e.start.seed) in wanted:
+            entries.setdefault(int(e.start.seed), e)
+    if missing := sorted(wanted - set(entries)):
+        raise LogError(path, f"no complete episode with seed {', '.join(map(str, missing))}")
     scenario = scenario_of(path)
     road, sumo = scenario.road, scenario.sumo
     substeps = road.simulation_hz // road.decision_hz if road is not None else sumo.steps_per_decision
-    number = entry.start.episode
-    lanes: tuple[Lane, ...] = ()
-    worlds, actions, drivers, reasons = [], [], [], []
+    numbers = {e.start.episode: seed for seed, e in entries.items()}
+    lanes: dict[int, tuple[Lane, ...]] = {}
+    parts: dict[int, tuple[list, list, list, list]] = {n: ([], [], [], []) for n in numbers}
     topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION, Topic.CONTROL]
     for topic, _, message in iter_messages(path, topics):
-        if message.episode != number:
+        if message.episode not in numbers:
             continue
+        worlds, actions, drivers, reasons = parts[message.episode]
         if topic == Topic.ROAD:
-            lanes = codec.lanes_from_message(message)
+            lanes[message.episode] = codec.lanes_from_message(message)
         elif topic == Topic.WORLD:
-            worlds.append(codec.world_from_message(message, lanes))
+            worlds.append(codec.world_from_message(message, lanes.get(message.episode, ())))
         elif topic == Topic.EXECUTED_ACTION:
             actions.append(action_name(codec.action_from_message(message)))
         else:
             drivers.append(message.driver)
             reasons.append(message.reason if message.driver == "expert" else "")
-    return Track(
-        seed=int(seed),
-        policy=str(entry.start.policy),
-        collided=bool(entry.end.collided),
-        worlds=tuple(worlds),
-        actions=tuple(actions),
-        drivers=tuple(drivers),
-        reasons=tuple(reasons),
-        substeps=max(1, substeps),
-    )
+    return {
+        seed: Track(seed=seed, policy=str(entries[seed].start.policy), collided=bool(entries[seed].end.collided),
+                    worlds=tuple(parts[n][0]), actions=tuple(parts[n][1]), drivers=tuple(parts[n][2]),
+                    reasons=tuple(parts[n][3]), substeps=max(1, substeps))
+        for n, seed in numbers.items()
+    }  # fmt: skip
 
 
 def blend(a: np.ndarray, b: np.ndarray, alpha: float) -> np.ndarray:
