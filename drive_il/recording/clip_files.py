@@ -11,7 +11,8 @@ import io
 import numpy as np
 
 from drive_il.recording.animation import Track, pose_at
-from drive_il.recording.drawing import HOLD_S, PALETTE, camera_for, draw_frame, frame_ms, frames, road_art
+from drive_il.recording.camera import camera_for, frame_centres
+from drive_il.recording.drawing import HOLD_S, PALETTE, draw_frame, frame_ms, frames, road_art
 
 SEPARATOR_PX = 3
 
@@ -72,7 +73,9 @@ def last_frame_png(track: Track, *, label: str = "") -> bytes:
 
     last = len(track.worlds) - 1
     pose = pose_at(track.worlds[last], step=max(last - 1, 0), final=True)
-    picture = draw_frame(pose, track, road_art(track.lanes), camera_for(track.lanes), label=label)
+    camera = camera_for(track.lanes)
+    centre = frame_centres(track, camera)[-1]
+    picture = draw_frame(pose, track, road_art(track.lanes), camera, centre_m=centre, label=label)
     buffer = io.BytesIO()
     Image.fromarray(picture).save(buffer, format="PNG", optimize=True)
     return buffer.getvalue()

@@ -1,7 +1,6 @@
 """Drawing animation frames from :mod:`.animation` poses: a fixed camera and an overlay.
 
-The camera follows the ego *along* the road (x) but never sideways: its lateral centre and the
-picture's height come from the whole road network once per episode (:func:`camera_for`), so the
+The camera (:mod:`.camera`) follows the ego *along* the road but never sideways with it, so the
 road stays put on screen while the ego changes lanes. Screen y is world y, as in highway-env's own
 view (lane 0 at the top). The overlay band above the road says the time, the ego's speed, the
 executed action and who drives; while the expert drives (a takeover) the road is shaded orange;
@@ -17,15 +16,9 @@ from PIL import Image, ImageDraw, ImageFont
 
 from drive_il.learning.gates import TakeoverReason
 from drive_il.recording.animation import Pose, Track, poses
+from drive_il.recording.camera import BAND_PX, WIDTH_PX, Camera, camera_for, frame_centres, to_screen
 from drive_il.sim.world import Lane
 
-WIDTH_PX = 480
-PX_PER_M = 4.0
-BAND_PX = 16
-"""Height of the overlay band above the road [px]."""
-MARGIN_M = 4.0
-MIN_VIEW_M, MAX_VIEW_M = 16.0, 60.0
-"""Bounds of the picture's height in road metres: a 1-lane road is not a sliver, a roundabout not a poster."""
 HOLD_S = 2.0
 """How long the last frame stays on screen [s]: the crash marker is seen."""
 DASH_M, GAP_M = 3.0, 9.0
@@ -46,30 +39,6 @@ GRASS = (60, 120, 60)
 PALETTE = (ROAD, TAKEOVER, EDGE, DASH, BAND, EGO, EGO_EXPERT, OTHER, CRASHED, TEXT, ALARM, GRASS, (0, 0, 0),
            (255, 255, 255), *((g, g, g) for g in range(8, 256, 8)), *((255, g, g) for g in range(0, 256, 32)))  # fmt: skip
 """Every colour a frame uses, plus grey and red ramps for anti-aliased text: GIF frames share this palette."""
-
-
-@dataclass(frozen=True)
-class Camera:
-    """Screen placement: the lateral centre ``y_m`` [m] and the road's height on screen ``height_px``."""
-
-    y_m: float
-    height_px: int
-
-
-def camera_for(lanes: tuple[Lane, ...]) -> Camera:
-    """One camera for the whole episode, centred laterally on the road network's y extent."""
-    ys = np.concatenate([lane.centerline_m[:, 1] for lane in lanes]) if lanes else np.zeros(1)
-    half_width = max((lane.width_m for lane in lanes), default=4.0) / 2
-    low, high = float(ys.min()) - half_width, float(ys.max()) + half_width
-    span = float(np.clip(high - low + 2 * MARGIN_M, MIN_VIEW_M, MAX_VIEW_M))
-    return Camera(y_m=(low + high) / 2, height_px=round(span * PX_PER_M))
-
-
-def to_screen(points_m: np.ndarray, camera_x_m: float, camera: Camera) -> np.ndarray:
-    """``(M, 2)`` world points [m] to pixel coordinates of the road area (below the band) [px]."""
-    x = (points_m[:, 0] - camera_x_m) * PX_PER_M + WIDTH_PX / 2
-    y = (points_m[:, 1] - camera.y_m) * PX_PER_M + camera.height_px / 2 + BAND_PX
-    return np.stack([x, y], axis=1)
 
 
 def _resample(line_m: np.ndarray, spacing_m: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -123,24 +92,31 @@ def _box(center: np.ndarray, heading: float, length: float, width: float) -> np.
 
 
 def draw_frame(
-    pose: Pose, track: Track, art: list[RoadArt], camera: Camera, *, label: str = ""
+    pose: Pose,
+    track: Track,
+    art: list[RoadArt],
+    camera: Camera,
+    *,
+    centre_m: np.ndarray | None = None,
+    label: str = "",
 ) -> np.ndarray:
-    """One RGB frame ``(BAND_PX + camera.height_px, WIDTH_PX, 3)`` uint8."""
+    """One RGB frame ``(BAND_PX + camera.height_px, WIDTH_PX, 3)`` uint8, centred on ``centre_m`` [m] (default:
+    the ego, whose y the fixed mode ignores)."""
     height = BAND_PX + camera.height_px
     image = Image.new("RGB", (WIDTH_PX, height), GRASS)
     draw = ImageDraw.Draw(image)
-    camera_x = float(pose.position_m[0, 0])
+    centre = pose.position_m[0] if centre_m is None else centre_m
     step = min(pose.step, len(track.drivers) - 1)
     expert = step >= 0 and track.drivers[step] == "expert"
     takeover = expert and track.reasons[step] != MIXING
     for lane in art:
-        outline = np.concatenate([to_screen(lane.left_m, camera_x, camera),
-                                  to_screen(lane.right_m[::-1], camera_x, camera)])  # fmt: skip
+        outline = np.concatenate([to_screen(lane.left_m, centre, camera),
+                                  to_screen(lane.right_m[::-1], centre, camera)])  # fmt: skip
         keep = _visible(outline, height)
         if keep.sum() >= 3:
             draw.polygon([tuple(p) for p in outline[keep]], fill=TAKEOVER if takeover else ROAD)
     for lane in art:
-        left, right = to_screen(lane.left_m, camera_x, camera), to_screen(lane.right_m, camera_x, camera)
+        left, right = to_screen(lane.left_m, centre, camera), to_screen(lane.right_m, centre, camera)
         edges = [(left, lane.dashed_left if lane.inner_left else None)] + [(right, None)] * lane.outer_right
         for edge, dashed in edges:
             keep = _visible(edge, height) if dashed is None else _visible(edge, height) & dashed
@@ -156,32 +132,34 @@ def draw_frame(
                         draw.line([tuple(edge[run[0]]), tuple(edge[run[-1]])], fill=DASH, width=1)
     for row in range(len(pose.heading_rad) - 1, -1, -1):  # the ego last, on top
         box = to_screen(_box(pose.position_m[row], pose.heading_rad[row], pose.length_m[row],
-                             pose.width_m[row]), camera_x, camera)  # fmt: skip
+                             pose.width_m[row]), centre, camera)  # fmt: skip
         colour = CRASHED if pose.crashed[row] else (EGO_EXPERT if expert else EGO) if row == 0 else OTHER
         draw.polygon([tuple(p) for p in box], fill=colour, outline=(0, 0, 0))
     crash = pose.final and track.collided
     if crash:
-        x, y = to_screen(pose.position_m[:1], camera_x, camera)[0]
+        x, y = to_screen(pose.position_m[:1], centre, camera)[0]
         for d in (-1, 1):
             draw.line([(x - 9, y - 9 * d), (x + 9, y + 9 * d)], fill=ALARM, width=3)
     draw.rectangle([0, 0, WIDTH_PX, BAND_PX - 1], fill=BAND)
-    draw.text((3, 2), overlay_text(pose, track, label), fill=ALARM if crash else TEXT, font=_font())
+    draw.multiline_text((3, 1), overlay_text(pose, track, label), fill=ALARM if crash else TEXT, font=_font(),
+                        spacing=1)  # fmt: skip
     return np.asarray(image)
 
 
 def overlay_text(pose: Pose, track: Track, label: str = "") -> str:
-    """``BC | t 12.4 s | 24.3 m/s | FASTER | student drives``; ``expert drives (takeover: low_ttc)``; ``CRASH``."""
+    """Two lines: ``BC | t 12.4 s | 24.3 m/s``, then ``FASTER | student drives``, ``... (takeover: low_ttc)``,
+    ``... | CRASH`` on a collision's last frame."""
     step = min(pose.step, len(track.actions) - 1)
-    parts = [label] if label else []
-    parts += [f"t {pose.time_s:4.1f} s", f"{pose.ego_speed_mps:4.1f} m/s"]
+    first = ([label] if label else []) + [f"t {pose.time_s:4.1f} s", f"{pose.ego_speed_mps:4.1f} m/s"]
+    second = []
     if step >= 0:
         who = track.drivers[step]
         reason = track.reasons[step]
         why = "" if not reason else " (beta mixing)" if reason == MIXING else f" (takeover: {reason})"
-        parts += [track.actions[step], f"{who} drives{why}"]
+        second += [track.actions[step], f"{who} drives{why}"]
     if pose.final:
-        parts.append("CRASH" if track.collided else "end")
-    return " | ".join(parts)
+        second.append("CRASH" if track.collided else "end")
+    return " | ".join(first) + "\n" + " | ".join(second)
 
 
 def _font() -> ImageFont.ImageFont:
@@ -191,7 +169,9 @@ def _font() -> ImageFont.ImageFont:
 def frames(track: Track, *, label: str = "") -> list[np.ndarray]:
     """Every frame of the episode at the simulation rate, drawn with one camera."""
     camera, art = camera_for(track.lanes), road_art(track.lanes)
-    return [draw_frame(p, track, art, camera, label=label) for p in poses(track)]
+    centres = frame_centres(track, camera)
+    return [draw_frame(p, track, art, camera, centre_m=c, label=label)
+            for p, c in zip(poses(track), centres, strict=True)]  # fmt: skip
 
 
 def frame_ms(track: Track) -> float:

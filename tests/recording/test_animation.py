@@ -13,8 +13,17 @@ from PIL import Image
 from drive_il.learning.gates import TakeoverReason
 from drive_il.policies.registry import policy_factory
 from drive_il.recording.animation import Track, blend_angle, pose_at, pose_between, poses, read_track
+from drive_il.recording.camera import (
+    BAND_PX,
+    WIDTH_PX,
+    camera_for,
+    frame_centres,
+    road_centre,
+    smooth,
+    to_screen,
+)
 from drive_il.recording.clip_files import durations_ms, episode_gif, last_frame_png, side_by_side_gif
-from drive_il.recording.drawing import EDGE, MIXING, camera_for, draw_frame, overlay_text, road_art
+from drive_il.recording.drawing import EDGE, MIXING, draw_frame, overlay_text, road_art
 from drive_il.recording.reader import LogError, info
 from drive_il.recording.writer import Topic
 from drive_il.rollout.collection import record_episodes
@@ -143,3 +152,40 @@ def test_clip_logs_carry_no_labels_but_the_scene_and_the_ego_frame(real_log):
 def test_a_seed_the_log_lacks_is_one_log_error(real_log):
     with pytest.raises(LogError, match="no complete episode with seed 99"):
         read_track(real_log, seed=99)
+
+
+def test_a_wide_network_follows_the_road_centre_which_a_lane_change_does_not_move(world):
+    ramp = (*THREE_LANES[:2], Lane(id=2, key="r", segment="ramp", index_in_segment=0,
+                                   centerline_m=np.array([[300.0, 8.0], [600.0, 170.0]]), width_m=4.0,
+                                   speed_limit_mps=20.0, length_m=340.0))  # fmt: skip
+    assert camera_for(ramp).y_m is None and camera_for(THREE_LANES).y_m is not None
+    left = dataclasses.replace(world([[100.0, 0.0]]), lanes=ramp)
+    right = dataclasses.replace(world([[110.0, 4.0]]), lanes=ramp)
+    right = dataclasses.replace(
+        right, vehicles=dataclasses.replace(right.vehicles, lane_id=np.array([1], np.int32))
+    )
+    assert road_centre(left).tolist() == pytest.approx([100.0, 2.0])
+    assert road_centre(right).tolist() == pytest.approx([110.0, 2.0]), "same segment: the same centre line"
+    straight = np.stack([np.linspace(0, 100, 9), np.full(9, 2.0)], axis=1)
+    assert smooth(straight) == pytest.approx(straight), "a straight drive is followed exactly"
+    bend = smooth(np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [30.0, 10.0], [40.0, 10.0], [50.0, 10.0]]))
+    assert 0.0 < bend[2, 1] < bend[3, 1] < 10.0, "a jump between segments glides"
+
+
+def test_frames_centre_on_the_road_and_keep_the_ego_in_the_picture(world):
+    ramp_world = [dataclasses.replace(world([[100.0 + 25 * k, 0.0]], step=k), lanes=(
+        *THREE_LANES, Lane(id=3, key="r", segment="ramp", index_in_segment=0,
+                           centerline_m=np.array([[300.0, 8.0], [600.0, 170.0]]), width_m=4.0,
+                           speed_limit_mps=20.0, length_m=340.0))) for k in range(3)]  # fmt: skip
+    track = _track(ramp_world)
+    camera = camera_for(track.lanes)
+    centres = frame_centres(track, camera)
+    assert len(centres) == len(list(poses(track)))
+    for pose, centre in zip(poses(track), centres, strict=True):
+        x, y = to_screen(pose.position_m[:1], centre, camera)[0]
+        assert 0 < x < WIDTH_PX and BAND_PX < y < BAND_PX + camera.height_px
+
+
+def test_past_the_end_of_its_lane_the_ego_is_the_centre(world):
+    beyond = world([[2500.0, 4.0]])
+    assert road_centre(beyond).tolist() == [2500.0, 4.0]
