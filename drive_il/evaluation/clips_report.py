@@ -18,7 +18,8 @@ LEGEND = (
     "Overlay: simulation time, the ego's speed, the executed action and who drives; the ego is green while "
     "the student drives and orange while the expert does, the road is shaded orange during an expert "
     "takeover (evaluation episodes have none), and a collision's last frame carries a red cross and CRASH, "
-    "held for 2 s. The camera follows the ego along the road and never sideways."
+    "held for 2 s. The camera follows the ego along the road and never sideways. The logs the pictures are drawn "
+    "from open in Foxglove with foxglove/drive_il.json (README: Opening a log in Foxglove)."
 )
 
 
@@ -43,11 +44,7 @@ def caption(clip: Clip) -> str:
 
 def _drawn_from(clips: list[tuple[Clip, bytes]]) -> str:
     logs = sorted({log for c, _ in clips for log in c.logs})
-    return (
-        f"Drawn from {', '.join(logs)} in the run folder; Foxglove opens them with foxglove/drive_il.json (README, Opening a log in Foxglove)."
-        if logs
-        else ""
-    )
+    return f"Drawn from {', '.join(logs)} in the run folder." if logs else ""
 
 
 def _section(
