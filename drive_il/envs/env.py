@@ -2,13 +2,14 @@
 
 For the RL and imitation ecosystem (SB3, CleanRL, imitation): the observation is what a drive-il
 student sees (the scenario's cheap sensor, seeded as in :func:`~drive_il.rollout.episode.run_episode`,
-so an episode here is the episode the roll-out loop drives from the same seed), the action is the
+so an episode here is the episode the roll-out loop drives from the same seed; a ``Box`` with the finite
+bounds the sensor guarantees, :func:`~drive_il.sensors.bounds.feature_bounds`), the action is the
 scenario's (``Discrete(5)`` meta-actions, or a ``Box`` of physical acceleration [m/s^2] and steering
 [rad]; steering only where the scenario steers only), and the reward is the task cost negated
 (:mod:`drive_il.learning.cost`: the scenario's ``cost:`` section, the cost the expert minimises and
 the reports measure; -1 for the step that collides; highway-env's own reward is ``info["sim_reward"]``).
-``info`` has the episode's outcome at its end and,
-with ``expert_labels=True``, the privileged expert's action for the state and, for meta-actions,
+``info`` has the episode's outcome at its end and, with ``expert_labels=True``, the privileged expert's
+action for the state (in the action space's layout) and, for meta-actions,
 which actions its plan predicts to collide: DAgger from outside drive-il.
 """
 
@@ -20,7 +21,8 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from drive_il.config import ActionSpace, Scenario
+from drive_il.config import Scenario
+from drive_il.envs.spaces import action_space, observation_space
 from drive_il.evaluation.records import outcome_of
 from drive_il.experts.factory import make_expert
 from drive_il.learning.cost import horizon_cost, step_costs
@@ -44,19 +46,18 @@ class DriveILEnv(gym.Env):
         self._backend = make_backend(self.scenario)
         self._sensor = make_sensor(self.scenario.sensor)
         self._expert = make_expert(self.scenario) if expert_labels else None
-        shape = self._sensor.spec.shape
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
-        action = self.scenario.action
-        if action.space is ActionSpace.DISCRETE_META:
-            self.action_space = gym.spaces.Discrete(len(MetaAction))
-        else:
-            lows = [action.acceleration_range_mps2[0], action.steering_range_rad[0]]
-            highs = [action.acceleration_range_mps2[1], action.steering_range_rad[1]]
-            keep = slice(0, 2) if action.longitudinal else slice(1, 2)
-            self.action_space = gym.spaces.Box(
-                np.float32(lows[keep]), np.float32(highs[keep]), dtype=np.float32
-            )
+        self.observation_space = observation_space(self._sensor.spec)
+        self.action_space, self._kept = action_space(self.scenario.action)
         self._world = None
+        self._expert_action: int | np.ndarray | None = None
+
+    @property
+    def expert_action(self) -> int | np.ndarray:
+        """The expert's action for the current state (``info["expert_action"]``), for policies that
+        roll the expert out (:class:`~drive_il.envs.expert_policy.ExpertPolicy`); planned once per state."""
+        if self._expert_action is None:
+            raise RuntimeError("expert_action needs expert_labels=True and a reset()")
+        return self._expert_action
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """An episode from ``seed`` (a scenario seed, as in ``drive-il eval --seed``); without one, a training seed
@@ -113,8 +114,9 @@ class DriveILEnv(gym.Env):
         if self._expert is not None and self._world is not None:
             decision = self._expert.choose(self._world)
             label = decision.label.action if decision.label is not None else decision.action
-            info["expert_action"] = int(label) if isinstance(label, MetaAction) else np.asarray(
-                [label.acceleration_mps2, label.steering_rad], np.float32)  # fmt: skip
+            self._expert_action = int(label) if isinstance(label, MetaAction) else np.asarray(
+                [label.acceleration_mps2, label.steering_rad], np.float32)[self._kept]  # fmt: skip
+            info["expert_action"] = self._expert_action
             plan = decision.label.plan if decision.label is not None else None
             if plan is not None and plan.action_collides:
                 info["expert_action_collides"] = np.asarray(plan.action_collides, bool)

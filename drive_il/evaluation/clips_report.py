@@ -1,0 +1,93 @@
+"""The report's episode sections: best and worst, BC and DAgger on one seed, every crash.
+
+The pictures are ``run.json``'s ``clips`` (:class:`~.run_folder.Clip`), drawn from MCAP logs by
+:mod:`drive_il.learning.clips`, whose rules the text quotes so that "best" and "worst" mean
+something on the page. Older folders with bare ``animations`` keep their one section.
+"""
+
+from __future__ import annotations
+
+import base64
+
+from drive_il.evaluation.html import Figure, Section, gif
+from drive_il.evaluation.run_folder import Clip, ClipKind, Run
+from drive_il.learning.clips import BEST_RULE, PAIR_RULE, WORST_RULE
+from drive_il.recording.animation import INTERPOLATION_NOTE
+
+LEGEND = (
+    "Overlay: simulation time, the ego's speed, the executed action and who drives; the ego is green while "
+    "the student drives and orange while the expert does, the road is shaded orange during an expert "
+    "takeover (evaluation episodes have none), and a collision's last frame carries a red cross and CRASH, "
+    "held for 2 s. The camera follows the ego along the road and never sideways. The logs the pictures are drawn "
+    "from open in Foxglove with foxglove/drive_il.json (README: Opening a log in Foxglove)."
+)
+
+
+def _uri(clip: Clip, data: bytes) -> str:
+    kind = "gif" if clip.path.lower().endswith(".gif") else "png"
+    return f"data:image/{kind};base64," + base64.b64encode(data).decode("ascii")
+
+
+def _outcome(clip: Clip, row: int) -> str:
+    return f"{'collision' if clip.collided[row] else 'no collision'}, {clip.progress_m[row]:.0f} m"
+
+
+def caption(clip: Clip) -> str:
+    """``dagger_round_6, best: seed 100012, no collision, 812 m``; a pair names both outcomes."""
+    if clip.kind is ClipKind.PAIR:
+        both = "; ".join(f"{p} {_outcome(clip, i)}" for i, p in enumerate(clip.policies))
+        return f"seed {clip.seed}: top {clip.policies[0]}, bottom {clip.policies[1]} ({both})"
+    name = clip.policies[0]
+    kind = "" if clip.kind is ClipKind.CRASH else f", {clip.kind.value}"
+    return f"{name}{kind}: seed {clip.seed}, {_outcome(clip, 0)}"
+
+
+def _drawn_from(clips: list[tuple[Clip, bytes]]) -> str:
+    logs = sorted({log for c, _ in clips for log in c.logs})
+    return f"Drawn from {', '.join(logs)} in the run folder." if logs else ""
+
+
+def _section(
+    title: str,
+    clips: list[tuple[Clip, bytes]],
+    text: tuple[str, ...],
+    *,
+    thumb: bool = False,
+    empty: str = "",
+) -> Section:
+    """A section of clips: the text and where they were drawn from; captions on the page, a list in markdown."""
+    drawn = _drawn_from(clips)
+    figures = tuple(Figure(_uri(c, d), caption(c), caption(c), thumb=thumb) for c, d in clips)
+    return Section(title, text + ((drawn,) if drawn else ()), bullets=tuple(caption(c) for c, _ in clips),
+                   figures=figures, empty=empty, bullets_in_html=False)  # fmt: skip
+
+
+def _of(run: Run, *kinds: ClipKind) -> list[tuple[Clip, bytes]]:
+    return [(c, data) for c, data in run.clips if c.kind in kinds]
+
+
+def clip_sections(run: Run) -> list[Section]:
+    """The episode sections of a run; an older folder's bare GIFs get the one ``Episodes`` section."""
+    if not run.clips:
+        if not run.gifs:
+            return []
+        figures = tuple(gif(data, stem) for stem, data in run.gifs.items())
+        return [Section("Episodes", figures=figures, in_markdown=False)]
+    extremes, pairs = _of(run, ClipKind.BEST, ClipKind.WORST), _of(run, ClipKind.PAIR)
+    crashes = _of(run, ClipKind.CRASH)
+    policies = ", ".join(p.name for p in (run.policies.get("expert"), run.bc, run.dagger) if p is not None)
+    sections = []
+    if extremes:
+        who = extremes[0][0].policies[0]
+        sections.append(_section("Episodes", extremes, (
+            f"The final DAgger student ({who}) on its evaluation seeds. Best and worst are defined: {BEST_RULE}; "
+            f"{WORST_RULE}.", INTERPOLATION_NOTE, LEGEND)))  # fmt: skip
+    if pairs:
+        sections.append(_section("BC and DAgger on the same seed", pairs, (
+            f"The seed is chosen by a fixed rule: {PAIR_RULE}. Both panels run on one clock; the one that ends "
+            "first holds its last frame.",)))  # fmt: skip
+    sections.append(_section("Crashes", crashes, (
+        f"Every collision of the final policies' evaluation ({policies}): {len(crashes)}, each the terminal world "
+        "of the episode (the red cross marks the ego), with its policy and seed.",),
+        thumb=True, empty=f"No collisions in the final evaluation of {policies}."))  # fmt: skip
+    return sections
