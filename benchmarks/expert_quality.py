@@ -215,11 +215,21 @@ def seed_range(scenario: Scenario, name: str) -> SeedRange:
     return chosen
 
 
+def drawn_seeds(scenario: Scenario, name: str, *, episodes: int, offset: int = 0) -> list[int]:
+    """``episodes`` seeds of the scenario's ``name`` range after skipping its first ``offset``.
+
+    A final measurement on seeds nobody has looked at yet: the first ``offset`` were drawn before.
+    """
+    if offset < 0:
+        raise ConfigError([Problem(scenario.name, "--seed-offset", f"must be >= 0, got {offset}")])
+    return list(seed_range(scenario, name).seeds(offset + episodes))[offset:]
+
+
 def evaluate(
     scenario: Scenario, policies: list[str], args: argparse.Namespace, pool: Executor
 ) -> tuple[list[Summary], dict[str, str]]:
     """Summaries of every policy that can drive ``scenario``, and why the others were skipped."""
-    seeds = seed_range(scenario, args.seed_range).seeds(args.episodes)
+    seeds = drawn_seeds(scenario, args.seed_range, episodes=args.episodes, offset=args.seed_offset)
     rows, skipped = [], {}
     for name in policies:
         try:
@@ -252,6 +262,13 @@ def main() -> int:
         default="eval",
         help="which of the scenario's seed ranges to drive: validation for tuning, eval once at the end",
     )
+    parser.add_argument(
+        "--seed-offset",
+        type=int,
+        default=0,
+        metavar="K",
+        help="skip the first K seeds of the range (a fresh draw of seeds not looked at before)",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes (one pool for the whole run)")
     parser.add_argument(
         "--lookahead-episodes", type=int, default=20, help="lookahead drives only the first K of the seeds"
@@ -262,7 +279,7 @@ def main() -> int:
     try:
         scenarios = [load_scenario(name) for name in args.scenarios.split(",")]  # fail before any driving
         for scenario in scenarios:
-            seed_range(scenario, args.seed_range).seeds(args.episodes)
+            drawn_seeds(scenario, args.seed_range, episodes=args.episodes, offset=args.seed_offset)
     except DriveILError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -288,6 +305,8 @@ def main() -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         document = {
             "episodes": args.episodes,
+            "seed_range": args.seed_range,
+            "seed_offset": args.seed_offset,
             "lookahead_episodes": args.lookahead_episodes,
             "summaries": [s.to_json() for _, rows, _ in results for s in rows],
             "skipped": [

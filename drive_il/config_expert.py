@@ -113,6 +113,12 @@ class ExpertConfig(_Frozen):
         le=10,
         description="keep IDLE unless another first action's best plan is cheaper by more than this",
     )
+    instant_lane_changes: bool = Field(
+        default=False,
+        description="the other drivers change lanes in one step and see the ego on one lane only (SUMO "
+        "without sublanes): while the ego straddles two lanes, a vehicle alongside in a lane next to them "
+        "counts as a contact (:mod:`drive_il.experts.lane_jumps`; straight frame)",
+    )
     route_change_m: float = Field(
         default=20.0,
         gt=0,

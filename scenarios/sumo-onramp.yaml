@@ -12,6 +12,8 @@ sumo:
   duration_s: 40
   decision_hz: 1
   collision_action: warn
+  internal_lanes: true              # vehicles cross B and C on lanes: without them SUMO's cars jump ~10 m ahead
+                                    # at C while the ego drives on (validation 200337: a car 7.8 m behind landed beside it)
   ego:
     route: [ramp, BC, CD]
     vtype: ego
@@ -32,6 +34,7 @@ sensor:
   latency_steps: 0
 expert:
   budget: {horizon_s: 8, step_s: 0.25, depth: 3}
+  instant_lane_changes: true        # SUMO's cars jump lanes in one step into a lane the ego straddles (validation 200196)
 dagger:                             # a smaller budget than the default: SUMO episodes are slower than highway-env's
   demo_episodes: 20
   episodes_per_round: 10

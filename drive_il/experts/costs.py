@@ -11,6 +11,7 @@ import numpy as np
 
 from drive_il.config import CostWeights, ExpertConfig
 from drive_il.experts.frame import LaneFrame
+from drive_il.experts.lane_jumps import lane_jump_hazard
 from drive_il.experts.prediction import EgoTrajectories, Traffic
 from drive_il.sim.world import EGO_INDEX
 
@@ -64,6 +65,16 @@ def cost_terms(
     margin_lat = config.collision_margin_m[1] + config.margin_growth[1] * travelled
     overlap = (np.abs(dx) < half_l + margin_long) & (np.abs(dy) < half_w + margin_lat)
     hit = overlap.any(axis=2)
+    if config.instant_lane_changes:  # a neighbour may jump into a lane the ego straddles (SUMO)
+        ego_half_w = 0.5 * (ego_width * np.cos(theta[:, :, 0]) + ego_length * np.sin(theta[:, :, 0]))
+        hit |= lane_jump_hazard(
+            ego.y_m,
+            ego_half_w + config.collision_margin_m[1],
+            traffic.y_m[:, :, others],
+            np.abs(dx) < half_l + margin_long,
+            lane_centres_m=frame.lane_centres_m,
+            lane_width_m=frame.lane_width_m,
+        )
     first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps)
     collision = np.where(first < steps, 1.0 + (steps - first) / steps, 0.0)
 

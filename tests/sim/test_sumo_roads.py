@@ -32,6 +32,12 @@ def onramp():
 
 
 @pytest.fixture(scope="module")
+def plain_onramp(onramp):
+    """The on-ramp network without junction-internal lanes: routes go edge to edge (B and C skipped)."""
+    return onramp.model_copy(update={"sumo": onramp.sumo.model_copy(update={"internal_lanes": False})})
+
+
+@pytest.fixture(scope="module")
 def intersection():
     return load_scenario("sumo-intersection")
 
@@ -54,8 +60,8 @@ def _check_routes(world) -> None:
             assert there in lane.successor_ids or any(there in s.successor_ids for s in siblings), route
 
 
-def test_onramp_network_routes_follow_connections_and_best_lanes(onramp):
-    network = read_network(network_file(onramp.sumo))
+def test_onramp_network_routes_follow_connections_and_best_lanes(plain_onramp):
+    network = read_network(network_file(plain_onramp.sumo))
     ids = network.lane_ids
     ramp = ("ramp", "BC", "CD")
     # The ramp feeds the acceleration lane, which ends: the route goes on via its neighbour's connection.
@@ -75,7 +81,15 @@ def test_onramp_network_routes_follow_connections_and_best_lanes(onramp):
     assert carried_lane_index(network, ids["BC_0"], 3, ids["CD_0"]) == 2, "no connection: shifted, clipped"
 
 
-def test_onramp_world_ego_on_the_ramp_routes_and_its_target_lane_after_the_merge(onramp):
+def test_the_shipped_onramp_crosses_its_junctions_on_internal_lanes(onramp):
+    network = read_network(network_file(onramp.sumo))
+    route = _keys(network, route_lanes(network, network.lane_ids["ramp_0"], ("ramp", "BC", "CD"), 0))
+    assert route[0] == "ramp_0" and route[-1] == "CD_0", route
+    assert route[1].startswith(":B") and "BC_0" in route and any(k.startswith(":C") for k in route), route
+
+
+def test_onramp_world_ego_on_the_ramp_routes_and_its_target_lane_after_the_merge(plain_onramp):
+    onramp = plain_onramp
     with make_backend(onramp) as backend:
         world = backend.reset(200000)
         assert world.lanes[world.vehicles.lane_id[0]].key == "ramp_0"
@@ -194,3 +208,12 @@ def test_inside_a_junction_a_lane_action_keeps_the_target():
     assert (targets.lane_index, targets.speed_index) == (1, 1)
     targets.apply(MetaAction.LANE_LEFT, lanes=2)
     assert targets.lane_index == 0
+
+
+@pytest.mark.parametrize("seed", [200196, 200337])
+def test_the_expert_no_longer_collides_on_the_onramp_seeds_it_did(onramp, seed):
+    """Validation seeds where the expert collided before the fixes: 200196 a car beside the lane the ego
+    left jumped into it mid-change (``expert.instant_lane_changes``), 200337 a car jumped ~10 m ahead across
+    junction C onto the ego (``internal_lanes``)."""
+    record = run_episode(make_backend(onramp), onramp, Expert.for_scenario(onramp), seed)
+    assert record.outcome.value == "time_limit", (record.outcome, record.events[-3:])
