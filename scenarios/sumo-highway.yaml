@@ -31,6 +31,8 @@ sensor:
   latency_steps: 0
 expert:
   budget: {horizon_s: 8, step_s: 0.25, depth: 3}
+  instant_lane_changes: true        # SUMO's cars jump lanes in one step into a lane the ego straddles
+                                    # (validation 200000-200099: 0/100 collisions; 200000-200029 without it: 2/30)
 dagger:                             # a smaller budget than the default: SUMO episodes are slower than highway-env's
   demo_episodes: 20
   episodes_per_round: 10
