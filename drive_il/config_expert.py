@@ -113,12 +113,6 @@ class ExpertConfig(_Frozen):
         le=10,
         description="keep IDLE unless another first action's best plan is cheaper by more than this",
     )
-    gaps_on_current_lane: bool = Field(
-        default=False,
-        description="predict highway-env's IDM gaps as it takes them, on the lane a vehicle is on even while "
-        "it steers to another (turning off a roundabout's ring: paths frame, "
-        ":func:`drive_il.experts.path_prediction.on_current_lanes`)",
-    )
     instant_lane_changes: bool = Field(
         default=False,
         description="the other drivers change lanes in one step and see the ego on one lane only (SUMO "

@@ -52,11 +52,7 @@ class PathPlanner(Planner):
             [world.vehicles.speed_mps, world.vehicles.idm.desired_speed_mps, target_speeds]
         )
         top = float(np.max(speeds[np.isfinite(speeds)], initial=0.0))
-        scene = path_scene(
-            world,
-            look_m=(top + LOOK_SLACK_MPS) * budget.horizon_s,
-            gaps_on_current_lane=self.config.gaps_on_current_lane,
-        )
+        scene = path_scene(world, look_m=(top + LOOK_SLACK_MPS) * budget.horizon_s)
         current, lane = self._targets_now(
             world,
             target_speeds,

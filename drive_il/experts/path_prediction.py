@@ -24,7 +24,7 @@ from drive_il.config import RightOfWay
 from drive_il.experts.boxes import contacts
 from drive_il.experts.lane_links import linked_gaps
 from drive_il.experts.path_scene import TABLE_STEP_M, PathScene
-from drive_il.experts.paths import normal, project_each
+from drive_il.experts.paths import normal
 from drive_il.experts.prediction import EgoController, idm_acceleration
 from drive_il.experts.right_of_way import (
     CONFLICT_TIMES_S,
@@ -38,12 +38,6 @@ MIN_SPEED_MPS = -40.0
 """highway-env's ``Vehicle.MIN_SPEED``: its IDM vehicles brake through zero and reverse when a leader
 is too close (IDM's free term stops at v = 0, its interaction term does not), so the prediction
 does not stop them at 0 either [m/s]."""
-
-MIN_LANE_GAP_M = 0.1
-"""Floor of a gap re-measured on a follower's current lane (:func:`on_current_lanes`) [m]."""
-LEAVING_S = 1.0
-"""How long a vehicle steering off its lane is predicted to measure gaps on it [s]: highway-env keeps
-it on that lane until it is nearer another, and the next decision sees where it is then."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,11 +131,7 @@ def simulate_paths(
             now = _yielders(scene, s_e, v_e, s_o, v_o, xy_e, h_e, xy_o, h_o)
             desired = regulated_speeds(desired, was_yielding, now, scene.speed_limit_mps)
             was_yielding = now
-        gap, v_lead, lead = _leaders(
-            scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, h_e, h_o, xy_e, xy_o, band_m
-        )
-        if k * dt_s < LEAVING_S:
-            gap = on_current_lanes(scene, gap, lead, xy_e, xy_o)
+        gap, v_lead = _leaders(scene, seen_s, seen_d, s_o, s_e, d_e, v_e, v_o, h_e, h_o, xy_e, xy_o, band_m)
         v0 = np.minimum(desired, scene.speed_limit_mps)
         accel = idm_acceleration(v_o, gap, v_lead, scene.idm, math.nan, desired_speed_mps=v0)
         traffic["s"][:, k + 1] = s_o + v_o * dt_s
@@ -290,9 +280,8 @@ def _leaders(
     xy_e: np.ndarray,
     xy_o: np.ndarray,
     band_m: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each other vehicle's leader: centre distance along its chain, speed and column (0 the ego,
-    ``1 + j`` other j; meaningless where the distance is ``inf``), ``(R, J)`` each.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each other vehicle's leader: centre distance along its chain and speed, ``(R, J)`` each.
 
     Candidates are the others whose centre is within its band along its chain, wherever they drive
     (:attr:`PathScene.seen_s_m`), and the ego, when the lane a candidate ego is on (its chain's lane,
@@ -329,34 +318,7 @@ def _leaders(
     # projected): an oncoming "leader" on a linked lane closes at both speeds
     turn = np.take_along_axis(headings, lead, axis=1) - h_o
     v_lead = np.take_along_axis(speeds, lead, axis=1) * np.cos(turn)
-    return gap, np.where(np.isfinite(gap), v_lead, 0.0), lead
-
-
-def on_current_lanes(
-    scene: PathScene, gap: np.ndarray, lead: np.ndarray, xy_e: np.ndarray, xy_o: np.ndarray
-) -> np.ndarray:
-    """``gap`` ``(R, J)`` re-measured on the lane a follower is still on while it steers off it.
-
-    highway-env's IDM takes every gap on the follower's current lane (``lane_distance_to``): a
-    vehicle turning off the ring measures a leader already on the exit along the ring's circle,
-    where it looks close and closing, and brakes hard (roundabout, validation seed 200036). For a
-    follower of :attr:`PathScene.leaving_lane` (the roll-out applies it for :data:`LEAVING_S`), its
-    leader's distance (``lead`` ``(R, J)``, the leader's column, 0 the ego) is the difference of
-    their arc lengths on that lane's centre line, ends extended [m]: never more than along the
-    chain, never below :data:`MIN_LANE_GAP_M`.
-    """
-    off = np.flatnonzero(scene.leaving_lane >= 0)
-    if off.size == 0 or not np.isfinite(gap[:, off]).any():
-        return gap
-    rows = np.arange(gap.shape[0])[:, None]
-    pos = np.concatenate([xy_e[:, None, :], xy_o], axis=1)  # (R, N, 2)
-    lane = np.broadcast_to(scene.leaving_lane[off][None, :], (gap.shape[0], off.size)).reshape(-1)
-    own = project_each(scene.lane_set, xy_o[:, off].reshape(-1, 2), lane)
-    ahead = project_each(scene.lane_set, pos[rows, lead[:, off]].reshape(-1, 2), lane)
-    measured = np.maximum((ahead - own).reshape(gap.shape[0], off.size), MIN_LANE_GAP_M)
-    out = gap.copy()
-    out[:, off] = np.where(np.isfinite(gap[:, off]), np.minimum(gap[:, off], measured), gap[:, off])
-    return out
+    return gap, np.where(np.isfinite(gap), v_lead, 0.0)
 
 
 def _yielders(

@@ -68,9 +68,6 @@ class PathScene:
         on_lanes: ``(J, lanes + 1)`` bool, whether each other's chain holds each lane (the last
             column, lane -1, is never held).
         rows: ``(J,)`` world rows of the others.
-        leaving_lane: ``(J,)`` the lane each other is still on while it steers to its chain's first
-            lane (changing lanes, turning off the ring), -1 when it is on that lane; set only with
-            ``expert.gaps_on_current_lane`` (else all -1).
     """
 
     ego_chain: Chain
@@ -101,7 +98,6 @@ class PathScene:
     ego_lanes: np.ndarray
     on_lanes: np.ndarray
     rows: np.ndarray
-    leaving_lane: np.ndarray
 
     @property
     def count(self) -> int:
@@ -119,7 +115,7 @@ def vehicle_chain(world: World, row: int, *, look_m: float) -> Chain:
     return build_chain(world.lanes, lane_ids, end_m=ahead)
 
 
-def path_scene(world: World, *, look_m: float, gaps_on_current_lane: bool = False) -> PathScene:
+def path_scene(world: World, *, look_m: float) -> PathScene:
     """Every vehicle's chain and state, and the pairs' shared stretches."""
     v = world.vehicles
     n = len(v)
@@ -170,16 +166,7 @@ def path_scene(world: World, *, look_m: float, gaps_on_current_lane: bool = Fals
         ego_lanes=_beside(world, ego_chain),
         on_lanes=_held(len(world.lanes), others),
         rows=rows,
-        leaving_lane=leaving_lanes(world, chains) if gaps_on_current_lane else np.full(n - 1, -1),
     )
-
-
-def leaving_lanes(world: World, chains: list[Chain]) -> np.ndarray:
-    """``(N-1,)`` each other's current lane where its chain starts on another lane (it steers there), else -1."""
-    lane = world.vehicles.lane_id
-    first = np.array([c.lane_ids[0] if c.lane_ids else -1 for c in chains[1:]], dtype=int)
-    current = lane[1:].astype(int)
-    return np.where((first >= 0) & (current >= 0) & (current != first), current, -1)
 
 
 def _neighbour_offsets(world: World, chain: Chain, packed: ChainSet, s_m: float, samples: int) -> np.ndarray:
