@@ -113,6 +113,15 @@ def step_costs(facts: EgoFacts, scenario: Scenario) -> np.ndarray:
     ).costs(scenario.cost)
 
 
+def step_rewards(facts: EgoFacts, scenario: Scenario, *, collided: bool) -> np.ndarray:
+    """``(T,)`` the gymnasium environment's rewards of the T decisions behind ``facts``: the task cost
+    negated, -1 for the decision that collides (``collided``: the episode ended in a collision)."""
+    costs = step_costs(facts, scenario).copy()
+    if collided and len(costs):
+        costs[-1] = 1.0
+    return -costs
+
+
 def horizon_cost(costs: np.ndarray, *, collided: bool, horizon_steps: int) -> float:
     """Summed cost over ``horizon_steps`` decisions of per-decision ``costs`` ``(T,)``.
 

@@ -8,11 +8,13 @@ not a bag of samples), with the environment's spaces (:mod:`drive_il.envs.spaces
   the last action), and Minari needs T + 1 rows;
 - ``actions`` ``(T,)`` or ``(T, A)``: the expert's labels, what a learner imitates; at a step nobody
   labelled (the autopilot's logs), the executed action, with ``infos["labelled"]`` false;
-- ``rewards``: the simulator's, as logged; ``terminations`` true at the last step of an episode that ended
+- ``rewards``: the gymnasium environment's (:mod:`drive_il.envs`): the scenario's task cost negated, -1 for
+  the step that collides (:func:`drive_il.learning.cost.step_rewards`), priced from the logged worlds; the
+  simulator's own reward, as logged, is ``infos["sim_reward"]``; ``terminations`` true at the last step of an episode that ended
   in a collision or at the task's end, ``truncations`` true at the last step of one that ran out of time
   (or that the simulator refused);
 - ``infos`` (T rows, row t about the action taken from observation t): ``executed_action``,
-  ``expert_drove``, ``labelled``, ``step``, and per episode (repeated) ``seed`` and ``round``.
+  ``expert_drove``, ``labelled``, ``sim_reward``, ``step``, and per episode (repeated) ``seed`` and ``round``.
 
 Minari is imported here only; :func:`export_minari` is the one entry point.
 """
@@ -33,10 +35,14 @@ import numpy as np
 from drive_il.config import ActionConfig
 from drive_il.envs.spaces import action_space, observation_space
 from drive_il.evaluation.records import Outcome
+from drive_il.learning.cost import step_rewards
+from drive_il.recording import codec
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.recording.export import ExportError
 from drive_il.recording.reader import LogMetadata, iter_messages, read_metadata
+from drive_il.recording.replay import scenario_of
 from drive_il.recording.writer import Topic
+from drive_il.rollout.episode import EgoTrace
 from drive_il.scenarios import load_scenario, shipped_scenarios
 
 TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION.value, Outcome.TASK_END.value})
@@ -44,9 +50,11 @@ TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION.value, Outcome.TASK_END.value})
 
 @dataclass(frozen=True, eq=False)
 class EpisodeEnding:
-    """What a log says of an episode besides its samples: per-step rewards ``(T,)`` and its outcome."""
+    """What a log says of an episode besides its samples, ``(T,)`` each: the environment's rewards (the task
+    cost negated), the simulator's logged rewards, and the episode's outcome."""
 
     rewards: np.ndarray
+    sim_rewards: np.ndarray
     outcome: str
 
     @property
@@ -59,15 +67,32 @@ def episode_endings(path: Path) -> list[EpisodeEnding]:
 
     The order is :func:`load_dataset`'s episode numbering of the same file.
     """
+    scenario = scenario_of(path)
     rewards: dict[int, dict[int, float]] = {}
+    lanes: dict[int, tuple] = {}
+    traces: dict[int, EgoTrace] = {}
     endings: list[EpisodeEnding] = []
-    for topic, _, message in iter_messages(path, [Topic.REWARD, Topic.EPISODE_END]):
-        if topic == Topic.REWARD:
-            rewards.setdefault(message.episode, {})[message.step] = message.reward
+    for topic, _, message in iter_messages(path, [Topic.ROAD, Topic.WORLD, Topic.REWARD, Topic.EPISODE_END]):
+        e = message.episode
+        if topic == Topic.ROAD:
+            lanes[e] = codec.lanes_from_message(message)
+        elif topic == Topic.WORLD:
+            traces.setdefault(e, EgoTrace.start()).add(
+                codec.world_from_message(message, lanes.get(e, ())), {}
+            )
+        elif topic == Topic.REWARD:
+            rewards.setdefault(e, {})[message.step] = message.reward
         elif message.steps > 0:
-            by_step = rewards.pop(message.episode, {})
-            values = np.array([by_step.get(k, np.nan) for k in range(message.steps)], np.float64)
-            endings.append(EpisodeEnding(rewards=values, outcome=message.outcome))
+            by_step = rewards.pop(e, {})
+            sim = np.array([by_step.get(k, np.nan) for k in range(message.steps)], np.float64)
+            trace = traces.pop(e)
+            if len(trace.time_s) != message.steps + 1:
+                raise ExportError(
+                    f"{path}: episode {e} has {len(trace.time_s)} worlds for {message.steps} steps"
+                )
+            collided = message.outcome == Outcome.COLLISION.value
+            task = step_rewards(trace, scenario, collided=collided)
+            endings.append(EpisodeEnding(rewards=task, sim_rewards=sim, outcome=message.outcome))
     return endings
 
 
@@ -95,7 +120,7 @@ def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
     for k, ending in enumerate(endings):
         rows = np.flatnonzero(data.episode == k)
         rows = rows[np.argsort(data.step[rows], kind="stable")]
-        if len(rows) != len(ending.rewards) or np.isnan(ending.rewards).any():
+        if len(rows) != len(ending.rewards) or np.isnan(ending.sim_rewards).any():
             raise ExportError(
                 f"{path}: episode {k} has {len(rows)} samples but {len(ending.rewards)} rewards"
             )
@@ -113,6 +138,7 @@ def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
                     "executed_action": executed[rows],
                     "expert_drove": data.expert_drove[rows],
                     "labelled": labelled[rows],
+                    "sim_reward": ending.sim_rewards,
                     "step": data.step[rows].astype(np.int64),
                     "seed": data.seed[rows],
                     "round": data.round[rows].astype(np.int64),

@@ -47,7 +47,8 @@ def test_a_minari_dataset_of_expert_logs_is_the_logs_dataset(highway_log: Path, 
         assert np.array_equal(episode.infos["executed_action"], data.executed_meta[rows])
         assert episode.infos["labelled"].all() and (episode.infos["seed"] == data.seed[rows]).all()
         end = ends[int(data.seed[rows][0])]
-        assert episode.rewards.sum() == pytest.approx(end.episode_return, rel=1e-9)
+        assert episode.infos["sim_reward"].sum() == pytest.approx(end.episode_return, rel=1e-9)
+        assert (episode.rewards <= 0).all() and (episode.rewards[-1] == -1.0) == (end.outcome == "collision")
         assert (
             episode.terminations[-1] == (end.outcome == "collision") and not episode.terminations[:-1].any()
         )
@@ -56,6 +57,23 @@ def test_a_minari_dataset_of_expert_logs_is_the_logs_dataset(highway_log: Path, 
     env = dataset.recover_environment()  # a shipped scenario's log names its registered environment
     assert env.spec.id == "drive_il/highway" and env.observation_space == dataset.observation_space
     env.close()
+
+
+def test_the_rewards_are_the_environment_s_on_the_same_seed_and_actions(
+    highway_log: Path, tmp_path, monkeypatch
+):
+    import gymnasium as gym
+
+    import drive_il.envs  # noqa: F401  (registers drive_il/<scenario>)
+
+    export_minari([highway_log], tmp_path, "drive_il/highway-v0")
+    episode = next(_load(tmp_path, "drive_il/highway-v0", monkeypatch).iterate_episodes())
+    env = gym.make("drive_il/highway")
+    obs, _ = env.reset(seed=int(episode.infos["seed"][0]))
+    assert np.array_equal(obs, episode.observations[0])
+    rewards = [env.step(int(a))[1] for a in episode.infos["executed_action"]]
+    env.close()
+    assert np.allclose(rewards, episode.rewards, rtol=0, atol=1e-12) and episode.rewards.std() > 0
 
 
 def test_continuous_steering_labels_keep_the_environment_s_layout(tmp_path: Path, monkeypatch, collect):
