@@ -42,6 +42,7 @@ from drive_il.config_expert import (  # noqa: F401  (re-exported: the scenario's
     PlanningFrame,
     RightOfWay,
 )
+from drive_il.config_query import MAX_ENTROPY_NATS, QueryFields, QueryMode  # noqa: F401  (re-exported)
 from drive_il.config_seeds import MAX_SEED, Seeds, _Frozen
 from drive_il.config_sensors import (
     KinematicsSensorConfig,
@@ -231,8 +232,9 @@ class LabelMode(enum.StrEnum):
     """HG-DAgger: learn only from the steps the expert drove after taking over."""
 
 
-class DAggerConfig(_Frozen):
-    """Interactive imitation: rounds, mixing, expert takeover and which states are learned from."""
+class DAggerConfig(QueryFields):
+    """Interactive imitation: rounds, mixing, expert takeover and which states are learned from
+    (``query*``: which states the expert is asked to label, :mod:`drive_il.config_query`)."""
 
     rounds: int = Field(default=4, ge=1, le=100)
     demo_episodes: int = Field(default=40, ge=1, le=100000, description="round-0 expert demonstrations")
@@ -270,6 +272,18 @@ class DAggerConfig(_Frozen):
             raise ValueError(
                 f"final_eval_episodes ({self.final_eval_episodes}) must be at least eval_episodes ({self.eval_episodes})"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _query_fits(self) -> DAggerConfig:
+        """One budgeted label per episode at least; HG-DAgger's takeover labels leave nothing to choose."""
+        if self.query_budget is not None and self.query_budget < self.episodes_per_round:
+            raise ValueError(
+                f"query_budget ({self.query_budget}) must be at least episodes_per_round "
+                f"({self.episodes_per_round}): one label per episode"
+            )
+        if self.query is not QueryMode.ALL and self.label is not LabelMode.ALL:
+            raise ValueError(f"query: {self.query.value} needs label: all (HG-DAgger labels its takeovers only)")
         return self
 
     @model_validator(mode="after")
@@ -368,6 +382,17 @@ class Scenario(_Frozen):
             and self.action.space is not ActionSpace.DISCRETE_META
         ):
             raise ValueError("road.ego_destination: needs action.space: discrete_meta")
+        return self
+
+    @model_validator(mode="after")
+    def _query_needs_a_categorical_student(self) -> Scenario:
+        """Entropy is the categorical head's, risk the safety head's; the continuous expert tracks a plan
+        between calls, so skipping its calls would change its labels."""
+        query = self.dagger.query
+        if query is not QueryMode.ALL and self.action.space is not ActionSpace.DISCRETE_META:
+            raise ValueError(f"dagger.query: {query.value} needs action.space: discrete_meta")
+        if query is QueryMode.RISKY and not self.student.safety_head:
+            raise ValueError("dagger.query: risky needs student.safety_head: true (its risk estimate)")
         return self
 
     @property

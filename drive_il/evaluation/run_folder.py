@@ -141,6 +141,11 @@ class Round:
     driven_min: float = math.nan
     steps: int | None = None
     holdout_states: int | None = None
+    visited_states: int | None = None
+    expert_labels: int | None = None
+    """The round's own labels (``labels`` is the running total); fewer than ``visited_states`` with a query rule."""
+    expert_s: float = math.nan
+    """The round's decision seconds, the expert's calls nearly all of it [s]."""
     curves: Curves | None = None
 
     @property

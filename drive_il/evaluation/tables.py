@@ -95,7 +95,7 @@ def triggers(r: Round) -> str:
 
 
 ROUNDS_HEADER = (
-    "round", "beta", "labels", "roll-outs", "errors", "takeovers", "takeovers/min [95% Poisson]",
+    "round", "beta", "labels", "visited states", "expert labels", "expert [s]", "roll-outs", "errors", "takeovers", "takeovers/min [95% Poisson]",
     "triggered by: predicted collision / low TTC / disagreement in risk", "expert share",
     "collisions during collection [95% Wilson]", "val loss", "train samples",
 )  # fmt: skip
@@ -103,7 +103,8 @@ ROUNDS_HEADER = (
 
 def rounds_table(run: Run) -> Table:
     rows = [
-        [str(r.round), num(r.beta), text(r.labels), "expert demonstrations" if r.round == 0 else text(r.episodes),
+        [str(r.round), num(r.beta), text(r.labels), text(r.visited_states), text(r.expert_labels),
+         num(r.expert_s, 1), "expert demonstrations" if r.round == 0 else text(r.episodes),
          str(r.errors), "-" if r.round == 0 else text(r.takeovers), takeover_rate(r), triggers(r),
          pct(r.expert_share), collection_collisions(r), num(r.val_loss, 4), text(r.train_samples)]
         for r in run.rounds

@@ -6,7 +6,9 @@ Each later round k:
 1. the current student drives, mixed with the expert (beta_k, per step) and overruled by
    the takeover gate (:mod:`.gates`) when the situation turns unsafe;
 2. the expert labels *every* visited state - the states of the student's own distribution
-   d^pi, which BC never sees - and each expert query counts towards the label budget n;
+   d^pi, which BC never sees - and each expert query counts towards the label budget n
+   (with ``dagger.query`` other than ``all``, only the states its rule picks and those the expert
+   drove: :mod:`.queries`, :mod:`.mixed`; the others are logged unlabelled and not aggregated);
 3. the roll-outs go to ``round_k.mcap``; the student is retrained on all rounds so far
    (follow-the-leader: the minimiser of the summed losses), read back from the logs;
 4. per-round numbers go to ``rounds.json``: labels, takeovers per minute, expert share,
@@ -18,34 +20,32 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Collection, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from drive_il.config import ActionConfig, BetaSchedule, LabelMode, Scenario
+from drive_il.config import BetaSchedule, LabelMode, Scenario
 from drive_il.evaluation.records import EpisodeRecord, completed
-from drive_il.experts.factory import make_expert
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import Objective, TrainResult, agreement, targets_of, train_student
-from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
-from drive_il.learning.students import Student, StudentFiles, action_to_unit
-from drive_il.policies.base import Observes, Policy
+from drive_il.learning.mixed import (  # noqa: F401  (re-exported: the driver lived here)
+    AGREEMENT_TOLERANCE,
+    MIXING_STREAM,
+    MixedDriver,
+    actions_agree,
+    make_mixed,
+)
+from drive_il.learning.queries import round_rule
+from drive_il.learning.students import Student, StudentFiles
 from drive_il.recording.dataset import Dataset, load_dataset
 from drive_il.rollout.collection import record_episodes
-from drive_il.rollout.decision import Decision, Driver, Tally
+from drive_il.rollout.decision import Tally
 from drive_il.rollout.executors import Executor
 from drive_il.seed_plan import check_plan, dagger_rollouts, demonstrations, round_seeds
-from drive_il.sim.actions import Action, ActionSpace, MetaAction
-from drive_il.sim.safety import time_to_collision_s
-from drive_il.sim.world import World
-
-AGREEMENT_TOLERANCE = 0.2
-"""Continuous actions agree when both unit-scaled controls are this close (as in BC's agreement)."""
-MIXING_STREAM = 2
-"""Index of the beta-mixing RNG stream in an episode seed's SeedSequence."""
+from drive_il.sim.actions import ActionSpace
 
 
 def beta_for(round_index: int, schedule: BetaSchedule, *, rounds: int, decay: float) -> float:
@@ -57,76 +57,6 @@ def beta_for(round_index: int, schedule: BetaSchedule, *, rounds: int, decay: fl
     if schedule is BetaSchedule.LINEAR:
         return max(0.0, 1.0 - round_index / rounds)
     return decay**round_index
-
-
-def actions_agree(
-    a: Action, b: Action, config: ActionConfig, *, tolerance: float = AGREEMENT_TOLERANCE
-) -> bool:
-    """Same meta-action, or continuous controls within ``tolerance`` of each other in [-1, 1] units."""
-    if isinstance(a, MetaAction) or isinstance(b, MetaAction):
-        return a == b
-    return bool((np.abs(action_to_unit(a, config) - action_to_unit(b, config)) <= tolerance).all())
-
-
-@dataclass(kw_only=True)
-class MixedDriver(Policy):
-    """The student at the wheel, the expert beside it: labels every state, mixes in, takes over."""
-
-    student: Student
-    expert: Policy
-    gate: TakeoverGate
-    beta: float
-    name: str = "dagger"
-    observes = Observes.SENSOR_AND_WORLD
-    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0), init=False)
-    _steps: int = field(default=0, init=False)
-    _expert_steps: int = field(default=0, init=False)
-    _agreements: int = field(default=0, init=False)
-    _takeovers: int = field(default=0, init=False)
-    _triggers: dict[TakeoverReason, int] = field(default_factory=dict, init=False)
-
-    def reset(self, *, seed: int) -> None:
-        self.student.reset(seed=seed)
-        self.expert.reset(seed=seed)
-        self.gate.reset()
-        self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), MIXING_STREAM]))
-
-    def choose(self, observation: tuple[np.ndarray, World]) -> Decision:
-        """Whoever drives, the decision carries the expert's label: DAgger labels every visited state."""
-        vector, world = observation
-        proposal = self.student.act(vector)
-        label = self.expert.choose(world).label
-        plan = label.plan
-        collides = (
-            plan.judges(proposal)[1] if isinstance(proposal, MetaAction) and plan.action_collides else False
-        )
-        agree = actions_agree(proposal, label.action, self.student.action)
-        takeovers_before = self.gate.takeovers
-        reason = self.gate.step(
-            Judgement(student_collides=collides, ttc_s=time_to_collision_s(world), disagrees=not agree)
-        )
-        if self.gate.takeovers > takeovers_before:  # the gate took the wheel this step, for ``reason``
-            self._takeovers += 1
-            self._triggers[reason] = self._triggers.get(reason, 0) + 1
-        if not reason and self._rng.random() < self.beta:
-            reason = TakeoverReason.MIXING
-        self._steps += 1
-        self._agreements += agree
-        if reason:
-            self._expert_steps += 1
-            return Decision(action=label.action, driver=Driver.EXPERT, reason=reason.value, label=label)
-        return Decision(action=proposal, driver=Driver.STUDENT, label=label)
-
-    def tally(self) -> Tally:
-        return Tally(
-            steps=self._steps,
-            expert_steps=self._expert_steps,
-            agreements=self._agreements,
-            takeovers=self._takeovers,
-            takeovers_predicted_collision=self._triggers.get(TakeoverReason.PREDICTED_COLLISION, 0),
-            takeovers_low_ttc=self._triggers.get(TakeoverReason.LOW_TTC, 0),
-            takeovers_disagreement_in_risk=self._triggers.get(TakeoverReason.DISAGREEMENT_IN_RISK, 0),
-        )
 
 
 @dataclass(frozen=True)
@@ -168,17 +98,20 @@ class RoundStats:
     driven_min: float = 0.0
     """Simulated minutes the round's roll-outs drove [min]: the exposure of the takeover rate."""
     steps: int = 0
-    """Decisions in the round's roll-outs: the states ``agreement_on_own`` is over."""
+    """Decisions in the round's roll-outs (``agreement_on_own`` is over those the expert labelled)."""
     holdout_states: int = 0
     """Held-out expert states ``agreement_on_expert`` is over (0: measured on the validation split)."""
     visited_states: int = 0
     """States the round's roll-outs visited (the student's own distribution d^pi, and the expert's turns)."""
     expert_labels: int = 0
-    """Labels this round added to the aggregate (every visited state; takeover states only for HG-DAgger);
-    ``labels`` is the running total."""
+    """Labels this round added to the aggregate (every visited state; takeover states only for HG-DAgger;
+    the states the query rule picked and those the expert drove with ``dagger.query``); ``labels`` is the
+    running total."""
     expert_s: float = 0.0
-    """Wall time the round's roll-outs spent deciding [s]: the expert labelling every state (and the
+    """Wall time the round's roll-outs spent deciding [s]: the expert at every state it was asked (and the
     student's proposal, ~0.05 ms of a ~10 ms decision). With ``labels``, the budget's currency."""
+    queries: int = 0
+    """Expert calls the round's driver counted (its tally): equals ``expert_labels`` for DAgger's driver."""
 
 
 @dataclass(frozen=True)
@@ -230,16 +163,6 @@ def round_logs(folder: Path) -> list[Path]:
     return sorted((p for p in Path(folder).glob("round_*.mcap") if key(p)[0] >= 0), key=key)
 
 
-def make_mixed(student: StudentFiles, beta: float, scenario: Scenario) -> MixedDriver:
-    """Picklable factory body: the mixture of a saved student and a fresh expert, for one worker."""
-    return MixedDriver(
-        student=student.load(scenario=scenario),
-        expert=make_expert(scenario),
-        gate=TakeoverGate.from_config(scenario.dagger),
-        beta=beta,
-    )
-
-
 def run_dagger(
     scenario: Scenario,
     *,
@@ -269,10 +192,12 @@ def run_dagger(
     rounds: list[Path] = []
     students: list[Student] = []
     stats: list[RoundStats] = []
+    last_logs = list(demos)  # the states the budget rule calibrates its threshold on: the last round's
     for k in range(cfg.rounds + 1):
         step = f"dagger_round_{k}"
         if job is not None and (done := job.done(step)) is not None:
             rounds += [out_dir / p for p in done["logs"]]
+            last_logs = [out_dir / p for p in done["logs"]] or last_logs
             students.append(Student.load(out_dir / f"policy_{k}"))
             stats.append(RoundStats(**done["stats"]))
             on_event(f"round {k}: finished before, reused")
@@ -287,13 +212,17 @@ def run_dagger(
         if k > 0:
             seeds = round_seeds(rollouts, k, cfg.episodes_per_round)
             student = StudentFiles.read(out_dir / f"policy_{k - 1}")
+            rule = round_rule(scenario, student, last_logs)
             factory = (
-                learner.driver(student, beta) if learner is not None else partial(make_mixed, student, beta)
+                learner.driver(student, beta)
+                if learner is not None
+                else partial(make_mixed, student, beta, rule=rule)
             )
             chunks = record_episodes(
                 scenario, factory, seeds, out_dir / f"round_{k}.mcap", executor=executor, round_=k, beta=beta
             )
             rounds += [c.path for c in chunks]
+            last_logs = [c.path for c in chunks]
         data = demo_data if k == 0 else aggregate(demos, rounds, scenario, cfg.label, demo_seeds)
         result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
@@ -359,7 +288,7 @@ def _stats(
         episodes=len(records),
         takeovers_per_min=tally.takeovers / minutes,
         expert_share=tally.expert_steps / steps,
-        agreement_on_own=tally.agreements / steps,
+        agreement_on_own=tally.agreements / max(tally.queries or tally.steps, 1),
         collisions=sum(r.collided for r in records),
         rollout_steps=tally.rollout_steps,
         errors=len(records) - len(completed(records)),
@@ -371,6 +300,7 @@ def _stats(
         steps=tally.steps,
         visited_states=tally.steps,
         expert_s=decision_seconds(records),
+        queries=tally.queries,
     )
 
 

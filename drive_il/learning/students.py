@@ -177,6 +177,20 @@ class Student(Policy):
             return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)]
         return unit_to_action(np.tanh(out[:2]), self.action)
 
+    def proposal(self, observation: np.ndarray) -> tuple[MetaAction, np.ndarray]:
+        """The meta-action :meth:`act` takes, with the head outputs ``(5,)`` or ``(10,)`` behind it (logits,
+        then collision logits with a safety head): what a query rule judges the student's confidence by.
+
+        The same kernels as :meth:`act` (lane slots or raw features, the MLP, then the veto), split in two.
+        """
+        if not self._meta:
+            raise PolicyError(f"{self.name}: a proposal's logits need meta-actions")
+        if self._slots:
+            out = kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
+        else:
+            out = kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
+        return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)], out
+
     def __post_init__(self) -> None:
         # Fold the normalisation into the first layer: one matrix product fewer per decision.
         w, b = self.weights[0]

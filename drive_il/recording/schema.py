@@ -138,6 +138,7 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         ("reason", "string"),
         ("beta", "double"),
         ("round", "int32"),
+        ("query", "string"),
     ],
     "Plan": [
         *_IDS,

@@ -86,6 +86,8 @@ class StepLog:
         executed: the action that ran.
         driver: who produced ``executed``.
         reason: why that driver drove (a takeover reason; empty when not applicable).
+        query: whether and why the expert was asked to label the state (a ``Query`` value: ``skipped``
+            steps have no label; empty when the policy did not choose).
         plan: the expert's plan for the state, when the expert planned.
         reward: the backend's reward for the step (reference only).
         weight: the sample's training weight.
@@ -101,6 +103,7 @@ class StepLog:
     reason: str
     plan: Plan | None
     reward: float
+    query: str = ""
     weight: float = 1.0
     cost_to_go: np.ndarray | None = None
     rollout_steps: int = 0
@@ -246,6 +249,7 @@ class LogWriter:
                 reason=log.reason,
                 beta=self._info.beta,
                 round=self._info.round,
+                query=log.query,
             ),
             t,
         )

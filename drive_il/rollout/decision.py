@@ -17,6 +17,9 @@ The fields, and who fills them:
 - ``label``: the expert's action for this state and the plan behind it, when the policy
   already asked the expert (the expert itself, a mixture that labels every state). When it
   is None and the step is recorded, the loop asks the recording's labeler instead.
+- ``query``: whether and why the policy asked the expert for this state (:class:`Query`); a policy
+  that labels only some states (query-efficient DAgger) says ``skipped`` for the others, and the
+  loop then asks nobody: the step is recorded without a label, which keeps it out of every data set.
 - ``cost_to_go``: the expert's estimated cost of every meta-action from this state, when
   the policy estimated it (AggreVaTe's roll-in driver, every ``query_every_steps``-th step).
 - ``decision_ms``: wall time the policy took to decide [ms], measured by
@@ -53,6 +56,23 @@ class Driver(enum.StrEnum):
     """A search-based reference that uses the simulator itself (lookahead)."""
 
 
+class Query(enum.StrEnum):
+    """Whether and why the expert was asked to label a step (recorded with every step, ``Control.query``)."""
+
+    DEFAULT = ""
+    """The policy does not choose: the decision's own label, else the recording's labeler."""
+    ALL = "all"
+    """Asked, as at every state (DAgger labelling everything)."""
+    UNCERTAIN = "uncertain"
+    RISKY = "risky"
+    BUDGET = "budget"
+    """Asked because the query rule of that name picked the state (:mod:`drive_il.learning.queries`)."""
+    DRIVES = "drives"
+    """Asked because the expert drove the step (the gate's takeover, or beta-mixing): it must choose."""
+    SKIPPED = "skipped"
+    """Not asked: the step carries no label, and the loop must not label it either."""
+
+
 @dataclass(frozen=True, eq=False)
 class Label:
     """The expert's answer for one state: its action, and the plan it chose (None if it did not plan)."""
@@ -84,6 +104,7 @@ class Decision:
     label: Label | None = None
     cost_to_go: CostToGo | None = None
     decision_ms: float = math.nan
+    query: Query = Query.DEFAULT
 
 
 @dataclass(frozen=True)
@@ -96,6 +117,8 @@ class Tally:
         agreements: decisions where the student's own proposal agreed with the expert's label.
         takeovers: times the takeover gate gave the wheel to the expert.
         rollout_steps: simulator steps spent on clones (AggreVaTe's cost-to-go roll-outs).
+        queries: decisions where the expert was asked for a label (DAgger's mixture: every decision with
+            ``dagger.query: all``, fewer with a query rule); ``agreements`` are counted over these.
         takeovers_predicted_collision, takeovers_low_ttc, takeovers_disagreement_in_risk: the takeovers
             by what triggered them (the gate's reason at the step it took the wheel); they sum to ``takeovers``.
     """
@@ -108,6 +131,7 @@ class Tally:
     takeovers_predicted_collision: int = 0
     takeovers_low_ttc: int = 0
     takeovers_disagreement_in_risk: int = 0
+    queries: int = 0
 
     def __add__(self, other: Tally) -> Tally:
         """Counts of both chunks: every count is a sum over episodes, so chunks add up."""

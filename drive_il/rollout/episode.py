@@ -24,7 +24,7 @@ from drive_il.errors import BackendError
 from drive_il.evaluation.records import EpisodeRecord, Outcome, error_reason, failed_at_reset, outcome_of
 from drive_il.policies.base import Observes, Policy
 from drive_il.recording.writer import EpisodeInfo, LogWriter, StepLog
-from drive_il.rollout.decision import Decision, Label
+from drive_il.rollout.decision import Decision, Label, Query
 from drive_il.sensors import make_sensor
 from drive_il.sim.backend import Backend, StepResult
 from drive_il.sim.safety import time_to_collision_s
@@ -185,8 +185,9 @@ def _destination(scenario: Scenario) -> str:
 
 
 def _label(decision: Decision, labeler: Policy | None, world: World) -> Label | None:
-    """The expert's label for ``world``: the decision's own when the policy already asked, else the labeler's."""
-    if labeler is None:
+    """The expert's label for ``world``: the decision's own when the policy already asked, else the labeler's;
+    none when the policy chose not to ask (``Query.SKIPPED``: the expert is not run there either)."""
+    if labeler is None or decision.query is Query.SKIPPED:
         return None
     if decision.label is not None:
         return decision.label
@@ -204,6 +205,7 @@ def _step_log(
         executed=result.executed,
         driver=decision.driver,
         reason=decision.reason,
+        query=decision.query.value,
         plan=label.plan if label is not None else None,
         reward=result.reward,
         cost_to_go=cost.costs if cost is not None else None,
