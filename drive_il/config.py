@@ -283,7 +283,9 @@ class DAggerConfig(QueryFields):
                 f"({self.episodes_per_round}): one label per episode"
             )
         if self.query is not QueryMode.ALL and self.label is not LabelMode.ALL:
-            raise ValueError(f"query: {self.query.value} needs label: all (HG-DAgger labels its takeovers only)")
+            raise ValueError(
+                f"query: {self.query.value} needs label: all (HG-DAgger labels its takeovers only)"
+            )
         return self
 
     @model_validator(mode="after")

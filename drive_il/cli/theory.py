@@ -274,7 +274,9 @@ def add_commands(commands) -> None:
     )
     budget.add_argument("--rounds", type=int, default=2, help="DAgger rounds (default 2)")
     budget.add_argument(
-        "--learners", default="bc,dagger,hg-dagger,exp-weights", help="which learners (default: all)"
+        "--learners",
+        default="bc,dagger,hg-dagger,exp-weights,query-dagger",
+        help="which learners (default: all)",
     )
     add_executor_options(budget, workers=2)
     budget.add_argument("--seed", type=int, default=0, help="bootstrap seed")

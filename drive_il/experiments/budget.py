@@ -12,6 +12,9 @@ training runs on disjoint slices of the training seeds (:func:`~.horizon.replica
    not on the seconds axis, since the expert still watches every state to decide when to take over);
 4. ``exp-weights``: Hedge over bootstrap students of the same demonstrations (:mod:`~drive_il.learning.exp_weights`),
    its rounds' labels spent on the losses, not on training;
+5. ``query-dagger``: DAgger with ``dagger.query: budget`` (:mod:`~drive_il.learning.queries`): the same
+   demonstrations and per-round label budget as ``dagger``, spent on the most uncertain states of
+   :data:`QUERY_SPREAD` times as many roll-outs (the student drives them all: beta 0);
 
 then every student drives the same N evaluation seeds. Each point is one (learner, budget) with
 its labels and expert seconds averaged over the K runs, the collision rate and the cost of
@@ -27,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drive_il.config import LabelMode, Scenario
+from drive_il.config import BetaSchedule, LabelMode, QueryMode, Scenario
 from drive_il.errors import ConfigError, Problem
 from drive_il.evaluation.records import completed
 from drive_il.experiments.budget_point import BudgetPoint
@@ -46,7 +49,9 @@ from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.executors import Executor
 from drive_il.rollout.runner import run_episodes
 
-LEARNERS = ("bc", "dagger", "hg-dagger", "exp-weights")
+LEARNERS = ("bc", "dagger", "hg-dagger", "exp-weights", "query-dagger")
+QUERY_SPREAD = 3
+"""``query-dagger`` drives this many times ``dagger``'s roll-outs a round and labels as many states: a third."""
 
 
 @dataclass(frozen=True)
@@ -169,10 +174,14 @@ def _one_budget(scenario: Scenario, budget: int, replicate: int, out_dir: Path, 
     dagger_cfg = scenario.dagger.model_copy(
         update={"rounds": rounds, "demo_episodes": dagger_demos, "episodes_per_round": per_round}
     )
-    for name, label in (("dagger", LabelMode.ALL), ("hg-dagger", LabelMode.TAKEOVER_ONLY)):
+    query = {"query": QueryMode.BUDGET, "query_budget": per_round * h, "beta": BetaSchedule.ZERO,
+             "episodes_per_round": per_round * QUERY_SPREAD}  # fmt: skip
+    variants = (("dagger", {"label": LabelMode.ALL}), ("hg-dagger", {"label": LabelMode.TAKEOVER_ONLY}),
+                ("query-dagger", query))  # fmt: skip
+    for name, update in variants:
         if name not in learners:
             continue
-        cfg = dagger_cfg.model_copy(update={"label": label})
+        cfg = dagger_cfg.model_copy(update=update)
         result = run_dagger(scenario.model_copy(update={"dagger": cfg}), out_dir=out_dir / name, demos=demos,
                             demo_seeds=sorted(first), executor=executor)  # fmt: skip
         spent = first_s + sum(s.expert_s for s in result.rounds[1:])

@@ -78,7 +78,7 @@ class MixedDriver(Policy):
         vector, world = observation
         ttc_s = time_to_collision_s(world)
         proposal, query = self._propose(vector, ttc_s)
-        if query is Query.SKIPPED and self.gate.active:  # the expert holds the wheel: it will most likely drive
+        if query is Query.SKIPPED and self.gate.active:  # the expert holds the wheel: it will likely drive
             query = Query.DRIVES
         label = self.expert.choose(world).label if query is not Query.SKIPPED else None
         takeovers_before = self.gate.takeovers
@@ -97,7 +97,9 @@ class MixedDriver(Policy):
             self._agreements += actions_agree(proposal, label.action, self.student.action)
         if reason:
             self._expert_steps += 1
-            return Decision(action=label.action, driver=Driver.EXPERT, reason=reason.value, label=label, query=query)
+            return Decision(
+                action=label.action, driver=Driver.EXPERT, reason=reason.value, label=label, query=query
+            )
         return Decision(action=proposal, driver=Driver.STUDENT, label=label, query=query)
 
     def _propose(self, vector: np.ndarray, ttc_s: float) -> tuple[Action, Query]:

@@ -106,7 +106,9 @@ def queried_mask(
     """
     asked, out = 0, np.zeros(len(entropies), bool)
     for t in range(len(entropies)):
-        pick = rule.asks(entropy=float(entropies[t]), risk=float(risks[t]), ttc_s=float(ttcs_s[t]), asked=asked)
+        pick = rule.asks(
+            entropy=float(entropies[t]), risk=float(risks[t]), ttc_s=float(ttcs_s[t]), asked=asked
+        )
         out[t] = bool(forced[t]) or pick is not Query.SKIPPED
         asked += int(out[t])
     return out
@@ -141,7 +143,9 @@ def rule_for(
     return QueryRule(mode=mode, entropy_nats=entropy_nats, risk=risk, near_ttc_s=near_ttc_s)
 
 
-def round_rule(scenario: Scenario, student: StudentFiles, calibration_logs: Sequence[Path]) -> QueryRule | None:
+def round_rule(
+    scenario: Scenario, student: StudentFiles, calibration_logs: Sequence[Path]
+) -> QueryRule | None:
     """The rule ``scenario.dagger.query`` sets for a round driven by ``student``; None for ``all``.
 
     ``budget`` calibrates its threshold on the states of ``calibration_logs`` (the previous round's, or

@@ -74,3 +74,21 @@ def test_the_report_renders_a_budget_folder(tmp_path):
     summary = paths.summary_md.read_text()
     assert "Label budget (budget.json)" in summary and "| dagger | 100 |" in summary
     assert json.loads(paths.metrics_json.read_text())["experiments"]["budget"]["training_seeds"] == 1
+
+
+def test_query_dagger_spends_dagger_s_labels_on_more_roll_outs(tmp_path):
+    """query-dagger beside label-every-state DAgger: the same demonstrations and label budget, three times
+    the roll-outs, so fewer labels than visited states in every round."""
+    from drive_il.experiments.budget import QUERY_SPREAD
+
+    highway = load_scenario("highway")
+    short = highway.model_copy(update={"road": highway.road.model_copy(update={"duration_s": 6}),
+                                       "student": highway.student.model_copy(update={"epochs": 3, "hidden": (16,)})})  # fmt: skip
+    result = run_budget(short, budgets=[48], out_dir=tmp_path, train_seeds=1, eval_episodes=2, rounds=1,
+                        learners=["dagger", "query-dagger"])  # fmt: skip
+    assert {r["learner"] for r in result["runs"]} == {"dagger", "query-dagger"}
+    rounds = {name: json.loads((tmp_path / "train_seed_0" / "B48" / name / "rounds.json").read_text())[1]
+              for name in ("dagger", "query-dagger")}  # fmt: skip
+    assert rounds["query-dagger"]["episodes"] == QUERY_SPREAD * rounds["dagger"]["episodes"]
+    assert rounds["query-dagger"]["expert_labels"] < rounds["query-dagger"]["visited_states"]
+    assert rounds["dagger"]["expert_labels"] == rounds["dagger"]["visited_states"]

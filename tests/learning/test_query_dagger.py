@@ -45,13 +45,17 @@ def test_a_query_rule_labels_fewer_states_than_it_visits_and_aggregates_only_tho
     assert 0 < one["expert_labels"] < one["visited_states"] == 16
     assert one["queries"] == one["expert_labels"], "every expert call is a label, and only those"
     if mode is QueryMode.BUDGET:
-        assert one["expert_labels"] <= 4 + result.rounds[1].expert_share * 16, "the quota, past it only to drive"
+        assert one["expert_labels"] <= 4 + result.rounds[1].expert_share * 16, (
+            "the quota, past it only to drive"
+        )
     logs = round_logs(tmp_path)
     states = load_dataset(logs, labelled_only=False)
     labelled = states.label_meta >= 0
     assert len(states) == 16 and labelled.sum() == one["expert_labels"]
     asked = [c.query for _, _, c in iter_messages(logs[0], [Topic.CONTROL])]
-    assert [q != Query.SKIPPED.value for q in asked] == labelled.tolist(), "the log says which states were asked"
+    assert [q != Query.SKIPPED.value for q in asked] == labelled.tolist(), (
+        "the log says which states were asked"
+    )
     assert set(asked) <= {Query.SKIPPED.value, Query.DRIVES.value, mode.value}
     drove = [c.driver == "expert" for _, _, c in iter_messages(logs[0], [Topic.CONTROL])]
     assert all(labelled[np.array(drove, bool)]), "the expert drives only where it was asked"
