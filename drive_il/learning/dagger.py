@@ -245,10 +245,15 @@ def run_dagger(
 def _round_message(s: RoundStats, result: TrainResult, labels: int) -> str:
     if s.round == 0:
         return f"round 0: BC on {labels} expert labels, validation agreement {result.val_agreement:.1%}"
+    asked = (
+        f" ({s.expert_labels} of its {s.visited_states} aggregated)"
+        if s.expert_labels < s.visited_states
+        else ""
+    )
     return (
         f"round {s.round}: beta {s.beta:.2f}, {s.takeovers_per_min:.1f} takeovers/min, expert drove "
-        f"{s.expert_share:.0%}, student agreed with the expert on {s.agreement_on_own:.0%} of its own states, "
-        f"{labels} labels"
+        f"{s.expert_share:.0%}, student agreed with the expert on {s.agreement_on_own:.0%} of its own states"
+        f"{asked}, {labels} labels"
     )
 
 

@@ -106,3 +106,21 @@ def test_valid_query_settings_load():
     s = parse_scenario(_with("  query: budget\n  query_budget: 800\n"), source="q.yaml")
     assert (s.dagger.query, s.dagger.query_budget) == (QueryMode.BUDGET, 800)
     assert load_scenario("highway").dagger.query is QueryMode.ALL, "the default labels every state"
+
+
+def test_a_student_s_proposal_is_the_action_it_takes_with_the_logits_behind_it(tmp_path):
+    from drive_il.learning.students import Student
+
+    from .conftest import first_state, random_student, tiny_highway
+
+    scenario = tiny_highway(duration_s=4)
+    student = Student.load(random_student(scenario, tmp_path / "s"), scenario=scenario)
+    with first_state(scenario, 3) as (_backend, vector):
+        frames = [vector, vector * np.float32(1.01), vector * np.float32(0.98)]
+    student.reset(seed=3)
+    taken = [student.act(f) for f in frames]
+    student.reset(seed=3)
+    proposed = [student.proposal(f) for f in frames]
+    assert [a for a, _ in proposed] == taken
+    batch = student.forward(np.stack(frames), np.stack([frames[0], *frames[:-1]]))
+    assert np.stack([out[:5] for _, out in proposed]) == pytest.approx(batch, abs=1e-4)
