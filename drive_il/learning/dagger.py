@@ -112,6 +112,8 @@ class RoundStats:
     student's proposal, ~0.05 ms of a ~10 ms decision). With ``labels``, the budget's currency."""
     queries: int = 0
     """Expert calls the round's driver counted (its tally): equals ``expert_labels`` for DAgger's driver."""
+    query_entropy_nats: float = math.nan
+    """The round's query rule's entropy threshold [nats] (``budget``: calibrated; NaN: no rule or ``risky``)."""
 
 
 @dataclass(frozen=True)
@@ -208,7 +210,7 @@ def run_dagger(
             if cfg.label is LabelMode.TAKEOVER_ONLY and k > 0
             else beta_for(k, cfg.beta, rounds=cfg.rounds, decay=cfg.beta_decay)
         )
-        chunks = None
+        chunks, rule = None, None
         if k > 0:
             seeds = round_seeds(rollouts, k, cfg.episodes_per_round)
             student = StudentFiles.read(out_dir / f"policy_{k - 1}")
@@ -229,6 +231,8 @@ def run_dagger(
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         if k > 0:  # the round's own share of the aggregate: the labels it asked the expert for
             stats[-1] = replace(stats[-1], expert_labels=stats[-1].labels - stats[-2].labels)
+        if rule is not None:
+            stats[-1] = replace(stats[-1], query_entropy_nats=rule.entropy_nats)
         students.append(result.student)
         files.write_json(out_dir / "rounds.json", [_json(asdict(s)) for s in stats])
         if job is not None:

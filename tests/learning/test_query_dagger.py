@@ -44,7 +44,10 @@ def test_a_query_rule_labels_fewer_states_than_it_visits_and_aggregates_only_tho
     one = json.loads((tmp_path / "rounds.json").read_text())[1]
     assert 0 < one["expert_labels"] < one["visited_states"] == 16
     assert one["queries"] == one["expert_labels"], "every expert call is a label, and only those"
+    if mode is QueryMode.UNCERTAIN:
+        assert one["query_entropy_nats"] == 1.55
     if mode is QueryMode.BUDGET:
+        assert 0.0 <= one["query_entropy_nats"] <= np.log(5), "calibrated on the demonstrations' states"
         assert one["expert_labels"] <= 4 + result.rounds[1].expert_share * 16, (
             "the quota, past it only to drive"
         )
