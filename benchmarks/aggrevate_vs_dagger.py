@@ -159,6 +159,7 @@ def main() -> None:
             f"{c.a} vs {c.b} {c.metric} ({c.test}): n={c.n}, {c.value_a:.3f} vs {c.value_b:.3f}, {extra}, p {c.p_text}"
         )
     print("cost-to-go at AggreVaTe's priced states:", why)
+    print(f"drive-il report {out} renders it (verdict, why, paired tests)")
     executor.close()
 
 

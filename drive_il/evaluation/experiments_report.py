@@ -1,4 +1,5 @@
-"""Report sections of the theory experiments: ``exp_weights.json``, ``select.json``, ``horizon.json``, ``budget.json``.
+"""Report sections of the theory experiments: ``exp_weights.json``, ``select.json``, ``horizon.json``, ``budget.json``,
+``aggrevate_vs_dagger.json`` (:mod:`.aggrevate_report`).
 
 ``drive-il dagger --learner exp-weights`` (:mod:`drive_il.learning.exp_weights`), ``drive-il select``
 (:mod:`drive_il.learning.selection`) and ``drive-il experiment horizon``
@@ -13,6 +14,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from drive_il.evaluation.aggrevate_report import AggreVaTeVsDAgger, aggrevate_section
 from drive_il.evaluation.html import Figure, Section
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import Comparison
@@ -20,7 +22,13 @@ from drive_il.evaluation.tables import comparison_table, num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
 from drive_il.experiments.budget_point import BudgetPoint
 
-EXPERIMENT_FILES = ("exp_weights.json", "select.json", "horizon.json", "budget.json")
+EXPERIMENT_FILES = (
+    "exp_weights.json",
+    "select.json",
+    "horizon.json",
+    "budget.json",
+    "aggrevate_vs_dagger.json",
+)
 
 
 @dataclass(frozen=True)
@@ -156,18 +164,22 @@ class Experiments:
     select: Select | None = None
     horizon: Horizon | None = None
     budget: Budget | None = None
+    aggrevate_vs_dagger: AggreVaTeVsDAgger | None = None
     horizon_png: bytes | None = None
     budget_png: bytes | None = None
 
     @property
     def any(self) -> bool:
-        return any(x is not None for x in (self.exp_weights, self.select, self.horizon, self.budget))
+        found = (self.exp_weights, self.select, self.horizon, self.budget, self.aggrevate_vs_dagger)
+        return any(x is not None for x in found)
 
 
 def load_experiments(folder: Path) -> Experiments:
     """Whichever of :data:`EXPERIMENT_FILES` the folder holds, each read and checked."""
     found = {}
-    for name, cls in zip(EXPERIMENT_FILES, (ExpWeights, Select, Horizon, Budget), strict=True):
+    for name, cls in zip(
+        EXPERIMENT_FILES, (ExpWeights, Select, Horizon, Budget, AggreVaTeVsDAgger), strict=True
+    ):
         if (folder / name).exists():
             found[name.removesuffix(".json")] = parse(cls, read_json(folder / name), str(folder / name))
     pngs = {f"{k}_png": (folder / f"{k}.png").read_bytes() for k in ("horizon", "budget")
@@ -305,10 +317,13 @@ def experiment_sections(e: Experiments) -> list[Section]:
         out.append(horizon_section(e.horizon, e.horizon_png))
     if e.budget is not None:
         out.append(budget_section(e.budget, e.budget_png))
+    if e.aggrevate_vs_dagger is not None:
+        out.append(aggrevate_section(e.aggrevate_vs_dagger))
     return out
 
 
 def experiments_document(e: Experiments) -> dict:
     """The metrics.json ``experiments`` object: each present experiment's fields, as read."""
     return {name: asdict(x) for name, x in (("exp_weights", e.exp_weights), ("select", e.select),
-                                             ("horizon", e.horizon), ("budget", e.budget)) if x is not None}  # fmt: skip
+                                             ("horizon", e.horizon), ("budget", e.budget),
+                                             ("aggrevate_vs_dagger", e.aggrevate_vs_dagger)) if x is not None}  # fmt: skip
