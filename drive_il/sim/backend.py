@@ -72,6 +72,12 @@ class StepResult:
         done: the episode is over; :meth:`Backend.step` must not be called again before a reset.
         executed: the control that actually ran: the policy's action, or for a native
             driver the acceleration and steering its model applied at the step's start.
+        substeps: the worlds after each physics step of the decision but the last (that one is
+            ``world``), in order: ``simulation_hz / decision_hz - 1`` of them on highway-env,
+            ``steps_per_decision - 1`` on SUMO (fewer when SUMO ends the decision early, at a
+            collision or when the ego leaves). Their ``step`` is this decision's index, their
+            ``time_s`` the physics step's. Empty unless asked (:meth:`Backend.record_substeps`):
+            building a world per physics step is not free, and nothing but animations needs them.
     """
 
     world: World
@@ -79,6 +85,7 @@ class StepResult:
     events: tuple[Event, ...]
     done: bool
     executed: Action
+    substeps: tuple[World, ...] = ()
 
 
 class Backend(abc.ABC):
@@ -104,6 +111,16 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def step(self, action: Action | None) -> StepResult:
         """Advance one decision step; ``action`` is None exactly when the ego is driven natively."""
+
+    def record_substeps(self, on: bool) -> None:
+        """From the next :meth:`step` on, fill (or stop filling) :attr:`StepResult.substeps`.
+
+        Off by default. Asking must not change the simulation: the decision worlds with sub-steps
+        on are bit for bit those without; clones start with it off. A backend that cannot report them
+        raises ``NotImplementedError``.
+        """
+        if on:
+            raise NotImplementedError(f"{type(self).__name__} cannot report physics sub-steps")
 
     @abc.abstractmethod
     def world(self) -> World:

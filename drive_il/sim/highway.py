@@ -8,6 +8,7 @@ objects into :class:`~drive_il.sim.world.World` arrays once per decision.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import types
@@ -31,6 +32,7 @@ from drive_il.sim.highway_globals import restore_class_defaults
 from drive_il.sim.highway_lane_keeping import register_env as _register_lane_keeping
 from drive_il.sim.highway_lanes import KnownLanes
 from drive_il.sim.highway_routes import check_destination, plan_ego_route
+from drive_il.sim.highway_substeps import capturing, substep_time_s
 from drive_il.sim.offscreen import ensure_runtime_dir
 from drive_il.sim.route_lanes import RouteTracker
 from drive_il.sim.world import IDMParameters, Lane, VehicleStates, World
@@ -160,6 +162,7 @@ class HighwayBackend(Backend):
         self._known_lanes = KnownLanes()
         self._tracker: RouteTracker | None = None
         self._started = False
+        self._substeps = False
 
     # ------------------------------------------------------------------ interface
 
@@ -213,7 +216,14 @@ class HighwayBackend(Backend):
                 else [steering],
                 dtype=np.float64,
             )
-        _, reward, terminated, truncated, _ = self._env.step(gym_action)
+        frames: list[World] = []
+        start_s, hz = float(self._env.time), self._scenario.road.simulation_hz
+
+        def capture() -> None:  # read-only: untagged arrivals keep id -1 until the decision's world
+            frames.append(self._world(substep_time_s(start_s, len(frames) + 1, hz), tag=False))
+
+        with capturing(self._env, capture) if self._substeps else contextlib.nullcontext():
+            _, reward, terminated, truncated, _ = self._env.step(gym_action)
         if self._scenario.road.engine is Engine.FAST:
             accelerate(self._env)  # vehicles spawned during the step
         self._step += 1
@@ -223,16 +233,24 @@ class HighwayBackend(Backend):
         done = terminated or truncated or any(e.kind in _ENDS for e in events)
         if done:
             self._started = False
-        return StepResult(world, float(reward), events, done, self._executed(action, gym_action))
+        executed = self._executed(action, gym_action)
+        return StepResult(world, float(reward), events, done, executed, substeps=tuple(frames))
+
+    def record_substeps(self, on: bool) -> None:
+        self._substeps = bool(on)
 
     def world(self) -> World:
+        return self._world(float(self._env.time), tag=True)
+
+    def _world(self, time_s: float, *, tag: bool) -> World:
+        """The world now; ``tag`` numbers vehicles seen for the first time (a decision's world does)."""
         env = self._env
         ego = env.vehicle
         vehicles = [ego] + [v for v in env.road.vehicles if v is not ego]
-        for v in vehicles:
+        for v in vehicles if tag else ():
             self._tag(v)
         return World(
-            time_s=float(env.time),
+            time_s=time_s,
             step=self._step,
             vehicles=self._vehicle_states(vehicles),
             lanes=self._lanes,
@@ -243,6 +261,7 @@ class HighwayBackend(Backend):
         twin = copy.copy(self)
         twin._env = copy.deepcopy(self._env)  # highway-env's __deepcopy__ skips the viewer
         twin._tracker = copy.copy(self._tracker)  # its progress along the route is the twin's own
+        twin._substeps = False  # a planner's lookahead needs no pictures
         return twin
 
     def render(self) -> np.ndarray:
@@ -331,7 +350,7 @@ class HighwayBackend(Backend):
             idm.append(_idm_row(v) if isinstance(v, IDMVehicle) else _NO_IDM)
         columns = zip(*idm, strict=True)
         return VehicleStates(
-            id=np.array([getattr(v, _ID_ATTR) for v in vehicles], np.int64),
+            id=np.array([getattr(v, _ID_ATTR, -1) for v in vehicles], np.int64),
             position_m=np.array([v.position for v in vehicles], np.float64).reshape(n, 2),
             heading_rad=np.array([v.heading for v in vehicles], np.float64),
             speed_mps=np.array([v.speed for v in vehicles], np.float64),

@@ -104,6 +104,7 @@ class SumoBackend(Backend):
         self._crashed = False
         self._on_road = True
         self._ego_lane = -1
+        self._substeps = False
 
     # ------------------------------------------------------------------ interface
 
@@ -203,9 +204,11 @@ class SumoBackend(Backend):
             internal = self._network.is_internal(self._ego_lane)  # inside a junction: no lane to change to
             self._targets.apply(action, lanes=None if internal else len(self._network.edge_lanes[segment]))
         events: list[Event] = []
+        frames: list[World] = []
         executed: Action | None = action
+        n = self._config.steps_per_decision
         try:
-            for k in range(self._config.steps_per_decision):
+            for k in range(n):
                 applied = self._drive_ego(action)
                 if k == 0 and applied is not None and not isinstance(action, MetaAction):
                     executed = applied
@@ -218,6 +221,8 @@ class SumoBackend(Backend):
                     for e in events
                 ):
                     break
+                if self._substeps and k < n - 1 and not self._ego_gone():
+                    frames.append(self._world_now())  # reads subscriptions only: the episode is unchanged
         except _TRACI_ERRORS as exc:
             self._started = False
             raise BackendError(f"libsumo: {exc}") from None
@@ -233,10 +238,19 @@ class SumoBackend(Backend):
         reward = float(world.vehicles.speed_mps[0]) / max(self._speeds[-1], 1.0) - (
             1.0 if self._crashed else 0.0
         )
-        return StepResult(world, reward, tuple(events), done, executed or ContinuousAction(0.0, 0.0))
+        executed = executed or ContinuousAction(0.0, 0.0)
+        return StepResult(world, reward, tuple(events), done, executed, substeps=tuple(frames))
+
+    def record_substeps(self, on: bool) -> None:
+        self._substeps = bool(on)
 
     def world(self) -> World:
         self._activate()
+        self._last_world = self._world_now()
+        return self._last_world
+
+    def _world_now(self) -> World:
+        """The world of the simulation as it is; unlike :meth:`world`, not kept as the ego's last."""
         results = libsumo.vehicle.getAllSubscriptionResults()
         ego_state = self._ego if self._driver is EgoDriver.EXTERNAL else None
         states = vehicle_states(
@@ -245,15 +259,15 @@ class SumoBackend(Backend):
             ego_targets=self._targets if self.action_space is ActionSpace.DISCRETE_META else None,
         )  # fmt: skip
         routes = vehicle_routes(results, states, cache=self._cache, table=self._routes, ego_id=EGO_ID)
-        self._last_world = World(
+        return World(
             time_s=self._time_s(), step=self._step, vehicles=states, lanes=self._network.lanes, routes=routes
         )
-        return self._last_world
 
     def clone(self) -> SumoBackend:
         """A twin sharing the process's simulation, restored by re-simulation on use (see the module docstring)."""
         twin = copy.copy(self)
         twin._history = list(self._history)
+        twin._substeps = False  # a planner's lookahead needs no pictures
         twin._cache = copy.deepcopy(self._cache)
         twin._ego, twin._targets = copy.deepcopy(self._ego), copy.deepcopy(self._targets)
         return twin
