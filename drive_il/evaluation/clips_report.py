@@ -10,9 +10,9 @@ from __future__ import annotations
 import base64
 
 from drive_il.evaluation.html import Figure, Section, gif
-from drive_il.evaluation.run_folder import Clip, ClipKind, Run
+from drive_il.evaluation.run_folder import Clip, ClipFrames, ClipKind, Run
 from drive_il.learning.clips import BEST_RULE, PAIR_RULE, WORST_RULE
-from drive_il.recording.animation import INTERPOLATION_NOTE
+from drive_il.recording.animation import frames_note
 
 LEGEND = (
     "Overlay: simulation time, the ego's speed, the executed action and who drives; the ego is green while "
@@ -32,14 +32,32 @@ def _outcome(clip: Clip, row: int) -> str:
     return f"{'collision' if clip.collided[row] else 'no collision'}, {clip.progress_m[row]:.0f} m"
 
 
+FRAME_WORDS = {
+    ClipFrames.SIMULATED: "one frame per physics step",
+    ClipFrames.INTERPOLATED: "frames interpolated between decisions",
+}
+
+
 def caption(clip: Clip) -> str:
-    """``dagger_round_6, best: seed 100012, no collision, 812 m``; a pair names both outcomes."""
+    """``dagger_round_6, best: seed 100012, no collision, 812 m (one frame per physics step)``; a pair
+    names both outcomes; a crash thumbnail (one world) says nothing about frames."""
+    frames = f" ({FRAME_WORDS[clip.frames]})"
     if clip.kind is ClipKind.PAIR:
         both = "; ".join(f"{p} {_outcome(clip, i)}" for i, p in enumerate(clip.policies))
-        return f"seed {clip.seed}: top {clip.policies[0]}, bottom {clip.policies[1]} ({both})"
+        return f"seed {clip.seed}: top {clip.policies[0]}, bottom {clip.policies[1]} ({both}){frames}"
     name = clip.policies[0]
-    kind = "" if clip.kind is ClipKind.CRASH else f", {clip.kind.value}"
-    return f"{name}{kind}: seed {clip.seed}, {_outcome(clip, 0)}"
+    if clip.kind is ClipKind.CRASH:
+        return f"{name}: seed {clip.seed}, {_outcome(clip, 0)}"
+    return f"{name}, {clip.kind.value}: seed {clip.seed}, {_outcome(clip, 0)}{frames}"
+
+
+def _frames_text(clips: list[tuple[Clip, bytes]]) -> str:
+    """What the animations' in-between frames are: logged physics steps, or interpolations (older folders)."""
+    simulated = [c.frames is ClipFrames.SIMULATED for c, _ in clips]
+    if all(simulated) or not any(simulated):
+        return frames_note(all(simulated))
+    which = ", ".join(c.path for c, _ in clips if c.frames is ClipFrames.SIMULATED)
+    return f"{frames_note(True)} That holds for {which} only. {frames_note(False)}"
 
 
 def _drawn_from(clips: list[tuple[Clip, bytes]]) -> str:
@@ -81,11 +99,11 @@ def clip_sections(run: Run) -> list[Section]:
         who = extremes[0][0].policies[0]
         sections.append(_section("Episodes", extremes, (
             f"The final DAgger student ({who}) on its evaluation seeds. Best and worst are defined: {BEST_RULE}; "
-            f"{WORST_RULE}.", INTERPOLATION_NOTE, LEGEND)))  # fmt: skip
+            f"{WORST_RULE}.", _frames_text(extremes), LEGEND)))  # fmt: skip
     if pairs:
         sections.append(_section("BC and DAgger on the same seed", pairs, (
             f"The seed is chosen by a fixed rule: {PAIR_RULE}. Both panels run on one clock; the one that ends "
-            "first holds its last frame.",)))  # fmt: skip
+            "first holds its last frame.", _frames_text(pairs))))  # fmt: skip
     sections.append(_section("Crashes", crashes, (
         f"Every collision of the final policies' evaluation ({policies}): {len(crashes)}, each the terminal world "
         "of the episode (the red cross marks the ego), with its policy and seed.",),

@@ -37,6 +37,15 @@ class ClipKind(enum.StrEnum):
     """A thumbnail of the terminal world of a collision."""
 
 
+class ClipFrames(enum.StrEnum):
+    """What a clip's frames between two decisions are (:mod:`drive_il.recording.animation`)."""
+
+    SIMULATED = "simulated"
+    """One per physics step, the simulator's logged world after it (``/drive_il/substep_world``)."""
+    INTERPOLATED = "interpolated"
+    """Blends of the two decision worlds around them (logs without sub-steps; folders from before them)."""
+
+
 @dataclass(frozen=True)
 class Clip:
     """One picture of the report's episodes, listed in ``run.json``'s ``clips``.
@@ -49,6 +58,8 @@ class Clip:
         collided: per policy, whether that episode ended in a collision.
         progress_m: per policy, the episode's progress [m].
         logs: the MCAP files it was drawn from, one per policy, relative to the run folder.
+        frames: what its frames between decisions are; a folder from before sub-steps were logged
+            has interpolated ones.
     """
 
     path: str
@@ -58,6 +69,7 @@ class Clip:
     collided: tuple[bool, ...]
     progress_m: tuple[float, ...]
     logs: tuple[str, ...] = ()
+    frames: ClipFrames = ClipFrames.INTERPOLATED
 
 
 @dataclass(frozen=True)

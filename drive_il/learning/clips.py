@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drive_il.config import Scenario
-from drive_il.evaluation.run_folder import Clip, ClipKind, Episode
+from drive_il.evaluation.run_folder import Clip, ClipFrames, ClipKind, Episode
 from drive_il.jobs import files
 from drive_il.policies.registry import PolicyFactory
 from drive_il.recording.animation import Track, read_tracks
@@ -115,7 +115,8 @@ def _at(rows: Sequence[Episode], seed: int) -> Episode:
 def record_clips(
     scenario: Scenario, run_dir: Path, clips: list[Clip], policies: Sequence[Wanted], executor: Executor
 ) -> list[Clip]:
-    """Drive every clip's episodes into ``eval/clips_<policy>*.mcap``, draw each picture from the logs.
+    """Drive every clip's episodes into ``eval/clips_<policy>*.mcap`` with every physics step's world
+    (``/drive_il/substep_world``), draw each picture from the logs, one frame per physics step.
 
     Returns the clips with their ``logs``. An episode that ends otherwise than in the evaluation is a
     bug (determinism lost), raised as a ``RuntimeError``.
@@ -126,7 +127,7 @@ def record_clips(
     for name in dict.fromkeys(p for c in clips for p in c.policies):
         seeds = sorted({c.seed for c in clips if name in c.policies})
         chunks = record_episodes(scenario, by_name[name].factory, seeds, run_dir / "eval" / f"clips_{name}.mcap",
-                                 executor=executor, scene=True, label=False)  # fmt: skip
+                                 executor=executor, scene=True, label=False, substeps=True)  # fmt: skip
         for chunk in chunks:
             for record in chunk.records:
                 expected = _at(by_name[name].rows, record.seed)
@@ -147,5 +148,7 @@ def record_clips(
             data = episode_gif(drawn[0], label=f"{c.policies[0]} seed {c.seed}")
         files.write_bytes(run_dir / c.path, data)
         used = tuple(logs[(p, c.seed)].relative_to(run_dir).as_posix() for p in c.policies)
-        out.append(Clip(c.path, c.kind, c.policies, c.seed, c.collided, c.progress_m, used))
+        simulated = all(t.simulated for t in drawn)
+        frames = ClipFrames.SIMULATED if simulated else ClipFrames.INTERPOLATED
+        out.append(Clip(c.path, c.kind, c.policies, c.seed, c.collided, c.progress_m, used, frames))
     return out

@@ -1,11 +1,16 @@
 """Episode animations from MCAP logs: the logged worlds, in between at the simulation rate, and who drove.
 
 A log holds one world per *decision* (``/drive_il/world``; 1 Hz on ``highway``) while the simulator
-steps ``simulation_hz / decision_hz`` times in between. Animations play at the simulation rate by
-**interpolating** between consecutive logged worlds: positions, speeds and headings linearly (headings
-the short way round), vehicles matched by id. The in-between frames are therefore an approximation of
-the simulated sub-steps, not the sub-steps themselves; every logged world is shown exactly, and
-captions say so (:data:`INTERPOLATION_NOTE`). Drawing is in :mod:`.drawing`.
+steps ``simulation_hz / decision_hz`` times in between. Animations play at the simulation rate:
+
+- from a log recorded with sub-steps (``/drive_il/substep_world``, the report's clip logs), one
+  frame per **physics step**, each the simulator's own world after that step (:data:`SUBSTEP_NOTE`);
+- from any other log, by **interpolating** between consecutive logged worlds: positions, speeds and
+  headings linearly (headings the short way round), vehicles matched by id. Those in-between frames
+  approximate the simulated sub-steps (a lane change or a crash inside a decision becomes a straight
+  blend), and captions say so (:data:`INTERPOLATION_NOTE`).
+
+Every logged world is shown exactly either way. Drawing is in :mod:`.drawing`.
 """
 
 from __future__ import annotations
@@ -27,6 +32,15 @@ INTERPOLATION_NOTE = (
     "Frames play at the simulation rate; between two logged decisions (one world each) positions, speeds "
     "and headings are interpolated linearly, so in-between frames approximate the simulated sub-steps."
 )
+SUBSTEP_NOTE = (
+    "Frames play at the simulation rate, one per physics step: each is the simulator's world after that "
+    "step, as logged (/drive_il/substep_world), not an interpolation between decisions."
+)
+
+
+def frames_note(simulated: bool) -> str:
+    """What a caption says about the frames between two decisions."""
+    return SUBSTEP_NOTE if simulated else INTERPOLATION_NOTE
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,7 +54,9 @@ class Track:
         actions: the executed action's name per decision step (``steps``).
         drivers: who drove each decision step (``student``, ``expert``, ``native``...).
         reasons: why the expert took over at that step; empty when it did not.
-        substeps: frames per decision, ``simulation_hz / decision_hz``.
+        substeps: physics steps per decision, ``simulation_hz / decision_hz``.
+        between: per decision step, the logged worlds after each of its physics steps but the last
+            (``/drive_il/substep_world``); empty when the log has none (frames are interpolated then).
     """
 
     seed: int
@@ -51,10 +67,26 @@ class Track:
     drivers: tuple[str, ...]
     reasons: tuple[str, ...]
     substeps: int
+    between: tuple[tuple[World, ...], ...] = ()
 
     @property
     def lanes(self) -> tuple[Lane, ...]:
         return self.worlds[0].lanes
+
+    @property
+    def simulated(self) -> bool:
+        """The frames between decisions are logged physics steps, not interpolations."""
+        return bool(self.between)
+
+    def fractions(self, k: int) -> list[float]:
+        """Where each frame of decision step ``k`` lies between its two worlds, 0 (its own) first, below 1.
+
+        One per logged physics step, by simulation time; else ``substeps`` evenly spaced.
+        """
+        if not self.simulated:
+            return [j / self.substeps for j in range(self.substeps)]
+        t0, t1 = self.worlds[k].time_s, self.worlds[k + 1].time_s
+        return [0.0, *((w.time_s - t0) / (t1 - t0) for w in self.between[k])]
 
     @property
     def decision_dt_s(self) -> float:
@@ -116,16 +148,17 @@ def read_tracks(path: str | Path, seeds: Iterable[int]) -> dict[int, Track]:
     substeps = road.simulation_hz // road.decision_hz if road is not None else sumo.steps_per_decision
     numbers = {e.start.episode: seed for seed, e in entries.items()}
     lanes: dict[int, tuple[Lane, ...]] = {}
-    parts: dict[int, tuple[list, list, list, list]] = {n: ([], [], [], []) for n in numbers}
-    topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION, Topic.CONTROL]
+    parts: dict[int, tuple[list, list, list, list, list]] = {n: ([], [], [], [], []) for n in numbers}
+    topics = [Topic.ROAD, Topic.WORLD, Topic.SUBSTEP_WORLD, Topic.EXECUTED_ACTION, Topic.CONTROL]
     for topic, _, message in iter_messages(path, topics):
         if message.episode not in numbers:
             continue
-        worlds, actions, drivers, reasons = parts[message.episode]
+        worlds, actions, drivers, reasons, inside = parts[message.episode]
         if topic == Topic.ROAD:
             lanes[message.episode] = codec.lanes_from_message(message)
-        elif topic == Topic.WORLD:
-            worlds.append(codec.world_from_message(message, lanes.get(message.episode, ())))
+        elif topic in (Topic.WORLD, Topic.SUBSTEP_WORLD):
+            world = codec.world_from_message(message, lanes.get(message.episode, ()))
+            (worlds if topic == Topic.WORLD else inside).append(world)
         elif topic == Topic.EXECUTED_ACTION:
             actions.append(action_name(codec.action_from_message(message)))
         else:
@@ -134,9 +167,20 @@ def read_tracks(path: str | Path, seeds: Iterable[int]) -> dict[int, Track]:
     return {
         seed: Track(seed=seed, policy=str(entries[seed].start.policy), collided=bool(entries[seed].end.collided),
                     worlds=tuple(parts[n][0]), actions=tuple(parts[n][1]), drivers=tuple(parts[n][2]),
-                    reasons=tuple(parts[n][3]), substeps=max(1, substeps))
+                    reasons=tuple(parts[n][3]), substeps=max(1, substeps),
+                    between=by_decision(parts[n][4], len(parts[n][1])))
         for n, seed in numbers.items()
     }  # fmt: skip
+
+
+def by_decision(inside: list[World], steps: int) -> tuple[tuple[World, ...], ...]:
+    """Sub-step worlds grouped by their decision step (``World.step``), ``steps`` groups; none: ``()``."""
+    if not inside:
+        return ()
+    groups: list[list[World]] = [[] for _ in range(steps)]
+    for world in inside:
+        groups[world.step].append(world)
+    return tuple(tuple(g) for g in groups)
 
 
 def blend(a: np.ndarray, b: np.ndarray, alpha: float) -> np.ndarray:
@@ -185,10 +229,14 @@ def pose_at(world: World, *, step: int, final: bool = False) -> Pose:
 
 
 def poses(track: Track) -> Iterator[Pose]:
-    """Every frame of the episode at the simulation rate: ``substeps`` per decision step, then the terminal world."""
+    """Every frame of the episode at the simulation rate, then the terminal world: per decision step its
+    world and, in order, its logged physics steps (:attr:`Track.between`) or ``substeps - 1`` blends."""
     last = len(track.worlds) - 1
     for k in range(last):
         yield pose_at(track.worlds[k], step=k)
-        for j in range(1, track.substeps):
-            yield pose_between(track.worlds[k], track.worlds[k + 1], j / track.substeps, step=k)
+        if track.simulated:
+            yield from (pose_at(world, step=k) for world in track.between[k])
+        else:
+            for j in range(1, track.substeps):
+                yield pose_between(track.worlds[k], track.worlds[k + 1], j / track.substeps, step=k)
     yield pose_at(track.worlds[last], step=max(last - 1, 0), final=True)

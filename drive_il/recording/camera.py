@@ -101,11 +101,11 @@ def frame_centres(track: Track, camera: Camera) -> list[np.ndarray | None]:
     """The centre per frame, in :func:`~.animation.poses` order; None frames follow the ego's x (fixed mode)."""
     n = len(track.worlds) - 1
     if camera.y_m is not None:
-        return [None] * (n * track.substeps + 1)
+        return [None] * (sum(len(track.fractions(k)) for k in range(n)) + 1)
     path = road_centres(track)
     out = []
     for k in range(n):
-        out += [path[k] + (path[k + 1] - path[k]) * j / track.substeps for j in range(track.substeps)]
+        out += [path[k] + (path[k + 1] - path[k]) * a for a in track.fractions(k)]
     return [*out, path[n]]
 
 

@@ -16,7 +16,8 @@ _IDM_FIELDS = tuple(f.name for f in fields(IDMParameters))
 _DTYPES = {"int64": np.int64, "int32": np.int32, "double": np.float64, "bool": bool}
 
 
-def world_message(world: World, *, episode: int):
+def world_message(world: World, *, episode: int, physics_step: int = 0):
+    """``world`` as a ``World`` message; ``physics_step`` only for a sub-step world (see the schema)."""
     v = world.vehicles
     columns = {
         "id": v.id,
@@ -42,6 +43,7 @@ def world_message(world: World, *, episode: int):
         time_s=world.time_s,
         route_lane_ids=[lane for route in world.routes for lane in route],
         route_lengths=[len(route) for route in world.routes],
+        physics_step=physics_step,
         **{k: c.tolist() for k, c in columns.items()},
     )
 

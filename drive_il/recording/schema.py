@@ -117,6 +117,9 @@ MESSAGES: dict[str, list[tuple[str, str]]] = {
         # (both empty when no route is known)
         ("route_lane_ids", "repeated int32"),
         ("route_lengths", "repeated uint32"),
+        # on /drive_il/substep_world: the physics steps run since the decision's world (1 to n - 1,
+        # n physics steps per decision); 0 on /drive_il/world
+        ("physics_step", "uint32"),
     ],
     "Observation": [
         *_IDS,

@@ -53,6 +53,9 @@ class Topic(enum.StrEnum):
     EPISODE_SAMPLES = "/drive_il/episode/samples"
     ROAD = "/drive_il/road"
     WORLD = "/drive_il/world"
+    SUBSTEP_WORLD = "/drive_il/substep_world"
+    """The worlds after each physics step of a decision but its last (``StepLog.substeps``), only
+    in logs recorded with sub-steps (the report's clip logs); ``World`` messages with ``physics_step``."""
     OBSERVATION = "/drive_il/observation"
     EXPERT_LABEL = "/drive_il/expert_label"
     EXECUTED_ACTION = "/drive_il/executed_action"
@@ -93,6 +96,8 @@ class StepLog:
         weight: the sample's training weight.
         cost_to_go: AggreVaTe's estimated cost of each meta-action at this state (None: not estimated).
         rollout_steps: simulator steps the estimate cost.
+        substeps: the worlds the step's physics passed through before its next world
+            (:attr:`~drive_il.sim.backend.StepResult.substeps`); empty unless they were asked for.
     """
 
     world: World
@@ -106,6 +111,7 @@ class StepLog:
     weight: float = 1.0
     cost_to_go: np.ndarray | None = None
     rollout_steps: int = 0
+    substeps: tuple[World, ...] = ()
 
 
 class LogWriteError(DriveILError):
@@ -270,6 +276,9 @@ class LogWriter:
             self._write_scene(
                 log.world, t, expert=log.driver is not Driver.STUDENT, plan=log.plan, lanes=k == 0
             )
+        for j, world in enumerate(log.substeps, start=1):  # after the step's messages: log times increase
+            message = codec.world_message(world, episode=e, physics_step=j)
+            self._write(Topic.SUBSTEP_WORLD, message, self._time_ns(world))
         self._steps.append(log)
 
     def end_episode(self, final_world: World, record: EpisodeRecord) -> None:

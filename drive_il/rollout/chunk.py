@@ -43,6 +43,8 @@ class LogTarget:
         label: the expert labels every state the policy does not label itself; False records
             the drive alone (the report's episode clips: pictures need no labels, and labelling
             a student's episode costs an expert plan per step).
+        substeps: also write the world after every physics step (``/drive_il/substep_world``),
+            which the report's animations draw; the backend builds a world per physics step for it.
     """
 
     path: Path
@@ -52,6 +54,7 @@ class LogTarget:
     beta: float = 1.0
     scene: bool = False
     label: bool = True
+    substeps: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -152,7 +155,12 @@ def _record(
         scene=target.scene,
     ) as log:
         recording = Recording(log=log, labeler=labeler, round=target.round, beta=target.beta)
-        return [_drive(backend, job, policy, seed, recording, on_record) for seed in job.seeds]
+        if target.substeps:
+            backend.record_substeps(True)
+        try:
+            return [_drive(backend, job, policy, seed, recording, on_record) for seed in job.seeds]
+        finally:
+            backend.record_substeps(False)  # a kept backend drives the next chunk without them
 
 
 def _drive(

@@ -33,11 +33,13 @@ def record_episodes(
     scene: bool = False,
     whole: bool = False,
     label: bool = True,
+    substeps: bool = False,
     on_episode: Callable[[EpisodeRecord], None] | None = None,
 ) -> list[Chunk]:
     """Drive ``seeds`` with the policy from ``factory``, the expert labelling every state; chunks in seed order.
 
-    ``label=False`` records the drive without labels (see :class:`~.chunk.LogTarget`).
+    ``label=False`` records the drive without labels, ``substeps`` the world after every physics
+    step too (see :class:`~.chunk.LogTarget`).
 
     One chunk per worker of ``executor`` (default: this process), each into
     ``<stem>_part<k>.mcap``; with ``whole`` a single chunk writes ``stem`` itself (``drive-il collect --out``).
@@ -67,6 +69,7 @@ def record_episodes(
                 beta=beta,
                 scene=scene,
                 label=label,
+                substeps=substeps,
             ),
         )
         for part, path in zip(parts, paths, strict=True)

@@ -215,4 +215,5 @@ def _step_log(
         reward=result.reward,
         cost_to_go=cost.costs if cost is not None else None,
         rollout_steps=cost.rollout_steps if cost is not None else 0,
+        substeps=result.substeps,
     )

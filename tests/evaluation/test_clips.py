@@ -21,6 +21,7 @@ from drive_il.learning.clips import (
     crash_seeds,
     pair_seed,
 )
+from drive_il.recording.animation import INTERPOLATION_NOTE, SUBSTEP_NOTE
 
 PNG = base64.b64decode(
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg=="
@@ -77,7 +78,7 @@ def test_choose_names_every_clip_with_its_seed_and_policies():
     assert len({c.path for c in clips}) == len(clips)
 
 
-def _with_clips(root: Path, crashes: int) -> Path:
+def _with_clips(root: Path, crashes: int, frames: str | None = None) -> Path:
     run_dir = make_run(root, bc=BC, dagger=GOOD_DAGGER, gifs=False)
     meta = json.loads((run_dir / "run.json").read_text())
     clips = [
@@ -93,6 +94,7 @@ def _with_clips(root: Path, crashes: int) -> Path:
     ]  # fmt: skip
     for c in clips:
         (run_dir / c["path"]).write_bytes(GIF if c["path"].endswith(".gif") else PNG)
+        c.update({"frames": frames} if frames is not None else {})
     (run_dir / "run.json").write_text(json.dumps(meta | {"clips": clips}))
     return run_dir
 
@@ -116,6 +118,19 @@ def test_the_report_defines_best_and_worst_names_seeds_and_shows_every_crash(tmp
     page = (run_dir / "report.html").read_text()
     assert page.count("data:image/gif;base64,") == 3 and page.count("data:image/png;base64,") >= 2
     assert page.count("<figure class='thumb'>") == 2
+
+
+def test_clips_drawn_from_physics_steps_say_so_and_older_ones_say_interpolated(tmp_path):
+    run_dir = _with_clips(tmp_path / "new", crashes=1, frames="simulated")
+    write_report(run_dir)
+    for title in ("Episodes", "BC and DAgger on the same seed"):
+        text = _section(run_dir, title)
+        assert SUBSTEP_NOTE in text and INTERPOLATION_NOTE not in text
+    assert "900 m (one frame per physics step)" in _section(run_dir, "Episodes")
+    old = _with_clips(tmp_path / "old", crashes=1)
+    write_report(old)
+    assert INTERPOLATION_NOTE in _section(old, "Episodes") and SUBSTEP_NOTE not in _section(old, "Episodes")
+    assert "900 m (frames interpolated between decisions)" in (old / "report.html").read_text()
 
 
 def test_no_crash_says_so(tmp_path):

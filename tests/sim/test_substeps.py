@@ -6,6 +6,8 @@ did not ask, on both highway-env engines and on SUMO.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,13 @@ from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
 
-ACTIONS = [MetaAction.LANE_LEFT, MetaAction.FASTER, MetaAction.LANE_RIGHT, MetaAction.IDLE, MetaAction.SLOWER] * 2
+ACTIONS = [
+    MetaAction.LANE_LEFT,
+    MetaAction.FASTER,
+    MetaAction.LANE_RIGHT,
+    MetaAction.IDLE,
+    MetaAction.SLOWER,
+] * 2
 
 
 def _drive(backend, seed: int, actions, *, substeps: bool) -> tuple[list, list]:
@@ -45,7 +53,10 @@ def _check_frames(worlds: list, frames: list, per_decision: int, dt_s: float) ->
         assert np.allclose(np.diff(times), dt_s)
         assert all(w.step == k for w in inside)
         path = [worlds[k], *inside, worlds[k + 1]]
-        moved = [np.linalg.norm(b.vehicles.position_m[0] - a.vehicles.position_m[0]) for a, b in zip(path, path[1:])]
+        moved = [
+            np.linalg.norm(b.vehicles.position_m[0] - a.vehicles.position_m[0])
+            for a, b in itertools.pairwise(path)
+        ]
         assert all(m > 0 for m in moved), "every physics step moves the ego"
 
 
