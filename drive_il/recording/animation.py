@@ -75,15 +75,16 @@ class Track:
 
     @property
     def simulated(self) -> bool:
-        """The frames between decisions are logged physics steps, not interpolations."""
-        return bool(self.between)
+        """Every frame is a logged world: the log has the physics steps between decisions, or there are
+        none (one physics step per decision: ``lane-keeping``, ``highway-continuous``)."""
+        return bool(self.between) or self.substeps == 1
 
     def fractions(self, k: int) -> list[float]:
         """Where each frame of decision step ``k`` lies between its two worlds, 0 (its own) first, below 1.
 
         One per logged physics step, by simulation time; else ``substeps`` evenly spaced.
         """
-        if not self.simulated:
+        if not self.between:
             return [j / self.substeps for j in range(self.substeps)]
         t0, t1 = self.worlds[k].time_s, self.worlds[k + 1].time_s
         return [0.0, *((w.time_s - t0) / (t1 - t0) for w in self.between[k])]
@@ -234,7 +235,7 @@ def poses(track: Track) -> Iterator[Pose]:
     last = len(track.worlds) - 1
     for k in range(last):
         yield pose_at(track.worlds[k], step=k)
-        if track.simulated:
+        if track.between:
             yield from (pose_at(world, step=k) for world in track.between[k])
         else:
             for j in range(1, track.substeps):

@@ -102,3 +102,8 @@ def test_substep_worlds_are_drawn_as_they_are_and_the_camera_follows_their_times
     assert xs == [0.0, 9.0, 10.0, 19.0, 20.0], "the logged worlds, not blends (a blend would say 5, 15)"
     assert len(frame_centres(track, camera_for(track.lanes))) == len(xs)
     assert by_decision([], 2) == ()
+    blended = dataclasses.replace(track, between=())
+    assert not blended.simulated and [float(p.position_m[0, 0]) for p in poses(blended)][1] == 2.0
+    assert dataclasses.replace(blended, substeps=1).simulated, (
+        "one physics step per decision: nothing in between"
+    )
