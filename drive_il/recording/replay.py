@@ -2,7 +2,8 @@
 
 A log is reproducible when the re-simulated privileged world equals the logged one
 at every step, bit for bit: the backend is deterministic given the seed and the
-actions, and the log stores both.
+actions, and the log stores both. A log with the physics steps' worlds
+(``/drive_il/substep_world``) is checked at every physics step too.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ class ReplayResult:
     seed: int
     steps: int
     divergence: tuple[int, str] | None
-    """``(step, field)`` of the first difference, when verifying found one."""
+    """``(step, field)`` of the first difference, when verifying found one (``physics step j: field``
+    for a logged physics step inside decision ``step``)."""
     video: Path | None
 
 
@@ -77,8 +79,8 @@ def replay(
         if scenario.road is None:
             raise LogError(path, f"--engine {engine.value}: only highway-env logs have engines")
         scenario = scenario.model_copy(update={"road": scenario.road.model_copy(update={"engine": engine})})
-    actions, worlds, lanes = [], [], ()
-    topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION]
+    actions, worlds, lanes, inside = [], [], (), {}
+    topics = [Topic.ROAD, Topic.WORLD, Topic.EXECUTED_ACTION] + ([Topic.SUBSTEP_WORLD] if verify else [])
     for topic, _, message in iter_messages(path, topics):
         if message.episode != start.episode:
             continue
@@ -86,12 +88,15 @@ def replay(
             lanes = codec.lanes_from_message(message)
         elif topic == Topic.WORLD:
             worlds.append(message)
+        elif topic == Topic.SUBSTEP_WORLD:
+            inside.setdefault(message.step, []).append(message)
         else:
             actions.append(codec.action_from_message(message))
     driver = EgoDriver(start.ego_driver)
     frames = []
     divergence = None
     with make_backend(scenario) as backend:
+        backend.record_substeps(bool(inside))
         world = backend.reset(int(start.seed), ego_driver=driver)
         for k in range(len(actions) + 1):
             if video is not None:
@@ -103,7 +108,10 @@ def replay(
                     break
             if k == len(actions):
                 break
-            world = backend.step(None if driver is EgoDriver.NATIVE else actions[k]).world
+            result = backend.step(None if driver is EgoDriver.NATIVE else actions[k])
+            if inside and (divergence := substep_divergence(k, result.substeps, inside.get(k, []), lanes)):
+                break
+            world = result.world
     out = None
     if video is not None:
         out = Path(video)
@@ -111,6 +119,18 @@ def replay(
     return ReplayResult(
         episode=int(start.episode), seed=int(start.seed), steps=len(actions), divergence=divergence, video=out
     )
+
+
+def substep_divergence(step: int, simulated: tuple, logged: list, lanes: tuple) -> tuple[int, str] | None:
+    """``(step, "physics step j: field")`` where decision ``step``'s re-simulated physics steps first differ
+    from the logged ``World`` messages; None when all agree."""
+    if len(simulated) != len(logged):
+        return step, f"physics steps ({len(simulated)} re-simulated, {len(logged)} logged)"
+    for j, (world, message) in enumerate(zip(simulated, logged, strict=True), start=1):
+        equal, field = world.same_as(codec.world_from_message(message, lanes))
+        if not equal:
+            return step, f"physics step {j}: {field}"
+    return None
 
 
 def _write_video(path: Path, frames: list, *, fps: int) -> None:

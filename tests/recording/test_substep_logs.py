@@ -15,12 +15,13 @@ import pytest
 from PIL import Image
 
 from drive_il.policies.registry import policy_factory
+from drive_il.recording import codec
 from drive_il.recording.animation import Track, by_decision, poses, read_track
 from drive_il.recording.camera import camera_for, frame_centres
 from drive_il.recording.clip_files import episode_gif
 from drive_il.recording.doctor import check_log
 from drive_il.recording.reader import info
-from drive_il.recording.replay import replay
+from drive_il.recording.replay import replay, substep_divergence
 from drive_il.recording.writer import Topic
 from drive_il.rollout.collection import record_episodes
 from drive_il.scenarios import load_scenario
@@ -87,6 +88,7 @@ def test_a_sumo_log_with_substeps_has_every_sumo_step(sumo_scenario_file, tmp_pa
     per = scenario.sumo.steps_per_decision
     assert sum(len(b) for b in track.between) == (len(track.worlds) - 1) * (per - 1)
     assert check_log(path) == []
+    assert replay(path, episode=0, verify=True).divergence is None, "every SUMO step replays"
     assert len(list(poses(track))) == (len(track.worlds) - 1) * per + 1
 
 
@@ -106,4 +108,17 @@ def test_substep_worlds_are_drawn_as_they_are_and_the_camera_follows_their_times
     assert not blended.simulated and [float(p.position_m[0, 0]) for p in poses(blended)][1] == 2.0
     assert dataclasses.replace(blended, substeps=1).simulated, (
         "one physics step per decision: nothing in between"
+    )
+
+
+def test_replay_names_the_first_physics_step_that_differs(make_world):
+    logged = [make_world([[float(j), 0.0]], step=3) for j in range(1, 3)]
+    messages = [codec.world_message(w, episode=0, physics_step=j) for j, w in enumerate(logged, start=1)]
+    lanes = logged[0].lanes
+    assert substep_divergence(3, tuple(logged), messages, lanes) is None
+    moved = (logged[0], make_world([[2.5, 0.0]], step=3))
+    assert substep_divergence(3, moved, messages, lanes) == (3, "physics step 2: vehicles.position_m")
+    assert substep_divergence(3, moved[:1], messages, lanes) == (
+        3,
+        "physics steps (1 re-simulated, 2 logged)",
     )
