@@ -140,7 +140,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         task = progress.add_task(f"{scenario.name} / {args.policy} -> {args.out}", total=len(seeds))
         chunks = record_episodes(
             scenario, factory, seeds, Path(args.out), executor=executor, scene=not args.no_scene,
-            whole=True, on_episode=lambda r: progress.advance(task),
+            whole=True, substeps=args.substeps, on_episode=lambda r: progress.advance(task),
         )  # fmt: skip
     records = [r for c in chunks for r in c.records]
     errors = [r for r in records if r.outcome is Outcome.ERROR]
@@ -389,6 +389,11 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("--force", action="store_true", help="replace an existing --out log")
     collect.add_argument(
         "--no-scene", action="store_true", help="skip the /foxglove/scene topic (smaller logs)"
+    )
+    collect.add_argument(
+        "--substeps",
+        action="store_true",
+        help="also log the world after every physics step (/drive_il/substep_world; larger logs)",
     )
     add_executor_options(collect, workers=1)
     collect.set_defaults(run=_cmd_collect)

@@ -122,3 +122,13 @@ def test_replay_names_the_first_physics_step_that_differs(make_world):
         3,
         "physics steps (1 re-simulated, 2 logged)",
     )
+
+
+def test_collect_substeps_logs_every_physics_step(tmp_path):
+    from drive_il.cli.main import main
+
+    log = tmp_path / "c.mcap"
+    args = ["collect", "highway", "--policy", "autopilot", "--episodes", "1", "--seed", "200000"]
+    assert main([*args, "--out", str(log), "--no-scene", "--substeps"]) == 0
+    topics = info(log)["topics"]
+    assert topics[Topic.SUBSTEP_WORLD] == 4 * (topics[Topic.WORLD] - 1) and check_log(log) == []
