@@ -3,8 +3,9 @@
 The final evaluations (:func:`drive_il.learning.pipeline.evaluate`) drive without logging. The
 episodes the report shows are driven again, with the same policy on the same seed (an episode
 depends on its seed alone, and :func:`record_clips` checks that each one ends as in the
-evaluation), into ``eval/clips_<policy>*.mcap`` with the Foxglove scene, and every picture is drawn
-from those logs (:mod:`drive_il.recording.clip_files`). Which episodes (each rule a pure function):
+evaluation), into ``eval/clips_<policy>*.mcap`` with the Foxglove scene (the animated ones with every
+physics step's world, see :func:`record_clips`), and every picture is drawn from those logs
+(:mod:`drive_il.recording.clip_files`). Which episodes (each rule a pure function):
 
 - **best** and **worst** of the final DAgger student (:func:`best_and_worst`);
 - **BC and DAgger on one seed** (:func:`pair_seed`);
@@ -112,31 +113,54 @@ def _at(rows: Sequence[Episode], seed: int) -> Episode:
     return next(e for e in rows if e.seed == seed)
 
 
+def _drive_again(
+    scenario: Scenario, wanted: Wanted, seeds: list[int], stem: Path, executor: Executor, *, substeps: bool
+) -> dict[int, tuple[Track, Path]]:
+    """``seeds`` driven by ``wanted`` into logs at ``stem``; per seed its track and log.
+
+    An episode that ends otherwise than in the evaluation is a bug (determinism lost), raised as a
+    ``RuntimeError``.
+    """
+    chunks = record_episodes(scenario, wanted.factory, seeds, stem, executor=executor, scene=True, label=False,
+                             substeps=substeps)  # fmt: skip
+    out = {}
+    for chunk in chunks:
+        for record in chunk.records:
+            expected = _at(wanted.rows, record.seed)
+            if record.collided != expected.collided or record.steps != expected.steps:
+                raise RuntimeError(f"{wanted.name} on seed {record.seed} ended otherwise than in its evaluation "
+                                   f"(collided {record.collided}, {record.steps} steps): not deterministic")  # fmt: skip
+        read = read_tracks(chunk.path, [r.seed for r in chunk.records])
+        out |= {seed: (track, chunk.path) for seed, track in read.items()}
+    return out
+
+
 def record_clips(
     scenario: Scenario, run_dir: Path, clips: list[Clip], policies: Sequence[Wanted], executor: Executor
 ) -> list[Clip]:
-    """Drive every clip's episodes into ``eval/clips_<policy>*.mcap`` with every physics step's world
-    (``/drive_il/substep_world``), draw each picture from the logs, one frame per physics step.
+    """Drive every clip's episodes again, draw each picture from the logs; returns the clips with their ``logs``.
 
-    Returns the clips with their ``logs``. An episode that ends otherwise than in the evaluation is a
-    bug (determinism lost), raised as a ``RuntimeError``.
+    The animated episodes go to ``eval/clips_<policy>*.mcap`` with every physics step's world
+    (``/drive_il/substep_world``: one frame per physics step); the episodes that are only a crash
+    thumbnail (the terminal world) to ``eval/clips_<policy>_stills*.mcap`` without them, which
+    would cost a world per physics step for pictures that show none.
     """
     by_name = {w.name: w for w in policies}
     tracks: dict[tuple[str, int], Track] = {}
     logs: dict[tuple[str, int], Path] = {}
     for name in dict.fromkeys(p for c in clips for p in c.policies):
-        seeds = sorted({c.seed for c in clips if name in c.policies})
-        chunks = record_episodes(scenario, by_name[name].factory, seeds, run_dir / "eval" / f"clips_{name}.mcap",
-                                 executor=executor, scene=True, label=False, substeps=True)  # fmt: skip
-        for chunk in chunks:
-            for record in chunk.records:
-                expected = _at(by_name[name].rows, record.seed)
-                if record.collided != expected.collided or record.steps != expected.steps:
-                    raise RuntimeError(f"{name} on seed {record.seed} ended otherwise than in its evaluation "
-                                       f"(collided {record.collided}, {record.steps} steps): not deterministic")  # fmt: skip
-            read = read_tracks(chunk.path, [r.seed for r in chunk.records])
-            tracks |= {(name, seed): track for seed, track in read.items()}
-            logs |= {(name, seed): chunk.path for seed in read}
+        mine = [c for c in clips if name in c.policies]
+        animated = sorted({c.seed for c in mine if c.kind is not ClipKind.CRASH})
+        stills = sorted({c.seed for c in mine} - set(animated))
+        for stem, seeds, substeps in (
+            (f"clips_{name}", animated, True),
+            (f"clips_{name}_stills", stills, False),
+        ):
+            if seeds:
+                drawn = _drive_again(scenario, by_name[name], seeds, run_dir / "eval" / f"{stem}.mcap",
+                                     executor, substeps=substeps)  # fmt: skip
+                tracks |= {(name, seed): track for seed, (track, _) in drawn.items()}
+                logs |= {(name, seed): path for seed, (_, path) in drawn.items()}
     out = []
     for c in clips:
         drawn = [tracks[(p, c.seed)] for p in c.policies]

@@ -58,7 +58,10 @@ def test_every_crash_of_the_final_policies_has_its_picture_drawn_from_a_clean_lo
     assert logs and all(check_log(real_run / log) == [] for log in logs)
     kinds = [c["kind"] for c in meta["clips"]]
     assert kinds[:3] == ["best", "worst", "pair"]
-    assert all(c["frames"] == "simulated" for c in meta["clips"]), "clip logs carry every physics step"
+    animated = [c for c in meta["clips"] if c["kind"] != "crash"]
+    assert all(c["frames"] == "simulated" for c in animated), "the animations' logs carry every physics step"
+    thumbs = [c for c in meta["clips"] if c["kind"] == "crash" and c["frames"] != "simulated"]
+    assert all("_stills" in log for c in thumbs for log in c["logs"]), "a thumbnail alone: no physics steps"
 
 
 def test_metrics_json_keeps_its_keys_and_adds_paired_comparisons(real_run):
