@@ -6,11 +6,13 @@ PIP    := $(PY) -m pip
 
 .PHONY: demo test test-all lint bench clean
 
+# pip -qq prints errors only: a machine's global pip config may name extra indexes that lack a package,
+# and pip warns once per package for each (ten lines of noise in make demo's output).
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e '.[test]'
+	$(PIP) install --quiet --quiet --upgrade pip
+	$(PIP) install --quiet --quiet torch==2.13.0
+	$(PIP) install --quiet --quiet -e '.[test]'
 	touch $@
 
 demo: $(VENV)/.installed
