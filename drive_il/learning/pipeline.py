@@ -27,7 +27,8 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from drive_il.config import Scenario
+from drive_il.config import DAggerConfig, Scenario
+from drive_il.config_query import QueryMode
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
 from drive_il.evaluation.metrics import episode_progress_m, summarize
 from drive_il.evaluation.records import EpisodeRecord
@@ -123,6 +124,18 @@ def run_job(
         return _run(scenario, out_dir, job, executor if executor is not None else InProcess(), on_event)
 
 
+def bc_round_episodes(cfg: DAggerConfig, decisions_per_episode: int) -> int:
+    """Demonstrations that give BC one DAgger round's labels, so the two are compared at equal labels.
+
+    Label-every-state DAgger labels each of its ``episodes_per_round`` roll-outs' states; a ``budget``
+    round asks at most ``query_budget`` labels however many roll-outs it drives. ``uncertain`` and
+    ``risky`` rounds ask a number known only afterwards: BC gets the most they can ask, every state.
+    """
+    if cfg.query is QueryMode.BUDGET and cfg.query_budget is not None:
+        return math.ceil(cfg.query_budget / decisions_per_episode)
+    return cfg.episodes_per_round
+
+
 def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, on_event) -> Path:
     start = time.perf_counter()
     phases: dict[str, float] = {}
@@ -136,7 +149,8 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         on_event(f"resuming {out_dir}: {job.resumed_steps} finished steps are reused")
     cfg = scenario.dagger
     (out_dir / "eval").mkdir(exist_ok=True)
-    budget_episodes = [cfg.demo_episodes + k * cfg.episodes_per_round for k in range(cfg.rounds + 1)]
+    per_round = bc_round_episodes(cfg, scenario.timing.decisions_per_episode)
+    budget_episodes = [cfg.demo_episodes + k * per_round for k in range(cfg.rounds + 1)]
     total = budget_episodes[-1] + HOLDOUT_EPISODES
     demo_seeds = scenario.seeds.train.seeds(total)
     if (done := job.done("demonstrations")) is not None:

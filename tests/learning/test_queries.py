@@ -108,6 +108,17 @@ def test_valid_query_settings_load():
     assert load_scenario("highway").dagger.query is QueryMode.ALL, "the default labels every state"
 
 
+def test_bc_s_budgets_match_the_labels_a_query_round_can_ask():
+    from drive_il.learning.pipeline import bc_round_episodes
+
+    default = load_scenario("highway").dagger
+    assert bc_round_episodes(default, 30) == default.episodes_per_round  # every roll-out state is labelled
+    budget = parse_scenario(_with("  query: budget\n  query_budget: 800\n"), source="q.yaml").dagger
+    assert bc_round_episodes(budget, 30) == math.ceil(800 / 30)  # not its 3x roll-outs
+    uncertain = parse_scenario(_with("  query: uncertain\n"), source="q.yaml").dagger
+    assert bc_round_episodes(uncertain, 30) == uncertain.episodes_per_round  # at most every state
+
+
 def test_a_student_s_proposal_is_the_action_it_takes_with_the_logits_behind_it(tmp_path):
     from drive_il.learning.students import Student
 
