@@ -85,6 +85,8 @@ class RunMeta:
     wall_time_s: float = math.nan
     command: str = ""
     commit: str = ""
+    version: str = ""
+    """drive-il's version that wrote the folder (empty in folders written before it was recorded)."""
     evaluations: tuple[str, ...] | None = None
     animations: tuple[str, ...] = ()
     clips: tuple[Clip, ...] = ()

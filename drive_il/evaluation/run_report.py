@@ -24,7 +24,7 @@ from drive_il.evaluation.experiments_report import (
 from drive_il.evaluation.findings import comparisons, findings
 from drive_il.evaluation.html import Figure, Section, markdown, page
 from drive_il.evaluation.plots import budget_figure, curves_figure, rounds_figure
-from drive_il.evaluation.run_folder import PolicyResult, Run, load_dagger_folder, load_run
+from drive_il.evaluation.run_folder import PolicyResult, Run, RunMeta, load_dagger_folder, load_run
 from drive_il.evaluation.tables import (
     agreement_table,
     comparison_table,
@@ -125,6 +125,12 @@ def metrics_document(run: Run | None, tests: list, experiments: Experiments) -> 
     return nan_to_none(doc)
 
 
+def provenance(meta: RunMeta) -> str:
+    """``drive-il 0.1.0 at commit abc123``: the version and commit that wrote the folder, as far as it says."""
+    version = f"drive-il {meta.version}" if meta.version else "drive-il"
+    return f"{version} at commit {meta.commit}" if meta.commit else f"{version}, commit unknown"
+
+
 def write_report(run_dir: Path) -> ReportPaths:
     """Write ``report.html``, ``metrics.json`` and ``summary.md`` into ``run_dir`` and return their paths."""
     run_dir = Path(run_dir)
@@ -154,7 +160,7 @@ def write_report(run_dir: Path) -> ReportPaths:
         title = f"drive-il run: {m.scenario}"
         header = (f"scenario hash {m.scenario_hash}, action space {m.action_space}, sensor {m.sensor}, "
                   f"{len(m.eval_seeds)} evaluation seeds, label budgets {list(m.label_budgets)}, "
-                  f"wall time {num(m.wall_time_s, 0)} s" + (f", drive-il at commit {m.commit}" if m.commit else ""))  # fmt: skip
+                  f"wall time {num(m.wall_time_s, 0)} s, {provenance(m)}")  # fmt: skip
         command = m.command
     else:
         title, header, command = f"drive-il experiment: {run_dir.name}", str(run_dir), ""

@@ -27,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
+from drive_il import __version__
 from drive_il.config import DAggerConfig, Scenario
 from drive_il.config_query import QueryMode
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
@@ -257,6 +258,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             "resumed_steps": job.resumed_steps,
             "command": command_line(),
             "commit": source_commit(),
+            "version": __version__,
             # the report reads these and nothing else in the folder
             "evaluations": [job.relative(p) for p in evaluations.values()],
             "clips": done["clips"],

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from drive_il import __version__
 from drive_il.evaluation.metrics import mcnemar_exact_p
 from drive_il.evaluation.plots import on_seeds
 from drive_il.evaluation.run_report import RunFolderError, load_run, write_report
@@ -45,6 +46,8 @@ def test_every_section_is_there_and_every_figure_embedded(real_run):
     # label budget, rounds, training curves, and one thumbnail per crash
     assert page.count("data:image/png;base64,") == 3 + len(crashes)
     assert page.count("data:image/gif;base64,") == 3  # best, worst, BC and DAgger on one seed
+    meta = json.loads((real_run / "run.json").read_text())
+    assert f"drive-il {__version__} at commit {meta['commit']}" in page and meta["command"] in page
 
 
 def test_every_crash_of_the_final_policies_has_its_picture_drawn_from_a_clean_log(real_run):
