@@ -90,9 +90,9 @@ class DriveILEnv(gym.Env):
 
     def _step_cost(self, before, after, *, collided: bool) -> float:
         """The task cost of the decision from world ``before`` to ``after`` (1 when it collides)."""
-        trace, segments = EgoTrace.start(), {}
-        trace.add(before, segments)
-        trace.add(after, segments)
+        trace = EgoTrace.start()
+        trace.add(before)
+        trace.add(after)
         return horizon_cost(step_costs(trace, self.scenario), collided=collided, horizon_steps=1)
 
     def render(self):

@@ -58,13 +58,13 @@ def rollout_cost(
     ``twin`` is consumed: pass a clone. Priced by :mod:`.cost` from the roll-out's ego facts, as a
     recorded episode is: a collision makes its decision and every remaining one cost 1.
     """
-    trace, segments = EgoTrace.start(), {}
-    trace.add(twin.world(), segments)
+    trace = EgoTrace.start()
+    trace.add(twin.world())
     used, action, collided = 0, first, False
     for _ in range(steps):
         result = twin.step(action)
         used += 1
-        trace.add(result.world, segments)
+        trace.add(result.world)
         collided = any(e.kind is EventKind.COLLISION for e in result.events)
         if collided or result.done:
             break

@@ -77,9 +77,7 @@ def episode_endings(path: Path) -> list[EpisodeEnding]:
         if topic == Topic.ROAD:
             lanes[e] = codec.lanes_from_message(message)
         elif topic == Topic.WORLD:
-            traces.setdefault(e, EgoTrace.start()).add(
-                codec.world_from_message(message, lanes.get(e, ())), {}
-            )
+            traces.setdefault(e, EgoTrace.start()).add(codec.world_from_message(message, lanes.get(e, ())))
         elif topic == Topic.REWARD:
             rewards.setdefault(e, {})[message.step] = message.reward
         elif message.steps > 0:

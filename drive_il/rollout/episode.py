@@ -15,7 +15,7 @@ is a bug and propagates: a bug turned into an error episode would read as a quie
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,17 +54,21 @@ class EgoTrace:
     gap_ahead_m: list[float]
     lane_offset: list[float]
 
+    segment_ids: dict[str, int] = field(default_factory=dict)
+    """Road segment name to its number in ``lane_segment``, in the order the ego reached them."""
+
     @classmethod
     def start(cls) -> EgoTrace:
         return cls([], [], [], [], [], [], [], [], [])
 
-    def add(self, world: World, segment_ids: dict[str, int]) -> None:
+    def add(self, world: World) -> None:
         v = world.vehicles
         lane = world.lanes[v.lane_id[EGO_INDEX]] if v.lane_id[EGO_INDEX] >= 0 else None
         self.time_s.append(world.time_s)
         self.position_m.append(v.position_m[EGO_INDEX].copy())
         self.speed_mps.append(float(v.speed_mps[EGO_INDEX]))
-        self.lane_segment.append(segment_ids.setdefault(lane.segment, len(segment_ids)) if lane else -1)
+        ids = self.segment_ids
+        self.lane_segment.append(ids.setdefault(lane.segment, len(ids)) if lane else -1)
         self.lane_index.append(lane.index_in_segment if lane else -1)
         self.ttc_s.append(0.0 if v.crashed[EGO_INDEX] else time_to_collision_s(world))
         self.offroad.append(not bool(v.on_road[EGO_INDEX]))
@@ -127,8 +131,8 @@ def run_episode(
             ),
             world,
         )
-    trace, segments = EgoTrace.start(), {}
-    trace.add(world, segments)
+    trace = EgoTrace.start()
+    trace.add(world)
     rewards, decision_ms, events = [], [], []
     outcome, error = Outcome.TIME_LIMIT, ""
     while True:
@@ -152,7 +156,7 @@ def run_episode(
         world = result.world
         if on_state is not None:
             on_state(backend)
-        trace.add(world, segments)
+        trace.add(world)
         rewards.append(result.reward)
         decision_ms.append(decision.decision_ms)
         events.extend(result.events)

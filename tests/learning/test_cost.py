@@ -82,9 +82,9 @@ def test_a_trace_of_real_worlds_is_priced_and_the_env_reward_is_its_negation():
         env.reset(seed=200000)
         before = env._world
         _, reward, *_, info = env.step(1)  # IDLE
-        trace, segments = EgoTrace.start(), {}
-        trace.add(before, segments)
-        trace.add(env._world, segments)
+        trace = EgoTrace.start()
+        trace.add(before)
+        trace.add(env._world)
     finally:
         env.close()
     (expected,) = step_costs(trace, scenario)
