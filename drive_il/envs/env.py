@@ -8,7 +8,9 @@ scenario's (``Discrete(5)`` meta-actions, or a ``Box`` of physical acceleration 
 [rad]; steering only where the scenario steers only), and the reward is the task cost negated
 (:mod:`drive_il.learning.cost`: the scenario's ``cost:`` section, the cost the expert minimises and
 the reports measure; -1 for the step that collides; highway-env's own reward is ``info["sim_reward"]``).
-``info`` has the episode's outcome at its end and, with ``expert_labels=True``, the privileged expert's
+An episode terminates on a collision or at the task's end and is truncated otherwise (the clock, the end of
+the network: :data:`~drive_il.evaluation.records.TERMINAL_OUTCOMES`, as Minari exports say). ``info`` has
+the episode's outcome at its end and, with ``expert_labels=True``, the privileged expert's
 action for the state (in the action space's layout) and, for meta-actions,
 which actions its plan predicts to collide: DAgger from outside drive-il.
 """
@@ -23,14 +25,13 @@ import numpy as np
 
 from drive_il.config import Scenario
 from drive_il.envs.spaces import action_space, observation_space
-from drive_il.evaluation.records import outcome_of
+from drive_il.evaluation.records import TERMINAL_OUTCOMES, Outcome, outcome_of
 from drive_il.experts.factory import make_expert
-from drive_il.learning.cost import horizon_cost, step_costs
+from drive_il.learning.cost import step_rewards
 from drive_il.rollout.episode import EgoTrace, sensor_rng
 from drive_il.scenarios import load_scenario
 from drive_il.sensors import make_sensor
 from drive_il.sim.actions import ContinuousAction, MetaAction
-from drive_il.sim.backend import EventKind
 from drive_il.sim.factory import make_backend
 
 
@@ -49,6 +50,7 @@ class DriveILEnv(gym.Env):
         self.observation_space = observation_space(self._sensor.spec)
         self.action_space, self._kept = action_space(self.scenario.action)
         self._world = None
+        self._trace = EgoTrace.start()
         self._expert_action: int | np.ndarray | None = None
 
     @property
@@ -70,30 +72,23 @@ class DriveILEnv(gym.Env):
         if self._expert is not None:
             self._expert.reset(seed=seed)
         self._world = self._backend.reset(int(seed))
+        self._trace = EgoTrace.start()  # the episode's ego facts, priced by the task cost
+        self._trace.add(self._world)
         return self._sensor.observe(self._world), self._info(seed=int(seed))
 
     def step(self, action):
-        before = self._world
         result = self._backend.step(self._to_action(action))
         self._world = result.world
-        kinds = {e.kind for e in result.events}
-        ended = bool(
-            kinds & {EventKind.COLLISION, EventKind.TASK_END, EventKind.LEFT_NETWORK}
-        )  # not the clock
-        terminated = result.done and ended
-        truncated = result.done and not ended
+        self._trace.add(result.world)
+        outcome = outcome_of(result.events)
+        terminated = result.done and outcome in TERMINAL_OUTCOMES
+        truncated = result.done and not terminated
         info = self._info(sim_reward=float(result.reward))
         if result.done:
-            info["outcome"] = outcome_of(result.events).value
-        cost = self._step_cost(before, result.world, collided=EventKind.COLLISION in kinds)
-        return self._sensor.observe(result.world), -cost, terminated, truncated, info
-
-    def _step_cost(self, before, after, *, collided: bool) -> float:
-        """The task cost of the decision from world ``before`` to ``after`` (1 when it collides)."""
-        trace = EgoTrace.start()
-        trace.add(before)
-        trace.add(after)
-        return horizon_cost(step_costs(trace, self.scenario), collided=collided, horizon_steps=1)
+            info["outcome"] = outcome.value
+        collided = outcome is Outcome.COLLISION
+        reward = float(step_rewards(self._trace, self.scenario, collided=collided)[-1])
+        return self._sensor.observe(result.world), reward, terminated, truncated, info
 
     def render(self):
         return self._backend.render() if self.render_mode == "rgb_array" else None

@@ -22,6 +22,12 @@ class Outcome(enum.StrEnum):
     to one failure. It says nothing about driving: every rate leaves it out (:func:`completed`)."""
 
 
+TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION, Outcome.TASK_END})
+"""Outcomes after which the MDP has no next state (a gymnasium termination, a Minari ``terminations``
+flag); an episode that ended otherwise (the clock, the ego driving off the end of the network) is
+truncated: more road or more time would have meant more driving."""
+
+
 def outcome_of(events: tuple[Event, ...]) -> Outcome:
     """The outcome implied by the last step's events (collision wins over anything else)."""
     kinds = {e.kind for e in events}

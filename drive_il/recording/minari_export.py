@@ -34,7 +34,7 @@ import numpy as np
 
 from drive_il.config import ActionConfig
 from drive_il.envs.spaces import action_space, observation_space
-from drive_il.evaluation.records import Outcome
+from drive_il.evaluation.records import TERMINAL_OUTCOMES, Outcome
 from drive_il.learning.cost import step_rewards
 from drive_il.recording import codec
 from drive_il.recording.dataset import Dataset, load_dataset
@@ -44,8 +44,6 @@ from drive_il.recording.replay import scenario_of
 from drive_il.recording.writer import Topic
 from drive_il.rollout.episode import EgoTrace
 from drive_il.scenarios import load_scenario, shipped_scenarios
-
-TERMINAL_OUTCOMES = frozenset({Outcome.COLLISION.value, Outcome.TASK_END.value})
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,7 +57,7 @@ class EpisodeEnding:
 
     @property
     def terminated(self) -> bool:
-        return self.outcome in TERMINAL_OUTCOMES
+        return Outcome(self.outcome) in TERMINAL_OUTCOMES
 
 
 def episode_endings(path: Path) -> list[EpisodeEnding]:
@@ -118,10 +116,13 @@ def episode_buffers(path: Path, kept: slice, first_id: int) -> list:
     for k, ending in enumerate(endings):
         rows = np.flatnonzero(data.episode == k)
         rows = rows[np.argsort(data.step[rows], kind="stable")]
-        if len(rows) != len(ending.rewards) or np.isnan(ending.sim_rewards).any():
+        if len(rows) != len(ending.rewards):
             raise ExportError(
                 f"{path}: episode {k} has {len(rows)} samples but {len(ending.rewards)} rewards"
             )
+        if np.isnan(ending.sim_rewards).any():
+            missing = int(np.flatnonzero(np.isnan(ending.sim_rewards))[0])
+            raise ExportError(f"{path}: episode {k} has no /drive_il/reward message for step {missing}")
         last = np.arange(len(rows)) == len(rows) - 1
         buffers.append(
             EpisodeBuffer(
