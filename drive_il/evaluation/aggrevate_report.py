@@ -91,7 +91,7 @@ def verdict(doc: AggreVaTeVsDAgger) -> str:
     first = test.a == "aggrevate"
     agg, dag = (test.value_a, test.value_b) if first else (test.value_b, test.value_a)
     only_agg, only_dag = (test.only_a, test.only_b) if first else (test.only_b, test.only_a)
-    if test.p_value >= 0.05:
+    if not test.significant:
         outcome = "neither is separable from the other"
     else:
         outcome = "AggreVaTe **loses** to DAgger" if agg > dag else "AggreVaTe beats DAgger"

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drive_il.config import ActionConfig, Scenario
+from drive_il.config import ActionConfig, QueryMode, Scenario
 from drive_il.experts.factory import make_expert
 from drive_il.learning.gates import Judgement, TakeoverGate, TakeoverReason
 from drive_il.learning.queries import QueryRule, collision_probability, entropy_nats
@@ -107,16 +107,12 @@ class MixedDriver(Policy):
         if self.rule is None:
             return self.student.act(vector), Query.DEFAULT
         action, out = self.student.proposal(vector)
-        logits = out[None, :N_META_ACTIONS]
-        risk = (
-            float(collision_probability(out[None, N_META_ACTIONS:], np.array([int(action)]))[0])
-            if out.shape[0] > N_META_ACTIONS
-            else 0.0
-        )
-        query = self.rule.asks(
-            entropy=float(entropy_nats(logits)[0]), risk=risk, ttc_s=ttc_s, asked=self._asked_this_episode
-        )
-        return action, query
+        entropy = risk = 0.0  # each rule reads one of them: compute only that one, every visited state
+        if self.rule.mode is QueryMode.RISKY:  # the config ensures a safety head
+            risk = float(collision_probability(out[None, N_META_ACTIONS:], np.array([int(action)]))[0])
+        else:
+            entropy = float(entropy_nats(out[None, :N_META_ACTIONS])[0])
+        return action, self.rule.asks(entropy=entropy, risk=risk, ttc_s=ttc_s, asked=self._asked_this_episode)
 
     def tally(self) -> Tally:
         return Tally(

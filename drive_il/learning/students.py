@@ -45,10 +45,10 @@ from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaActi
 CARD_VERSION = 1
 N_META_ACTIONS = len(MetaAction)
 META_ACTIONS = tuple(MetaAction)
+"""By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 _META_DECISIONS = {a: Decision(action=a, driver=Driver.STUDENT) for a in META_ACTIONS}
 """A student's meta-action decisions, built once: a :class:`Decision` is immutable, and building one
 on caches the simulator has just cold costs more than the network (2 us warm, about 9 us cold)."""
-"""By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
@@ -163,25 +163,20 @@ class Student(Policy):
         """The action alone, without building a :class:`Decision`: one call into :mod:`.kernels`."""
         if not isinstance(observation, np.ndarray):
             raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
-        if self._slots:
-            if self._meta:
-                return META_ACTIONS[
-                    kernels.slot_meta_action(
-                        observation,
-                        self._memory,
-                        self._held,
-                        self._flat,
-                        self._dims,
-                        N_META_ACTIONS,
-                        self._risk_limit,
-                    )
-                ]
-            out = kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
-        else:
-            out = kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
+        if self._slots and self._meta:  # the default student: the whole decision in one compiled call
+            return META_ACTIONS[kernels.slot_meta_action(
+                observation, self._memory, self._held, self._flat, self._dims, N_META_ACTIONS, self._risk_limit
+            )]  # fmt: skip
+        out = self._outputs(observation)
         if self._meta:
             return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)]
         return unit_to_action(np.tanh(out[:2]), self.action)
+
+    def _outputs(self, observation: np.ndarray) -> np.ndarray:
+        """The head's outputs for one observation: lane slots (or the raw array), then the MLP."""
+        if self._slots:
+            return kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
+        return kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
 
     def proposal(self, observation: np.ndarray) -> tuple[MetaAction, np.ndarray]:
         """The meta-action :meth:`act` takes, with the head outputs ``(5,)`` or ``(10,)`` behind it (logits,
@@ -191,10 +186,7 @@ class Student(Policy):
         """
         if not self._meta:
             raise PolicyError(f"{self.name}: a proposal's logits need meta-actions")
-        if self._slots:
-            out = kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
-        else:
-            out = kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
+        out = self._outputs(observation)
         return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)], out
 
     def __post_init__(self) -> None:

@@ -26,6 +26,7 @@ from drive_il.recording.reader import EpisodeEntry, LogError, episodes, iter_mes
 from drive_il.recording.replay import scenario_of
 from drive_il.recording.writer import Topic
 from drive_il.sim.actions import ContinuousAction, MetaAction
+from drive_il.sim.geometry import wrap_angle
 from drive_il.sim.world import Lane, World
 
 INTERPOLATION_NOTE = (
@@ -191,7 +192,7 @@ def blend(a: np.ndarray, b: np.ndarray, alpha: float) -> np.ndarray:
 
 def blend_angle(a_rad: np.ndarray, b_rad: np.ndarray, alpha: float) -> np.ndarray:
     """Angles interpolated the short way round [rad]: from pi - 0.1 to -pi + 0.1 passes through pi."""
-    return a_rad + alpha * ((b_rad - a_rad + np.pi) % (2 * np.pi) - np.pi)
+    return a_rad + alpha * wrap_angle(b_rad - a_rad)
 
 
 def pose_between(before: World, after: World, alpha: float, *, step: int) -> Pose:

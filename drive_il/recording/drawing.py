@@ -17,6 +17,7 @@ from PIL import Image, ImageDraw, ImageFont
 from drive_il.learning.gates import TakeoverReason
 from drive_il.recording.animation import Pose, Track, poses
 from drive_il.recording.camera import BAND_PX, WIDTH_PX, Camera, camera_for, frame_centres, to_screen
+from drive_il.sim.lane_geometry import arc_lengths
 from drive_il.sim.world import Lane
 
 HOLD_S = 2.0
@@ -43,8 +44,7 @@ PALETTE = (ROAD, TAKEOVER, EDGE, DASH, BAND, EGO, EGO_EXPERT, OTHER, CRASHED, TE
 
 def _resample(line_m: np.ndarray, spacing_m: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Points every ``spacing_m`` along a polyline and their arc length [m]; an unbounded lane is cut at 5 km."""
-    seg = np.linalg.norm(np.diff(line_m, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = arc_lengths(line_m)
     grid = np.arange(0.0, min(s[-1], 5000.0) + spacing_m, spacing_m)
     return np.stack([np.interp(grid, s, line_m[:, 0]), np.interp(grid, s, line_m[:, 1])], axis=1), grid
 
