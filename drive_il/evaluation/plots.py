@@ -175,7 +175,7 @@ def _agreement_panel(ax, run: Run) -> None:
     bc = [h for h in run.meta.realizability if ok(h.agreement_on_expert)]
     _series(ax, [r.labels for r in rounds], [r.agreement_on_expert for r in rounds],
             [r.holdout_states for r in rounds], "o-", "DAgger rounds: held-out expert states")  # fmt: skip
-    _series(ax, [r.labels for r in own], [r.agreement_on_own for r in own], [r.steps for r in own], "s-",
+    _series(ax, [r.labels for r in own], [r.agreement_on_own for r in own], [r.own_states_judged for r in own], "s-",
             "DAgger rounds: own states")  # fmt: skip
     if bc:
         _series(ax, [h.labels for h in bc], [h.agreement_on_expert for h in bc], [h.holdout_states for h in bc],

@@ -199,6 +199,12 @@ class Round:
     curves: Curves | None = None
 
     @property
+    def own_states_judged(self) -> int | None:
+        """n of ``agreement_on_own``: the states the expert labelled (all of them without a query rule;
+        folders written before ``expert_labels`` was recorded give every step)."""
+        return self.expert_labels if self.expert_labels is not None else self.steps
+
+    @property
     def driven_episodes(self) -> int | None:
         return None if self.episodes is None else self.episodes - self.errors
 
