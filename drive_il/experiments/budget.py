@@ -50,6 +50,7 @@ from drive_il.policies.registry import policy_factory
 from drive_il.recording.dataset import load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.executors import Executor
+from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 
 LEARNERS = ("bc", "dagger", "hg-dagger", "exp-weights", "query-dagger")
@@ -129,7 +130,8 @@ def run_budget(
                                       "seeds": tuple(d.get("seeds", ()))}) for d in done["runs"]]  # fmt: skip
             else:
                 folder = out_dir / f"train_seed_{r}" / f"B{b}"
-                found = _one_budget(replicate, b, r, folder, learners, eval_seeds, rounds, executor)
+                found = _one_budget(replicate, b, r, folder, learners, eval_seeds, rounds, executor,
+                                    on_event=on_event)  # fmt: skip
                 if job is not None:
                     job.complete(step, outputs=[folder], data={"runs": [asdict(x) for x in found]})
             runs += found
@@ -161,14 +163,19 @@ def run_budget(
 
 
 def _one_budget(scenario: Scenario, budget: int, replicate: int, out_dir: Path, learners: Sequence[str],
-                eval_seeds: list[int], rounds: int, executor: Executor | None) -> list[BudgetRun]:  # fmt: skip
-    """Every learner at one budget on one training run, each evaluated on ``eval_seeds``."""
+                eval_seeds: list[int], rounds: int, executor: Executor | None, *,
+                on_event: Callable[[str], None]) -> list[BudgetRun]:  # fmt: skip
+    """Every learner at one budget on one training run, each evaluated on ``eval_seeds``; progress lines
+    (each phase, and every 30 s within one) go to ``on_event``, so a long cell is never silent."""
+    cell = f"B={budget}, training seed {replicate}"
     h = scenario.timing.decisions_per_episode
     demo_episodes, per_round, dagger_demos = horizon_budget(budget, h, rounds)
     demo_seeds = scenario.seeds.train.seeds(demo_episodes)
+    on_event(f"{cell}: the expert drives {len(demo_seeds)} demonstrations")
     chunks = record_episodes(
-        scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor
-    )
+        scenario, policy_factory("expert"), demo_seeds, out_dir / "demos.mcap", executor=executor,
+        on_episode=Heartbeat(on_event, f"{cell} demonstrations", len(demo_seeds)),
+    )  # fmt: skip
     demos = [c.path for c in chunks]
     records = sorted((rec for c in chunks for rec in c.records), key=lambda rec: rec.seed)
     first = {rec.seed for rec in records[:dagger_demos]}
@@ -190,19 +197,24 @@ def _one_budget(scenario: Scenario, budget: int, replicate: int, out_dir: Path, 
         if name not in learners:
             continue
         cfg = dagger_cfg.model_copy(update=update)
+        on_event(f"{cell}: {name}")
         result = run_dagger(scenario.model_copy(update={"dagger": cfg}), out_dir=out_dir / name, demos=demos,
-                            demo_seeds=sorted(first), executor=executor)  # fmt: skip
+                            demo_seeds=sorted(first), executor=executor, on_event=on_event)  # fmt: skip
         spent = first_s + sum(s.expert_s for s in result.rounds[1:])
         trained[name] = (out_dir / name / f"policy_{rounds}", result.rounds[-1].labels, spent)
     if "exp-weights" in learners:
         hedge = scenario.model_copy(update={"dagger": dagger_cfg})
-        summary = run_exp_weights(hedge, out_dir=out_dir / "exp-weights", demos=demos, executor=executor)
+        on_event(f"{cell}: exp-weights")
+        summary = run_exp_weights(hedge, out_dir=out_dir / "exp-weights", demos=demos, executor=executor,
+                                  on_event=on_event)  # fmt: skip
         queried = sum(h["states"] for h in summary["history"])
         spent = demo_s + sum(h["expert_s"] for h in summary["history"])
         trained["exp-weights"] = (out_dir / "exp-weights" / "policy_chosen", len(data) + queried, spent)
     out = []
     for name, (folder, labels, expert_s) in trained.items():
-        driven = completed(run_episodes(scenario, student_factory(folder), eval_seeds, executor=executor))
+        heartbeat = Heartbeat(on_event, f"{cell} evaluating {name}", len(eval_seeds))
+        driven = completed(run_episodes(scenario, student_factory(folder), eval_seeds, executor=executor,
+                                        on_episode=heartbeat))  # fmt: skip
         by_seed = {rec.seed: rec for rec in driven}
         kept = [by_seed[s] for s in eval_seeds if s in by_seed]
         out.append(BudgetRun(

@@ -124,9 +124,14 @@ def test_query_dagger_spends_dagger_s_labels_on_more_roll_outs(tmp_path):
     highway = load_scenario("highway")
     short = highway.model_copy(update={"road": highway.road.model_copy(update={"duration_s": 6}),
                                        "student": highway.student.model_copy(update={"epochs": 3, "hidden": (16,)})})  # fmt: skip
+    said: list[str] = []
     result = run_budget(short, budgets=[48], out_dir=tmp_path, train_seeds=1, eval_episodes=2, rounds=1,
-                        learners=["dagger", "query-dagger"])  # fmt: skip
+                        learners=["dagger", "query-dagger"], on_event=said.append)  # fmt: skip
     assert {r["learner"] for r in result["runs"]} == {"dagger", "query-dagger"}
+    # every phase of the cell says it starts, DAgger's rounds included: a long cell is never silent
+    assert {"B=48, training seed 0: dagger", "B=48, training seed 0: query-dagger"} <= set(said)
+    assert any(m.startswith("B=48, training seed 0: the expert drives") for m in said)
+    assert any(m.startswith("round 1:") for m in said)
     rounds = {name: json.loads((tmp_path / "train_seed_0" / "B48" / name / "rounds.json").read_text())[1]
               for name in ("dagger", "query-dagger")}  # fmt: skip
     assert rounds["query-dagger"]["episodes"] == QUERY_SPREAD * rounds["dagger"]["episodes"]
