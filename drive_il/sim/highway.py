@@ -58,8 +58,12 @@ def highway_env_ids() -> list[str]:
     )
 
 
-def check_road(road: RoadConfig) -> list[tuple[str, str]]:
-    """Problems (field, message) with a road section that only highway-env can judge."""
+def check_road(road: RoadConfig, *, destination: bool = True) -> list[tuple[str, str]]:
+    """Problems (field, message) with a road section that only highway-env can judge.
+
+    ``destination``: also build and reset a throwaway environment to check ``road.ego_destination``
+    (the scenario check does; a backend need not, since every reset plans the route and fails the same way).
+    """
     ids = highway_env_ids()
     if road.env_id not in ids:
         import difflib
@@ -73,7 +77,7 @@ def check_road(road: RoadConfig) -> list[tuple[str, str]]:
         for name, key in _OVERRIDES.items()
         if getattr(road, name) is not None and key not in defaults
     ]
-    if road.ego_destination is not None and not problems:
+    if destination and road.ego_destination is not None and not problems:
         config = _env_config(road, ActionConfig(space=ActionSpace.DISCRETE_META), defaults)
         problems += check_destination(road.env_id, config, road.ego_destination)
     return problems
@@ -140,7 +144,7 @@ class HighwayBackend(Backend):
     """highway-env, with the ego driven by a policy (either action space) or by IDM/MOBIL."""
 
     def __init__(self, scenario: Scenario) -> None:
-        problems = check_road(scenario.road)
+        problems = check_road(scenario.road, destination=False)  # the scenario check built an env for it
         if problems:
             raise BackendError("; ".join(f"{f}: {m}" for f, m in problems))
         self._scenario = scenario
