@@ -140,6 +140,13 @@ class ActionConfig(_Frozen):
         description="continuous only: False steers only, the simulator holding the speed (lane keeping)",
     )
 
+    @property
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``(lows, highs)`` of a continuous action, each (acceleration [m/s^2], steering [rad]): the one
+        order every layout of it uses (students, the environment's Box, ONNX)."""
+        (a_lo, a_hi), (s_lo, s_hi) = self.acceleration_range_mps2, self.steering_range_rad
+        return (a_lo, s_lo), (a_hi, s_hi)
+
     @model_validator(mode="after")
     def _check(self) -> ActionConfig:
         if self.target_speeds_mps is not None:

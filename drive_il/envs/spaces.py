@@ -26,7 +26,6 @@ def action_space(action: ActionConfig) -> tuple[gym.spaces.Space, slice]:
     """
     if action.space is ActionSpace.DISCRETE_META:
         return gym.spaces.Discrete(len(MetaAction)), slice(0, 2)
-    lows = [action.acceleration_range_mps2[0], action.steering_range_rad[0]]
-    highs = [action.acceleration_range_mps2[1], action.steering_range_rad[1]]
+    lows, highs = (np.asarray(b) for b in action.bounds)
     kept = slice(0, 2) if action.longitudinal else slice(1, 2)
     return gym.spaces.Box(np.float32(lows[kept]), np.float32(highs[kept]), dtype=np.float32), kept

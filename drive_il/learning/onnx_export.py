@@ -78,9 +78,7 @@ def student_model(student: Student):
                       ACTION)  # fmt: skip
         action_info = helper.make_tensor_value_info(ACTION, TensorProto.INT64, ["batch"])
     else:
-        cfg = student.action
-        lows = np.array([cfg.acceleration_range_mps2[0], cfg.steering_range_rad[0]])
-        highs = np.array([cfg.acceleration_range_mps2[1], cfg.steering_range_rad[1]])
+        lows, highs = (np.asarray(b) for b in student.action.bounds)
         og.continuous_nodes(g, OUTPUTS, lows, highs, ACTION)
         action_info = helper.make_tensor_value_info(ACTION, TensorProto.DOUBLE, ["batch", 2])
     outputs = [action_info, helper.make_tensor_value_info(OUTPUTS, TensorProto.FLOAT, ["batch", head])]

@@ -124,14 +124,12 @@ def action_to_unit(action: ContinuousAction | np.ndarray, config: ActionConfig) 
         [action.acceleration_mps2, action.steering_rad] if isinstance(action, ContinuousAction) else action,
         float,
     )
-    lows = np.array([config.acceleration_range_mps2[0], config.steering_range_rad[0]])
-    highs = np.array([config.acceleration_range_mps2[1], config.steering_range_rad[1]])
+    lows, highs = (np.asarray(b) for b in config.bounds)
     return np.clip(2 * (a - lows) / (highs - lows) - 1, -1, 1)
 
 
 def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
-    lows = np.array([config.acceleration_range_mps2[0], config.steering_range_rad[0]])
-    highs = np.array([config.acceleration_range_mps2[1], config.steering_range_rad[1]])
+    lows, highs = (np.asarray(b) for b in config.bounds)
     a = lows + (np.clip(unit, -1, 1) + 1) * 0.5 * (highs - lows)
     return ContinuousAction(float(a[0]), float(a[1]))
 
