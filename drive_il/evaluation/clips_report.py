@@ -7,25 +7,23 @@ something on the page. Older folders with bare ``animations`` keep their one sec
 
 from __future__ import annotations
 
-import base64
-
-from drive_il.evaluation.html import Figure, Section, gif
+from drive_il.evaluation.html import Figure, Section, data_uri, gif
 from drive_il.evaluation.run_folder import Clip, ClipFrames, ClipKind, Run
 from drive_il.learning.clips import BEST_RULE, PAIR_RULE, WORST_RULE
 from drive_il.recording.animation import frames_note
+from drive_il.recording.drawing import HOLD_S
 
 LEGEND = (
     "Overlay: simulation time, the ego's speed, the executed action and who drives; the ego is green while "
     "the student drives and orange while the expert does, the road is shaded orange during an expert "
     "takeover (evaluation episodes have none), and a collision's last frame carries a red cross and CRASH, "
-    "held for 2 s. The camera follows the ego along the road and never sideways. The logs the pictures are drawn "
+    f"held for {HOLD_S:g} s. The camera follows the ego along the road and never sideways. The logs the pictures are drawn "
     "from open in Foxglove with foxglove/drive_il.json (README: Opening a log in Foxglove)."
 )
 
 
 def _uri(clip: Clip, data: bytes) -> str:
-    kind = "gif" if clip.path.lower().endswith(".gif") else "png"
-    return f"data:image/{kind};base64," + base64.b64encode(data).decode("ascii")
+    return data_uri(data, "gif" if clip.path.lower().endswith(".gif") else "png")
 
 
 def _outcome(clip: Clip, row: int) -> str:

@@ -9,13 +9,12 @@ dataclass and rendered from its own fields. Rates print Wilson intervals where t
 
 from __future__ import annotations
 
-import base64
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from drive_il.evaluation.aggrevate_report import AggreVaTeVsDAgger, aggrevate_section
-from drive_il.evaluation.html import Figure, Section
+from drive_il.evaluation.html import Figure, Section, data_uri
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import Comparison
 from drive_il.evaluation.tables import comparison_table, num, ok, rate_ci, text
@@ -261,11 +260,7 @@ def horizon_section(h: Horizon, png: bytes | None) -> Section:
             for r in h.per_horizon]  # fmt: skip
     summary = (f"{h.scenario}, {h.label_budget} expert labels per learner and horizon: "
                + "; ".join(_fit(name, f) for name, f in sorted(h.fits.items())) + f". Theory: {h.theory or '-'}.")  # fmt: skip
-    figures = (
-        (Figure("data:image/png;base64," + base64.b64encode(png).decode("ascii"), "gap against horizon"),)
-        if png
-        else ()
-    )
+    figures = (Figure(data_uri(png, "png"), "gap against horizon"),) if png else ()
     return Section("Gap against the horizon (horizon.json)", (summary, h.cost) if h.cost else (summary,),
                    tables=((header, rows),), figures=figures)  # fmt: skip
 
@@ -281,17 +276,13 @@ def budget_section(b: Budget, png: bytes | None) -> Section:
         "runs x episodes",
     )
     rows = [[p.learner, str(p.budget), num(p.labels, 0), num(p.expert_s, 1),
-             f"{100 * p.collision_rate:.1f}% [{100 * p.collision_rate_ci95[0]:.1f}, {100 * p.collision_rate_ci95[1]:.1f}]",
+             rate_ci(p.collision_rate, p.collision_rate_ci95),
              f"{num(p.cost)} [{num(p.cost_ci95[0])}, {num(p.cost_ci95[1])}]",
              f"{p.runs} x {p.episodes // max(p.runs, 1)}"] for p in b.points]  # fmt: skip
     summary = (f"{b.scenario}: every learner at label budgets {list(b.budgets)}, trained on {b.training_seeds} disjoint "
                f"slices of the training seeds, all evaluated on the same {b.eval_episodes} evaluation episodes. "
                f"Intervals: {b.intervals or '-'}.")  # fmt: skip
-    figures = (
-        (Figure("data:image/png;base64," + base64.b64encode(png).decode("ascii"), "budget curves"),)
-        if png
-        else ()
-    )
+    figures = (Figure(data_uri(png, "png"), "budget curves"),) if png else ()
     tables = [(header, rows)]
     if b.comparisons:
         head, found = comparison_table([c for tests in b.comparisons.values() for c in tests])

@@ -52,9 +52,14 @@ class Section:
     """False: the bullets go to markdown only (they repeat the figures' captions, which the page shows)."""
 
 
+def data_uri(data: bytes, kind: str) -> str:
+    """An image's bytes as a ``data:image/<kind>;base64,...`` URI (``kind``: png, gif), so the page is one file."""
+    return f"data:image/{kind};base64," + base64.b64encode(data).decode("ascii")
+
+
 def gif(data: bytes, stem: str) -> Figure:
     caption = stem.replace("_best", " (best)").replace("_worst", " (worst)")
-    return Figure("data:image/gif;base64," + base64.b64encode(data).decode("ascii"), stem, caption)
+    return Figure(data_uri(data, "gif"), stem, caption)
 
 
 def html_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:

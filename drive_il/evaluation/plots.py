@@ -8,13 +8,13 @@ is the expert's demonstrations: it has no takeovers and no collection to plot.
 
 from __future__ import annotations
 
-import base64
 import io
 from dataclasses import dataclass
 
 import numpy as np
 
 from drive_il.evaluation.bootstrap import bootstrap_ci
+from drive_il.evaluation.html import data_uri
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import poisson_interval
 from drive_il.evaluation.run_folder import PolicyResult, Round, Run
@@ -27,7 +27,7 @@ def png(fig) -> str:
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    return data_uri(buf.getvalue(), "png")
 
 
 @dataclass(frozen=True)
