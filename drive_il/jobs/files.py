@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 from collections.abc import Iterator
@@ -19,6 +20,18 @@ from pathlib import Path
 from drive_il.errors import OutputError
 
 PARTIAL_SUFFIX = ".partial"
+
+
+def json_safe(value):
+    """``value`` with NaN and infinities replaced by null, in nested dicts, lists and tuples too: they are
+    not JSON, and every reader here takes null for NaN."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
 
 
 def partial_path(path: Path) -> Path:

@@ -234,13 +234,13 @@ def run_dagger(
         if rule is not None:
             stats[-1] = replace(stats[-1], query_entropy_nats=rule.entropy_nats)
         students.append(result.student)
-        files.write_json(out_dir / "rounds.json", [_json(asdict(s)) for s in stats])
+        files.write_json(out_dir / "rounds.json", [files.json_safe(asdict(s)) for s in stats])
         if job is not None:
             logs = [c.path for c in chunks] if chunks else []
             job.complete(
                 step,
                 outputs=[out_dir / f"policy_{k}", *logs],
-                data={"stats": _json(asdict(stats[-1])), "logs": [job.relative(p) for p in logs]},
+                data={"stats": files.json_safe(asdict(stats[-1])), "logs": [job.relative(p) for p in logs]},
             )
         on_event(_round_message(stats[-1], result, len(data)))
     return DaggerResult(students=students, rounds=stats, logs=[*demos, *rounds])
@@ -316,7 +316,3 @@ def _stats(
 def decision_seconds(records: Sequence[EpisodeRecord]) -> float:
     """Summed decision time of ``records`` [s] (NaN steps, where the simulator decided, count 0)."""
     return float(sum(np.nansum(r.decision_ms) for r in records) / 1e3)
-
-
-def _json(d: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}

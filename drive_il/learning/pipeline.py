@@ -94,10 +94,6 @@ def _rows(path: Path) -> tuple[Episode, ...]:
                  for i, e in enumerate(rows))  # fmt: skip
 
 
-def _finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
 def run_job(
     scenario: Scenario,
     out_dir: Path,
@@ -197,7 +193,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     # expert states (a forward pass over a few hundred states per student: cheap, and redone on resume).
     held_out = [
         {"policy": name, "labels": labels, "holdout_states": len(holdout),
-         "agreement_on_expert": _finite(agreement_on(Student.load(out_dir / name), holdout, scenario))}
+         "agreement_on_expert": files.json_safe(agreement_on(Student.load(out_dir / name), holdout, scenario))}
         for name, labels in bc_names
     ]  # fmt: skip
     mark = lap("BC at every budget", mark)

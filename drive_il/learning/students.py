@@ -310,7 +310,7 @@ class Student(Policy):
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
-        files.write_json(folder / "card.json", _finite(card), indent=2, sort_keys=True)
+        files.write_json(folder / "card.json", files.json_safe(card), indent=2, sort_keys=True)
 
     @classmethod
     def load(cls, folder: str | Path, *, scenario: Scenario | None = None) -> Student:
@@ -385,17 +385,6 @@ def check_tensors(
 
 def _spec_summary(spec: FeatureSpec) -> str:
     return f"{spec.sensor} {dict(spec.params)}"
-
-
-def _finite(value):
-    """JSON without NaN/inf (they are not JSON): replaced by null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
 
 
 @dataclass(frozen=True, kw_only=True)

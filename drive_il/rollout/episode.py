@@ -42,7 +42,7 @@ def sensor_rng(seed: int) -> np.random.Generator:
 @dataclass
 class EgoTrace:
     """Per-step ego quantities accumulated while driving: the record's arrays, and the task cost's facts
-    (:func:`drive_il.learning.cost.trace_costs` prices an AggreVaTe roll-out from one)."""
+    (:func:`drive_il.learning.cost.step_costs` prices an episode or an AggreVaTe roll-out from one)."""
 
     time_s: list[float]
     position_m: list[np.ndarray]
