@@ -10,8 +10,10 @@ dataclass and rendered from its own fields. Rates print Wilson intervals where t
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from drive_il.evaluation.aggrevate_report import AggreVaTeVsDAgger, aggrevate_section
 from drive_il.evaluation.html import Figure, Section, data_uri
@@ -20,14 +22,6 @@ from drive_il.evaluation.paired import Comparison
 from drive_il.evaluation.tables import comparison_table, num, ok, rate_ci, text
 from drive_il.evaluation.typed_json import parse, read_json
 from drive_il.experiments.budget_point import BudgetPoint
-
-EXPERIMENT_FILES = (
-    "exp_weights.json",
-    "select.json",
-    "horizon.json",
-    "budget.json",
-    "aggrevate_vs_dagger.json",
-)
 
 
 @dataclass(frozen=True)
@@ -159,31 +153,23 @@ class Budget:
 
 @dataclass(frozen=True)
 class Experiments:
+    """The experiment files a folder holds, each read into its dataclass (None where absent), and the
+    plots written beside them (``horizon.png``, ``budget.png``) by experiment name."""
+
     exp_weights: ExpWeights | None = None
     select: Select | None = None
     horizon: Horizon | None = None
     budget: Budget | None = None
     aggrevate_vs_dagger: AggreVaTeVsDAgger | None = None
-    horizon_png: bytes | None = None
-    budget_png: bytes | None = None
+    pngs: dict[str, bytes] = field(default_factory=dict)
+
+    def present(self) -> list[tuple[str, object]]:
+        """``(name, document)`` of every experiment found, in :data:`KINDS` order."""
+        return [(name, doc) for name, _, _ in KINDS if (doc := getattr(self, name)) is not None]
 
     @property
     def any(self) -> bool:
-        found = (self.exp_weights, self.select, self.horizon, self.budget, self.aggrevate_vs_dagger)
-        return any(x is not None for x in found)
-
-
-def load_experiments(folder: Path) -> Experiments:
-    """Whichever of :data:`EXPERIMENT_FILES` the folder holds, each read and checked."""
-    found = {}
-    for name, cls in zip(
-        EXPERIMENT_FILES, (ExpWeights, Select, Horizon, Budget, AggreVaTeVsDAgger), strict=True
-    ):
-        if (folder / name).exists():
-            found[name.removesuffix(".json")] = parse(cls, read_json(folder / name), str(folder / name))
-    pngs = {f"{k}_png": (folder / f"{k}.png").read_bytes() for k in ("horizon", "budget")
-            if k in found and (folder / f"{k}.png").exists()}  # fmt: skip
-    return Experiments(**found, **pngs)
+        return bool(self.present())
 
 
 def exp_weights_section(e: ExpWeights) -> Section:
@@ -298,23 +284,33 @@ def budget_section(b: Budget, png: bytes | None) -> Section:
     return Section("Label budget (budget.json)", text_, tables=tuple(tables), figures=figures)
 
 
+KINDS: tuple[tuple[str, type, Callable[[Any, bytes | None], Section]], ...] = (
+    ("exp_weights", ExpWeights, lambda doc, _png: exp_weights_section(doc)),
+    ("select", Select, lambda doc, _png: select_section(doc)),
+    ("horizon", Horizon, horizon_section),
+    ("budget", Budget, budget_section),
+    ("aggrevate_vs_dagger", AggreVaTeVsDAgger, lambda doc, _png: aggrevate_section(doc)),
+)
+"""Every experiment the report knows, in page order: its name (``<name>.json``, ``<name>.png``, the
+:class:`Experiments` field), its dataclass and its section. A new experiment is one line here."""
+EXPERIMENT_FILES = tuple(f"{name}.json" for name, _, _ in KINDS)
+
+
+def load_experiments(folder: Path) -> Experiments:
+    """Whichever of :data:`EXPERIMENT_FILES` the folder holds, each read and checked, and their plots."""
+    found = {name: parse(cls, read_json(folder / f"{name}.json"), str(folder / f"{name}.json"))
+             for name, cls, _ in KINDS if (folder / f"{name}.json").exists()}  # fmt: skip
+    pngs = {
+        name: (folder / f"{name}.png").read_bytes() for name in found if (folder / f"{name}.png").exists()
+    }
+    return Experiments(**found, pngs=pngs)
+
+
 def experiment_sections(e: Experiments) -> list[Section]:
-    out = []
-    if e.exp_weights is not None:
-        out.append(exp_weights_section(e.exp_weights))
-    if e.select is not None:
-        out.append(select_section(e.select))
-    if e.horizon is not None:
-        out.append(horizon_section(e.horizon, e.horizon_png))
-    if e.budget is not None:
-        out.append(budget_section(e.budget, e.budget_png))
-    if e.aggrevate_vs_dagger is not None:
-        out.append(aggrevate_section(e.aggrevate_vs_dagger))
-    return out
+    render = {name: section for name, _, section in KINDS}
+    return [render[name](doc, e.pngs.get(name)) for name, doc in e.present()]
 
 
 def experiments_document(e: Experiments) -> dict:
     """The metrics.json ``experiments`` object: each present experiment's fields, as read."""
-    return {name: asdict(x) for name, x in (("exp_weights", e.exp_weights), ("select", e.select),
-                                             ("horizon", e.horizon), ("budget", e.budget),
-                                             ("aggrevate_vs_dagger", e.aggrevate_vs_dagger)) if x is not None}  # fmt: skip
+    return {name: asdict(doc) for name, doc in e.present()}
