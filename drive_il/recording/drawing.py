@@ -109,14 +109,15 @@ def draw_frame(
     step = min(pose.step, len(track.drivers) - 1)
     expert = step >= 0 and track.drivers[step] == "expert"
     takeover = expert and track.reasons[step] != MIXING
-    for lane in art:
-        outline = np.concatenate([to_screen(lane.left_m, centre, camera),
-                                  to_screen(lane.right_m[::-1], centre, camera)])  # fmt: skip
+    screen = [
+        (to_screen(lane.left_m, centre, camera), to_screen(lane.right_m, centre, camera)) for lane in art
+    ]
+    for left, right in screen:  # every road surface first, so no lane covers another's markings
+        outline = np.concatenate([left, right[::-1]])
         keep = _visible(outline, height)
         if keep.sum() >= 3:
             draw.polygon([tuple(p) for p in outline[keep]], fill=TAKEOVER if takeover else ROAD)
-    for lane in art:
-        left, right = to_screen(lane.left_m, centre, camera), to_screen(lane.right_m, centre, camera)
+    for lane, (left, right) in zip(art, screen, strict=True):
         edges = [(left, lane.dashed_left if lane.inner_left else None)] + [(right, None)] * lane.outer_right
         for edge, dashed in edges:
             keep = _visible(edge, height) if dashed is None else _visible(edge, height) & dashed
@@ -124,9 +125,8 @@ def draw_frame(
             if dashed is None and len(pts) >= 2:
                 draw.line([tuple(p) for p in pts], fill=EDGE, width=1)
             elif dashed is not None:
-                runs = np.split(
-                    np.arange(len(edge))[keep], np.where(np.diff(np.arange(len(edge))[keep]) > 1)[0] + 1
-                )
+                shown = np.flatnonzero(keep)
+                runs = np.split(shown, np.flatnonzero(np.diff(shown) > 1) + 1)
                 for run in runs:
                     if len(run) >= 2:
                         draw.line([tuple(edge[run[0]]), tuple(edge[run[-1]])], fill=DASH, width=1)
