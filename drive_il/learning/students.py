@@ -152,40 +152,32 @@ class Student(Policy):
     observes = Observes.SENSOR
 
     def choose(self, observation: np.ndarray) -> Decision:
-        action = self.act(observation)
-        if self._meta:
-            return _META_DECISIONS[action]
-        return Decision(action=action, driver=Driver.STUDENT)
+        if self._meta:  # the whole decision, features to veto, in one C call that returns a prebuilt Decision
+            return self._kernel.choose(observation)
+        return Decision(action=self.act(observation), driver=Driver.STUDENT)
 
     def act(self, observation: np.ndarray) -> Action:
-        """The action alone, without building a :class:`Decision`: one call into :mod:`.kernels`."""
-        if not isinstance(observation, np.ndarray):
-            raise TypeError(f"a student reads its sensor's array, got {type(observation).__name__}")
-        if self._slots and self._meta:  # the default student: the whole decision in one compiled call
-            return META_ACTIONS[kernels.slot_meta_action(
-                observation, self._memory, self._held, self._flat, self._dims, N_META_ACTIONS, self._risk_limit
-            )]  # fmt: skip
-        out = self._outputs(observation)
+        """The action alone, without its :class:`Decision`."""
         if self._meta:
-            return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)]
-        return unit_to_action(np.tanh(out[:2]), self.action)
+            return self._kernel.choose(observation).action
+        return unit_to_action(np.tanh(self._outputs(observation)[:2]), self.action)
 
     def _outputs(self, observation: np.ndarray) -> np.ndarray:
-        """The head's outputs for one observation: lane slots (or the raw array), then the MLP."""
-        if self._slots:
-            return kernels.slot_outputs(observation, self._memory, self._held, self._flat, self._dims)
-        return kernels.raw_outputs(observation.reshape(-1), self._flat, self._dims)
+        """The head's outputs ``(out,)`` for one observation: lane slots (or the raw array), then the MLP."""
+        out = np.empty(self._layers[-1][1].shape[0], np.float32)
+        self._kernel.outputs(observation, out)
+        return out
 
     def proposal(self, observation: np.ndarray) -> tuple[MetaAction, np.ndarray]:
         """The meta-action :meth:`act` takes, with the head outputs ``(5,)`` or ``(10,)`` behind it (logits,
         then collision logits with a safety head): what a query rule judges the student's confidence by.
 
-        The same kernels as :meth:`act` (lane slots or raw features, the MLP, then the veto), split in two.
+        One C call for the outputs; the veto on them is :func:`veto`'s, on a batch of one.
         """
         if not self._meta:
             raise PolicyError(f"{self.name}: a proposal's logits need meta-actions")
         out = self._outputs(observation)
-        return META_ACTIONS[kernels.meta_choice(out, N_META_ACTIONS, self._risk_limit)], out
+        return META_ACTIONS[int(self._choice(out[None, :])[0])], out
 
     def __post_init__(self) -> None:
         # Fold the normalisation into the first layer: one matrix product fewer per decision.
@@ -197,18 +189,16 @@ class Student(Policy):
             (fused_w, fused_b),
             *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
         ]
-        self._flat, self._dims = kernels.pack_layers(self._layers)
-        self._slots = self.feature_map in (FeatureMap.LANE_SLOTS, FeatureMap.HELD_LANE_SLOTS)
-        self._held = self.feature_map is FeatureMap.HELD_LANE_SLOTS
         self._meta = self.action.space is ActionSpace.DISCRETE_META
-        self._risk_limit = kernels.risk_limit(self.safety_threshold)
-        self._memory = np.zeros(kernels.SLOT_INPUTS + 1)
-        # Compile (or load the compiled kernels from numba's cache) now, not inside the first timed decision.
-        self.act(np.zeros(self.spec.shape, np.float32))
-        self._memory[:] = 0.0
+        self._kernel = kernels.make_kernel(
+            self._layers,
+            features=self.feature_map,
+            choices=[_META_DECISIONS[a] for a in META_ACTIONS] if self._meta else (),
+            safety_threshold=self.safety_threshold,
+        )
 
     def reset(self, *, seed: int) -> None:
-        self._memory[:] = 0.0
+        self._kernel.reset()
 
     @property
     def folded_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -228,12 +218,16 @@ class Student(Policy):
 
         The batch twin of :meth:`act` and :func:`veto`, for agreement with the expert's labels.
         """
-        out = self._mlp(featurize(observations, self.feature_map, previous))
+        return self._choice(self._mlp(featurize(observations, self.feature_map, previous)))
+
+    def _choice(self, out: np.ndarray) -> np.ndarray:
+        """Meta-action indices ``(B,)`` from head outputs ``(B, 5|10)``: the best logit the veto allows; when it
+        allows none, the least risky action (the C kernel's rule, first of equal values winning)."""
         logits = out[:, :N_META_ACTIONS]
         if self.safety_threshold is None:
             return logits.argmax(axis=1)
         risk = out[:, N_META_ACTIONS:]
-        allowed = risk <= math.log(self.safety_threshold / (1.0 - self.safety_threshold))
+        allowed = risk <= kernels.risk_limit(self.safety_threshold)
         choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
         vetoed_all = ~allowed.any(axis=1)
         choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)

@@ -234,16 +234,13 @@ def test_permission_denied_is_one_line_with_its_path(capsys, made):
 
 
 def _limited(args: list[str], *, max_bytes: int, cwd: Path) -> subprocess.CompletedProcess:
-    """The CLI in a process that may write no file beyond ``max_bytes``: a disk that fills up mid-write.
-
-    numba's JIT is off there, so that its kernel cache (files of 150 kB) is not what hits the limit.
-    """
+    """The CLI in a process that may write no file beyond ``max_bytes``: a disk that fills up mid-write."""
 
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (max_bytes, max_bytes))
 
     return subprocess.run([sys.executable, "-m", "drive_il.cli.main", *map(str, args)], capture_output=True,
-                          text=True, timeout=300, cwd=cwd, env=ENV | {"NUMBA_DISABLE_JIT": "1"}, preexec_fn=limit)  # fmt: skip
+                          text=True, timeout=300, cwd=cwd, env=ENV, preexec_fn=limit)  # fmt: skip
 
 
 def test_a_disk_that_fills_up_during_collect_or_train_is_one_line(made, tmp_path):

@@ -12,7 +12,7 @@ from drive_il.learning.features import (
     hold,
     lane_slots,
 )
-from drive_il.learning.kernels import SLOT_INPUTS, lane_slots_into
+from drive_il.learning.kernels import SLOT_INPUTS, make_kernel
 
 
 def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarray:
@@ -24,10 +24,16 @@ def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarra
     return obs
 
 
-def driving_slots(frame: np.ndarray, memory: np.ndarray, *, held: bool) -> np.ndarray:
-    """The driving student's compiled lane slots of one frame (``memory`` carries the last frame)."""
+def slot_kernel(*, held: bool):
+    """The driving student's C kernel with an identity network: its outputs are its lane slots, exactly."""
+    identity = (np.eye(SLOT_INPUTS, dtype=np.float32), np.zeros(SLOT_INPUTS, np.float32))
+    return make_kernel([identity], features=FeatureMap.HELD_LANE_SLOTS if held else FeatureMap.LANE_SLOTS)
+
+
+def driving_slots(frame: np.ndarray, kernel) -> np.ndarray:
+    """The lane slots the kernel computes for one frame (it carries the last frame itself)."""
     x = np.empty(SLOT_INPUTS, np.float32)
-    lane_slots_into(frame, memory, held, x)
+    kernel.outputs(frame, x)
     return x
 
 
@@ -65,7 +71,8 @@ def test_absent_rows_are_ignored_and_the_scalar_path_agrees():
         [observation([tuple(rng.uniform([-50, -6, -5], [50, 6, 5])) for _ in range(3)]) for _ in range(50)]
     )
     batch[::3, 2, 0] = 0.0  # missed detections
-    singles = [driving_slots(o, np.zeros(SLOT_INPUTS + 1), held=False) for o in batch]
+    kernel = slot_kernel(held=False)
+    singles = [driving_slots(o, kernel) for o in batch]
     np.testing.assert_allclose(lane_slots(batch), np.array(singles), rtol=1e-6)
 
 
@@ -87,6 +94,6 @@ def test_a_driving_student_holds_like_the_training_features():
     )
     previous = np.concatenate([frames[:1], frames[:-1]])
     batch = featurize(frames, FeatureMap.HELD_LANE_SLOTS, previous)
-    memory = np.zeros(SLOT_INPUTS + 1)
-    scalar = [driving_slots(frame, memory, held=True) for frame in frames]
+    kernel = slot_kernel(held=True)
+    scalar = [driving_slots(frame, kernel) for frame in frames]
     np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)

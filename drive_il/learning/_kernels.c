@@ -1,0 +1,347 @@
+/* A driving student's decision as one C call: sensor array in, head outputs or meta-action out.
+ *
+ * Why C: inside the roll-out loop every decision finds cold caches (the simulator ran in between),
+ * and a decision is a few thousand multiply-adds. Measured serially on the default scenario's final
+ * student (lane slots held over one frame, MLP 128x128, safety veto), validation seeds 200000-200005,
+ * mean per decision: numba's compiled kernels 19.6 us (of which 8.6 us was numba's dispatch of seven
+ * arguments: an empty numba function with them cost that much), a ctypes call into the same C code
+ * 31 us, this extension 13.7 us. This object holds the weights and the one-frame memory itself, so a
+ * call passes one argument.
+ *
+ * What it computes is what drive_il.learning.features.lane_slots, .hold and the batch MLP compute, in
+ * the same order: the lane-slot features in double precision, then float32 matrix products summed
+ * input by input (BLAS may round differently in the last bit; the tests check that the driving path
+ * and the batch path choose the same actions).
+ *
+ * Layouts (drive_il/learning/kernels.py packs them):
+ * - flat: float32, every layer's (in, out) weight matrix, row-major, then its (out,) bias, layer after
+ *   layer, the normalisation folded into the first layer;
+ * - dims: int64 (layers + 1,): the input width, the hidden widths, the output width;
+ * - features: 0 the raw sensor array, 1 lane slots, 2 lane slots held over one frame;
+ * - actions: the number of meta-actions (the outputs are that many logits, then as many collision
+ *   logits with a safety head), or 0 for a continuous student;
+ * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define EGO_FEATURES 5
+#define PER_SLOT 5
+#define SLOTS 6
+#define SLOT_INPUTS (EGO_FEATURES + PER_SLOT * SLOTS)
+#define ROW 5 /* kinematics: presence, x, y, vx, vy */
+#define LANE_WIDTH_M 4.0
+#define NO_GAP_M 100.0
+#define CAR_LENGTH_M 5.0
+#define MAX_LAYERS 16
+
+enum { RAW = 0, SLOTS_ONLY = 1, HELD_SLOTS = 2 };
+
+typedef struct {
+    PyObject_HEAD
+    float *flat;
+    Py_ssize_t flat_len;
+    long long dims[MAX_LAYERS + 1];
+    int layers;
+    int features;
+    int actions;
+    double risk_limit;
+    PyObject *choices;
+    float *scratch; /* two buffers of the widest layer */
+    long long widest;
+    double memory[SLOT_INPUTS + 1]; /* last frame's slot features, then 1.0 once a frame was seen */
+} Kernel;
+
+/* x[:SLOT_INPUTS] <- the lane slots of one (rows, 5) observation; memory <- this frame's. Slot k is
+ * band k / 2 - 1, ahead when k is even; held, a slot whose car was closer a frame ago keeps that reading. */
+static void lane_slots(const float *obs, Py_ssize_t rows, double *memory, int held, float *x) {
+    double centre[SLOTS], closing[SLOTS], current[SLOT_INPUTS];
+    for (int k = 0; k < SLOTS; k++) {
+        centre[k] = INFINITY;
+        closing[k] = 0.0;
+    }
+    for (Py_ssize_t r = 1; r < rows; r++) {
+        const float *o = obs + ROW * r;
+        if ((double)o[0] <= 0.5) continue;
+        double dx = o[1], band = rint((double)o[2] / LANE_WIDTH_M), dvx = o[3];
+        if (band < -1.0 || band > 1.0) continue;
+        int k = dx > 0.0 ? 2 * (int)band + 2 : 2 * (int)band + 3;
+        double distance = dx > 0.0 ? dx : -dx, closes = dx > 0.0 ? -dvx : dvx;
+        if (distance < centre[k]) {
+            centre[k] = distance;
+            closing[k] = closes;
+        }
+    }
+    for (int i = 0; i < EGO_FEATURES; i++) current[i] = obs[i];
+    for (int k = 0; k < SLOTS; k++) {
+        double *s = current + EGO_FEATURES + PER_SLOT * k;
+        if (centre[k] == INFINITY) {
+            s[0] = NO_GAP_M;
+            s[1] = s[2] = s[3] = s[4] = 0.0;
+            continue;
+        }
+        double gap = centre[k] - CAR_LENGTH_M, closes = closing[k];
+        s[0] = gap;
+        s[1] = closes;
+        s[2] = (closes > 0.0 ? closes : 0.0) / (gap > 0.5 ? gap : 0.5);
+        s[3] = gap > 0.0 ? 1.0 / (1.0 + gap) : 1.0;
+        s[4] = gap >= 0.0 ? 0.0 : (gap <= -CAR_LENGTH_M ? 1.0 : -gap / CAR_LENGTH_M);
+    }
+    int seen = memory[SLOT_INPUTS] > 0.5;
+    for (int i = 0; i < SLOT_INPUTS; i++) x[i] = (float)current[i];
+    if (held && seen) {
+        for (int k = 0; k < SLOTS; k++) {
+            int o = EGO_FEATURES + PER_SLOT * k;
+            if (memory[o] < current[o])
+                for (int j = o; j < o + PER_SLOT; j++) x[j] = (float)memory[j];
+        }
+    }
+    memcpy(memory, current, sizeof current);
+    memory[SLOT_INPUTS] = 1.0;
+}
+
+/* The head outputs for input x (tanh between layers, none after the last); returns where they are. */
+static const float *mlp(const Kernel *self, const float *x) {
+    const float *p = self->flat, *h = x;
+    float *y = self->scratch;
+    for (int l = 0; l < self->layers; l++) {
+        long long n_in = self->dims[l], n_out = self->dims[l + 1];
+        const float *w = p;
+        p += n_in * n_out;
+        memcpy(y, p, n_out * sizeof(float));
+        p += n_out;
+        for (long long i = 0; i < n_in; i++) {
+            const float hi = h[i], *row = w + i * n_out;
+            for (long long j = 0; j < n_out; j++) y[j] += hi * row[j];
+        }
+        if (l < self->layers - 1)
+            for (long long j = 0; j < n_out; j++) y[j] = tanhf(y[j]);
+        h = y;
+        y = (y == self->scratch) ? self->scratch + self->widest : self->scratch;
+    }
+    return h;
+}
+
+/* The best logit among actions whose collision logit is <= risk_limit; when all are vetoed, the least
+ * risky; the first of equal values wins, as in argmax. */
+static int meta_choice(const float *out, long long n_out, int actions, double risk_limit) {
+    int best = 0;
+    if (n_out == actions) {
+        for (int k = 1; k < actions; k++)
+            if (out[k] > out[best]) best = k;
+        return best;
+    }
+    best = -1;
+    for (int k = 0; k < actions; k++)
+        if (out[actions + k] <= risk_limit && (best < 0 || out[k] > out[best])) best = k;
+    if (best >= 0) return best;
+    best = 0;
+    for (int k = 1; k < actions; k++)
+        if (out[actions + k] < out[actions + best]) best = k;
+    return best;
+}
+
+/* Head outputs for one observation buffer, or NULL with an exception set. */
+static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
+    Py_buffer view;
+    if (PyObject_GetBuffer(observation, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
+    Py_ssize_t n = view.len / (Py_ssize_t)sizeof(float);
+    const char *problem = NULL;
+    if (view.itemsize != 4 || view.format == NULL || strcmp(view.format, "f") != 0)
+        problem = "the observation must be float32";
+    else if (self->features == RAW ? n != self->dims[0] : (n % ROW != 0 || n < ROW))
+        problem = "the observation does not have this student's sensor shape";
+    if (problem != NULL) {
+        PyBuffer_Release(&view);
+        PyErr_SetString(PyExc_ValueError, problem);
+        return NULL;
+    }
+    const float *in = (const float *)view.buf;
+    if (self->features != RAW) {
+        lane_slots(in, n / ROW, self->memory, self->features == HELD_SLOTS, x);
+        in = x;
+    }
+    const float *out = mlp(self, in);
+    PyBuffer_Release(&view);
+    return out;
+}
+
+static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
+    float x[SLOT_INPUTS];
+    const float *out = outputs_of(self, observation, x);
+    if (out == NULL) return NULL;
+    PyObject *choice = PyTuple_GET_ITEM(self->choices, meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
+    Py_INCREF(choice);
+    return choice;
+}
+
+static PyObject *Kernel_meta_action(Kernel *self, PyObject *observation) {
+    float x[SLOT_INPUTS];
+    const float *out = outputs_of(self, observation, x);
+    if (out == NULL) return NULL;
+    return PyLong_FromLong(meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
+}
+
+static PyObject *Kernel_outputs(Kernel *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "outputs(observation, out) takes two arguments");
+        return NULL;
+    }
+    Py_buffer target;
+    if (PyObject_GetBuffer(args[1], &target, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE | PyBUF_FORMAT) < 0) return NULL;
+    long long n_out = self->dims[self->layers];
+    if (target.itemsize != 4 || strcmp(target.format, "f") != 0 || target.len != n_out * (Py_ssize_t)sizeof(float)) {
+        PyBuffer_Release(&target);
+        PyErr_Format(PyExc_ValueError, "out must be a float32 array of %lld values", n_out);
+        return NULL;
+    }
+    float x[SLOT_INPUTS];
+    const float *out = outputs_of(self, args[0], x);
+    if (out != NULL) memcpy(target.buf, out, n_out * sizeof(float));
+    PyBuffer_Release(&target);
+    if (out == NULL) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyObject *Kernel_reset(Kernel *self, PyObject *Py_UNUSED(unused)) {
+    memset(self->memory, 0, sizeof self->memory);
+    Py_RETURN_NONE;
+}
+
+static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
+    /* A copy starts a fresh episode: the one-frame memory is not carried. */
+    PyObject *flat = PyBytes_FromStringAndSize((const char *)self->flat, self->flat_len * (Py_ssize_t)sizeof(float));
+    PyObject *dims = PyBytes_FromStringAndSize((const char *)self->dims, (self->layers + 1) * (Py_ssize_t)sizeof(long long));
+    if (flat == NULL || dims == NULL) {
+        Py_XDECREF(flat);
+        Py_XDECREF(dims);
+        return NULL;
+    }
+    return Py_BuildValue("O(NNiidO)", Py_TYPE(self), flat, dims, self->features, self->actions, self->risk_limit,
+                         self->choices ? self->choices : Py_None);
+}
+
+static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
+    Py_buffer flat, dims;
+    int features, actions;
+    double risk_limit;
+    PyObject *choices;
+    if (!PyArg_ParseTuple(args, "y*y*iidO", &flat, &dims, &features, &actions, &risk_limit, &choices)) return -1;
+    const char *problem = NULL;
+    Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
+    if (dims.len % sizeof(long long) != 0 || n_dims < 2 || n_dims > MAX_LAYERS + 1)
+        problem = "dims must hold 2 to 17 int64 widths";
+    else if (features < RAW || features > HELD_SLOTS)
+        problem = "features must be 0 (raw), 1 (lane slots) or 2 (held lane slots)";
+    else if (actions < 0 || (actions > 0 && (!PyTuple_Check(choices) || PyTuple_GET_SIZE(choices) != actions)))
+        problem = "choices must be a tuple of one value per meta-action";
+    Py_ssize_t expected = 0;
+    long long widest = 0, d[MAX_LAYERS + 1];
+    if (problem == NULL) {
+        memcpy(d, dims.buf, dims.len);
+        for (Py_ssize_t l = 0; l < n_dims; l++) {
+            if (d[l] < 1 || d[l] > 65536) problem = "every width must be between 1 and 65536";
+            if (l > 0) {
+                expected += d[l - 1] * d[l] + d[l];
+                if (d[l] > widest) widest = d[l];
+            }
+        }
+        if (problem == NULL && flat.len != expected * (Py_ssize_t)sizeof(float)) problem = "flat does not hold the layers dims name";
+        if (problem == NULL && features != RAW && d[0] != SLOT_INPUTS) problem = "a lane-slot student's input width must be 35";
+        if (problem == NULL && actions > 0 && d[n_dims - 1] != actions && d[n_dims - 1] != 2 * actions)
+            problem = "a meta-action student outputs one or two values per action";
+    }
+    if (problem == NULL) {
+        PyMem_Free(self->flat);
+        PyMem_Free(self->scratch);
+        self->flat = PyMem_Malloc(flat.len);
+        self->scratch = PyMem_Malloc(2 * widest * sizeof(float));
+        if (self->flat == NULL || self->scratch == NULL) {
+            PyBuffer_Release(&flat);
+            PyBuffer_Release(&dims);
+            PyErr_NoMemory();
+            return -1;
+        }
+        memcpy(self->flat, flat.buf, flat.len);
+        self->flat_len = expected;
+        memcpy(self->dims, d, n_dims * sizeof(long long));
+        self->layers = (int)n_dims - 1;
+        self->widest = widest;
+        self->features = features;
+        self->actions = actions;
+        self->risk_limit = risk_limit;
+        Py_XSETREF(self->choices, actions > 0 ? Py_NewRef(choices) : NULL);
+        memset(self->memory, 0, sizeof self->memory);
+    }
+    PyBuffer_Release(&flat);
+    PyBuffer_Release(&dims);
+    if (problem != NULL) {
+        PyErr_SetString(PyExc_ValueError, problem);
+        return -1;
+    }
+    return 0;
+}
+
+static void Kernel_dealloc(Kernel *self) {
+    PyMem_Free(self->flat);
+    PyMem_Free(self->scratch);
+    Py_XDECREF(self->choices);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *Kernel_choose_checked(Kernel *self, PyObject *observation) {
+    if (self->actions == 0) {
+        PyErr_SetString(PyExc_TypeError, "choose() needs a meta-action student; use outputs()");
+        return NULL;
+    }
+    return Kernel_choose(self, observation);
+}
+
+static PyObject *Kernel_meta_action_checked(Kernel *self, PyObject *observation) {
+    if (self->actions == 0) {
+        PyErr_SetString(PyExc_TypeError, "meta_action() needs a meta-action student; use outputs()");
+        return NULL;
+    }
+    return Kernel_meta_action(self, observation);
+}
+
+static PyMethodDef Kernel_methods[] = {
+    {"choose", (PyCFunction)Kernel_choose_checked, METH_O, "choices[the meta-action index] for one observation"},
+    {"meta_action", (PyCFunction)Kernel_meta_action_checked, METH_O, "the meta-action index for one observation"},
+    {"outputs", (PyCFunction)(void (*)(void))Kernel_outputs, METH_FASTCALL, "outputs(observation, out): out <- the head outputs"},
+    {"reset", (PyCFunction)Kernel_reset, METH_NOARGS, "forget the last frame (an episode starts)"},
+    {"__reduce__", (PyCFunction)Kernel_reduce, METH_NOARGS, NULL},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject KernelType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
+    .tp_doc = "Kernel(flat, dims, features, actions, risk_limit, choices): one student's decision in C",
+    .tp_basicsize = sizeof(Kernel),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Kernel_init,
+    .tp_dealloc = (destructor)Kernel_dealloc,
+    .tp_methods = Kernel_methods,
+};
+
+static struct PyModuleDef kernels_module = {
+    PyModuleDef_HEAD_INIT, "_kernels", "A driving student's decision as one C call.", -1, NULL,
+};
+
+PyMODINIT_FUNC PyInit__kernels(void) {
+    if (PyType_Ready(&KernelType) < 0) return NULL;
+    PyObject *module = PyModule_Create(&kernels_module);
+    if (module == NULL) return NULL;
+    if (PyModule_AddObjectRef(module, "Kernel", (PyObject *)&KernelType) < 0) {
+        Py_DECREF(module);
+        return NULL;
+    }
+    if (PyModule_AddIntConstant(module, "SLOT_INPUTS", SLOT_INPUTS) < 0) {
+        Py_DECREF(module);
+        return NULL;
+    }
+    return module;
+}
