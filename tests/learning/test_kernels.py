@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import itertools
 import pickle
 
 import numpy as np
@@ -21,7 +22,7 @@ def identity(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def random_layers(rng, widths: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
     return [
         (rng.standard_normal((a, b)).astype(np.float32) * 0.3, rng.standard_normal(b).astype(np.float32))
-        for a, b in zip(widths, widths[1:], strict=False)
+        for a, b in itertools.pairwise(widths)
     ]
 
 
