@@ -1,4 +1,5 @@
 # One task runner. Every target creates .venv on first use; torch (CPU wheel) goes in first.
+# pip install builds the student C kernel (drive_il/learning/_kernels.c) in place: editing it reinstalls.
 PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -8,7 +9,7 @@ PIP    := $(PY) -m pip
 
 # pip -qq prints errors only: a machine's global pip config may name extra indexes that lack a package,
 # and pip warns once per package for each (ten lines of noise in make demo's output).
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml drive_il/learning/_kernels.c
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --quiet --upgrade pip
 	$(PIP) install --quiet --quiet torch==2.13.0
