@@ -164,10 +164,27 @@ class ActionConfig(_Frozen):
         return self
 
 
+class FeatureMap(enum.StrEnum):
+    """A student's fixed map from its sensor's array to the network's input (:mod:`drive_il.learning.features`)."""
+
+    RAW = "raw"
+    LANE_SLOTS = "lane_slots"
+    HELD_LANE_SLOTS = "held_lane_slots"
+    """Lane slots held over one missed detection (:func:`hold`): the student's one-step memory."""
+    HELD_WIDE_SLOTS = "held_wide_lane_slots"
+    """Held lane slots two lanes to each side, each with the car's lateral approach speed
+    (:data:`WIDE`): a lane change meets a car that changes into the same lane from two lanes away."""
+
+
 class StudentConfig(_Frozen):
     """The student network and how it is fitted (maximum likelihood on the expert's labels)."""
 
     hidden: tuple[int, ...] = Field(default=(128, 128), description="hidden layer widths of the MLP")
+    features: FeatureMap | None = Field(
+        default=None,
+        description="the feature map before the network; default: held lane slots for the kinematics "
+        "object list, the raw array for the other sensors",
+    )
     epochs: int = Field(default=60, ge=1, le=10000, description="maximum passes over the data")
     batch_size: int = Field(default=256, ge=1, le=65536)
     learning_rate: float = Field(default=3e-3, gt=0, le=1)

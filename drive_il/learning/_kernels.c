@@ -17,7 +17,8 @@
  * - flat: float32, every layer's (in, out) weight matrix, row-major, then its (out,) bias, layer after
  *   layer, the normalisation folded into the first layer;
  * - dims: int64 (layers + 1,): the input width, the hidden widths, the output width;
- * - features: 0 the raw sensor array, 1 lane slots, 2 lane slots held over one frame;
+ * - half_bands: 0 for the raw sensor array, else the lane slots cover that many lanes on each side
+ *   (drive_il.learning.features.SlotLayout), with lateral (the approach speed per slot) and held;
  * - actions: the number of meta-actions (the outputs are that many logits, then as many collision
  *   logits with a safety head), or 0 for a continuous student;
  * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index.
@@ -28,16 +29,15 @@
 #include <string.h>
 
 #define EGO_FEATURES 5
-#define PER_SLOT 5
-#define SLOTS 6
-#define SLOT_INPUTS (EGO_FEATURES + PER_SLOT * SLOTS)
+#define PER_SLOT 5 /* without the lateral approach speed */
+#define MAX_HALF_BANDS 2
+#define MAX_SLOTS (2 * (2 * MAX_HALF_BANDS + 1))
+#define MAX_SLOT_INPUTS (EGO_FEATURES + (PER_SLOT + 1) * MAX_SLOTS)
 #define ROW 5 /* kinematics: presence, x, y, vx, vy */
 #define LANE_WIDTH_M 4.0
 #define NO_GAP_M 100.0
 #define CAR_LENGTH_M 5.0
 #define MAX_LAYERS 16
-
-enum { RAW = 0, SLOTS_ONLY = 1, HELD_SLOTS = 2 };
 
 typedef struct {
     PyObject_HEAD
@@ -45,41 +45,45 @@ typedef struct {
     Py_ssize_t flat_len;
     long long dims[MAX_LAYERS + 1];
     int layers;
-    int features;
+    int half_bands, lateral, held, slot_inputs;
     int actions;
     double risk_limit;
     PyObject *choices;
     float *scratch; /* two buffers of the widest layer */
     long long widest;
-    double memory[SLOT_INPUTS + 1]; /* last frame's slot features, then 1.0 once a frame was seen */
+    double memory[MAX_SLOT_INPUTS + 1]; /* last frame's slot features; [slot_inputs] 1.0 once a frame was seen */
 } Kernel;
 
-/* x[:SLOT_INPUTS] <- the lane slots of one (rows, 5) observation; memory <- this frame's. Slot k is
- * band k / 2 - 1, ahead when k is even; held, a slot whose car was closer a frame ago keeps that reading. */
-static void lane_slots(const float *obs, Py_ssize_t rows, double *memory, int held, float *x) {
-    double centre[SLOTS], closing[SLOTS], current[SLOT_INPUTS];
-    for (int k = 0; k < SLOTS; k++) {
+/* x[:slot_inputs] <- the lane slots of one (rows, 5) observation; memory <- this frame's. Slot k is
+ * band k / 2 - half_bands, ahead when k is even; held, a slot whose car was closer a frame ago keeps
+ * that reading. */
+static void lane_slots(const Kernel *self, const float *obs, Py_ssize_t rows, double *memory, float *x) {
+    const int half = self->half_bands, slots = 2 * (2 * half + 1), per = PER_SLOT + self->lateral;
+    const int n = self->slot_inputs;
+    double centre[MAX_SLOTS], closing[MAX_SLOTS], approach[MAX_SLOTS], current[MAX_SLOT_INPUTS];
+    for (int k = 0; k < slots; k++) {
         centre[k] = INFINITY;
-        closing[k] = 0.0;
+        closing[k] = approach[k] = 0.0;
     }
     for (Py_ssize_t r = 1; r < rows; r++) {
         const float *o = obs + ROW * r;
         if ((double)o[0] <= 0.5) continue;
-        double dx = o[1], band = rint((double)o[2] / LANE_WIDTH_M), dvx = o[3];
-        if (band < -1.0 || band > 1.0) continue;
-        int k = dx > 0.0 ? 2 * (int)band + 2 : 2 * (int)band + 3;
+        double dx = o[1], dy = o[2], band = rint(dy / LANE_WIDTH_M), dvx = o[3], dvy = o[4];
+        if (band < -half || band > half) continue;
+        int k = 2 * ((int)band + half) + (dx > 0.0 ? 0 : 1);
         double distance = dx > 0.0 ? dx : -dx, closes = dx > 0.0 ? -dvx : dvx;
         if (distance < centre[k]) {
             centre[k] = distance;
             closing[k] = closes;
+            approach[k] = -(dy > 0.0 ? 1.0 : (dy < 0.0 ? -1.0 : 0.0)) * dvy;
         }
     }
     for (int i = 0; i < EGO_FEATURES; i++) current[i] = obs[i];
-    for (int k = 0; k < SLOTS; k++) {
-        double *s = current + EGO_FEATURES + PER_SLOT * k;
+    for (int k = 0; k < slots; k++) {
+        double *s = current + EGO_FEATURES + per * k;
         if (centre[k] == INFINITY) {
             s[0] = NO_GAP_M;
-            s[1] = s[2] = s[3] = s[4] = 0.0;
+            for (int j = 1; j < per; j++) s[j] = 0.0;
             continue;
         }
         double gap = centre[k] - CAR_LENGTH_M, closes = closing[k];
@@ -88,18 +92,19 @@ static void lane_slots(const float *obs, Py_ssize_t rows, double *memory, int he
         s[2] = (closes > 0.0 ? closes : 0.0) / (gap > 0.5 ? gap : 0.5);
         s[3] = gap > 0.0 ? 1.0 / (1.0 + gap) : 1.0;
         s[4] = gap >= 0.0 ? 0.0 : (gap <= -CAR_LENGTH_M ? 1.0 : -gap / CAR_LENGTH_M);
+        if (self->lateral) s[5] = approach[k];
     }
-    int seen = memory[SLOT_INPUTS] > 0.5;
-    for (int i = 0; i < SLOT_INPUTS; i++) x[i] = (float)current[i];
-    if (held && seen) {
-        for (int k = 0; k < SLOTS; k++) {
-            int o = EGO_FEATURES + PER_SLOT * k;
+    int seen = memory[n] > 0.5;
+    for (int i = 0; i < n; i++) x[i] = (float)current[i];
+    if (self->held && seen) {
+        for (int k = 0; k < slots; k++) {
+            int o = EGO_FEATURES + per * k;
             if (memory[o] < current[o])
-                for (int j = o; j < o + PER_SLOT; j++) x[j] = (float)memory[j];
+                for (int j = o; j < o + per; j++) x[j] = (float)memory[j];
         }
     }
-    memcpy(memory, current, sizeof current);
-    memory[SLOT_INPUTS] = 1.0;
+    memcpy(memory, current, n * sizeof(double));
+    memory[n] = 1.0;
 }
 
 /* The head outputs for input x (tanh between layers, none after the last); returns where they are. */
@@ -151,7 +156,7 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
     const char *problem = NULL;
     if (view.itemsize != 4 || view.format == NULL || strcmp(view.format, "f") != 0)
         problem = "the observation must be float32";
-    else if (self->features == RAW ? n != self->dims[0] : (n % ROW != 0 || n < ROW))
+    else if (self->half_bands == 0 ? n != self->dims[0] : (n % ROW != 0 || n < ROW))
         problem = "the observation does not have this student's sensor shape";
     if (problem != NULL) {
         PyBuffer_Release(&view);
@@ -159,8 +164,8 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
         return NULL;
     }
     const float *in = (const float *)view.buf;
-    if (self->features != RAW) {
-        lane_slots(in, n / ROW, self->memory, self->features == HELD_SLOTS, x);
+    if (self->half_bands > 0) {
+        lane_slots(self, in, n / ROW, self->memory, x);
         in = x;
     }
     const float *out = mlp(self, in);
@@ -169,7 +174,7 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
 }
 
 static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
-    float x[SLOT_INPUTS];
+    float x[MAX_SLOT_INPUTS];
     const float *out = outputs_of(self, observation, x);
     if (out == NULL) return NULL;
     PyObject *choice = PyTuple_GET_ITEM(self->choices, meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
@@ -178,7 +183,7 @@ static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
 }
 
 static PyObject *Kernel_meta_action(Kernel *self, PyObject *observation) {
-    float x[SLOT_INPUTS];
+    float x[MAX_SLOT_INPUTS];
     const float *out = outputs_of(self, observation, x);
     if (out == NULL) return NULL;
     return PyLong_FromLong(meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
@@ -197,7 +202,7 @@ static PyObject *Kernel_outputs(Kernel *self, PyObject *const *args, Py_ssize_t 
         PyErr_Format(PyExc_ValueError, "out must be a float32 array of %lld values", n_out);
         return NULL;
     }
-    float x[SLOT_INPUTS];
+    float x[MAX_SLOT_INPUTS];
     const float *out = outputs_of(self, args[0], x);
     if (out != NULL) memcpy(target.buf, out, n_out * sizeof(float));
     PyBuffer_Release(&target);
@@ -219,26 +224,28 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiidO)", Py_TYPE(self), flat, dims, self->features, self->actions, self->risk_limit,
-                         self->choices ? self->choices : Py_None);
+    return Py_BuildValue("O(NNiiiidO)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->held,
+                         self->actions, self->risk_limit, self->choices ? self->choices : Py_None);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int features, actions;
+    int half_bands, lateral, held, actions;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*iidO", &flat, &dims, &features, &actions, &risk_limit, &choices)) return -1;
+    if (!PyArg_ParseTuple(args, "y*y*ippidO", &flat, &dims, &half_bands, &lateral, &held, &actions, &risk_limit, &choices))
+        return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
     if (dims.len % sizeof(long long) != 0 || n_dims < 2 || n_dims > MAX_LAYERS + 1)
         problem = "dims must hold 2 to 17 int64 widths";
-    else if (features < RAW || features > HELD_SLOTS)
-        problem = "features must be 0 (raw), 1 (lane slots) or 2 (held lane slots)";
+    else if (half_bands < 0 || half_bands > MAX_HALF_BANDS)
+        problem = "half_bands must be 0 (the raw array) to 2 (lane slots two lanes to each side)";
     else if (actions < 0 || (actions > 0 && (!PyTuple_Check(choices) || PyTuple_GET_SIZE(choices) != actions)))
         problem = "choices must be a tuple of one value per meta-action";
     Py_ssize_t expected = 0;
     long long widest = 0, d[MAX_LAYERS + 1];
+    const int slot_inputs = EGO_FEATURES + (PER_SLOT + (lateral != 0)) * 2 * (2 * half_bands + 1);
     if (problem == NULL) {
         memcpy(d, dims.buf, dims.len);
         for (Py_ssize_t l = 0; l < n_dims; l++) {
@@ -249,7 +256,8 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
             }
         }
         if (problem == NULL && flat.len != expected * (Py_ssize_t)sizeof(float)) problem = "flat does not hold the layers dims name";
-        if (problem == NULL && features != RAW && d[0] != SLOT_INPUTS) problem = "a lane-slot student's input width must be 35";
+        if (problem == NULL && half_bands > 0 && d[0] != slot_inputs)
+            problem = "the input width is not the lane slots' width";
         if (problem == NULL && actions > 0 && d[n_dims - 1] != actions && d[n_dims - 1] != 2 * actions)
             problem = "a meta-action student outputs one or two values per action";
     }
@@ -269,7 +277,10 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         memcpy(self->dims, d, n_dims * sizeof(long long));
         self->layers = (int)n_dims - 1;
         self->widest = widest;
-        self->features = features;
+        self->half_bands = half_bands;
+        self->lateral = lateral != 0;
+        self->held = held != 0;
+        self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
         Py_XSETREF(self->choices, actions > 0 ? Py_NewRef(choices) : NULL);
@@ -318,7 +329,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, features, actions, risk_limit, choices): one student's decision in C",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, held, actions, risk_limit, choices): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,
@@ -339,7 +350,7 @@ PyMODINIT_FUNC PyInit__kernels(void) {
         Py_DECREF(module);
         return NULL;
     }
-    if (PyModule_AddIntConstant(module, "SLOT_INPUTS", SLOT_INPUTS) < 0) {
+    if (PyModule_AddIntConstant(module, "MAX_HALF_BANDS", MAX_HALF_BANDS) < 0) {
         Py_DECREF(module);
         return NULL;
     }

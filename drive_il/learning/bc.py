@@ -20,7 +20,7 @@ import torch
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
-from drive_il.learning.features import default_feature_map, featurize
+from drive_il.learning.features import check_feature_map, default_feature_map, featurize
 from drive_il.learning.students import (
     LOG_STD_RANGE,
     N_META_ACTIONS,
@@ -172,7 +172,8 @@ def train_student(
     )
     if len(val) == 0:
         val = train
-    feature_map = default_feature_map(data.spec)
+    feature_map = config.features or default_feature_map(data.spec)
+    check_feature_map(feature_map, data.spec, name=name)
     normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.previous_observations))
     device = _device(config.device)
     tensors = {

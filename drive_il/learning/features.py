@@ -16,10 +16,12 @@ lanes beside it, the nearest vehicle ahead and behind, their gaps and closing sp
 
 from __future__ import annotations
 
-import enum
+from dataclasses import dataclass
 
 import numpy as np
 
+from drive_il.config import FeatureMap
+from drive_il.errors import PolicyError
 from drive_il.sensors.spec import FeatureSpec
 
 LANE_WIDTH_M = 4.0
@@ -33,15 +35,53 @@ SLOT_FEATURES = ("gap_m", "closing_mps", "inverse_ttc_per_s", "proximity_per_m",
 PER_SLOT = len(SLOT_FEATURES)
 
 
-class FeatureMap(enum.StrEnum):
-    RAW = "raw"
-    LANE_SLOTS = "lane_slots"
-    HELD_LANE_SLOTS = "held_lane_slots"
-    """Lane slots held over one missed detection (:func:`hold`): the student's one-step memory."""
-
-
 EGO_FEATURES = 5
 SLOTS = len(BANDS) * 2
+
+
+@dataclass(frozen=True)
+class SlotLayout:
+    """Which lanes a lane-slot feature map covers and what it reads per slot.
+
+    Slot ``k`` is band ``k // 2 - half_bands``, the nearest car ahead when ``k`` is even, behind when
+    odd; each slot holds :data:`SLOT_FEATURES`, then ``approach_mps`` with ``lateral``.
+    """
+
+    half_bands: int
+    """Lanes covered on each side of the ego's own: 1 gives bands -1, 0, +1."""
+    lateral: bool
+    """Per slot also the car's lateral speed towards the ego [m/s] (positive: closing sideways)."""
+    held: bool
+    """Held over one frame (:func:`hold`)."""
+
+    @property
+    def bands(self) -> tuple[int, ...]:
+        return tuple(range(-self.half_bands, self.half_bands + 1))
+
+    @property
+    def slots(self) -> int:
+        return 2 * len(self.bands)
+
+    @property
+    def per_slot(self) -> int:
+        return PER_SLOT + int(self.lateral)
+
+    @property
+    def inputs(self) -> int:
+        """Width of the feature vector: the ego's row, then every slot."""
+        return EGO_FEATURES + self.per_slot * self.slots
+
+
+NARROW = SlotLayout(half_bands=1, lateral=False, held=False)
+"""The lane slots of :data:`FeatureMap.LANE_SLOTS`: the ego's lane and one lane each side."""
+WIDE = SlotLayout(half_bands=2, lateral=True, held=True)
+"""The slots of :data:`FeatureMap.HELD_WIDE_SLOTS`."""
+LAYOUTS = {
+    FeatureMap.LANE_SLOTS: NARROW,
+    FeatureMap.HELD_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, held=True),
+    FeatureMap.HELD_WIDE_SLOTS: WIDE,
+}
+"""The lane-slot layout of each feature map that has one (the raw map has none)."""
 
 
 def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.ndarray) -> list[np.ndarray]:
@@ -71,34 +111,38 @@ def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.nda
     ]
 
 
-def lane_slots(observations: np.ndarray) -> np.ndarray:
-    """``(B, 1+K, 5)`` kinematics observations to ``(B, 5 + 3 * 2 * 5)`` slot features, float32.
+def lane_slots(observations: np.ndarray, layout: SlotLayout = NARROW) -> np.ndarray:
+    """``(B, 1+K, 5)`` kinematics observations to ``(B, layout.inputs)`` slot features, float32.
 
     Per band, for the nearest vehicle ahead and the nearest behind (by centre distance): the
-    :func:`slot_values` of its gap and closing speed (positive when the gap shrinks).
+    :func:`slot_values` of its gap and closing speed (positive when the gap shrinks); with
+    ``layout.lateral``, then its lateral speed towards the ego, ``-sign(dy) * dvy`` (0 in an empty slot).
     """
     obs = np.asarray(observations, np.float32)
     ego = obs[:, 0, :]
     others = obs[:, 1:, :]
     present = others[..., 0] > 0.5
-    dx, dy, dvx = others[..., 1], others[..., 2], others[..., 3]
+    dx, dy, dvx, dvy = others[..., 1], others[..., 2], others[..., 3], others[..., 4]
     band = np.rint(dy / LANE_WIDTH_M)
+    rows = np.arange(len(obs))
     out = [ego]
-    for b in BANDS:
+    for b in layout.bands:
         in_band = present & (band == b)
         for ahead in (True, False):
             mask = in_band & ((dx > 0) if ahead else (dx <= 0))
             distance = np.where(mask, np.abs(dx), np.inf)
             k = distance.argmin(axis=1)
-            rows = np.arange(len(obs))
             found = np.isfinite(distance[rows, k])
             rel = dvx[rows, k]
             values = slot_values(np.where(found, distance[rows, k], 0.0), -rel if ahead else rel, found)
+            if layout.lateral:
+                approach = -np.sign(dy[rows, k].astype(np.float64)) * dvy[rows, k]
+                values.append(np.where(found, approach, 0.0))
             out += [v[:, None] for v in values]
     return np.concatenate(out, axis=1).astype(np.float32)
 
 
-def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
+def hold(current: np.ndarray, previous: np.ndarray, layout: SlotLayout = NARROW) -> np.ndarray:
     """Per slot, the reading of whichever frame saw the closer car: ``(B, F)`` slot features each.
 
     The sensor misses each car in 5% of its frames (``dropout``), and a frame without the car
@@ -109,8 +153,8 @@ def hold(current: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """
     out = np.array(current, np.float32, copy=True)
     prev = np.asarray(previous, np.float32)
-    for slot in range(SLOTS):
-        cols = slice(EGO_FEATURES + PER_SLOT * slot, EGO_FEATURES + PER_SLOT * (slot + 1))
+    for slot in range(layout.slots):
+        cols = slice(EGO_FEATURES + layout.per_slot * slot, EGO_FEATURES + layout.per_slot * (slot + 1))
         closer = prev[:, cols.start] < out[:, cols.start]
         out[closer, cols] = prev[closer, cols]
     return out
@@ -126,9 +170,10 @@ def featurize(
     """
     if feature_map is FeatureMap.RAW:
         return np.asarray(observations, np.float32).reshape(len(observations), -1)
-    slots = lane_slots(observations)
-    if feature_map is FeatureMap.HELD_LANE_SLOTS:
-        return hold(slots, lane_slots(observations if previous is None else previous))
+    layout = LAYOUTS[feature_map]
+    slots = lane_slots(observations, layout)
+    if layout.held:
+        return hold(slots, lane_slots(observations if previous is None else previous, layout), layout)
     return slots
 
 
@@ -137,3 +182,10 @@ def default_feature_map(spec: FeatureSpec) -> FeatureMap:
     if spec.sensor == "kinematics" and len(spec.shape) == 2:
         return FeatureMap.HELD_LANE_SLOTS
     return FeatureMap.RAW
+
+
+def check_feature_map(feature_map: FeatureMap, spec: FeatureSpec, *, name: str) -> None:
+    """Refuse a lane-slot map on a sensor that is not the kinematics object list (it reads its rows)."""
+    if feature_map is not FeatureMap.RAW and not (spec.sensor == "kinematics" and len(spec.shape) == 2):
+        raise PolicyError(f"{name}: student.features {feature_map.value} reads the kinematics object list, "
+                          f"not a {spec.sensor} sensor; use raw")  # fmt: skip

@@ -25,16 +25,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from drive_il.learning._kernels import SLOT_INPUTS as _C_SLOT_INPUTS
 from drive_il.learning._kernels import Kernel
-from drive_il.learning.features import EGO_FEATURES, PER_SLOT, SLOTS, FeatureMap
+from drive_il.learning.features import LAYOUTS, NARROW, FeatureMap
 
-SLOT_INPUTS = EGO_FEATURES + PER_SLOT * SLOTS
-"""Width of the lane-slot feature vector."""
-if SLOT_INPUTS != _C_SLOT_INPUTS:  # pragma: no cover  (the C file and features.py disagree: a build error)
-    raise ImportError(f"_kernels.c computes {_C_SLOT_INPUTS} lane-slot inputs, features.py {SLOT_INPUTS}")
-
-_FEATURE_CODES = {FeatureMap.RAW: 0, FeatureMap.LANE_SLOTS: 1, FeatureMap.HELD_LANE_SLOTS: 2}
+SLOT_INPUTS = NARROW.inputs
+"""Width of the (narrow) lane-slot feature vector."""
 
 
 def pack_layers(layers: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +59,8 @@ def make_kernel(
     (the held lane slots forget the last frame); a copy of a kernel starts one too.
     """
     flat, dims = pack_layers(layers)
+    layout = LAYOUTS.get(features)
     return Kernel(
-        flat.tobytes(), dims.tobytes(), _FEATURE_CODES[features], len(choices), risk_limit(safety_threshold),
-        tuple(choices) if choices else None,
+        flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
+        bool(layout and layout.held), len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
     )  # fmt: skip

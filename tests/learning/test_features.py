@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from drive_il.learning.features import (
+    LAYOUTS,
     NO_GAP_M,
     FeatureMap,
     featurize,
@@ -24,15 +25,16 @@ def observation(rows: list[tuple[float, float, float]], k: int = 5) -> np.ndarra
     return obs
 
 
-def slot_kernel(*, held: bool):
+def slot_kernel(*, held: bool, feature_map: FeatureMap | None = None):
     """The driving student's C kernel with an identity network: its outputs are its lane slots, exactly."""
-    identity = (np.eye(SLOT_INPUTS, dtype=np.float32), np.zeros(SLOT_INPUTS, np.float32))
-    return make_kernel([identity], features=FeatureMap.HELD_LANE_SLOTS if held else FeatureMap.LANE_SLOTS)
+    feature_map = feature_map or (FeatureMap.HELD_LANE_SLOTS if held else FeatureMap.LANE_SLOTS)
+    n = LAYOUTS[feature_map].inputs
+    return make_kernel([(np.eye(n, dtype=np.float32), np.zeros(n, np.float32))], features=feature_map)
 
 
-def driving_slots(frame: np.ndarray, kernel) -> np.ndarray:
-    """The lane slots the kernel computes for one frame (it carries the last frame itself)."""
-    x = np.empty(SLOT_INPUTS, np.float32)
+def driving_slots(frame: np.ndarray, kernel, width: int = SLOT_INPUTS) -> np.ndarray:
+    """The ``(width,)`` lane slots the kernel computes for one frame (it carries the last frame itself)."""
+    x = np.empty(width, np.float32)
     kernel.outputs(frame, x)
     return x
 
@@ -87,13 +89,31 @@ def test_hold_keeps_a_car_missed_for_one_frame():
     )
 
 
-def test_a_driving_student_holds_like_the_training_features():
+@pytest.mark.parametrize("feature_map", [FeatureMap.HELD_LANE_SLOTS, FeatureMap.HELD_WIDE_SLOTS])
+def test_a_driving_student_holds_like_the_training_features(feature_map):
     rng = np.random.default_rng(1)
     frames = np.stack(
-        [observation([tuple(rng.uniform([-50, -6, -5], [50, 6, 5])) for _ in range(3)]) for _ in range(6)]
+        [observation([tuple(rng.uniform([-50, -10, -5], [50, 10, 5])) for _ in range(4)]) for _ in range(12)]
     )
+    frames[:, 1:, 4] = rng.uniform(-2, 2, frames[:, 1:, 4].shape)  # lateral speeds
+    frames[::4, 2, 0] = 0.0  # missed detections
     previous = np.concatenate([frames[:1], frames[:-1]])
-    batch = featurize(frames, FeatureMap.HELD_LANE_SLOTS, previous)
-    kernel = slot_kernel(held=True)
-    scalar = [driving_slots(frame, kernel) for frame in frames]
+    batch = featurize(frames, feature_map, previous)
+    kernel = slot_kernel(held=True, feature_map=feature_map)
+    scalar = [driving_slots(frame, kernel, LAYOUTS[feature_map].inputs) for frame in frames]
     np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)
+
+
+def test_wide_slots_see_two_lanes_over_and_who_closes_sideways():
+    obs = observation([(10.0, 8.0, -1.0), (-6.0, -4.0, 0.0)])
+    obs[1, 4] = -1.5  # two lanes to +y, moving towards the ego
+    obs[2, 4] = -0.5  # one lane to -y, moving away
+    f = featurize(obs[None], FeatureMap.HELD_WIDE_SLOTS)[0]
+    per = LAYOUTS[FeatureMap.HELD_WIDE_SLOTS].per_slot
+    ahead_two_over = 5 + per * 8  # band +2, ahead
+    behind_one_over = 5 + per * 3  # band -1, behind
+    assert f[ahead_two_over : ahead_two_over + per].tolist() == pytest.approx(
+        [5.0, 1.0, 0.2, 1 / 6, 0.0, 1.5]
+    )
+    assert f[behind_one_over + per - 1] == pytest.approx(-0.5)
+    assert len(f) == 5 + per * 10

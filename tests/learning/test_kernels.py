@@ -115,10 +115,10 @@ def test_bad_inputs_are_refused_with_a_reason():
         kernel.outputs(np.zeros(10, np.float32), np.empty(4, np.float32))
     with pytest.raises(TypeError, match="meta-action"):
         make_kernel(layers, features=FeatureMap.RAW).choose(np.zeros(10, np.float32))
-    with pytest.raises(ValueError, match="input width must be 35"):
+    with pytest.raises(ValueError, match="lane slots' width"):
         make_kernel(layers, features=FeatureMap.LANE_SLOTS)
     with pytest.raises(ValueError, match="one or two values per action"):
         make_kernel(random_layers(rng, [10, 4, 7]), features=FeatureMap.RAW, choices=CHOICES)
     flat, dims = pack_layers(layers)
     with pytest.raises(ValueError, match="flat does not hold"):
-        type(kernel)(flat[:-1].tobytes(), dims.tobytes(), 0, 0, 0.0, None)
+        type(kernel)(flat[:-1].tobytes(), dims.tobytes(), 0, False, False, 0, 0.0, None)
