@@ -30,7 +30,7 @@ import numpy as np
 
 from drive_il.errors import PolicyError
 from drive_il.learning import kernels
-from drive_il.learning.features import FeatureMap
+from drive_il.learning.features import LAYOUTS, FeatureMap
 from drive_il.learning.students import META_ACTIONS, N_META_ACTIONS, Student
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
@@ -50,7 +50,8 @@ def require_onnx() -> None:
 
 
 def needs_previous(student: Student) -> bool:
-    return student.feature_map is FeatureMap.HELD_LANE_SLOTS
+    layout = LAYOUTS.get(student.feature_map)
+    return layout is not None and layout.held
 
 
 def student_model(student: Student):
@@ -69,7 +70,9 @@ def student_model(student: Student):
     else:
         if needs_previous(student):
             inputs.append(helper.make_tensor_value_info(PREVIOUS, TensorProto.FLOAT, shape))
-        x = og.features_nodes(g, OBSERVATION, PREVIOUS if needs_previous(student) else None)
+        x = og.features_nodes(
+            g, OBSERVATION, PREVIOUS if needs_previous(student) else None, LAYOUTS[student.feature_map]
+        )
     layers = student.folded_layers  # what the student drives with, so both compute the same
     og.mlp_nodes(g, x, layers, OUTPUTS)
     head = layers[-1][1].shape[0]

@@ -26,7 +26,7 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from drive_il.learning.features import BANDS, CAR_LENGTH_M, LANE_WIDTH_M, NO_GAP_M, PER_SLOT, SLOTS
+from drive_il.learning.features import CAR_LENGTH_M, LANE_WIDTH_M, NO_GAP_M, SlotLayout
 
 OPSET = 17
 
@@ -64,15 +64,17 @@ class Graph:
         return self.op("Where", condition, a, b)
 
 
-SLOT_BANDS = np.array([b for b in BANDS for _ in (True, False)], np.float64)
-"""Per slot (band -1 ahead, band -1 behind, band 0 ahead, ...): its lane band, as the kernel numbers slots."""
-SLOT_AHEAD = np.array([ahead for _ in BANDS for ahead in (True, False)])
-SLOT_SIGN = np.where(SLOT_AHEAD, -1.0, 1.0)
-"""Closing speed = sign * (other's dvx): a car ahead closes in when slower, one behind when faster."""
+def slot_bands(layout: SlotLayout) -> np.ndarray:
+    """Per slot (band -1 ahead, band -1 behind, band 0 ahead, ...): its lane band, as the kernel numbers slots."""
+    return np.array([b for b in layout.bands for _ in (True, False)], np.float64)
+
+
+def slot_ahead(layout: SlotLayout) -> np.ndarray:
+    return np.array([ahead for _ in layout.bands for ahead in (True, False)])
 
 
 def _slot_features(g: Graph, found: str, centre_m: str, closing_mps: str) -> str:
-    """:func:`~drive_il.learning.features.slot_values` on ``(B, 6, 1)`` float64 tensors, as ``(B, 6, 5)``."""
+    """:func:`~drive_il.learning.features.slot_values` on ``(B, S, 1)`` float64 tensors, as ``(B, S, 5)``."""
     d = np.float64
     zero, one = g.const(0.0, d), g.const(1.0, d)
     gap = g.where(found, g.op("Sub", centre_m, g.const(CAR_LENGTH_M, d)), g.const(NO_GAP_M, d))
@@ -83,11 +85,12 @@ def _slot_features(g: Graph, found: str, centre_m: str, closing_mps: str) -> str
     return g.op("Concat", gap, closing, inverse_ttc, proximity, g.where(found, overlap, zero), axis=2)
 
 
-def lane_slot_nodes(g: Graph, observation: str) -> tuple[str, str]:
-    """``(B, 1+K, 5)`` float32 kinematics observations to float64 ``(ego (B, 5), slots (B, 6, 5))``.
+def lane_slot_nodes(g: Graph, observation: str, layout: SlotLayout) -> tuple[str, str]:
+    """``(B, 1+K, 5)`` float32 kinematics observations to float64 ``(ego (B, 5), slots (B, S, per_slot))``.
 
-    All six slots at once: each car's row is matched against every slot's band and side, ``(B, 6, K)``,
-    and the nearest matching car per slot is found by one ``ArgMin`` over the cars.
+    All S slots at once: each car's row is matched against every slot's band and side, ``(B, S, K)``,
+    and the nearest matching car per slot is found by one ``ArgMin`` over the cars. With
+    ``layout.lateral`` each slot ends with its car's ``-sign(dy) * dvy`` (0 in an empty slot).
     """
     d = np.float64
     obs = g.op("Cast", observation, to=TensorProto.DOUBLE)
@@ -95,26 +98,36 @@ def lane_slot_nodes(g: Graph, observation: str) -> tuple[str, str]:
     others = g.columns(obs, 1, 1 << 30, axis=1)
 
     def column(k: int) -> str:
-        """Column ``k`` of every car, ``(B, 1, K)``: a row to match against the six slots."""
+        """Column ``k`` of every car, ``(B, 1, K)``: a row to match against the slots."""
         return g.op("Transpose", g.columns(others, k, k + 1, axis=2), perm=[0, 2, 1])
 
-    dx, dvx = column(1), column(3)
-    band = g.op("Round", g.op("Div", column(2), g.const(LANE_WIDTH_M, d)))
+    dx, dy, dvx = column(1), column(2), column(3)
+    band = g.op("Round", g.op("Div", dy, g.const(LANE_WIDTH_M, d)))
     match = g.op("And", g.op("Greater", column(0), g.const(0.5, d)),
-                 g.op("Equal", band, g.const(SLOT_BANDS[None, :, None], d)))  # fmt: skip
-    side = g.op("Equal", g.op("Greater", dx, g.const(0.0, d)), g.const(SLOT_AHEAD[None, :, None], bool))
+                 g.op("Equal", band, g.const(slot_bands(layout)[None, :, None], d)))  # fmt: skip
+    ahead = slot_ahead(layout)
+    side = g.op("Equal", g.op("Greater", dx, g.const(0.0, d)), g.const(ahead[None, :, None], bool))
     inf = g.const(np.inf, d)
     distance = g.where(g.op("And", match, side), g.op("Abs", dx), inf)
     nearest = g.op("ArgMin", distance, axis=2, keepdims=1, select_last_index=0)
     centre = g.op("GatherElements", distance, nearest, axis=2)
-    rel = g.op("GatherElements", g.op("Expand", dvx, g.op("Shape", distance)), nearest, axis=2)
+    shape = g.op("Shape", distance)
+
+    def nearest_of(values: str) -> str:
+        return g.op("GatherElements", g.op("Expand", values, shape), nearest, axis=2)
+
     found = g.op("Less", centre, inf)
-    closing = g.op("Mul", rel, g.const(SLOT_SIGN[None, :, None], d))
-    return ego, _slot_features(g, found, g.where(found, centre, g.const(0.0, d)), closing)
+    # closing speed = sign * (other's dvx): a car ahead closes in when slower, one behind when faster
+    closing = g.op("Mul", nearest_of(dvx), g.const(np.where(ahead, -1.0, 1.0)[None, :, None], d))
+    slots = _slot_features(g, found, g.where(found, centre, g.const(0.0, d)), closing)
+    if not layout.lateral:
+        return ego, slots
+    approach = g.op("Mul", g.op("Neg", g.op("Sign", nearest_of(dy))), nearest_of(column(4)))
+    return ego, g.op("Concat", slots, g.where(found, approach, g.const(0.0, d)), axis=2)
 
 
 def hold_nodes(g: Graph, current: str, previous: str) -> str:
-    """:func:`~drive_il.learning.features.hold` on ``(B, 6, 5)`` slots: a slot whose car was closer last frame
+    """:func:`~drive_il.learning.features.hold` on ``(B, S, per_slot)`` slots: a slot whose car was closer last frame
     keeps last frame's reading."""
     closer = g.op("Less", g.columns(previous, 0, 1, axis=2), g.columns(current, 0, 1, axis=2))
     return g.where(closer, previous, current)
@@ -125,22 +138,22 @@ def rows(g: Graph, x: str, start: str, stop: str) -> str:
     return g.op("Slice", x, start, stop, g.const([0], np.int64))
 
 
-def features_nodes(g: Graph, observation: str, previous: str | None) -> str:
-    """The lane-slot feature vector ``(B, 35)`` float32; held over ``previous`` when given.
+def features_nodes(g: Graph, observation: str, previous: str | None, layout: SlotLayout) -> str:
+    """The lane-slot feature vector ``(B, layout.inputs)`` float32; held over ``previous`` when given.
 
     With ``previous``, both frames go through the slot nodes as one ``(2B, ...)`` batch (half the nodes,
     which is what a single decision costs onnxruntime).
     """
     if previous is None:
-        ego, slots = lane_slot_nodes(g, observation)
+        ego, slots = lane_slot_nodes(g, observation, layout)
     else:
         batch = g.columns(g.op("Shape", observation), 0, 1, axis=0)
-        ego_both, slots_both = lane_slot_nodes(g, g.op("Concat", observation, previous, axis=0))
+        ego_both, slots_both = lane_slot_nodes(g, g.op("Concat", observation, previous, axis=0), layout)
         end = g.const([1 << 62], np.int64)
         zero = g.const([0], np.int64)
         ego = rows(g, ego_both, zero, batch)
         slots = hold_nodes(g, rows(g, slots_both, zero, batch), rows(g, slots_both, batch, end))
-    flat = g.op("Reshape", slots, g.const([0, SLOTS * PER_SLOT], np.int64))
+    flat = g.op("Reshape", slots, g.const([0, layout.slots * layout.per_slot], np.int64))
     return g.op("Cast", g.op("Concat", ego, flat, axis=1), to=TensorProto.FLOAT)
 
 

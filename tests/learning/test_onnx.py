@@ -109,6 +109,26 @@ def test_the_veto_and_the_plain_lane_slots_are_the_student_s(trained, tmp_path, 
         assert (action != logits.argmax(axis=1)).any()  # the veto changed some decisions
 
 
+def test_a_wide_slot_student_decides_the_same_driving_in_c_and_through_onnx(trained, tmp_path):
+    """Two lanes to each side and the lateral approach speed: the numpy features, the C kernel and ONNX agree."""
+    _, log = trained
+    data = load_dataset([log])
+    scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
+    scenario = scenario.model_copy(
+        update={"student": scenario.student.model_copy(update={"features": FeatureMap.HELD_WIDE_SLOTS})}
+    )
+    student = train_student(data, scenario=scenario, name="wide").student
+    assert student.feature_map is FeatureMap.HELD_WIDE_SLOTS
+    runtime = _onnx(student, tmp_path)
+    order = np.lexsort((data.step, data.episode))
+    obs, prev = data.observations[order], data.previous_observations[order]
+    action = _agrees(student, runtime, obs, prev)
+    assert np.array_equal(action, _driving_choices(student, obs, data.episode[order]))
+    rng = np.random.default_rng(2)
+    synthetic = _synthetic(rng, 3000)
+    _agrees(student, runtime, synthetic, synthetic[rng.permutation(3000)])
+
+
 def test_a_continuous_raw_student_drives_the_same_through_onnx(tmp_path):
     base = load_scenario("lane-keeping")
     scenario = base.model_copy(
