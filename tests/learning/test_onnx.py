@@ -84,15 +84,19 @@ def _synthetic(rng: np.random.Generator, n: int) -> np.ndarray:
 
 def test_onnx_makes_the_student_s_decisions_on_recorded_and_synthetic_states(trained, tmp_path):
     student, log = trained
-    data = load_dataset([log])
-    runtime = _onnx(student, tmp_path)
+    _agrees_everywhere(student, load_dataset([log]), tmp_path, np.random.default_rng(0), 5000)
+
+
+def _agrees_everywhere(student: Student, data, folder: Path, rng: np.random.Generator, n: int) -> None:
+    """ONNX agrees with the batch path on the recorded states and ``n`` synthetic ones, and the driving C
+    kernel makes the same decisions state after state."""
+    runtime = _onnx(student, folder)
     order = np.lexsort((data.step, data.episode))
     obs, prev = data.observations[order], data.previous_observations[order]
     action = _agrees(student, runtime, obs, prev)
     assert np.array_equal(action, _driving_choices(student, obs, data.episode[order]))
-    rng = np.random.default_rng(0)
-    synthetic = _synthetic(rng, 5000)
-    _agrees(student, runtime, synthetic, synthetic[rng.permutation(5000)])
+    synthetic = _synthetic(rng, n)
+    _agrees(student, runtime, synthetic, synthetic[rng.permutation(n)])
 
 
 @pytest.mark.parametrize("threshold", [0.02, 0.5])
@@ -119,14 +123,7 @@ def test_a_wide_slot_student_decides_the_same_driving_in_c_and_through_onnx(trai
     )
     student = train_student(data, scenario=scenario, name="wide").student
     assert student.feature_map is FeatureMap.HELD_WIDE_SLOTS
-    runtime = _onnx(student, tmp_path)
-    order = np.lexsort((data.step, data.episode))
-    obs, prev = data.observations[order], data.previous_observations[order]
-    action = _agrees(student, runtime, obs, prev)
-    assert np.array_equal(action, _driving_choices(student, obs, data.episode[order]))
-    rng = np.random.default_rng(2)
-    synthetic = _synthetic(rng, 3000)
-    _agrees(student, runtime, synthetic, synthetic[rng.permutation(3000)])
+    _agrees_everywhere(student, data, tmp_path, np.random.default_rng(2), 3000)
 
 
 def test_a_continuous_raw_student_drives_the_same_through_onnx(tmp_path):
