@@ -227,7 +227,8 @@ class Student(Policy):
         if self.safety_threshold is None:
             return logits.argmax(axis=1)
         risk = out[:, N_META_ACTIONS:]
-        allowed = risk <= kernels.risk_limit(self.safety_threshold)
+        limit = kernels.risk_limit(self.safety_threshold)
+        allowed = risk.astype(np.float64) <= limit  # in float64, as the C kernel compares
         choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
         vetoed_all = ~allowed.any(axis=1)
         choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)

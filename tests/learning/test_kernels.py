@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from drive_il.learning.features import FeatureMap, featurize
-from drive_il.learning.kernels import SLOT_INPUTS, make_kernel, pack_layers
+from drive_il.learning.kernels import SLOT_INPUTS, make_kernel, pack_layers, risk_limit
 
 CHOICES = ("idle", "left", "right", "faster", "slower")
 
@@ -122,3 +122,19 @@ def test_bad_inputs_are_refused_with_a_reason():
     flat, dims = pack_layers(layers)
     with pytest.raises(ValueError, match="flat does not hold"):
         type(kernel)(flat[:-1].tobytes(), dims.tobytes(), 0, False, False, 0, 0.0, None)
+
+
+def edge_risk(threshold: float) -> np.float32:
+    """The smallest float32 collision logit above the limit in float64: vetoed, though a float32 comparison
+    with the limit rounded to float32 may let it through."""
+    limit = risk_limit(threshold)
+    edge = np.float32(limit)
+    return edge if float(edge) > limit else np.nextafter(edge, np.float32(np.inf))
+
+
+def test_the_veto_compares_risk_in_float64():
+    outputs = np.array(
+        [0, 5, 1, 0, 0, -10, edge_risk(0.05), -10, -10, -10], np.float32
+    )  # IDLE best, its risk on the edge
+    kernel = make_kernel(identity(10), features=FeatureMap.RAW, choices=CHOICES, safety_threshold=0.05)
+    assert kernel.meta_action(outputs) == 2, "IDLE is vetoed: its risk is above the limit in float64"

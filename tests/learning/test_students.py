@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -182,3 +183,12 @@ def test_a_student_decides_alone_from_its_sensor_array(student):
     assert (decision.driver, decision.reason) == (Driver.STUDENT, "")
     assert decision.label is None and decision.cost_to_go is None, "nobody asked the expert"
     assert decision.decision_ms > 0
+
+
+def test_the_batch_veto_compares_risk_in_float64_as_the_kernel_does(student):
+    from .test_kernels import edge_risk
+
+    original, _ = student
+    strict = dataclasses.replace(original, safety_threshold=0.05)
+    outputs = np.array([[0, 5, 1, 0, 0, -10, edge_risk(0.05), -10, -10, -10]], np.float32)
+    assert strict._choice(outputs).tolist() == [2]
