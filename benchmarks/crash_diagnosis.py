@@ -1,0 +1,91 @@
+"""Why a student crashed: it re-drives the given seeds while the expert labels every state, without driving.
+
+For each seed it prints how the episode ended. For a collision it also prints the last ``--last``
+decisions, each with the student's action, the expert's label there, and the safety head's collision
+probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER). The student decides
+exactly as it does when it drives: one ``proposal`` per state, so its one-frame memory advances once.
+Use crash seeds from a run's ``eval/<policy>.json`` (validation seeds for anything tuned on).
+
+    python benchmarks/crash_diagnosis.py logs/demo/policy_6 --seeds 200003,200012 --scenario highway
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's logging
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
+import argparse
+from dataclasses import dataclass
+
+import numpy as np
+
+from drive_il.experts.factory import make_expert
+from drive_il.learning.students import META_ACTIONS, Student
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
+from drive_il.rollout.episode import run_episode
+from drive_il.scenarios import load_scenario
+from drive_il.sim.actions import MetaAction
+from drive_il.sim.factory import make_backend
+
+
+@dataclass(frozen=True)
+class Step:
+    """One decision: what the student did, what the expert would have done, the safety head's view."""
+
+    student: MetaAction
+    expert: MetaAction
+    collision_probability: np.ndarray
+    """``(5,)`` per meta-action, by ``MetaAction`` value."""
+
+
+class Watched(Policy):
+    """The student drives; the expert labels each state (its plan is not executed)."""
+
+    observes = Observes.SENSOR_AND_WORLD
+    name = "watched"
+
+    def __init__(self, student: Student, expert: Policy) -> None:
+        self.student, self.expert, self.steps = student, expert, []
+
+    def reset(self, *, seed: int) -> None:
+        self.student.reset(seed=seed)
+        self.expert.reset(seed=seed)
+        self.steps = []
+
+    def choose(self, observation) -> Decision:
+        vector, world = observation
+        action, out = self.student.proposal(vector)
+        label = self.expert.choose(world).label
+        risk = 1.0 / (1.0 + np.exp(-out[len(META_ACTIONS) :].astype(np.float64)))
+        self.steps.append(Step(action, label.action, risk))
+        return Decision(action=action, driver=Driver.STUDENT)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("student", help="a student folder with a safety head")
+    ap.add_argument("--seeds", required=True, help="comma-separated seeds")
+    ap.add_argument("--scenario", default="highway")
+    ap.add_argument("--last", type=int, default=3, help="decisions shown before each collision")
+    args = ap.parse_args()
+    scenario = load_scenario(args.scenario)
+    watched = Watched(Student.load(args.student, scenario=scenario), make_expert(scenario))
+    with make_backend(scenario) as backend:
+        for seed in (int(s) for s in args.seeds.split(",")):
+            record = run_episode(backend, scenario, watched, seed)
+            print(f"seed {seed}: {record.outcome.value} after {len(watched.steps)} decisions")
+            if not record.collided:
+                continue
+            for k, step in enumerate(watched.steps[-args.last :]):
+                print(f"  t-{min(args.last, len(watched.steps)) - k}: student {step.student.name:<10} "
+                      f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)}")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""Two runs' policies on the seeds both drove: collisions with Wilson intervals, speed, exact McNemar.
+
+Reads two ``eval/<policy>.json`` files that ``drive-il run`` wrote (for example the final DAgger students of
+two runs that differ in one setting and evaluated the same seeds), and pairs them seed by seed.
+
+    python benchmarks/pair_runs.py logs/a/eval/dagger_round_6.json logs/b/eval/dagger_round_6.json
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's logging
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
+import argparse
+import json
+from pathlib import Path
+
+from drive_il.evaluation.paired import compare_collisions
+
+
+def _load(path: Path) -> tuple[dict[int, bool], float]:
+    """Per-seed collision flags and the summary's mean speed [m/s] of one evaluation file."""
+    document = json.loads(path.read_text())
+    return {int(e["seed"]): bool(e["collided"]) for e in document["episodes"]}, document["summary"][
+        "mean_speed_mps"
+    ]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("a", type=Path)
+    ap.add_argument("b", type=Path)
+    args = ap.parse_args()
+    (a, speed_a), (b, speed_b) = _load(args.a), _load(args.b)
+    c = compare_collisions(str(args.a), str(args.b), a, b)
+    for name, rate, (low, high), speed in (
+        (c.a, c.value_a, c.ci95_a, speed_a),
+        (c.b, c.value_b, c.ci95_b, speed_b),
+    ):
+        print(
+            f"{name}: {round(rate * c.n)}/{c.n} collisions [{100 * low:.1f}, {100 * high:.1f}], {speed:.2f} m/s"
+        )
+    print(f"n = {c.n}: only the first crashed on {c.only_a}, only the second on {c.only_b}, "
+          f"exact McNemar p = {c.p_value:.3f}")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

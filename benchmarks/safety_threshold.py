@@ -1,0 +1,113 @@
+"""A trained student's safety veto re-tuned without retraining: collisions and speed per threshold, paired.
+
+Each item of ``--thresholds`` is ``LANE,OTHER``: the collision probability above which the safety head
+vetoes a lane change (LANE) or any other meta-action (OTHER); a student ships one threshold for all
+(``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
+first is paired with the first (exact McNemar on the seeds only one of them crashed on). The veto here runs
+in Python on the student's head outputs (``Student.proposal``): the same rule as the C kernel's, with
+per-action limits, for tuning only. Validation seeds, unless a final measurement is meant.
+
+    nice -n 10 python benchmarks/safety_threshold.py logs/demo/policy_6 --start 200300 --episodes 300 \\
+        --thresholds "0.05,0.05;0.02,0.05;0.02,0.1" --workers 2
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's logging
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
+import argparse
+from functools import partial
+
+import numpy as np
+
+from drive_il.config import Scenario
+from drive_il.evaluation.metrics import summarize, wilson_interval
+from drive_il.evaluation.paired import compare_collisions
+from drive_il.evaluation.records import completed
+from drive_il.learning.kernels import risk_limit
+from drive_il.learning.students import META_ACTIONS, Student
+from drive_il.policies.base import Observes, Policy
+from drive_il.rollout.decision import Decision, Driver
+from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.rollout.runner import run_episodes
+from drive_il.scenarios import load_scenario
+from drive_il.sim.actions import MetaAction
+
+LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
+
+
+class PerActionVeto(Policy):
+    """A student whose veto has one limit for lane changes and one for the other meta-actions."""
+
+    observes = Observes.SENSOR
+
+    def __init__(self, student: Student, *, lane: float, other: float) -> None:
+        self.student, self.name = student, f"lane {lane:g}, other {other:g}"
+        self.limits = np.array([risk_limit(lane if a in LANE_CHANGES else other) for a in META_ACTIONS])
+
+    def reset(self, *, seed: int) -> None:
+        self.student.reset(seed=seed)
+
+    def choose(self, observation: np.ndarray) -> Decision:
+        _, out = self.student.proposal(observation)
+        n = len(META_ACTIONS)
+        logits, risk = out[:n], out[n:].astype(np.float64)
+        allowed = risk <= self.limits
+        k = int(np.where(allowed, logits, -np.inf).argmax()) if allowed.any() else int(risk.argmin())
+        return Decision(action=META_ACTIONS[k], driver=Driver.STUDENT)
+
+
+def _policy(folder: str, lane: float, other: float, scenario: Scenario) -> Policy:
+    return PerActionVeto(Student.load(folder, scenario=scenario), lane=lane, other=other)
+
+
+def _pairs(text: str) -> list[tuple[float, float]]:
+    try:
+        pairs = [tuple(float(x) for x in item.split(",")) for item in text.split(";")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LANE,OTHER;LANE,OTHER;...") from None
+    if any(len(p) != 2 or not all(0 < x < 1 for x in p) for p in pairs):
+        raise argparse.ArgumentTypeError(f"{text!r}: each item is two probabilities in (0, 1)")
+    return pairs
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("student", help="a student folder with a safety head")
+    ap.add_argument("--scenario", default="highway")
+    ap.add_argument("--start", type=int, required=True, help="first seed (validation: 200000+)")
+    ap.add_argument("--episodes", type=int, default=300)
+    ap.add_argument(
+        "--thresholds", type=_pairs, required=True, help='"LANE,OTHER;..."; the first is the baseline'
+    )
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    scenario = load_scenario(args.scenario)
+    seeds = list(range(args.start, args.start + args.episodes))
+    executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
+    baseline = None
+    with executor:
+        for lane, other in args.thresholds:
+            records = completed(run_episodes(scenario, partial(_policy, args.student, lane, other), seeds,
+                                             executor=executor))  # fmt: skip
+            collided = {r.seed: bool(r.collided) for r in records}
+            crashes = sum(collided.values())
+            low, high = wilson_interval(crashes, len(records))
+            line = (f"lane {lane:g}, other {other:g}: {crashes}/{len(records)} collisions "
+                    f"[{100 * low:.1f}, {100 * high:.1f}], {summarize(records).mean_speed_mps:.2f} m/s")  # fmt: skip
+            if baseline is None:
+                baseline = collided
+            else:
+                c = compare_collisions("this", "first", collided, baseline)
+                line += f"; vs the first: only this {c.only_a}, only the first {c.only_b}, McNemar p = {c.p_value:.3f}"
+            print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
