@@ -39,4 +39,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/rollout_scaling.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache build drive_il/learning/_kernels.*.so
