@@ -445,6 +445,17 @@ class Scenario(_Frozen):
             raise ValueError("dagger.query: risky needs student.safety_head: true (its risk estimate)")
         return self
 
+    @model_validator(mode="after")
+    def _lane_slots_need_the_object_list(self) -> Scenario:
+        """Lane slots read the kinematics sensor's rows (presence, dx, dy, dvx, dvy of each car)."""
+        features = self.student.features
+        if features not in (None, FeatureMap.RAW) and self.sensor.type is not SensorKind.KINEMATICS:
+            raise ValueError(
+                f"student.features: {features.value} reads the kinematics object list, not a "
+                f"{self.sensor.type.value} sensor; use raw"
+            )
+        return self
+
     @property
     def desired_speed_mps(self) -> float:
         """v* of the task cost's progress term [m/s]: ``cost.desired_speed_mps``, else the top target speed."""

@@ -171,3 +171,20 @@ def test_final_evaluations_cannot_be_fewer_than_every_policys():
         pydantic.ValidationError, match=r"final_eval_episodes \(20\) must be at least eval_episodes \(50\)"
     ):
         DAggerConfig(eval_episodes=50, final_eval_episodes=20)
+
+
+def test_lane_slot_features_need_the_kinematics_object_list():
+    doc = _base()
+    doc["sensor"] = {"type": "lidar", "beams": 16}
+    doc["student"] = {"features": "held_wide_lane_slots"}
+    (problem,) = _problems(doc)
+    assert (
+        "student.features: held_wide_lane_slots reads the kinematics object list, not a lidar sensor"
+        in problem
+    )
+    doc["student"] = {"features": "raw"}
+    assert parse_scenario(yaml.safe_dump(doc), source="s.yaml").student.features.value == "raw"
+    doc = _base()
+    doc["student"] = {"features": "held_wyde_lane_slots"}
+    (problem,) = _problems(doc)
+    assert "student.features" in problem and "held_wide_lane_slots" in problem

@@ -117,3 +117,16 @@ def test_wide_slots_see_two_lanes_over_and_who_closes_sideways():
     )
     assert f[behind_one_over + per - 1] == pytest.approx(-0.5)
     assert len(f) == 5 + per * 10
+
+
+def test_lane_slots_on_logs_of_another_sensor_are_one_line():
+    """The scenario check catches a lidar scenario; logs recorded with lidar meet this check in training."""
+    from drive_il.config import LidarSensorConfig
+    from drive_il.errors import PolicyError
+    from drive_il.learning.features import check_feature_map
+    from drive_il.sensors import make_sensor
+
+    lidar = make_sensor(LidarSensorConfig(beams=16)).spec
+    with pytest.raises(PolicyError, match="reads the kinematics object list, not a lidar sensor"):
+        check_feature_map(FeatureMap.HELD_WIDE_SLOTS, lidar, name="s")
+    check_feature_map(FeatureMap.RAW, lidar, name="s")
