@@ -4,8 +4,8 @@ Each item of ``--thresholds`` is ``LANE,OTHER``: the collision probability above
 vetoes a lane change (LANE) or any other meta-action (OTHER); a student ships one threshold for all
 (``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
 first is paired with the first (exact McNemar on the seeds only one of them crashed on). The veto here runs
-in Python on the student's head outputs (``Student.proposal``): the same rule as the C kernel's, with
-per-action limits, for tuning only. Validation seeds, unless a final measurement is meant.
+in numpy on the student's head outputs (``Student.proposal``, then :func:`~drive_il.learning.students.veto`,
+the rule the C kernel applies) with per-action limits, for tuning only. Validation seeds, unless a final measurement is meant.
 
     nice -n 10 python benchmarks/safety_threshold.py logs/demo/policy_6 --start 200300 --episodes 300 \\
         --thresholds "0.05,0.05;0.02,0.05;0.02,0.1" --workers 2
@@ -29,8 +29,7 @@ from drive_il.config import Scenario
 from drive_il.evaluation.metrics import summarize, wilson_interval
 from drive_il.evaluation.paired import compare_collisions
 from drive_il.evaluation.records import completed
-from drive_il.learning.kernels import risk_limit
-from drive_il.learning.students import META_ACTIONS, Student
+from drive_il.learning.students import META_ACTIONS, Student, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
@@ -48,7 +47,7 @@ class PerActionVeto(Policy):
 
     def __init__(self, student: Student, *, lane: float, other: float) -> None:
         self.student, self.name = student, f"lane {lane:g}, other {other:g}"
-        self.limits = np.array([risk_limit(lane if a in LANE_CHANGES else other) for a in META_ACTIONS])
+        self.thresholds = [lane if a in LANE_CHANGES else other for a in META_ACTIONS]
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)
@@ -56,9 +55,7 @@ class PerActionVeto(Policy):
     def choose(self, observation: np.ndarray) -> Decision:
         _, out = self.student.proposal(observation)
         n = len(META_ACTIONS)
-        logits, risk = out[:n], out[n:].astype(np.float64)
-        allowed = risk <= self.limits
-        k = int(np.where(allowed, logits, -np.inf).argmax()) if allowed.any() else int(risk.argmin())
+        k = int(veto(out[None, :n], out[None, n:], threshold=self.thresholds)[0])
         return Decision(action=META_ACTIONS[k], driver=Driver.STUDENT)
 
 

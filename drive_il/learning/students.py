@@ -18,7 +18,6 @@ differs is refused with a message naming both.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -59,19 +58,25 @@ def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     return 4
 
 
-def veto(logits: Sequence[float], risk_logits: Sequence[float], *, threshold: float) -> int:
-    """The best action whose predicted collision probability is at most ``threshold``.
+def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float | Sequence[float]) -> np.ndarray:
+    """Per row of ``(B, 5)`` logits and collision logits, the best action whose predicted collision
+    probability is at most ``threshold`` (one for every action, or one per action); when every action is
+    vetoed, the least risky. ``(B,)`` indices; the first of equal values wins.
 
     Imitation learns the expert's choice but not how bad each other choice is; a lane change
     into a car alongside is as likely a mistake as a late FASTER, and only one of them is fatal.
     The safety head learns, from the expert's own plans, which actions collide, and the student
-    never takes one it rates above ``threshold``; when every action is vetoed, the least risky.
+    never takes one it rates above ``threshold``. The C kernel applies the same rule while driving, with
+    the limit in float64 as here (numpy would compare float32 logits with a float32-rounded limit).
     """
-    limit = math.log(threshold / (1.0 - threshold))
-    allowed = [k for k, r in enumerate(risk_logits) if r <= limit]  # five floats: plain Python is faster
-    if not allowed:
-        return min(range(len(risk_logits)), key=risk_logits.__getitem__)
-    return max(allowed, key=logits.__getitem__)
+    thresholds = np.broadcast_to(np.asarray(threshold, np.float64), (np.shape(risk_logits)[-1],))
+    limits = np.array([kernels.risk_limit(float(t)) for t in thresholds])
+    risk = np.asarray(risk_logits, np.float64)
+    allowed = risk <= limits
+    choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
+    vetoed_all = ~allowed.any(axis=1)
+    choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)
+    return choice
 
 
 class StudentNet(nn.Module):
@@ -221,18 +226,12 @@ class Student(Policy):
         return self._choice(self._mlp(featurize(observations, self.feature_map, previous)))
 
     def _choice(self, out: np.ndarray) -> np.ndarray:
-        """Meta-action indices ``(B,)`` from head outputs ``(B, 5|10)``: the best logit the veto allows; when it
-        allows none, the least risky action (the C kernel's rule, first of equal values winning)."""
+        """Meta-action indices ``(B,)`` from head outputs ``(B, 5|10)``: the best logit, through :func:`veto`
+        with a safety head."""
         logits = out[:, :N_META_ACTIONS]
         if self.safety_threshold is None:
             return logits.argmax(axis=1)
-        risk = out[:, N_META_ACTIONS:]
-        limit = kernels.risk_limit(self.safety_threshold)
-        allowed = risk.astype(np.float64) <= limit  # in float64, as the C kernel compares
-        choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
-        vetoed_all = ~allowed.any(axis=1)
-        choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)
-        return choice
+        return veto(logits, out[:, N_META_ACTIONS:], threshold=self.safety_threshold)
 
     def collision_logits(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
         """The safety head's ``(B, 5)`` logits that each meta-action's best plan collides."""

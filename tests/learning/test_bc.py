@@ -113,9 +113,16 @@ def test_safety_loss_skips_unknown_flags():
 
 
 def test_veto_takes_the_best_allowed_action_or_the_least_risky():
-    logits = [3.0, 2.0, 1.0, 0.0, -1.0]
-    assert veto(logits, [2.0, -3.0, -3.0, -3.0, -3.0], threshold=0.2) == 1
-    assert veto(logits, [2.0, 1.0, 0.5, 3.0, 4.0], threshold=0.2) == 2
+    logits = np.array([[3.0, 2.0, 1.0, 0.0, -1.0]] * 2)
+    choices = veto(
+        logits, np.array([[2.0, -3.0, -3.0, -3.0, -3.0], [2.0, 1.0, 0.5, 3.0, 4.0]]), threshold=0.2
+    )
+    assert choices[0] == 1
+    assert choices[1] == 2
+    per_action = veto(
+        logits[:1], np.array([[-1.0, -1.0, -3.0, -3.0, -3.0]]), threshold=[0.5, 0.2, 0.2, 0.2, 0.2]
+    )
+    assert per_action[0] == 0, "LANE_LEFT's own limit (0.5) lets its risk (p 0.27) through"
 
 
 def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
