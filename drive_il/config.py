@@ -170,10 +170,10 @@ class FeatureMap(enum.StrEnum):
     RAW = "raw"
     LANE_SLOTS = "lane_slots"
     HELD_LANE_SLOTS = "held_lane_slots"
-    """Lane slots held over one missed detection (:func:`hold`): the student's one-step memory."""
+    """Lane slots held over one missed detection (``features.hold``): the student's one-step memory."""
     HELD_WIDE_SLOTS = "held_wide_lane_slots"
-    """Held lane slots two lanes to each side, each with the car's lateral approach speed
-    (:data:`WIDE`): a lane change meets a car that changes into the same lane from two lanes away."""
+    """Held lane slots two lanes to each side, each with the car's lateral approach speed (``features.WIDE``):
+    a lane change meets a car that changes into the same lane from two lanes away."""
 
 
 class StudentConfig(_Frozen):

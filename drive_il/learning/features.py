@@ -177,15 +177,18 @@ def featurize(
     return slots
 
 
+def _is_object_list(spec: FeatureSpec) -> bool:
+    """The kinematics sensor's ``(1+K, 5)`` rows: what lane slots read."""
+    return spec.sensor == "kinematics" and len(spec.shape) == 2
+
+
 def default_feature_map(spec: FeatureSpec) -> FeatureMap:
     """Held lane slots for the object-list sensor, the raw array for the others."""
-    if spec.sensor == "kinematics" and len(spec.shape) == 2:
-        return FeatureMap.HELD_LANE_SLOTS
-    return FeatureMap.RAW
+    return FeatureMap.HELD_LANE_SLOTS if _is_object_list(spec) else FeatureMap.RAW
 
 
 def check_feature_map(feature_map: FeatureMap, spec: FeatureSpec, *, name: str) -> None:
     """Refuse a lane-slot map on a sensor that is not the kinematics object list (it reads its rows)."""
-    if feature_map is not FeatureMap.RAW and not (spec.sensor == "kinematics" and len(spec.shape) == 2):
+    if feature_map is not FeatureMap.RAW and not _is_object_list(spec):
         raise PolicyError(f"{name}: student.features {feature_map.value} reads the kinematics object list, "
                           f"not a {spec.sensor} sensor; use raw")  # fmt: skip
