@@ -153,14 +153,17 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
     Py_buffer view;
     if (PyObject_GetBuffer(observation, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
     Py_ssize_t n = view.len / (Py_ssize_t)sizeof(float);
-    const char *problem = NULL;
-    if (view.itemsize != 4 || view.format == NULL || strcmp(view.format, "f") != 0)
-        problem = "the observation must be float32";
-    else if (self->half_bands == 0 ? n != self->dims[0] : (n % ROW != 0 || n < ROW))
-        problem = "the observation does not have this student's sensor shape";
-    if (problem != NULL) {
+    int not_float32 = view.itemsize != 4 || strcmp(view.format, "f") != 0;
+    if (not_float32 || (self->half_bands == 0 ? n != self->dims[0] : (n % ROW != 0 || n < ROW))) {
         PyBuffer_Release(&view);
-        PyErr_SetString(PyExc_ValueError, problem);
+        if (not_float32)
+            PyErr_SetString(PyExc_ValueError, "the observation must be float32");
+        else if (self->half_bands == 0)
+            PyErr_Format(PyExc_ValueError, "the observation does not have this student's sensor shape: %zd values, "
+                         "the student reads %lld", n, self->dims[0]);
+        else
+            PyErr_Format(PyExc_ValueError, "the observation does not have this student's sensor shape: %zd values "
+                         "are not rows of 5 (presence, x, y, vx, vy)", n);
         return NULL;
     }
     const float *in = (const float *)view.buf;
@@ -173,20 +176,29 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
     return out;
 }
 
-static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
+/* The meta-action index for one observation, or -1 with an exception set. */
+static int chosen(Kernel *self, PyObject *observation, const char *method) {
+    if (self->actions == 0) {
+        PyErr_Format(PyExc_TypeError, "%s() needs a meta-action student; use outputs()", method);
+        return -1;
+    }
     float x[MAX_SLOT_INPUTS];
     const float *out = outputs_of(self, observation, x);
-    if (out == NULL) return NULL;
-    PyObject *choice = PyTuple_GET_ITEM(self->choices, meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
+    if (out == NULL) return -1;
+    return meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit);
+}
+
+static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
+    int k = chosen(self, observation, "choose");
+    if (k < 0) return NULL;
+    PyObject *choice = PyTuple_GET_ITEM(self->choices, k);
     Py_INCREF(choice);
     return choice;
 }
 
 static PyObject *Kernel_meta_action(Kernel *self, PyObject *observation) {
-    float x[MAX_SLOT_INPUTS];
-    const float *out = outputs_of(self, observation, x);
-    if (out == NULL) return NULL;
-    return PyLong_FromLong(meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit));
+    int k = chosen(self, observation, "meta_action");
+    return k < 0 ? NULL : PyLong_FromLong(k);
 }
 
 static PyObject *Kernel_outputs(Kernel *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -302,25 +314,9 @@ static void Kernel_dealloc(Kernel *self) {
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-static PyObject *Kernel_choose_checked(Kernel *self, PyObject *observation) {
-    if (self->actions == 0) {
-        PyErr_SetString(PyExc_TypeError, "choose() needs a meta-action student; use outputs()");
-        return NULL;
-    }
-    return Kernel_choose(self, observation);
-}
-
-static PyObject *Kernel_meta_action_checked(Kernel *self, PyObject *observation) {
-    if (self->actions == 0) {
-        PyErr_SetString(PyExc_TypeError, "meta_action() needs a meta-action student; use outputs()");
-        return NULL;
-    }
-    return Kernel_meta_action(self, observation);
-}
-
 static PyMethodDef Kernel_methods[] = {
-    {"choose", (PyCFunction)Kernel_choose_checked, METH_O, "choices[the meta-action index] for one observation"},
-    {"meta_action", (PyCFunction)Kernel_meta_action_checked, METH_O, "the meta-action index for one observation"},
+    {"choose", (PyCFunction)Kernel_choose, METH_O, "choices[the meta-action index] for one observation"},
+    {"meta_action", (PyCFunction)Kernel_meta_action, METH_O, "the meta-action index for one observation"},
     {"outputs", (PyCFunction)(void (*)(void))Kernel_outputs, METH_FASTCALL, "outputs(observation, out): out <- the head outputs"},
     {"reset", (PyCFunction)Kernel_reset, METH_NOARGS, "forget the last frame (an episode starts)"},
     {"__reduce__", (PyCFunction)Kernel_reduce, METH_NOARGS, NULL},
