@@ -1,9 +1,11 @@
 """Why a student crashed: it re-drives the given seeds while the expert labels every state, without driving.
 
 For each seed it prints how the episode ended. For a collision it also prints the last ``--last``
-decisions, each with the student's action, the expert's label there, and the safety head's collision
-probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER). The student decides
-exactly as it does when it drives: one ``proposal`` per state, so its one-frame memory advances once.
+decisions, each with the student's action, the expert's label there, the safety head's collision
+probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER), and the expert's
+safety label for each (1: its best plan starting with that action collides), then each nearby car
+the sensor's frame missed (within 25 m ahead or behind, one lane to either side). The student decides
+exactly as it does when it drives: one ``proposal`` per state, so its memory advances once.
 Use crash seeds from a run's ``eval/<policy>.json`` (validation seeds for anything tuned on).
 
     python benchmarks/crash_diagnosis.py logs/demo/policy_6 --seeds 200003,200012 --scenario highway
@@ -29,6 +31,7 @@ from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.episode import run_episode
 from drive_il.scenarios import load_scenario
+from drive_il.sensors.base import others_in_ego_frame
 from drive_il.sim.actions import MetaAction
 from drive_il.sim.factory import make_backend
 
@@ -41,6 +44,22 @@ class Step:
     expert: MetaAction
     collision_probability: np.ndarray
     """``(5,)`` per meta-action, by ``MetaAction`` value."""
+    expert_collides: tuple[bool, ...]
+    """Per meta-action: the expert's best plan starting with it collides (the hard safety label)."""
+    missed_m: np.ndarray
+    """``(M, 2)`` true (dx, dy) [m] of the cars within 25 m ahead or behind and one lane to either side
+    that no row of the sensor's frame reports within 3 m of: missed detections."""
+
+
+def missed_cars(vector: np.ndarray, world) -> np.ndarray:
+    """The nearby cars of ``world`` the kinematics frame ``vector`` ``(1+K, 5)`` does not report (see ``Step``)."""
+    dpos, _ = others_in_ego_frame(world)
+    near = dpos[(np.abs(dpos[:, 0]) < 25.0) & (np.abs(dpos[:, 1]) < 6.0)]
+    rows = vector[1:][vector[1:, 0] > 0.5, 1:3]
+    if len(rows) == 0:
+        return near
+    distance = np.hypot(near[:, None, 0] - rows[None, :, 0], near[:, None, 1] - rows[None, :, 1])
+    return near[(distance >= 3.0).all(axis=1)]
 
 
 class Watched(Policy):
@@ -62,7 +81,16 @@ class Watched(Policy):
         action, out = self.student.proposal(vector)
         label = self.expert.choose(world).label
         risk = 1.0 / (1.0 + np.exp(-out[len(META_ACTIONS) :].astype(np.float64)))
-        self.steps.append(Step(action, label.action, risk))
+        plan = label.plan
+        self.steps.append(
+            Step(
+                action,
+                label.action,
+                risk,
+                plan.action_collides if plan else (),
+                missed_cars(np.asarray(vector), world),
+            )
+        )
         return Decision(action=action, driver=Driver.STUDENT)
 
 
@@ -83,7 +111,10 @@ def main() -> int:
                 continue
             for k, step in enumerate(watched.steps[-args.last :]):
                 print(f"  t-{min(args.last, len(watched.steps)) - k}: student {step.student.name:<10} "
-                      f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)}")  # fmt: skip
+                      f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)} "
+                      f"expert's best plan collides {np.array(step.expert_collides, int)}")  # fmt: skip
+                for dx, dy in step.missed_m:
+                    print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m")
     return 0
 
 

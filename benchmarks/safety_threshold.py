@@ -1,14 +1,15 @@
 """A trained student's safety veto re-tuned without retraining: collisions and speed per threshold, paired.
 
-Each item of ``--thresholds`` is ``LANE,OTHER``: the collision probability above which the safety head
-vetoes a lane change (LANE) or any other meta-action (OTHER); a student ships one threshold for all
-(``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
+Each item of ``--thresholds`` is ``LANE,OTHER`` or ``LANE,OTHER,FALLBACK``: the collision probability
+above which the safety head vetoes a lane change (LANE) or any other meta-action (OTHER), and what it does
+when it vetoes every action (``least_risky``, the default, or ``policy``: see ``VetoFallback``); a student
+ships one threshold for all (``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
 first is paired with the first (exact McNemar on the seeds only one of them crashed on). The veto here runs
 in numpy on the student's head outputs (``Student.proposal``, then :func:`~drive_il.learning.students.veto`,
 the rule the C kernel applies) with per-action limits, for tuning only. Validation seeds, unless a final measurement is meant.
 
     nice -n 10 python benchmarks/safety_threshold.py logs/demo/policy_6 --start 200300 --episodes 300 \\
-        --thresholds "0.05,0.05;0.02,0.05;0.02,0.1" --workers 2
+        --thresholds "0.05,0.05;0.02,0.05;0.05,0.05,policy" --workers 2
 """
 
 from __future__ import annotations
@@ -21,11 +22,12 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
-from drive_il.config import Scenario
+from drive_il.config import Scenario, VetoFallback
 from drive_il.evaluation.metrics import summarize, wilson_interval
 from drive_il.evaluation.paired import compare_collisions
 from drive_il.evaluation.records import completed
@@ -45,9 +47,9 @@ class PerActionVeto(Policy):
 
     observes = Observes.SENSOR
 
-    def __init__(self, student: Student, *, lane: float, other: float) -> None:
-        self.student, self.name = student, f"lane {lane:g}, other {other:g}"
-        self.thresholds = [lane if a in LANE_CHANGES else other for a in META_ACTIONS]
+    def __init__(self, student: Student, item: Item) -> None:
+        self.student, self.name, self.fallback = student, item.name, item.fallback
+        self.thresholds = [item.lane if a in LANE_CHANGES else item.other for a in META_ACTIONS]
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)
@@ -55,22 +57,46 @@ class PerActionVeto(Policy):
     def choose(self, observation: np.ndarray) -> Decision:
         _, out = self.student.proposal(observation)
         n = len(META_ACTIONS)
-        k = int(veto(out[None, :n], out[None, n:], threshold=self.thresholds)[0])
+        k = int(
+            veto(out[None, :n], out[None, n:], threshold=self.thresholds, when_all_vetoed=self.fallback)[0]
+        )
         return Decision(action=META_ACTIONS[k], driver=Driver.STUDENT)
 
 
-def _policy(folder: str, lane: float, other: float, scenario: Scenario) -> Policy:
-    return PerActionVeto(Student.load(folder, scenario=scenario), lane=lane, other=other)
+@dataclass(frozen=True)
+class Item:
+    """One veto setting to drive: thresholds for lane changes and the other actions, and the fallback."""
+
+    lane: float
+    other: float
+    fallback: VetoFallback = VetoFallback.LEAST_RISKY
+
+    @property
+    def name(self) -> str:
+        extra = "" if self.fallback is VetoFallback.LEAST_RISKY else f", all vetoed: {self.fallback.value}"
+        return f"lane {self.lane:g}, other {self.other:g}{extra}"
 
 
-def _pairs(text: str) -> list[tuple[float, float]]:
-    try:
-        pairs = [tuple(float(x) for x in item.split(",")) for item in text.split(";")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected LANE,OTHER;LANE,OTHER;...") from None
-    if any(len(p) != 2 or not all(0 < x < 1 for x in p) for p in pairs):
-        raise argparse.ArgumentTypeError(f"{text!r}: each item is two probabilities in (0, 1)")
-    return pairs
+def _policy(folder: str, item: Item, scenario: Scenario) -> Policy:
+    return PerActionVeto(Student.load(folder, scenario=scenario), item)
+
+
+def _items(text: str) -> list[Item]:
+    items = []
+    for part in text.split(";"):
+        fields = part.split(",")
+        try:
+            lane, other = (float(x) for x in fields[:2])
+            fallback = VetoFallback(fields[2]) if len(fields) == 3 else VetoFallback.LEAST_RISKY
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{part!r}: expected LANE,OTHER or LANE,OTHER,FALLBACK "
+                f"(fallback: {', '.join(f.value for f in VetoFallback)})"
+            ) from None
+        if len(fields) > 3 or not (0 < lane < 1 and 0 < other < 1):
+            raise argparse.ArgumentTypeError(f"{part!r}: two probabilities in (0, 1), then a fallback")
+        items.append(Item(lane, other, fallback))
+    return items
 
 
 def main() -> int:
@@ -80,7 +106,10 @@ def main() -> int:
     ap.add_argument("--start", type=int, required=True, help="first seed (validation: 200000+)")
     ap.add_argument("--episodes", type=int, default=300)
     ap.add_argument(
-        "--thresholds", type=_pairs, required=True, help='"LANE,OTHER;..."; the first is the baseline'
+        "--thresholds",
+        type=_items,
+        required=True,
+        help='"LANE,OTHER[,FALLBACK];..."; the first is the baseline',
     )
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
@@ -89,13 +118,13 @@ def main() -> int:
     executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
     baseline = None
     with executor:
-        for lane, other in args.thresholds:
-            records = completed(run_episodes(scenario, partial(_policy, args.student, lane, other), seeds,
+        for item in args.thresholds:
+            records = completed(run_episodes(scenario, partial(_policy, args.student, item), seeds,
                                              executor=executor))  # fmt: skip
             collided = {r.seed: bool(r.collided) for r in records}
             crashes = sum(collided.values())
             low, high = wilson_interval(crashes, len(records))
-            line = (f"lane {lane:g}, other {other:g}: {crashes}/{len(records)} collisions "
+            line = (f"{item.name}: {crashes}/{len(records)} collisions "
                     f"[{100 * low:.1f}, {100 * high:.1f}], {summarize(records).mean_speed_mps:.2f} m/s")  # fmt: skip
             if baseline is None:
                 baseline = collided

@@ -171,9 +171,21 @@ class FeatureMap(enum.StrEnum):
     LANE_SLOTS = "lane_slots"
     HELD_LANE_SLOTS = "held_lane_slots"
     """Lane slots held over one missed detection (``features.hold``): the student's one-step memory."""
+    HELD2_LANE_SLOTS = "held2_lane_slots"
+    """Lane slots held over two missed detections in a row: a two-step memory."""
     HELD_WIDE_SLOTS = "held_wide_lane_slots"
     """Held lane slots two lanes to each side, each with the car's lateral approach speed (``features.WIDE``):
     a lane change meets a car that changes into the same lane from two lanes away."""
+
+
+class VetoFallback(enum.StrEnum):
+    """What the safety veto does when it rates every meta-action above its threshold."""
+
+    LEAST_RISKY = "least_risky"
+    """Take the action the safety head rates least likely to collide."""
+    POLICY = "policy"
+    """Take the imitation head's best action, as without a veto: the head's ranking among actions it
+    rates all unsafe is not what it was trained for."""
 
 
 class StudentConfig(_Frozen):

@@ -5,8 +5,8 @@
  * student (lane slots held over one frame, MLP 128x128, safety veto), validation seeds 200000-200005,
  * mean per decision: numba's compiled kernels 19.6 us (of which 8.6 us was numba's dispatch of seven
  * arguments: an empty numba function with them cost that much), a ctypes call into the same C code
- * 31 us, this extension 13.7 us. This object holds the weights and the one-frame memory itself, so a
- * call passes one argument.
+ * 31 us, this extension 13.7 us. This object holds the weights and the memory of the last frames
+ * itself, so a call passes one argument.
  *
  * What it computes is what drive_il.learning.features.lane_slots, .hold and the batch MLP compute, in
  * the same order: the lane-slot features in double precision, then float32 matrix products summed
@@ -18,7 +18,8 @@
  *   layer, the normalisation folded into the first layer;
  * - dims: int64 (layers + 1,): the input width, the hidden widths, the output width;
  * - half_bands: 0 for the raw sensor array, else the lane slots cover that many lanes on each side
- *   (drive_il.learning.features.SlotLayout), with lateral (the approach speed per slot) and held;
+ *   (drive_il.learning.features.SlotLayout), with lateral (the approach speed per slot) and memory
+ *   (the frames the slots are held over, 0 to MAX_MEMORY);
  * - actions: the number of meta-actions (the outputs are that many logits, then as many collision
  *   logits with a safety head), or 0 for a continuous student;
  * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index.
@@ -37,6 +38,7 @@
 #define LANE_WIDTH_M 4.0
 #define NO_GAP_M 100.0
 #define CAR_LENGTH_M 5.0
+#define MAX_MEMORY 4
 #define MAX_LAYERS 16
 
 typedef struct {
@@ -45,19 +47,20 @@ typedef struct {
     Py_ssize_t flat_len;
     long long dims[MAX_LAYERS + 1];
     int layers;
-    int half_bands, lateral, held, slot_inputs;
+    int half_bands, lateral, memory_frames, slot_inputs;
     int actions;
     double risk_limit;
     PyObject *choices;
     float *scratch; /* two buffers of the widest layer */
     long long widest;
-    double memory[MAX_SLOT_INPUTS + 1]; /* last frame's slot features; [slot_inputs] 1.0 once a frame was seen */
+    /* the last frames' slot features, most recent first; [slot_inputs] 1.0 once that frame was seen */
+    double memory[MAX_MEMORY][MAX_SLOT_INPUTS + 1];
 } Kernel;
 
-/* x[:slot_inputs] <- the lane slots of one (rows, 5) observation; memory <- this frame's. Slot k is
- * band k / 2 - half_bands, ahead when k is even; held, a slot whose car was closer a frame ago keeps
- * that reading. */
-static void lane_slots(const Kernel *self, const float *obs, Py_ssize_t rows, double *memory, float *x) {
+/* x[:slot_inputs] <- the lane slots of one (rows, 5) observation; memory[0] <- this frame's, the older
+ * frames shifted back. Slot k is band k / 2 - half_bands, ahead when k is even; held, a slot keeps the
+ * reading of whichever remembered frame saw its car closest (ties: the more recent). */
+static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x) {
     const int half = self->half_bands, slots = 2 * (2 * half + 1), per = PER_SLOT + self->lateral;
     const int n = self->slot_inputs;
     double centre[MAX_SLOTS], closing[MAX_SLOTS], approach[MAX_SLOTS], current[MAX_SLOT_INPUTS];
@@ -94,17 +97,22 @@ static void lane_slots(const Kernel *self, const float *obs, Py_ssize_t rows, do
         s[4] = gap >= 0.0 ? 0.0 : (gap <= -CAR_LENGTH_M ? 1.0 : -gap / CAR_LENGTH_M);
         if (self->lateral) s[5] = approach[k];
     }
-    int seen = memory[n] > 0.5;
-    for (int i = 0; i < n; i++) x[i] = (float)current[i];
-    if (self->held && seen) {
+    double best[MAX_SLOT_INPUTS];
+    memcpy(best, current, n * sizeof(double));
+    for (int m = 0; m < self->memory_frames; m++) {
+        const double *frame = self->memory[m];
+        if (frame[n] <= 0.5) break; /* not seen yet: neither is any older frame */
         for (int k = 0; k < slots; k++) {
             int o = EGO_FEATURES + per * k;
-            if (memory[o] < current[o])
-                for (int j = o; j < o + per; j++) x[j] = (float)memory[j];
+            if (frame[o] < best[o]) memcpy(best + o, frame + o, per * sizeof(double));
         }
     }
-    memcpy(memory, current, n * sizeof(double));
-    memory[n] = 1.0;
+    for (int i = 0; i < n; i++) x[i] = (float)best[i];
+    for (int m = self->memory_frames - 1; m > 0; m--) memcpy(self->memory[m], self->memory[m - 1], sizeof self->memory[m]);
+    if (self->memory_frames > 0) {
+        memcpy(self->memory[0], current, n * sizeof(double));
+        self->memory[0][n] = 1.0;
+    }
 }
 
 /* The head outputs for input x (tanh between layers, none after the last); returns where they are. */
@@ -168,7 +176,7 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
     }
     const float *in = (const float *)view.buf;
     if (self->half_bands > 0) {
-        lane_slots(self, in, n / ROW, self->memory, x);
+        lane_slots(self, in, n / ROW, x);
         in = x;
     }
     const float *out = mlp(self, in);
@@ -228,7 +236,7 @@ static PyObject *Kernel_reset(Kernel *self, PyObject *Py_UNUSED(unused)) {
 }
 
 static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
-    /* A copy starts a fresh episode: the one-frame memory is not carried. */
+    /* A copy starts a fresh episode: the memory is not carried. */
     PyObject *flat = PyBytes_FromStringAndSize((const char *)self->flat, self->flat_len * (Py_ssize_t)sizeof(float));
     PyObject *dims = PyBytes_FromStringAndSize((const char *)self->dims, (self->layers + 1) * (Py_ssize_t)sizeof(long long));
     if (flat == NULL || dims == NULL) {
@@ -236,16 +244,16 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidO)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->held,
+    return Py_BuildValue("O(NNiiiidO)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
                          self->actions, self->risk_limit, self->choices ? self->choices : Py_None);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int half_bands, lateral, held, actions;
+    int half_bands, lateral, memory_frames, actions;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ippidO", &flat, &dims, &half_bands, &lateral, &held, &actions, &risk_limit, &choices))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit, &choices))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -253,6 +261,8 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         problem = "dims must hold 2 to 17 int64 widths";
     else if (half_bands < 0 || half_bands > MAX_HALF_BANDS)
         problem = "half_bands must be 0 (the raw array) to 2 (lane slots two lanes to each side)";
+    else if (memory_frames < 0 || memory_frames > MAX_MEMORY)
+        problem = "memory must be 0 to 4 frames";
     else if (actions < 0 || (actions > 0 && (!PyTuple_Check(choices) || PyTuple_GET_SIZE(choices) != actions)))
         problem = "choices must be a tuple of one value per meta-action";
     Py_ssize_t expected = 0;
@@ -291,7 +301,7 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         self->widest = widest;
         self->half_bands = half_bands;
         self->lateral = lateral != 0;
-        self->held = held != 0;
+        self->memory_frames = half_bands > 0 ? memory_frames : 0;
         self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
@@ -318,14 +328,14 @@ static PyMethodDef Kernel_methods[] = {
     {"choose", (PyCFunction)Kernel_choose, METH_O, "choices[the meta-action index] for one observation"},
     {"meta_action", (PyCFunction)Kernel_meta_action, METH_O, "the meta-action index for one observation"},
     {"outputs", (PyCFunction)(void (*)(void))Kernel_outputs, METH_FASTCALL, "outputs(observation, out): out <- the head outputs"},
-    {"reset", (PyCFunction)Kernel_reset, METH_NOARGS, "forget the last frame (an episode starts)"},
+    {"reset", (PyCFunction)Kernel_reset, METH_NOARGS, "forget the remembered frames (an episode starts)"},
     {"__reduce__", (PyCFunction)Kernel_reduce, METH_NOARGS, NULL},
     {NULL, NULL, 0, NULL},
 };
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, held, actions, risk_limit, choices): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,
@@ -346,7 +356,8 @@ PyMODINIT_FUNC PyInit__kernels(void) {
         Py_DECREF(module);
         return NULL;
     }
-    if (PyModule_AddIntConstant(module, "MAX_HALF_BANDS", MAX_HALF_BANDS) < 0) {
+    if (PyModule_AddIntConstant(module, "MAX_HALF_BANDS", MAX_HALF_BANDS) < 0 ||
+        PyModule_AddIntConstant(module, "MAX_MEMORY", MAX_MEMORY) < 0) {
         Py_DECREF(module);
         return NULL;
     }

@@ -174,12 +174,12 @@ def train_student(
         val = train
     feature_map = config.features or default_feature_map(data.spec)
     check_feature_map(feature_map, data.spec, name=name)
-    normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.previous_observations))
+    normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.history))
     device = _device(config.device)
     tensors = {
         split: (
             torch.as_tensor(
-                normalizer(featurize(part.observations, feature_map, part.previous_observations)),
+                normalizer(featurize(part.observations, feature_map, part.history)),
                 device=device,
             ),
             torch.as_tensor(

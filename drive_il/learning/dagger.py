@@ -128,9 +128,9 @@ def agreement_on(student: Student, data: Dataset, scenario: Scenario) -> float:
     if len(data) == 0:
         return math.nan
     if scenario.action.space is ActionSpace.DISCRETE_META:
-        chosen = student.decisions(data.observations, data.previous_observations)
+        chosen = student.decisions(data.observations, data.history)
         return float((chosen == data.label_meta).mean())
-    outputs = student.forward(data.observations, data.previous_observations)
+    outputs = student.forward(data.observations, data.history)
     return agreement(outputs, targets_of(data, scenario), scenario.action.space)
 
 

@@ -51,8 +51,12 @@ class SlotLayout:
     """Lanes covered on each side of the ego's own: 1 gives bands -1, 0, +1."""
     lateral: bool
     """Per slot also the car's lateral speed towards the ego [m/s] (positive: closing sideways)."""
-    held: bool
-    """Held over one frame (:func:`hold`)."""
+    memory: int
+    """Frames held over (:func:`hold`): 0 none, 1 the last frame, 2 the last two."""
+
+    @property
+    def held(self) -> bool:
+        return self.memory > 0
 
     @property
     def bands(self) -> tuple[int, ...]:
@@ -72,13 +76,14 @@ class SlotLayout:
         return EGO_FEATURES + self.per_slot * self.slots
 
 
-NARROW = SlotLayout(half_bands=1, lateral=False, held=False)
+NARROW = SlotLayout(half_bands=1, lateral=False, memory=0)
 """The lane slots of :data:`FeatureMap.LANE_SLOTS`: the ego's lane and one lane each side."""
-WIDE = SlotLayout(half_bands=2, lateral=True, held=True)
+WIDE = SlotLayout(half_bands=2, lateral=True, memory=1)
 """The slots of :data:`FeatureMap.HELD_WIDE_SLOTS`."""
 LAYOUTS = {
     FeatureMap.LANE_SLOTS: NARROW,
-    FeatureMap.HELD_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, held=True),
+    FeatureMap.HELD_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=1),
+    FeatureMap.HELD2_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=2),
     FeatureMap.HELD_WIDE_SLOTS: WIDE,
 }
 """The lane-slot layout of each feature map that has one (the raw map has none)."""
@@ -142,39 +147,58 @@ def lane_slots(observations: np.ndarray, layout: SlotLayout = NARROW) -> np.ndar
     return np.concatenate(out, axis=1).astype(np.float32)
 
 
-def hold(current: np.ndarray, previous: np.ndarray, layout: SlotLayout = NARROW) -> np.ndarray:
-    """Per slot, the reading of whichever frame saw the closer car: ``(B, F)`` slot features each.
+def hold(current: np.ndarray, *earlier: np.ndarray, layout: SlotLayout = NARROW) -> np.ndarray:
+    """Per slot, the reading of whichever frame saw the closest car: ``(B, F)`` slot features each.
 
+    ``earlier``: the slot features of earlier frames, most recent first (ties keep the more recent).
     The sensor misses each car in 5% of its frames (``dropout``), and a frame without the car
     alongside reads as a free lane: without a memory, that was about 40% of a BC student's
     crashes on the default scenario (38% of episodes with dropout, 22% with the same student
-    and no dropout). A tracker coasts a track through a missed detection; this does the same
-    for one frame, conservatively (a car that really left a slot is kept one frame longer).
+    and no dropout). A tracker coasts a track through missed detections; this does the same,
+    conservatively (a car that really left a slot is kept as many frames longer). One frame is
+    not always enough: of the default student's 10 crashes on validation seeds 200000-200299, in 4
+    the car it changed lanes into had been missed in both the current and the last frame.
     """
     out = np.array(current, np.float32, copy=True)
-    prev = np.asarray(previous, np.float32)
-    for slot in range(layout.slots):
-        cols = slice(EGO_FEATURES + layout.per_slot * slot, EGO_FEATURES + layout.per_slot * (slot + 1))
-        closer = prev[:, cols.start] < out[:, cols.start]
-        out[closer, cols] = prev[closer, cols]
+    for frame in earlier:
+        prev = np.asarray(frame, np.float32)
+        for slot in range(layout.slots):
+            cols = slice(EGO_FEATURES + layout.per_slot * slot, EGO_FEATURES + layout.per_slot * (slot + 1))
+            closer = prev[:, cols.start] < out[:, cols.start]
+            out[closer, cols] = prev[closer, cols]
     return out
 
 
 def featurize(
-    observations: np.ndarray, feature_map: FeatureMap, previous: np.ndarray | None = None
+    observations: np.ndarray, feature_map: FeatureMap, history: np.ndarray | None = None
 ) -> np.ndarray:
     """``(B, *spec.shape)`` observations to the network's ``(B, F)`` input.
 
-    ``previous`` holds each sample's observation one decision earlier (the same observation at an
-    episode's first step, as a student has just after a reset); only held lane slots read it.
+    ``history``: each sample's earlier observations, ``(B, H, *spec.shape)`` most recent first, or
+    ``(B, *spec.shape)`` for the one decision before. An episode's first steps repeat its first
+    observation, as a student has just after a reset. Only held lane slots read it, as many frames as
+    their ``memory``; without it every earlier frame is the observation itself.
     """
     if feature_map is FeatureMap.RAW:
         return np.asarray(observations, np.float32).reshape(len(observations), -1)
     layout = LAYOUTS[feature_map]
     slots = lane_slots(observations, layout)
-    if layout.held:
-        return hold(slots, lane_slots(observations if previous is None else previous, layout), layout)
-    return slots
+    if not layout.held:
+        return slots
+    obs = np.asarray(observations)
+    if history is None:
+        frames = [obs] * layout.memory
+    else:
+        history = np.asarray(history)
+        if history.ndim == obs.ndim:
+            history = history[:, None]
+        if history.shape[1] < layout.memory or history.shape[2:] != obs.shape[1:]:
+            raise ValueError(
+                f"{feature_map.value} holds {layout.memory} earlier frames of {obs.shape[1:]}, "
+                f"the history gives {history.shape[1:]}"
+            )
+        frames = [history[:, m] for m in range(layout.memory)]
+    return hold(slots, *(lane_slots(f, layout) for f in frames), layout=layout)
 
 
 def _is_object_list(spec: FeatureSpec) -> bool:

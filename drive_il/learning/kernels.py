@@ -56,11 +56,11 @@ def make_kernel(
     ``choices``: for a meta-action student, what ``Kernel.choose`` returns for each meta-action index
     (the logits come first, then as many collision logits with a safety head); empty for a continuous
     student, which reads ``Kernel.outputs(observation, out)``. ``Kernel.reset()`` starts an episode
-    (the held lane slots forget the last frame); a copy of a kernel starts one too.
+    (the held lane slots forget the frames they remember); a copy of a kernel starts one too.
     """
     flat, dims = pack_layers(layers)
     layout = LAYOUTS.get(features)
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
-        bool(layout and layout.held), len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
+        layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
     )  # fmt: skip

@@ -8,7 +8,8 @@ interface, batch size free:
 - input ``observation``: float32 ``(B, *spec.shape)``, the sensor's array;
 - input ``previous_observation`` (students with held lane slots only): the same sensor's array one
   decision earlier; at an episode's first decision, the observation itself (what the student does
-  after a reset);
+  after a reset); with slots held over two frames also ``previous_observation_2``, two decisions
+  earlier (the episode's first observation while there is none);
 - output ``action``: int64 ``(B,)`` meta-action indices (``LANE_LEFT, IDLE, LANE_RIGHT, FASTER,
   SLOWER``), veto applied; or float64 ``(B, 2)`` (acceleration [m/s^2], steering [rad]);
 - output ``outputs``: float32 ``(B, H)``, the network's head: 5 logits, then 5 collision logits with a
@@ -49,9 +50,11 @@ def require_onnx() -> None:
         raise PolicyError(MISSING) from None
 
 
-def needs_previous(student: Student) -> bool:
+def history_inputs(student: Student) -> list[str]:
+    """The inputs for the earlier observations the student's feature map holds over, most recent first."""
     layout = LAYOUTS.get(student.feature_map)
-    return layout is not None and layout.held
+    frames = layout.memory if layout is not None else 0
+    return [PREVIOUS if m == 1 else f"{PREVIOUS}_{m}" for m in range(1, frames + 1)]
 
 
 def student_model(student: Student):
@@ -68,11 +71,9 @@ def student_model(student: Student):
     if student.feature_map is FeatureMap.RAW:
         x = g.op("Flatten", OBSERVATION, axis=1)
     else:
-        if needs_previous(student):
-            inputs.append(helper.make_tensor_value_info(PREVIOUS, TensorProto.FLOAT, shape))
-        x = og.features_nodes(
-            g, OBSERVATION, PREVIOUS if needs_previous(student) else None, LAYOUTS[student.feature_map]
-        )
+        earlier = history_inputs(student)
+        inputs += [helper.make_tensor_value_info(name, TensorProto.FLOAT, shape) for name in earlier]
+        x = og.features_nodes(g, OBSERVATION, earlier, LAYOUTS[student.feature_map])
     layers = student.folded_layers  # what the student drives with, so both compute the same
     og.mlp_nodes(g, x, layers, OUTPUTS)
     head = layers[-1][1].shape[0]
@@ -118,7 +119,7 @@ def export_onnx(student_folder: Path, out: Path) -> Path:
 class OnnxStudent(Policy):
     """An exported student driving through onnxruntime, one decision per call (batch 1, one thread).
 
-    It keeps the last observation for ``previous_observation``, as the student keeps its memory.
+    It keeps the last observations for ``previous_observation`` (and ``_2``), as the student keeps its memory.
     """
 
     observes = Observes.SENSOR
@@ -136,26 +137,37 @@ class OnnxStudent(Policy):
         self.name = name
         self.action = student.action
         self._meta = student.action.space is ActionSpace.DISCRETE_META
-        self._previous: np.ndarray | None = None
-        self._needs_previous = needs_previous(student)
+        self._history_inputs = history_inputs(student)
+        self._earlier: list[np.ndarray] = []
 
     def reset(self, *, seed: int) -> None:
-        self._previous = None
+        self._earlier = []
 
     def run(
-        self, observations: np.ndarray, previous: np.ndarray | None = None
+        self, observations: np.ndarray, history: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``(action, outputs)`` for a batch (``previous``: see the module docstring; default the batch itself)."""
+        """``(action, outputs)`` for a batch. ``history``: ``(B, H, *shape)`` earlier observations, most recent
+        first, or ``(B, *shape)`` the one before (see the module docstring); default the batch itself."""
         feeds = {OBSERVATION: observations}
-        if self._needs_previous:
-            feeds[PREVIOUS] = observations if previous is None else previous
+        if history is not None and history.ndim == observations.ndim:
+            history = history[:, None]
+        if history is not None and history.shape[1] < len(self._history_inputs):
+            raise ValueError(f"this student holds {len(self._history_inputs)} earlier frames, "
+                             f"the history gives {history.shape[1]}")  # fmt: skip
+        for m, name in enumerate(self._history_inputs):
+            feeds[name] = observations if history is None else history[:, m]
         action, outputs = self.session.run([ACTION, OUTPUTS], feeds)
         return action, outputs
 
     def choose(self, observation: np.ndarray) -> Decision:
         batch = observation[None].astype(np.float32, copy=False)
-        action, _ = self.run(batch, batch if self._previous is None else self._previous)
-        self._previous = batch
+        frames = len(self._history_inputs)
+        history = None
+        if frames:
+            earlier = self._earlier or [batch]  # before the episode's first frame: the first frame
+            history = np.stack(earlier + earlier[-1:] * (frames - len(earlier)), axis=1)
+        action, _ = self.run(batch, history)
+        self._earlier = [batch, *self._earlier][:frames]
         return Decision(action=self._to_action(action[0]), driver=Driver.STUDENT)
 
     def _to_action(self, value: np.ndarray) -> Action:

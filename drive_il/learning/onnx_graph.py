@@ -6,7 +6,7 @@ sensor's array, not at a feature vector:
 - lane slots (:func:`lane_slot_nodes`): in float64, as the kernel computes them (presence test, lane
   bands by ``Round`` of ``dy / 4 m``, which rounds half to even like ``np.rint``, the nearest car
   ahead and behind per band by ``ArgMin``, whose first-minimum rule is the kernel's strict ``<``);
-- the one-frame hold: per slot, the previous frame's reading where its car was closer;
+- the hold: per slot, an earlier frame's reading where its car was closer;
 - the MLP in float32, the normalisation folded into the first layer exactly as
   :class:`~drive_il.learning.students.Student` folds it;
 - the safety veto (the best logit among actions whose collision logit is at most the limit, compared
@@ -21,6 +21,7 @@ near-ties (tests measure both on recorded states).
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 import onnx
@@ -127,8 +128,8 @@ def lane_slot_nodes(g: Graph, observation: str, layout: SlotLayout) -> tuple[str
 
 
 def hold_nodes(g: Graph, current: str, previous: str) -> str:
-    """:func:`~drive_il.learning.features.hold` on ``(B, S, per_slot)`` slots: a slot whose car was closer last frame
-    keeps last frame's reading."""
+    """:func:`~drive_il.learning.features.hold` over one earlier frame on ``(B, S, per_slot)`` slots: a slot
+    whose car was closer then keeps that reading."""
     closer = g.op("Less", g.columns(previous, 0, 1, axis=2), g.columns(current, 0, 1, axis=2))
     return g.where(closer, previous, current)
 
@@ -138,21 +139,25 @@ def rows(g: Graph, x: str, start: str, stop: str) -> str:
     return g.op("Slice", x, start, stop, g.const([0], np.int64))
 
 
-def features_nodes(g: Graph, observation: str, previous: str | None, layout: SlotLayout) -> str:
-    """The lane-slot feature vector ``(B, layout.inputs)`` float32; held over ``previous`` when given.
+def features_nodes(g: Graph, observation: str, earlier: Sequence[str], layout: SlotLayout) -> str:
+    """The lane-slot feature vector ``(B, layout.inputs)`` float32; held over the ``earlier`` frames (most
+    recent first) when given.
 
-    With ``previous``, both frames go through the slot nodes as one ``(2B, ...)`` batch (half the nodes,
-    which is what a single decision costs onnxruntime).
+    All frames go through the slot nodes as one ``(F B, ...)`` batch (one set of nodes, which is what a
+    single decision costs onnxruntime); a slot keeps the closest reading, ties the more recent.
     """
-    if previous is None:
+    if not earlier:
         ego, slots = lane_slot_nodes(g, observation, layout)
     else:
         batch = g.columns(g.op("Shape", observation), 0, 1, axis=0)
-        ego_both, slots_both = lane_slot_nodes(g, g.op("Concat", observation, previous, axis=0), layout)
-        end = g.const([1 << 62], np.int64)
-        zero = g.const([0], np.int64)
-        ego = rows(g, ego_both, zero, batch)
-        slots = hold_nodes(g, rows(g, slots_both, zero, batch), rows(g, slots_both, batch, end))
+        ego_all, slots_all = lane_slot_nodes(g, g.op("Concat", observation, *earlier, axis=0), layout)
+        bounds = [g.const([0], np.int64), batch]
+        for _ in earlier:
+            bounds.append(g.op("Add", bounds[-1], batch))
+        ego = rows(g, ego_all, bounds[0], bounds[1])
+        slots = rows(g, slots_all, bounds[0], bounds[1])
+        for k in range(1, len(bounds) - 1):
+            slots = hold_nodes(g, slots, rows(g, slots_all, bounds[k], bounds[k + 1]))
     flat = g.op("Reshape", slots, g.const([0, layout.slots * layout.per_slot], np.int64))
     return g.op("Cast", g.op("Concat", ego, flat, axis=1), to=TensorProto.FLOAT)
 

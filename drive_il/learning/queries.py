@@ -156,7 +156,7 @@ def round_rule(
     entropies = None
     if cfg.query is QueryMode.BUDGET:
         states = load_dataset(calibration_logs, world_hash=scenario.world_hash(), labelled_only=False)
-        logits = student.load(scenario=scenario).forward(states.observations, states.previous_observations)
+        logits = student.load(scenario=scenario).forward(states.observations, states.history)
         entropies = entropy_nats(logits)
     return rule_for(
         cfg.query,

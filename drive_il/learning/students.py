@@ -31,7 +31,7 @@ from safetensors.numpy import save as save_tensors
 from torch import nn
 
 from drive_il import __version__
-from drive_il.config import ActionConfig, Scenario
+from drive_il.config import ActionConfig, Scenario, VetoFallback
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
@@ -58,10 +58,17 @@ def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     return 4
 
 
-def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float | Sequence[float]) -> np.ndarray:
+def veto(
+    logits: np.ndarray,
+    risk_logits: np.ndarray,
+    *,
+    threshold: float | Sequence[float],
+    when_all_vetoed: VetoFallback = VetoFallback.LEAST_RISKY,
+) -> np.ndarray:
     """Per row of ``(B, 5)`` logits and collision logits, the best action whose predicted collision
     probability is at most ``threshold`` (one for every action, or one per action); when every action is
-    vetoed, the least risky. ``(B,)`` indices; the first of equal values wins.
+    vetoed, the least risky (or, with ``VetoFallback.POLICY``, the best logit: the veto only restricts
+    where it sees a safe way out). ``(B,)`` indices; the first of equal values wins.
 
     Imitation learns the expert's choice but not how bad each other choice is; a lane change
     into a car alongside is as likely a mistake as a late FASTER, and only one of them is fatal.
@@ -75,7 +82,8 @@ def veto(logits: np.ndarray, risk_logits: np.ndarray, *, threshold: float | Sequ
     allowed = risk <= limits
     choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
     vetoed_all = ~allowed.any(axis=1)
-    choice[vetoed_all] = risk[vetoed_all].argmin(axis=1)
+    fallback = risk if when_all_vetoed is VetoFallback.LEAST_RISKY else -np.asarray(logits, np.float64)
+    choice[vetoed_all] = fallback[vetoed_all].argmin(axis=1)
     return choice
 
 
@@ -210,20 +218,20 @@ class Student(Policy):
         """The float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded into the first."""
         return list(self._layers)
 
-    def forward(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    def forward(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
         """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh.
 
-        ``previous``: each sample's observation one decision earlier (see :func:`featurize`).
+        ``history``: each sample's earlier observations (see :func:`featurize`).
         """
-        out = self._mlp(featurize(observations, self.feature_map, previous))
+        out = self._mlp(featurize(observations, self.feature_map, history))
         return out[:, :N_META_ACTIONS] if self.action.space is ActionSpace.DISCRETE_META else out
 
-    def decisions(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    def decisions(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
         """The meta-actions ``(B,)`` the student takes on a batch, veto included: what it does when it drives.
 
         The batch twin of :meth:`act` and :func:`veto`, for agreement with the expert's labels.
         """
-        return self._choice(self._mlp(featurize(observations, self.feature_map, previous)))
+        return self._choice(self._mlp(featurize(observations, self.feature_map, history)))
 
     def _choice(self, out: np.ndarray) -> np.ndarray:
         """Meta-action indices ``(B,)`` from head outputs ``(B, 5|10)``: the best logit, through :func:`veto`
@@ -233,11 +241,11 @@ class Student(Policy):
             return logits.argmax(axis=1)
         return veto(logits, out[:, N_META_ACTIONS:], threshold=self.safety_threshold)
 
-    def collision_logits(self, observations: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    def collision_logits(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
         """The safety head's ``(B, 5)`` logits that each meta-action's best plan collides."""
         if self.safety_threshold is None:
             raise PolicyError(f"{self.name}: this student has no safety head")
-        return self._mlp(featurize(observations, self.feature_map, previous))[:, N_META_ACTIONS:]
+        return self._mlp(featurize(observations, self.feature_map, history))[:, N_META_ACTIONS:]
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         last = len(self._layers) - 1

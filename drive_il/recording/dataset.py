@@ -22,6 +22,15 @@ from drive_il.sensors.spec import FeatureSpec
 
 COST_COLUMNS = 5
 """Cost-to-go columns: one per meta-action."""
+HISTORY_FRAMES = 2
+"""Earlier observations a data set keeps per step: the longest memory a student's feature map reads."""
+
+
+def history_of(observations: np.ndarray, frames: int = HISTORY_FRAMES) -> np.ndarray:
+    """``(T, frames, *shape)`` one episode's earlier observations per step, most recent first; before the
+    episode's first step, its first observation."""
+    t = np.arange(len(observations))
+    return np.stack([observations[np.maximum(t - m, 0)] for m in range(1, frames + 1)], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,10 +55,11 @@ class Dataset:
             not estimated (filled with NaN when not given).
         label_collides: ``(N, 5)`` int8, per meta-action 1 when the expert's best plan starting with it
             is predicted to collide, 0 when not, -1 where unknown (no plan, or logs older than the field).
-        previous_observations: ``(N, *spec.shape)`` float32, the observation one decision earlier
-            in the same episode (the step's own at the first step, and when not given): what a
-            student with a one-step memory also saw. Taken before any filtering, so a takeover
-            segment's first step still has the student's last observation before it.
+        history: ``(N, HISTORY_FRAMES, *spec.shape)`` float32, the observations one, two, ...
+            decisions earlier in the same episode, most recent first (the episode's first observation
+            where the episode is younger, and the step's own when not given): what a student with a
+            memory also saw. Taken before any filtering, so a takeover segment's first step still has
+            the student's last observations before it.
     """
 
     observations: np.ndarray
@@ -67,7 +77,7 @@ class Dataset:
     action_space: str
     sources: tuple[tuple[str, str], ...]
     cost_to_go: np.ndarray | None = None
-    previous_observations: np.ndarray | None = None
+    history: np.ndarray | None = None
     label_collides: np.ndarray | None = None
 
     def __post_init__(self) -> None:
@@ -76,10 +86,13 @@ class Dataset:
             object.__setattr__(self, "label_collides", np.full((n, COLLIDES_COLUMNS), -1, np.int8))
         if self.cost_to_go is None:
             object.__setattr__(self, "cost_to_go", np.full((n, COST_COLUMNS), np.nan, np.float32))
-        if self.previous_observations is None:
-            object.__setattr__(self, "previous_observations", self.observations)
-        if self.previous_observations.shape != self.observations.shape:
-            raise ValueError("previous_observations must have the observations' shape")
+        if self.history is None:
+            repeated = np.repeat(self.observations[:, None], HISTORY_FRAMES, axis=1)
+            object.__setattr__(self, "history", repeated)
+        if self.history.shape != (n, HISTORY_FRAMES, *self.observations.shape[1:]):
+            raise ValueError(
+                f"history has shape {self.history.shape}, expected {(n, HISTORY_FRAMES, *self.observations.shape[1:])}"
+            )
         if self.observations.shape[1:] != tuple(self.spec.shape):
             raise ValueError(
                 f"observations have shape {self.observations.shape[1:]}, spec says {self.spec.shape}"
@@ -88,6 +101,11 @@ class Dataset:
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray) and value.shape[0] != n:
                 raise ValueError(f"Dataset.{f.name}: {value.shape[0]} rows, expected {n}")
+
+    @property
+    def previous_observations(self) -> np.ndarray:
+        """``(N, *spec.shape)`` the observation one decision earlier: ``history[:, 0]``."""
+        return self.history[:, 0]
 
     def __len__(self) -> int:
         return int(self.observations.shape[0])
@@ -236,7 +254,7 @@ def load_dataset(
         "expert_drove": np.zeros(0, bool),
         "weight": np.zeros(0, np.float32),
         "cost_to_go": np.zeros((0, COST_COLUMNS), np.float32),
-        "previous_observations": np.zeros((0, *spec.shape), np.float32),
+        "history": np.zeros((0, HISTORY_FRAMES, *spec.shape), np.float32),
         "label_collides": np.zeros((0, COLLIDES_COLUMNS), np.int8),
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
@@ -256,7 +274,7 @@ _COLUMNS = (
     "expert_drove",
     "weight",
     "cost_to_go",
-    "previous_observations",
+    "history",
     "label_collides",
 )
 
@@ -266,7 +284,7 @@ def _decode_samples(message, spec: FeatureSpec) -> dict[str, np.ndarray]:
     observations = np.frombuffer(message.observations, "<f4").reshape(n, *spec.shape)
     return {
         "observations": observations,
-        "previous_observations": np.concatenate([observations[:1], observations[:-1]]),
+        "history": history_of(observations),
         "label_collides": (
             np.frombuffer(message.label_collides, "i1").reshape(n, COLLIDES_COLUMNS)
             if message.label_collides

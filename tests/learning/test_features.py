@@ -89,16 +89,34 @@ def test_hold_keeps_a_car_missed_for_one_frame():
     )
 
 
-@pytest.mark.parametrize("feature_map", [FeatureMap.HELD_LANE_SLOTS, FeatureMap.HELD_WIDE_SLOTS])
+def test_two_frames_of_memory_keep_a_car_missed_twice_and_one_does_not():
+    seen = observation([(-2.0, 4.0, -5.7), (20, 0.0, -2.0)])
+    missed = observation([(20, 0.0, -2.0)])
+    history = np.stack([missed, seen])[None]  # last frame missed it too; the one before saw it
+    once = featurize(missed[None], FeatureMap.HELD_LANE_SLOTS, history)[0]
+    twice = featurize(missed[None], FeatureMap.HELD2_LANE_SLOTS, history)[0]
+    assert once[30] == NO_GAP_M, "one frame of memory: the lane reads free"
+    assert twice[30:35].tolist() == pytest.approx([-3.0, -5.7, 0.0, 1.0, 0.6]), (
+        "two: the car alongside is kept"
+    )
+    with pytest.raises(ValueError, match="holds 2 earlier frames"):
+        featurize(missed[None], FeatureMap.HELD2_LANE_SLOTS, seen[None])
+
+
+@pytest.mark.parametrize(
+    "feature_map", [FeatureMap.HELD_LANE_SLOTS, FeatureMap.HELD_WIDE_SLOTS, FeatureMap.HELD2_LANE_SLOTS]
+)
 def test_a_driving_student_holds_like_the_training_features(feature_map):
+    from drive_il.recording.dataset import history_of
+
     rng = np.random.default_rng(1)
     frames = np.stack(
         [observation([tuple(rng.uniform([-50, -10, -5], [50, 10, 5])) for _ in range(4)]) for _ in range(12)]
     )
     frames[:, 1:, 4] = rng.uniform(-2, 2, frames[:, 1:, 4].shape)  # lateral speeds
     frames[::4, 2, 0] = 0.0  # missed detections
-    previous = np.concatenate([frames[:1], frames[:-1]])
-    batch = featurize(frames, feature_map, previous)
+    frames[1::4, 2, 0] = 0.0  # ... twice in a row
+    batch = featurize(frames, feature_map, history_of(frames))
     kernel = slot_kernel(held=True, feature_map=feature_map)
     scalar = [driving_slots(frame, kernel, LAYOUTS[feature_map].inputs) for frame in frames]
     np.testing.assert_allclose(batch, np.stack(scalar), rtol=1e-6)

@@ -92,11 +92,11 @@ def _agrees_everywhere(student: Student, data, folder: Path, rng: np.random.Gene
     kernel makes the same decisions state after state."""
     runtime = _onnx(student, folder)
     order = np.lexsort((data.step, data.episode))
-    obs, prev = data.observations[order], data.previous_observations[order]
+    obs, prev = data.observations[order], data.history[order]
     action = _agrees(student, runtime, obs, prev)
     assert np.array_equal(action, _driving_choices(student, obs, data.episode[order]))
     synthetic = _synthetic(rng, n)
-    _agrees(student, runtime, synthetic, synthetic[rng.permutation(n)])
+    _agrees(student, runtime, synthetic, np.stack([synthetic[rng.permutation(n)] for _ in range(2)], axis=1))
 
 
 @pytest.mark.parametrize("threshold", [0.02, 0.5])
@@ -113,16 +113,20 @@ def test_the_veto_and_the_plain_lane_slots_are_the_student_s(trained, tmp_path, 
         assert (action != logits.argmax(axis=1)).any()  # the veto changed some decisions
 
 
-def test_a_wide_slot_student_decides_the_same_driving_in_c_and_through_onnx(trained, tmp_path):
-    """Two lanes to each side and the lateral approach speed: the numpy features, the C kernel and ONNX agree."""
+@pytest.mark.parametrize("features", [FeatureMap.HELD_WIDE_SLOTS, FeatureMap.HELD2_LANE_SLOTS])
+def test_wide_and_twice_held_students_decide_the_same_driving_in_c_and_through_onnx(
+    trained, tmp_path, features
+):
+    """Two lanes to each side with the lateral approach speed, and slots held over two frames: the numpy
+    features, the C kernel and ONNX agree."""
     _, log = trained
     data = load_dataset([log])
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
     scenario = scenario.model_copy(
-        update={"student": scenario.student.model_copy(update={"features": FeatureMap.HELD_WIDE_SLOTS})}
+        update={"student": scenario.student.model_copy(update={"features": features})}
     )
     student = train_student(data, scenario=scenario, name="wide").student
-    assert student.feature_map is FeatureMap.HELD_WIDE_SLOTS
+    assert student.feature_map is features
     _agrees_everywhere(student, data, tmp_path, np.random.default_rng(2), 3000)
 
 
@@ -166,6 +170,6 @@ def test_onnx_makes_the_student_s_decisions_on_1000_recorded_states(trained, tmp
     data = load_dataset([collect(tmp_path, "highway", 34, 200100, policy="autopilot")], labelled_only=False)
     assert len(data) >= 1000
     order = np.lexsort((data.step, data.episode))
-    obs, prev = data.observations[order], data.previous_observations[order]
+    obs, prev = data.observations[order], data.history[order]
     action = _agrees(student, _onnx(student, tmp_path), obs, prev)
     assert np.array_equal(action, _driving_choices(student, obs, data.episode[order]))
