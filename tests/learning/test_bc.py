@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from drive_il.config import ActionConfig, StudentConfig
+from drive_il.config import ActionConfig, StudentConfig, VetoFallback
 from drive_il.learning.bc import (
     agreement,
     cross_entropy_loss,
@@ -123,6 +123,11 @@ def test_veto_takes_the_best_allowed_action_or_the_least_risky():
         logits[:1], np.array([[-1.0, -1.0, -3.0, -3.0, -3.0]]), threshold=[0.5, 0.2, 0.2, 0.2, 0.2]
     )
     assert per_action[0] == 0, "LANE_LEFT's own limit (0.5) lets its risk (p 0.27) through"
+    risk = np.array([[2.0, -3.0, -3.0, -3.0, -3.0], [2.0, 1.0, 0.5, 3.0, 4.0]])
+    policy = veto(logits, risk, threshold=0.2, when_all_vetoed=VetoFallback.POLICY)
+    assert policy.tolist() == [1, 0], (
+        "with a safe way out the same; all vetoed: the best logit, not the least risky"
+    )
 
 
 def test_the_safety_head_learns_a_known_collision_labelling_and_vetoes():
