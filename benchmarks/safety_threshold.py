@@ -22,15 +22,17 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
+import dataclasses
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
-from drive_il.config import Scenario, VetoFallback
+from drive_il.config import FeatureMap, Scenario, VetoFallback
 from drive_il.evaluation.metrics import summarize, wilson_interval
 from drive_il.evaluation.paired import compare_collisions
 from drive_il.evaluation.records import completed
+from drive_il.learning.features import LAYOUTS
 from drive_il.learning.students import META_ACTIONS, Student, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
@@ -77,8 +79,15 @@ class Item:
         return f"lane {self.lane:g}, other {self.other:g}{extra}"
 
 
-def _policy(folder: str, item: Item, scenario: Scenario) -> Policy:
-    return PerActionVeto(Student.load(folder, scenario=scenario), item)
+def _policy(folder: str, item: Item, features: FeatureMap | None, scenario: Scenario) -> Policy:
+    student = Student.load(folder, scenario=scenario)
+    if features is not None:
+        if LAYOUTS[features].inputs != LAYOUTS[student.feature_map].inputs:
+            raise SystemExit(
+                f"--features {features.value}: not the width of the student's {student.feature_map.value}"
+            )
+        student = dataclasses.replace(student, feature_map=features)
+    return PerActionVeto(student, item)
 
 
 def _items(text: str) -> list[Item]:
@@ -112,6 +121,12 @@ def main() -> int:
         help='"LANE,OTHER[,FALLBACK];..."; the first is the baseline',
     )
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--features",
+        type=FeatureMap,
+        help="drive with this feature map instead of the student's own (same width, e.g. held2_lane_slots "
+        "for a held_lane_slots student: a longer memory without retraining)",
+    )
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
     seeds = list(range(args.start, args.start + args.episodes))
@@ -119,7 +134,7 @@ def main() -> int:
     baseline = None
     with executor:
         for item in args.thresholds:
-            records = completed(run_episodes(scenario, partial(_policy, args.student, item), seeds,
+            records = completed(run_episodes(scenario, partial(_policy, args.student, item, args.features), seeds,
                                              executor=executor))  # fmt: skip
             collided = {r.seed: bool(r.collided) for r in records}
             crashes = sum(collided.values())

@@ -9,7 +9,8 @@ from drive_il.jobs.folder import claimed_file
 
 ONNX_HELP = """Write STUDENT's whole decision as one ONNX file (opset 17): the sensor's array in, the action out.
 Inputs: observation, float32 (B, *sensor shape); previous_observation, the array one decision earlier (the
-observation itself at an episode's first decision), for students with held lane slots only. Outputs:
+observation itself at an episode's first decision), for students with held lane slots only (held2 lane
+slots also take previous_observation_2, two decisions earlier). Outputs:
 action (int64 (B,) meta-action indices, veto applied; or float64 (B, 2) acceleration [m/s^2], steering
 [rad]) and outputs (float32, the network's head: logits, then collision logits). Features, normalisation,
 MLP and safety veto are all in the graph: nothing is left to compute outside it."""
