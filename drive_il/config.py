@@ -225,6 +225,13 @@ class StudentConfig(_Frozen):
         description="veto an action whose predicted collision probability exceeds this "
         "(0.05 was chosen on train-range seeds 5000-5199, never on evaluation seeds)",
     )
+    ensemble: int = Field(
+        default=1,
+        ge=1,
+        le=8,
+        description="networks per student, trained on the same data with network seeds seed, seed+1, ...; "
+        "it drives on their mean action and collision probabilities (meta-actions only)",
+    )
     decisive_weight: float = Field(
         default=2.0,
         ge=0,
@@ -455,6 +462,13 @@ class Scenario(_Frozen):
             raise ValueError(f"dagger.query: {query.value} needs action.space: discrete_meta")
         if query is QueryMode.RISKY and not self.student.safety_head:
             raise ValueError("dagger.query: risky needs student.safety_head: true (its risk estimate)")
+        return self
+
+    @model_validator(mode="after")
+    def _ensembles_average_probabilities(self) -> Scenario:
+        """An ensemble averages its members' action and collision probabilities: categorical heads only."""
+        if self.student.ensemble > 1 and self.action.space is not ActionSpace.DISCRETE_META:
+            raise ValueError(f"student.ensemble: {self.student.ensemble} needs action.space: discrete_meta")
         return self
 
     @model_validator(mode="after")

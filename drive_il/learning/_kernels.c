@@ -22,7 +22,9 @@
  *   (the frames the slots are held over, 0 to MAX_MEMORY);
  * - actions: the number of meta-actions (the outputs are that many logits, then as many collision
  *   logits with a safety head), or 0 for a continuous student;
- * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index.
+ * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index;
+ * - members: how many networks of these dims flat holds, one after another (an ensemble, meta-actions
+ *   only); their outputs are combined as drive_il.learning.students.combine_members does.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -35,10 +37,12 @@
 #define MAX_SLOTS (2 * (2 * MAX_HALF_BANDS + 1))
 #define MAX_SLOT_INPUTS (EGO_FEATURES + (PER_SLOT + 1) * MAX_SLOTS)
 #define ROW 5 /* kinematics: presence, x, y, vx, vy */
+#define MAX_ACTIONS 16 /* an ensemble's meta-actions */
 #define LANE_WIDTH_M 4.0
 #define NO_GAP_M 100.0
 #define CAR_LENGTH_M 5.0
 #define MAX_MEMORY 4
+#define MAX_MEMBERS 8
 #define MAX_LAYERS 16
 
 typedef struct {
@@ -48,8 +52,9 @@ typedef struct {
     long long dims[MAX_LAYERS + 1];
     int layers;
     int half_bands, lateral, memory_frames, slot_inputs;
-    int actions;
+    int actions, members;
     double risk_limit;
+    float *combined; /* an ensemble's combined outputs */
     PyObject *choices;
     float *scratch; /* two buffers of the widest layer */
     long long widest;
@@ -115,9 +120,10 @@ static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x
     }
 }
 
-/* The head outputs for input x (tanh between layers, none after the last); returns where they are. */
-static const float *mlp(const Kernel *self, const float *x) {
-    const float *p = self->flat, *h = x;
+/* One network's head outputs for input x (tanh between layers, none after the last), its layers at p;
+ * returns where they are. */
+static const float *mlp_at(const Kernel *self, const float *p, const float *x) {
+    const float *h = x;
     float *y = self->scratch;
     for (int l = 0; l < self->layers; l++) {
         long long n_in = self->dims[l], n_out = self->dims[l + 1];
@@ -135,6 +141,33 @@ static const float *mlp(const Kernel *self, const float *x) {
         y = (y == self->scratch) ? self->scratch + self->widest : self->scratch;
     }
     return h;
+}
+
+/* The head outputs for input x: the one network's, or the ensemble's combined in double precision
+ * (logits: the log of the members' mean softmax; collision logits: the logit of their mean sigmoid,
+ * log(sum p) - log(sum (1 - p)) with 1 - p computed as the sigmoid of -s). */
+static const float *mlp(const Kernel *self, const float *x) {
+    if (self->members == 1) return mlp_at(self, self->flat, x);
+    const int a_n = self->actions;
+    const long long n_out = self->dims[self->layers];
+    const Py_ssize_t per_member = self->flat_len / self->members;
+    double prob[2 * MAX_ACTIONS] = {0}, away[MAX_ACTIONS] = {0};
+    for (int m = 0; m < self->members; m++) {
+        const float *out = mlp_at(self, self->flat + m * per_member, x);
+        double top = out[0], total = 0.0;
+        for (int k = 1; k < a_n; k++)
+            if (out[k] > top) top = out[k];
+        for (int k = 0; k < a_n; k++) total += exp((double)out[k] - top);
+        const double lse = top + log(total);
+        for (int k = 0; k < a_n; k++) prob[k] += exp((double)out[k] - lse);
+        for (long long k = a_n; k < n_out; k++) {
+            prob[k] += 1.0 / (1.0 + exp(-(double)out[k]));
+            away[k - a_n] += 1.0 / (1.0 + exp((double)out[k]));
+        }
+    }
+    for (int k = 0; k < a_n; k++) self->combined[k] = (float)(log(prob[k]) - log((double)self->members));
+    for (long long k = a_n; k < n_out; k++) self->combined[k] = (float)(log(prob[k]) - log(away[k - a_n]));
+    return self->combined;
 }
 
 /* The best logit among actions whose collision logit is <= risk_limit; when all are vetoed, the least
@@ -244,16 +277,17 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidO)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
-                         self->actions, self->risk_limit, self->choices ? self->choices : Py_None);
+    return Py_BuildValue("O(NNiiiidOi)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
+                         self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int half_bands, lateral, memory_frames, actions;
+    int half_bands, lateral, memory_frames, actions, members = 1;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ipiidO", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit, &choices))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO|i", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
+                          &choices, &members))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -263,6 +297,10 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         problem = "half_bands must be 0 (the raw array) to 2 (lane slots two lanes to each side)";
     else if (memory_frames < 0 || memory_frames > MAX_MEMORY)
         problem = "memory must be 0 to 4 frames";
+    else if (members < 1 || members > MAX_MEMBERS)
+        problem = "members must be 1 to 8 networks";
+    else if (members > 1 && (actions < 1 || actions > MAX_ACTIONS))
+        problem = "an ensemble needs a meta-action student (1 to 16 actions)";
     else if (actions < 0 || (actions > 0 && (!PyTuple_Check(choices) || PyTuple_GET_SIZE(choices) != actions)))
         problem = "choices must be a tuple of one value per meta-action";
     Py_ssize_t expected = 0;
@@ -277,7 +315,8 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
                 if (d[l] > widest) widest = d[l];
             }
         }
-        if (problem == NULL && flat.len != expected * (Py_ssize_t)sizeof(float)) problem = "flat does not hold the layers dims name";
+        if (problem == NULL && flat.len != members * expected * (Py_ssize_t)sizeof(float))
+            problem = "flat does not hold the layers dims name, once per member";
         if (problem == NULL && half_bands > 0 && d[0] != slot_inputs)
             problem = "the input width is not the lane slots' width";
         if (problem == NULL && actions > 0 && d[n_dims - 1] != actions && d[n_dims - 1] != 2 * actions)
@@ -286,16 +325,19 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     if (problem == NULL) {
         PyMem_Free(self->flat);
         PyMem_Free(self->scratch);
+        PyMem_Free(self->combined);
         self->flat = PyMem_Malloc(flat.len);
         self->scratch = PyMem_Malloc(2 * widest * sizeof(float));
-        if (self->flat == NULL || self->scratch == NULL) {
+        self->combined = PyMem_Malloc(d[n_dims - 1] * sizeof(float));
+        if (self->flat == NULL || self->scratch == NULL || self->combined == NULL) {
             PyBuffer_Release(&flat);
             PyBuffer_Release(&dims);
             PyErr_NoMemory();
             return -1;
         }
         memcpy(self->flat, flat.buf, flat.len);
-        self->flat_len = expected;
+        self->flat_len = members * expected;
+        self->members = members;
         memcpy(self->dims, d, n_dims * sizeof(long long));
         self->layers = (int)n_dims - 1;
         self->widest = widest;
@@ -319,6 +361,7 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
 
 static void Kernel_dealloc(Kernel *self) {
     PyMem_Free(self->flat);
+    PyMem_Free(self->combined);
     PyMem_Free(self->scratch);
     Py_XDECREF(self->choices);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -335,7 +378,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -155,8 +155,34 @@ def train_student(
     """Fit a student to ``data``'s expert labels; early-stopped on a by-episode validation split.
 
     ``objective`` replaces maximum likelihood with another per-sample loss over other targets
-    (AggreVaTe's cost-sensitive loss); the default is the behaviour-cloning likelihood.
+    (AggreVaTe's cost-sensitive loss); the default is the behaviour-cloning likelihood. With
+    ``student.ensemble`` K > 1, K networks are fitted exactly as K students with network seeds
+    ``seed``, ..., ``seed + K - 1`` would be (each its own validation split) and drive as one; the
+    curves and validation figures are the first network's, the card lists every member's.
     """
+    config = scenario.student
+    if config.ensemble == 1:
+        return _train_network(data, scenario=scenario, name=name, on_epoch=on_epoch, objective=objective)
+    fits = []
+    for m in range(config.ensemble):
+        member = config.model_copy(update={"seed": config.seed + m, "ensemble": 1})
+        fits.append(_train_network(data, scenario=scenario.model_copy(update={"student": member}),
+                                   name=f"{name} member {m}", on_epoch=on_epoch, objective=objective))  # fmt: skip
+    first = fits[0]
+    card = {**first.student.card, "members": [r.student.card["training"] for r in fits]}
+    student = replace(first.student, members=tuple(r.student.members[0] for r in fits), name=name, card=card)
+    return replace(first, student=student)
+
+
+def _train_network(
+    data: Dataset,
+    *,
+    scenario: Scenario,
+    name: str,
+    on_epoch: Callable[[int, dict[str, float]], None] | None,
+    objective: Objective | None,
+) -> TrainResult:
+    """:func:`train_student` for one network."""
     config = scenario.student
     space = scenario.action.space
     if len(data) == 0:

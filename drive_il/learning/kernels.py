@@ -45,22 +45,27 @@ def risk_limit(threshold: float | None) -> float:
 
 
 def make_kernel(
-    layers: list[tuple[np.ndarray, np.ndarray]],
+    networks: Sequence[list[tuple[np.ndarray, np.ndarray]]],
     *,
     features: FeatureMap,
     choices: Sequence[object] = (),
     safety_threshold: float | None = None,
 ) -> Kernel:
-    """A C kernel that drives these layers.
+    """A C kernel that drives these networks: one, or an ensemble of networks with the same widths.
 
     ``choices``: for a meta-action student, what ``Kernel.choose`` returns for each meta-action index
     (the logits come first, then as many collision logits with a safety head); empty for a continuous
     student, which reads ``Kernel.outputs(observation, out)``. ``Kernel.reset()`` starts an episode
-    (the held lane slots forget the frames they remember); a copy of a kernel starts one too.
+    (the held lane slots forget the frames they remember); a copy of a kernel starts one too. An
+    ensemble's outputs are :func:`~drive_il.learning.students.combine_members` of its networks'.
     """
-    flat, dims = pack_layers(layers)
+    packed = [pack_layers(layers) for layers in networks]
+    flat, dims = np.concatenate([f for f, _ in packed]), packed[0][1]
+    if any(not np.array_equal(d, dims) for _, d in packed):
+        raise ValueError("an ensemble's networks must have the same widths")
     layout = LAYOUTS.get(features)
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
         layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
+        len(packed),
     )  # fmt: skip

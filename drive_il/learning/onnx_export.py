@@ -74,9 +74,12 @@ def student_model(student: Student):
         earlier = history_inputs(student)
         inputs += [helper.make_tensor_value_info(name, TensorProto.FLOAT, shape) for name in earlier]
         x = og.features_nodes(g, OBSERVATION, earlier, LAYOUTS[student.feature_map])
-    layers = student.folded_layers  # what the student drives with, so both compute the same
-    og.mlp_nodes(g, x, layers, OUTPUTS)
-    head = layers[-1][1].shape[0]
+    networks = student.folded_networks  # what the student drives with, so both compute the same
+    if len(networks) == 1:
+        og.mlp_nodes(g, x, networks[0], OUTPUTS)
+    else:
+        og.ensemble_nodes(g, x, networks, N_META_ACTIONS, OUTPUTS)
+    head = networks[0][-1][1].shape[0]
     if student.action.space is ActionSpace.DISCRETE_META:
         og.veto_nodes(g, OUTPUTS, N_META_ACTIONS, None if student.safety_threshold is None else kernels.risk_limit(student.safety_threshold),
                       ACTION)  # fmt: skip

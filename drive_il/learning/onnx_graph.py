@@ -162,7 +162,7 @@ def features_nodes(g: Graph, observation: str, earlier: Sequence[str], layout: S
     return g.op("Cast", g.op("Concat", ego, flat, axis=1), to=TensorProto.FLOAT)
 
 
-def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out: str) -> str:
+def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out: str | None) -> str:
     """tanh MLP over float32 ``x``: ``x @ W + b`` per layer, tanh between layers; the last layer's output ``out``."""
     for k, (w, b) in enumerate(layers):
         last = k == len(layers) - 1
@@ -174,6 +174,25 @@ def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out
         )
         x = y if last else g.op("Tanh", y)
     return x
+
+
+def ensemble_nodes(
+    g: Graph, x: str, networks: list[list[tuple[np.ndarray, np.ndarray]]], actions: int, out: str
+) -> str:
+    """``combine_members`` of the networks' heads over ``x``, in float64, then float32 ``out``: the log of
+    the mean softmax, and the logit of the mean collision probability (``log sum p - log sum (1 - p)``)."""
+    heads = [g.op("Cast", mlp_nodes(g, x, layers, None), to=TensorProto.DOUBLE) for layers in networks]
+    probabilities = g.op(
+        "Sum", *(g.op("Exp", g.op("LogSoftmax", g.columns(h, 0, actions, axis=1), axis=1)) for h in heads)
+    )
+    parts = [g.op("Sub", g.op("Log", probabilities), g.const(np.log(len(networks)), np.float64))]
+    if networks[0][-1][1].shape[0] == 2 * actions:
+        risks = [g.columns(h, actions, 2 * actions, axis=1) for h in heads]
+        collide = g.op("Sum", *(g.op("Sigmoid", r) for r in risks))
+        clear = g.op("Sum", *(g.op("Sigmoid", g.op("Neg", r)) for r in risks))
+        parts.append(g.op("Sub", g.op("Log", collide), g.op("Log", clear)))
+    combined = parts[0] if len(parts) == 1 else g.op("Concat", *parts, axis=1)
+    return g.op("Cast", combined, to=TensorProto.FLOAT, out=out)
 
 
 def veto_nodes(g: Graph, outputs: str, actions: int, limit: float | None, out: str) -> str:

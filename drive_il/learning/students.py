@@ -51,6 +51,16 @@ on caches the simulator has just cold costs more than the network (2 us warm, ab
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
+MAX_MEMBERS = 8
+"""The most networks an ensemble student holds (the C kernel's limit)."""
+
+
+def member_prefix(index: int, members: int) -> str:
+    """Tensor-name prefix of member ``index`` in ``weights.safetensors``: none for a single network (the
+    format before ensembles), ``member{index}.`` in an ensemble."""
+    return "" if members == 1 else f"member{index}."
+
+
 def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     """Outputs of the last layer: 5 logits (+ 5 collision logits with a safety head), or 2 means + 2 log-stds."""
     if space is ActionSpace.DISCRETE_META:
@@ -147,14 +157,73 @@ def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
     return ContinuousAction(float(a[0]), float(a[1]))
 
 
+def combine_members(outputs: Sequence[np.ndarray]) -> np.ndarray:
+    """An ensemble's meta-action head from its members' ``(B, 5|10)`` outputs, float32 ``(B, 5|10)``.
+
+    Logits: the log of the members' mean action probabilities (softmax). Collision logits: the logit of
+    their mean collision probability, ``log(sum p) - log(sum (1 - p))``, with ``1 - p`` as the sigmoid of
+    the negated logit so that a confident member keeps its precision. In float64, members in order, as
+    the C kernel computes it. Why average: on the same data, students that differ only in their network
+    seed crashed in 6 to 21 of 300 validation episodes; the mean of three crashed in 7 to 9.
+    """
+    n = N_META_ACTIONS
+    prob = np.zeros(np.shape(outputs[0]), np.float64)
+    away = np.zeros((len(prob), prob.shape[1] - n), np.float64)
+    for out in outputs:
+        out = np.asarray(out, np.float64)
+        logits = out[:, :n]
+        top = logits.max(axis=1, keepdims=True)
+        lse = top + np.log(np.exp(logits - top).sum(axis=1, keepdims=True))
+        prob[:, :n] += np.exp(logits - lse)
+        prob[:, n:] += 1.0 / (1.0 + np.exp(-out[:, n:]))
+        away += 1.0 / (1.0 + np.exp(out[:, n:]))
+    combined = np.empty_like(prob)
+    combined[:, :n] = np.log(prob[:, :n]) - np.log(float(len(outputs)))
+    combined[:, n:] = np.log(prob[:, n:]) - np.log(away)
+    return combined.astype(np.float32)
+
+
+def _network(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
+    """One folded network's head outputs for a batch of features ``(B, F)``."""
+    last = len(layers) - 1
+    for k, (w, b) in enumerate(layers):
+        x = x @ w
+        x += b
+        if k < last:
+            np.tanh(x, out=x)  # in place: at batch 1 every allocation is a visible share of the time
+    return x
+
+
+@dataclass(frozen=True)
+class Member:
+    """One network of a student: its input normalisation and its ``(W (in, out), b (out,))`` layers."""
+
+    normalizer: Normalizer
+    weights: list[tuple[np.ndarray, np.ndarray]]
+
+    def folded(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """float32 layers with the normalisation folded into the first: one matrix product fewer per decision."""
+        w, b = self.weights[0]
+        scale = (1.0 / self.normalizer.std).astype(np.float32)
+        fused_w = (w * scale[:, None]).astype(np.float32)
+        fused_b = (b - (self.normalizer.mean * scale) @ w).astype(np.float32)
+        return [
+            (fused_w, fused_b),
+            *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
+        ]
+
+
 @dataclass
 class Student(Policy):
-    """A trained student: normalisation + MLP weights, driving through :mod:`drive_il.learning.kernels`."""
+    """A trained student: one network (or an ensemble of them), driving through :mod:`drive_il.learning.kernels`.
+
+    ``members``: the networks, each with its own normalisation; an ensemble (meta-actions only) drives on
+    :func:`combine_members` of their outputs.
+    """
 
     spec: FeatureSpec
     action: ActionConfig
-    normalizer: Normalizer
-    weights: list[tuple[np.ndarray, np.ndarray]]
+    members: tuple[Member, ...]
     hidden: tuple[int, ...]
     name: str = "student"
     card: dict = field(default_factory=dict)
@@ -193,18 +262,17 @@ class Student(Policy):
         return META_ACTIONS[int(self._choice(out[None, :])[0])], out
 
     def __post_init__(self) -> None:
-        # Fold the normalisation into the first layer: one matrix product fewer per decision.
-        w, b = self.weights[0]
-        scale = (1.0 / self.normalizer.std).astype(np.float32)
-        fused_w = (w * scale[:, None]).astype(np.float32)
-        fused_b = (b - (self.normalizer.mean * scale) @ w).astype(np.float32)
-        self._layers = [
-            (fused_w, fused_b),
-            *((w.astype(np.float32), b.astype(np.float32)) for w, b in self.weights[1:]),
-        ]
         self._meta = self.action.space is ActionSpace.DISCRETE_META
+        if not self.members:
+            raise PolicyError(f"{self.name}: a student needs at least one network")
+        if len(self.members) > 1 and not self._meta:
+            raise PolicyError(
+                f"{self.name}: an ensemble needs meta-actions (its heads are averaged as probabilities)"
+            )
+        self._networks = [m.folded() for m in self.members]
+        self._layers = self._networks[0]
         self._kernel = kernels.make_kernel(
-            self._layers,
+            self._networks,
             features=self.feature_map,
             choices=[_META_DECISIONS[a] for a in META_ACTIONS] if self._meta else (),
             safety_threshold=self.safety_threshold,
@@ -215,8 +283,14 @@ class Student(Policy):
 
     @property
     def folded_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded into the first."""
+        """The float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded into the first
+        (the first network's; :attr:`folded_networks` has every member's)."""
         return list(self._layers)
+
+    @property
+    def folded_networks(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """Every member's :attr:`folded_layers`."""
+        return [list(layers) for layers in self._networks]
 
     def forward(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
         """Head outputs for a batch ``(B, *spec.shape)``: logits, or (mean, log_std) pre-tanh.
@@ -248,13 +322,9 @@ class Student(Policy):
         return self._mlp(featurize(observations, self.feature_map, history))[:, N_META_ACTIONS:]
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
-        last = len(self._layers) - 1
-        for k, (w, b) in enumerate(self._layers):
-            x = x @ w
-            x += b
-            if k < last:
-                np.tanh(x, out=x)  # in place: at batch 1 every allocation is a visible share of the time
-        return x
+        if len(self._networks) == 1:
+            return _network(self._layers, x)
+        return combine_members([_network(layers, x) for layers in self._networks])
 
     @classmethod
     def from_net(
@@ -277,8 +347,7 @@ class Student(Policy):
         return cls(
             spec=spec,
             action=action,
-            normalizer=normalizer,
-            weights=weights,
+            members=(Member(normalizer=normalizer, weights=weights),),
             hidden=hidden,
             name=name,
             card=card,
@@ -296,23 +365,34 @@ class Student(Policy):
 
     def write_into(self, folder: Path) -> None:
         """``weights.safetensors`` and ``card.json`` into an existing folder (:meth:`save` makes it atomic)."""
-        tensors = {"norm.mean": self.normalizer.mean, "norm.std": self.normalizer.std}
-        for k, (w, b) in enumerate(self.weights):
-            tensors[f"layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
-            tensors[f"layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
+        tensors = {}
+        for m, member in enumerate(self.members):
+            prefix = member_prefix(m, len(self.members))
+            tensors[f"{prefix}norm.mean"] = member.normalizer.mean
+            tensors[f"{prefix}norm.std"] = member.normalizer.std
+            for k, (w, b) in enumerate(member.weights):
+                tensors[f"{prefix}layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
+                tensors[f"{prefix}layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
         files.write_bytes(folder / "weights.safetensors", save_tensors(tensors))
         card = {
             **self.card,
             "card_version": CARD_VERSION,
             "drive_il_version": __version__,
             "name": self.name,
-            "architecture": {"kind": "mlp", "hidden": list(self.hidden), "activation": "tanh"},
+            "architecture": self._architecture(),
             "features": self.feature_map.value,
             "safety_threshold": self.safety_threshold,
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
         files.write_json(folder / "card.json", files.json_safe(card), indent=2, sort_keys=True)
+
+    def _architecture(self) -> dict:
+        """The card's architecture; ``members`` only for an ensemble, so a single network's card is as before."""
+        architecture = {"kind": "mlp", "hidden": list(self.hidden), "activation": "tanh"}
+        if len(self.members) > 1:
+            architecture["members"] = len(self.members)
+        return architecture
 
     @classmethod
     def load(cls, folder: str | Path, *, scenario: Scenario | None = None) -> Student:
@@ -348,6 +428,7 @@ def check_tensors(
     hidden: tuple[int, ...],
     head: int,
     source: str,
+    prefix: str = "",
 ) -> None:
     """Refuse tensors a student cannot drive with, before any arithmetic on them.
 
@@ -355,9 +436,11 @@ def check_tensors(
     multiplied without complaint and drive nonsense) and finite; the layers chaining from the
     feature size through ``hidden`` to the ``head`` outputs; the normalisation one value per feature.
     """
-    named = {"norm.mean": normalizer.mean, "norm.std": normalizer.std}
+    named = {f"{prefix}norm.mean": normalizer.mean, f"{prefix}norm.std": normalizer.std}
     named |= {
-        f"layer{k}.{part}": t for k, (w, b) in enumerate(weights) for part, t in (("weight", w), ("bias", b))
+        f"{prefix}layer{k}.{part}": t
+        for k, (w, b) in enumerate(weights)
+        for part, t in (("weight", w), ("bias", b))
     }
     for name, tensor in named.items():
         if tensor.dtype != np.float32:
@@ -375,14 +458,16 @@ def check_tensors(
                 else ""
             )
             raise PolicyError(
-                f"{source}: layer {k} has shape {w.shape}, the card's architecture needs "
+                f"{source}: {prefix}layer {k} has shape {w.shape}, the card's architecture needs "
                 f"{(widths[k], widths[k + 1])}{hint}"
             )
     for name, tensor in (("norm.mean", normalizer.mean), ("norm.std", normalizer.std)):
         if tensor.shape != (probe,):
-            raise PolicyError(f"{source}: {name} has shape {tensor.shape}, the sensor gives {probe} features")
+            raise PolicyError(
+                f"{source}: {prefix}{name} has shape {tensor.shape}, the sensor gives {probe} features"
+            )
     if (normalizer.std <= 0).any():
-        raise PolicyError(f"{source}: norm.std has values <= 0")
+        raise PolicyError(f"{source}: {prefix}norm.std has values <= 0")
 
 
 def _spec_summary(spec: FeatureSpec) -> str:
@@ -429,6 +514,9 @@ class StudentFiles:
             spec = FeatureSpec.from_json(card["sensor_spec"])
             action = ActionConfig.model_validate(card["action"])
             hidden = tuple(int(h) for h in card["architecture"]["hidden"])
+            n_members = int(card["architecture"].get("members", 1))
+            if not 1 <= n_members <= MAX_MEMBERS:
+                raise ValueError(f"architecture.members {n_members} is not 1 to {MAX_MEMBERS}")
             feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
             threshold = card.get("safety_threshold")
             if threshold is not None and not 0.0 < float(threshold) < 1.0:
@@ -444,15 +532,22 @@ class StudentFiles:
         except Exception as exc:
             raise PolicyError(f"{weights_path}: unreadable weights ({exc})") from None
         layers = len(hidden) + 1
-        try:
-            weights = [(tensors[f"layer{k}.weight"], tensors[f"layer{k}.bias"]) for k in range(layers)]
-            normalizer = Normalizer(mean=tensors["norm.mean"], std=tensors["norm.std"])
-        except KeyError as exc:
-            raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
         head = head_width(action.space, safety_head=threshold is not None)
-        check_tensors(weights, normalizer, spec=spec, feature_map=feature_map, hidden=hidden, head=head,
-                      source=str(weights_path))  # fmt: skip
-        student = Student(spec=spec, action=action, normalizer=normalizer, weights=weights, hidden=hidden,
+        members = []
+        for m in range(n_members):
+            prefix = member_prefix(m, n_members)
+            try:
+                weights = [
+                    (tensors[f"{prefix}layer{k}.weight"], tensors[f"{prefix}layer{k}.bias"])
+                    for k in range(layers)
+                ]
+                normalizer = Normalizer(mean=tensors[f"{prefix}norm.mean"], std=tensors[f"{prefix}norm.std"])
+            except KeyError as exc:
+                raise PolicyError(f"{weights_path}: missing tensor {exc}") from None
+            check_tensors(weights, normalizer, spec=spec, feature_map=feature_map, hidden=hidden, head=head,
+                          source=str(weights_path), prefix=prefix)  # fmt: skip
+            members.append(Member(normalizer=normalizer, weights=weights))
+        student = Student(spec=spec, action=action, members=tuple(members), hidden=hidden,
                           name=str(card.get("name", folder.name)), card=card, feature_map=feature_map,
                           safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
         if scenario is not None:

@@ -29,7 +29,7 @@ def slot_kernel(*, held: bool, feature_map: FeatureMap | None = None):
     """The driving student's C kernel with an identity network: its outputs are its lane slots, exactly."""
     feature_map = feature_map or (FeatureMap.HELD_LANE_SLOTS if held else FeatureMap.LANE_SLOTS)
     n = LAYOUTS[feature_map].inputs
-    return make_kernel([(np.eye(n, dtype=np.float32), np.zeros(n, np.float32))], features=feature_map)
+    return make_kernel([[(np.eye(n, dtype=np.float32), np.zeros(n, np.float32))]], features=feature_map)
 
 
 def driving_slots(frame: np.ndarray, kernel, width: int = SLOT_INPUTS) -> np.ndarray:

@@ -37,7 +37,7 @@ def numpy_mlp(layers, x: np.ndarray) -> np.ndarray:
 def test_the_mlp_matches_numpy_on_raw_inputs():
     rng = np.random.default_rng(0)
     layers = random_layers(rng, [12, 16, 8, 4])
-    kernel = make_kernel(layers, features=FeatureMap.RAW)
+    kernel = make_kernel([layers], features=FeatureMap.RAW)
     for _ in range(20):
         x = rng.standard_normal(12).astype(np.float32)
         out = np.empty(4, np.float32)
@@ -55,7 +55,7 @@ def test_the_mlp_matches_numpy_on_raw_inputs():
 )
 def test_the_veto_takes_the_best_allowed_action(outputs, threshold, expected):
     n = len(outputs)
-    kernel = make_kernel(identity(n), features=FeatureMap.RAW, choices=CHOICES, safety_threshold=threshold)
+    kernel = make_kernel([identity(n)], features=FeatureMap.RAW, choices=CHOICES, safety_threshold=threshold)
     observation = np.asarray(outputs, np.float32)
     assert kernel.choose(observation) == CHOICES[expected]
     assert kernel.meta_action(observation) == expected
@@ -73,7 +73,7 @@ def test_reset_and_copies_forget_the_held_frame():
         kernel.outputs(frame, out)
         return out
 
-    kernel = make_kernel(identity(SLOT_INPUTS), features=FeatureMap.HELD_LANE_SLOTS)
+    kernel = make_kernel([identity(SLOT_INPUTS)], features=FeatureMap.HELD_LANE_SLOTS)
     slots(kernel, seen)
     held = slots(kernel, missed)
     fresh = featurize(missed[None], FeatureMap.LANE_SLOTS)[0]
@@ -87,8 +87,7 @@ def test_reset_and_copies_forget_the_held_frame():
 
 def test_a_copy_decides_like_the_original():
     rng = np.random.default_rng(1)
-    kernel = make_kernel(
-        random_layers(rng, [SLOT_INPUTS, 8, 10]), features=FeatureMap.LANE_SLOTS, choices=CHOICES,
+    kernel = make_kernel([random_layers(rng, [SLOT_INPUTS, 8, 10])], features=FeatureMap.LANE_SLOTS, choices=CHOICES,
         safety_threshold=0.2,
     )  # fmt: skip
     twin = pickle.loads(pickle.dumps(kernel))
@@ -102,23 +101,23 @@ def test_a_copy_decides_like_the_original():
 def test_bad_inputs_are_refused_with_a_reason():
     rng = np.random.default_rng(2)
     layers = random_layers(rng, [10, 4, 5])
-    kernel = make_kernel(layers, features=FeatureMap.RAW, choices=CHOICES)
+    kernel = make_kernel([layers], features=FeatureMap.RAW, choices=CHOICES)
     with pytest.raises(ValueError, match="float32"):
         kernel.choose(np.zeros(10))
     with pytest.raises(ValueError, match="sensor shape"):
         kernel.choose(np.zeros(11, np.float32))
     with pytest.raises(ValueError, match="sensor shape"):
-        make_kernel(identity(SLOT_INPUTS), features=FeatureMap.LANE_SLOTS).outputs(
+        make_kernel([identity(SLOT_INPUTS)], features=FeatureMap.LANE_SLOTS).outputs(
             np.zeros(7, np.float32), np.empty(SLOT_INPUTS, np.float32)
         )
     with pytest.raises(ValueError, match="out must be"):
         kernel.outputs(np.zeros(10, np.float32), np.empty(4, np.float32))
     with pytest.raises(TypeError, match="meta-action"):
-        make_kernel(layers, features=FeatureMap.RAW).choose(np.zeros(10, np.float32))
+        make_kernel([layers], features=FeatureMap.RAW).choose(np.zeros(10, np.float32))
     with pytest.raises(ValueError, match="lane slots' width"):
-        make_kernel(layers, features=FeatureMap.LANE_SLOTS)
+        make_kernel([layers], features=FeatureMap.LANE_SLOTS)
     with pytest.raises(ValueError, match="one or two values per action"):
-        make_kernel(random_layers(rng, [10, 4, 7]), features=FeatureMap.RAW, choices=CHOICES)
+        make_kernel([random_layers(rng, [10, 4, 7])], features=FeatureMap.RAW, choices=CHOICES)
     flat, dims = pack_layers(layers)
     with pytest.raises(ValueError, match="flat does not hold"):
         type(kernel)(flat[:-1].tobytes(), dims.tobytes(), 0, False, False, 0, 0.0, None)
@@ -136,5 +135,5 @@ def test_the_veto_compares_risk_in_float64():
     outputs = np.array(
         [0, 5, 1, 0, 0, -10, edge_risk(0.05), -10, -10, -10], np.float32
     )  # IDLE best, its risk on the edge
-    kernel = make_kernel(identity(10), features=FeatureMap.RAW, choices=CHOICES, safety_threshold=0.05)
+    kernel = make_kernel([identity(10)], features=FeatureMap.RAW, choices=CHOICES, safety_threshold=0.05)
     assert kernel.meta_action(outputs) == 2, "IDLE is vetoed: its risk is above the limit in float64"

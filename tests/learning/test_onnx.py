@@ -113,20 +113,22 @@ def test_the_veto_and_the_plain_lane_slots_are_the_student_s(trained, tmp_path, 
         assert (action != logits.argmax(axis=1)).any()  # the veto changed some decisions
 
 
-@pytest.mark.parametrize("features", [FeatureMap.HELD_WIDE_SLOTS, FeatureMap.HELD2_LANE_SLOTS])
-def test_wide_and_twice_held_students_decide_the_same_driving_in_c_and_through_onnx(
-    trained, tmp_path, features
+@pytest.mark.parametrize(
+    ("features", "ensemble"),
+    [(FeatureMap.HELD_WIDE_SLOTS, 1), (FeatureMap.HELD2_LANE_SLOTS, 1), (FeatureMap.HELD_LANE_SLOTS, 3)],
+)
+def test_wide_twice_held_and_ensemble_students_decide_the_same_in_c_and_through_onnx(
+    trained, tmp_path, features, ensemble
 ):
-    """Two lanes to each side with the lateral approach speed, and slots held over two frames: the numpy
-    features, the C kernel and ONNX agree."""
+    """Two lanes to each side with the lateral approach speed, slots held over two frames, and an ensemble
+    of three networks: the numpy path, the C kernel and ONNX agree."""
     _, log = trained
     data = load_dataset([log])
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
-    scenario = scenario.model_copy(
-        update={"student": scenario.student.model_copy(update={"features": features})}
-    )
-    student = train_student(data, scenario=scenario, name="wide").student
-    assert student.feature_map is features
+    update = {"features": features, "ensemble": ensemble}
+    scenario = scenario.model_copy(update={"student": scenario.student.model_copy(update=update)})
+    student = train_student(data, scenario=scenario, name="variant").student
+    assert student.feature_map is features and len(student.members) == ensemble
     _agrees_everywhere(student, data, tmp_path, np.random.default_rng(2), 3000)
 
 

@@ -192,3 +192,86 @@ def test_the_batch_veto_compares_risk_in_float64_as_the_kernel_does(student):
     strict = dataclasses.replace(original, safety_threshold=0.05)
     outputs = np.array([[0, 5, 1, 0, 0, -10, edge_risk(0.05), -10, -10, -10]], np.float32)
     assert strict._choice(outputs).tolist() == [2]
+
+
+def test_members_combine_as_mean_probabilities():
+    """Synthetic heads: the combined logits are the log of the mean softmax, the collision logits the logit
+    of the mean sigmoid; one member gives its own log-softmax and its own collision logits."""
+    from drive_il.learning.students import combine_members
+
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(4, 10)), rng.normal(size=(4, 10))
+    combined = combine_members([a, b]).astype(np.float64)
+
+    def softmax(x):
+        e = np.exp(x - x.max(axis=1, keepdims=True))
+        return e / e.sum(axis=1, keepdims=True)
+
+    def sigmoid(x):
+        return 1 / (1 + np.exp(-x))
+
+    np.testing.assert_allclose(
+        np.exp(combined[:, :5]), (softmax(a[:, :5]) + softmax(b[:, :5])) / 2, rtol=1e-6
+    )
+    np.testing.assert_allclose(
+        sigmoid(combined[:, 5:]), (sigmoid(a[:, 5:]) + sigmoid(b[:, 5:])) / 2, rtol=1e-6
+    )
+    alone = combine_members([a]).astype(np.float64)
+    np.testing.assert_allclose(alone[:, 5:], a[:, 5:], rtol=1e-5)
+    np.testing.assert_allclose(np.exp(alone[:, :5]), softmax(a[:, :5]), rtol=1e-6)
+    confident = combine_members([np.full((1, 10), 40.0), np.full((1, 10), 40.0)])
+    assert np.isfinite(confident).all() and confident[0, 5] == pytest.approx(40.0, rel=1e-3), (
+        "a collision logit of 40 keeps its precision: 1 - p is taken as the sigmoid of -40"
+    )
+
+
+def test_an_ensemble_is_its_members_averaged_drives_as_its_batch_and_round_trips(tmp_path):
+    """Three networks trained as the students of seeds 0, 1, 2 would be; its driving kernel, its batch path
+    and its saved folder make the same decisions, and a single network's file keeps the old tensor names."""
+    from drive_il.learning.students import combine_members
+
+    spec = make_sensor(load_scenario("highway").sensor).spec
+    data = random_labels(spec, np.random.default_rng(0))
+    ensemble = train_student(data, scenario=small_scenario(ensemble=3), name="e").student
+    singles = [train_student(data, scenario=small_scenario(seed=s), name=f"s{s}").student for s in range(3)]
+    assert len(ensemble.members) == 3
+    for member, single in zip(ensemble.members, singles, strict=True):
+        assert all(
+            np.array_equal(w, v)
+            for (w, _), (v, _) in zip(member.weights, single.members[0].weights, strict=True)
+        )
+    x = np.random.default_rng(1).normal(size=(200, *spec.shape)).astype(np.float32)
+    heads = [s._mlp(_features(s, x)) for s in singles]
+    np.testing.assert_allclose(ensemble.forward(x), combine_members(heads)[:, :5], rtol=1e-5, atol=1e-6)
+    assert np.array_equal(_driven(ensemble, x), ensemble.decisions(x))
+    folder = ensemble.save(tmp_path / "e")
+    card = json.loads((folder / "card.json").read_text())
+    assert card["architecture"]["members"] == 3 and len(card["members"]) == 3
+    assert [m["network_seed"] for m in card["members"]] == [0, 1, 2]
+    loaded = Student.load(folder, scenario=load_scenario("highway"))
+    np.testing.assert_array_equal(loaded.decisions(x), ensemble.decisions(x))
+    single_names = set(load_file(singles[0].save(tmp_path / "s0") / "weights.safetensors"))
+    assert "layer0.weight" in single_names and not any(n.startswith("member") for n in single_names)
+
+
+def _features(student: Student, x: np.ndarray) -> np.ndarray:
+    from drive_il.learning.features import featurize
+
+    return featurize(x, student.feature_map)
+
+
+def _driven(student: Student, x: np.ndarray) -> np.ndarray:
+    """The driving kernel's decisions, each state a fresh episode (the batch path's history is the state itself)."""
+    out = []
+    for obs in x:
+        student.reset(seed=0)
+        out.append(int(student.act(obs)))
+    return np.array(out)
+
+
+def test_an_ensemble_of_continuous_students_is_refused_at_load():
+    from pydantic import ValidationError
+
+    base = load_scenario("lane-keeping")
+    with pytest.raises(ValidationError, match=r"student\.ensemble: 2 needs action\.space: discrete_meta"):
+        base.model_validate({**base.model_dump(), "student": {**base.student.model_dump(), "ensemble": 2}})
