@@ -29,15 +29,12 @@ from functools import partial
 import numpy as np
 
 from drive_il.config import FeatureMap, Scenario, VetoFallback
-from drive_il.evaluation.metrics import summarize, wilson_interval
-from drive_il.evaluation.paired import compare_collisions
-from drive_il.evaluation.records import completed
+from drive_il.evaluation.side_by_side import side_by_side
 from drive_il.learning.features import LAYOUTS
 from drive_il.learning.students import META_ACTIONS, Student, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
-from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 from drive_il.sim.actions import MetaAction
 
@@ -131,22 +128,10 @@ def main() -> int:
     scenario = load_scenario(args.scenario)
     seeds = list(range(args.start, args.start + args.episodes))
     executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
-    baseline = None
+    policies = [(item.name, partial(_policy, args.student, item, args.features)) for item in args.thresholds]
     with executor:
-        for item in args.thresholds:
-            records = completed(run_episodes(scenario, partial(_policy, args.student, item, args.features), seeds,
-                                             executor=executor))  # fmt: skip
-            collided = {r.seed: bool(r.collided) for r in records}
-            crashes = sum(collided.values())
-            low, high = wilson_interval(crashes, len(records))
-            line = (f"{item.name}: {crashes}/{len(records)} collisions "
-                    f"[{100 * low:.1f}, {100 * high:.1f}], {summarize(records).mean_speed_mps:.2f} m/s")  # fmt: skip
-            if baseline is None:
-                baseline = collided
-            else:
-                c = compare_collisions("this", "first", collided, baseline)
-                line += f"; vs the first: only this {c.only_a}, only the first {c.only_b}, McNemar p = {c.p_value:.3f}"
-            print(line, flush=True)
+        for driven in side_by_side(scenario, policies, seeds, executor=executor):
+            print(driven.line, flush=True)
     return 0
 
 

@@ -156,8 +156,9 @@ def hold(current: np.ndarray, *earlier: np.ndarray, layout: SlotLayout = NARROW)
     crashes on the default scenario (38% of episodes with dropout, 22% with the same student
     and no dropout). A tracker coasts a track through missed detections; this does the same,
     conservatively (a car that really left a slot is kept as many frames longer). One frame is
-    not always enough: of the default student's 10 crashes on validation seeds 200000-200299, in 4
-    the car it changed lanes into had been missed in both the current and the last frame.
+    not always enough: of the default student's 10 crashes on validation seeds 200000-200299, in 2
+    the car it changed lanes into had been missed in both the current and the last frame. Two frames
+    (``held2_lane_slots``) did not drive better (README, status).
     """
     out = np.array(current, np.float32, copy=True)
     for frame in earlier:

@@ -1,0 +1,119 @@
+"""How much a student's collision rate owes to its network seed, and what an ensemble of retrained networks does.
+
+Retrains a run's final DAgger student on exactly its aggregate (the demonstrations it trained on and every
+round log, :func:`~drive_il.learning.dagger.aggregate`) once per network seed (``student.seed``, every other
+setting the scenario's and ``--set``'s), then drives the run's own final student, each retrained one and each
+ensemble of them (``--ensembles``: the networks of those seeds as one ``student.ensemble``, the same
+networks ``student.ensemble: K`` trains from the first seed on) on the same seeds, each paired with the
+run's own student. ``--pool`` adds other runs' round logs (the same scenario's) to the aggregate: what more
+labels would do. Validation seeds for anything tuned on.
+
+    python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
+        --ensembles "0,1,2" --start 200300 --episodes 300 --out logs/retrain
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's logging
+    p for p in sys.path if os.path.abspath(p or os.curdir) != os.path.dirname(os.path.abspath(__file__))
+]
+
+import argparse
+import dataclasses
+import json
+from functools import partial
+from pathlib import Path
+
+from drive_il.config import LabelMode, Scenario
+from drive_il.evaluation.side_by_side import side_by_side
+from drive_il.learning.bc import train_student
+from drive_il.learning.dagger import aggregate, round_logs
+from drive_il.learning.students import Student
+from drive_il.policies.base import Policy
+from drive_il.recording.dataset import Dataset
+from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.scenarios import load_scenario
+
+
+def final_aggregate(run: Path, scenario: Scenario, pool: list[Path]) -> Dataset:
+    """The data ``run``'s last student trained on (its card names the demonstrations' seeds), plus the round
+    logs of the ``pool`` runs."""
+    last = max(run.glob("policy_*"), key=lambda p: int(p.name.split("_")[1]))
+    demo_seeds = set(json.loads((last / "card.json").read_text())["training"]["seeds"])
+    parts = [
+        aggregate(sorted(run.glob("demos_part*.mcap")), round_logs(run), scenario, LabelMode.ALL, demo_seeds)
+    ]
+    parts += [
+        aggregate(sorted(other.glob("demos_part*.mcap")), round_logs(other), scenario, LabelMode.ALL, set())
+        for other in pool
+    ]  # the demonstrations once: set() keeps none of theirs
+    return Dataset.concatenate(parts)
+
+
+def _student(folders: tuple[str, ...], scenario: Scenario) -> Policy:
+    """The student of ``folders[0]``, with the networks of every folder as its members."""
+    students = [Student.load(f, scenario=scenario) for f in folders]
+    if len(students) == 1:
+        return students[0]
+    members = tuple(m for s in students for m in s.members)
+    return dataclasses.replace(students[0], members=members, name="+".join(Path(f).name for f in folders))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path, help="a drive-il run folder (demos_part*.mcap, round_*.mcap, policy_*)")
+    ap.add_argument("--scenario", required=True, help="the scenario the run drove")
+    ap.add_argument("--seeds", required=True, help="network seeds to retrain with, comma-separated")
+    ap.add_argument(
+        "--ensembles", default="", help='"0,1,2;3,4,5": ensembles of retrained seeds to drive too'
+    )
+    ap.add_argument(
+        "--pool", type=Path, nargs="*", default=[], help="other runs whose round logs join the data"
+    )
+    ap.add_argument(
+        "--set", nargs="*", default=[], metavar="FIELD=VALUE", help="student settings, e.g. features=raw"
+    )
+    ap.add_argument("--start", type=int, required=True, help="first seed driven (validation: 200000+)")
+    ap.add_argument("--episodes", type=int, default=300)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, required=True, help="where the retrained students go")
+    args = ap.parse_args()
+    scenario = load_scenario(args.scenario)
+    data = final_aggregate(args.run, scenario, args.pool)
+    print(
+        f"{len(data)} labelled states from {args.run}"
+        + (f" and {len(args.pool)} more runs" if args.pool else "")
+    )
+    settings = dict(item.split("=", 1) for item in args.set)
+    for seed in (int(s) for s in args.seeds.split(",")):
+        student = type(scenario.student).model_validate(
+            {**scenario.student.model_dump(), **settings, "seed": seed}
+        )
+        result = train_student(
+            data, scenario=scenario.model_copy(update={"student": student}), name=f"seed_{seed}"
+        )
+        result.save(args.out / f"seed_{seed}")
+        print(
+            f"seed {seed}: best epoch {result.best_epoch}, validation agreement {result.val_agreement:.4f}",
+            flush=True,
+        )
+    last = max(args.run.glob("policy_*"), key=lambda p: int(p.name.split("_")[1]))
+    groups = [(str(last),)] + [(str(args.out / f"seed_{s}"),) for s in args.seeds.split(",")]
+    groups += [
+        tuple(str(args.out / f"seed_{s}") for s in g.split(",")) for g in args.ensembles.split(";") if g
+    ]
+    policies = [
+        ("+".join(Path(f).name for f in g) if len(g) > 1 else g[0], partial(_student, g)) for g in groups
+    ]
+    seeds = list(range(args.start, args.start + args.episodes))
+    with ProcessPool(workers=args.workers) if args.workers > 1 else InProcess() as executor:
+        for driven in side_by_side(scenario, policies, seeds, executor=executor):
+            print(driven.line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
