@@ -115,7 +115,7 @@ def main() -> None:
     print(f"expert  {e.decision_ms_mean:9.3f} ms per decision (p95 {e.decision_ms_p95:.3f}, {e.steps} decisions,"
           f" {expert.planner.candidates} candidates)")  # fmt: skip
     print(f"student {s.decision_ms_mean:9.4f} ms per decision (p95 {s.decision_ms_p95:.4f}, {s.steps} decisions,"
-          f" MLP {student.hidden}, compiled)")  # fmt: skip
+          f" MLP {student.hidden}{f' x {len(student.members)} networks' if len(student.members) > 1 else ''}, compiled)")  # fmt: skip
     if "onnx" in timing:
         o = timing["onnx"]
         print(f"onnx    {o.decision_ms_mean:9.4f} ms per decision (p95 {o.decision_ms_p95:.4f}, {o.steps} decisions,"
