@@ -21,7 +21,6 @@ import enum
 import hashlib
 import itertools
 import json
-import re
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,6 @@ from pydantic import (
     Field,
     PrivateAttr,
     ValidationError,
-    field_validator,
     model_validator,
 )
 
@@ -53,6 +51,7 @@ from drive_il.config_sensors import (
     SensorConfig,
     SensorKind,
 )
+from drive_il.config_student import FeatureMap, StudentConfig
 from drive_il.config_sumo import SumoConfig
 from drive_il.errors import ConfigError, Problem
 
@@ -162,98 +161,6 @@ class ActionConfig(_Frozen):
             if not low < 0 < high:
                 raise ValueError(f"{name} must satisfy low < 0 < high, got [{low}, {high}]")
         return self
-
-
-class FeatureMap(enum.StrEnum):
-    """A student's fixed map from its sensor's array to the network's input (:mod:`drive_il.learning.features`)."""
-
-    RAW = "raw"
-    LANE_SLOTS = "lane_slots"
-    HELD_LANE_SLOTS = "held_lane_slots"
-    """Lane slots held over one missed detection (``features.hold``): the student's one-step memory."""
-    HELD2_LANE_SLOTS = "held2_lane_slots"
-    """Lane slots held over two missed detections in a row: a two-step memory."""
-    HELD_WIDE_SLOTS = "held_wide_lane_slots"
-    """Held lane slots two lanes to each side, each with the car's lateral approach speed (``features.WIDE``):
-    a lane change meets a car that changes into the same lane from two lanes away."""
-
-
-class VetoFallback(enum.StrEnum):
-    """What the safety veto does when it rates every meta-action above its threshold."""
-
-    LEAST_RISKY = "least_risky"
-    """Take the action the safety head rates least likely to collide."""
-    POLICY = "policy"
-    """Take the imitation head's best action, as without a veto: the head's ranking among actions it
-    rates all unsafe is not what it was trained for."""
-
-
-class StudentConfig(_Frozen):
-    """The student network and how it is fitted (maximum likelihood on the expert's labels)."""
-
-    hidden: tuple[int, ...] = Field(default=(128, 128), description="hidden layer widths of the MLP")
-    features: FeatureMap | None = Field(
-        default=None,
-        description="the feature map before the network; default: held lane slots for the kinematics "
-        "object list, the raw array for the other sensors",
-    )
-    epochs: int = Field(default=60, ge=1, le=10000, description="maximum passes over the data")
-    batch_size: int = Field(default=256, ge=1, le=65536)
-    learning_rate: float = Field(default=3e-3, gt=0, le=1)
-    weight_decay: float = Field(default=1e-4, ge=0, le=1)
-    patience: int = Field(
-        default=8, ge=1, le=1000, description="epochs without validation improvement before stopping"
-    )
-    validation_fraction: float = Field(default=0.2, ge=0, lt=1, description="share of episodes held out")
-    seed: int = Field(default=0, ge=0, le=MAX_SEED)
-    device: str = Field(default="cpu", description="torch device: cpu, cuda, cuda:N or mps")
-    safety_head: bool = Field(
-        default=True,
-        description="meta-actions: also learn which actions the expert predicts to collide, and veto them",
-    )
-    safety_weight: float = Field(
-        default=10.0,
-        ge=0,
-        le=100,
-        description="weight of the safety head's loss (10 vs 3: 2.5% vs 4.0% collisions at threshold 0.03, "
-        "200 validation episodes, same data)",
-    )
-    safety_threshold: float = Field(
-        default=0.05,
-        gt=0,
-        lt=1,
-        description="veto an action whose predicted collision probability exceeds this "
-        "(0.05 was chosen on train-range seeds 5000-5199, never on evaluation seeds)",
-    )
-    ensemble: int = Field(
-        default=1,
-        ge=1,
-        le=8,
-        description="networks per student, trained on the same data with network seeds seed, seed+1, ...; "
-        "it drives on their mean action and collision probabilities (meta-actions only)",
-    )
-    decisive_weight: float = Field(
-        default=2.0,
-        ge=0,
-        le=100,
-        description="extra likelihood weight on decisive states, where the expert's plans say some actions "
-        "collide and others do not: the decisions a crash comes from",
-    )
-
-    @field_validator("device")
-    @classmethod
-    def _torch_device(cls, v: str) -> str:
-        """Checked here, not when training starts: torch's own refusal is a traceback listing 20 device kinds."""
-        if not re.fullmatch(r"cpu|cuda(:[0-9]+)?|mps", v):
-            raise ValueError(f"{v!r} is not a torch device: cpu, cuda, cuda:N or mps")
-        return v
-
-    @field_validator("hidden")
-    @classmethod
-    def _widths(cls, v: tuple[int, ...]) -> tuple[int, ...]:
-        if not v or min(v) < 1 or max(v) > 4096:
-            raise ValueError("hidden must list one or more widths between 1 and 4096")
-        return v
 
 
 class BetaSchedule(enum.StrEnum):

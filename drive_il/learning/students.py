@@ -17,6 +17,7 @@ differs is refused with a message naming both.
 
 from __future__ import annotations
 
+import enum
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -31,7 +32,7 @@ from safetensors.numpy import save as save_tensors
 from torch import nn
 
 from drive_il import __version__
-from drive_il.config import ActionConfig, Scenario, VetoFallback
+from drive_il.config import ActionConfig, Scenario
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
@@ -66,6 +67,16 @@ def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     if space is ActionSpace.DISCRETE_META:
         return N_META_ACTIONS * (2 if safety_head else 1)
     return 4
+
+
+class VetoFallback(enum.StrEnum):
+    """What the safety veto does when it rates every meta-action above its threshold."""
+
+    LEAST_RISKY = "least_risky"
+    """Take the action the safety head rates least likely to collide."""
+    POLICY = "policy"
+    """Take the imitation head's best action, as without a veto: the head's ranking among actions it
+    rates all unsafe is not what it was trained for."""
 
 
 def veto(
@@ -282,14 +293,9 @@ class Student(Policy):
         self._kernel.reset()
 
     @property
-    def folded_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded into the first
-        (the first network's; :attr:`folded_networks` has every member's)."""
-        return list(self._layers)
-
-    @property
     def folded_networks(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
-        """Every member's :attr:`folded_layers`."""
+        """Every member's float32 ``(W (in, out), b (out,))`` layers it drives with, the normalisation folded
+        into the first."""
         return [list(layers) for layers in self._networks]
 
     def forward(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
