@@ -38,10 +38,19 @@ from drive_il.rollout.executors import InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
 
 
+def final_policy(run: Path) -> Path:
+    """``run``'s last DAgger student (``policy_K`` with the largest K); a one-line exit when it has none."""
+    policies = [p for p in run.glob("policy_*") if p.name.split("_")[1].isdigit()]
+    if not policies:
+        print(f"{run}: no policy_K folder: not a drive-il run or dagger folder", file=sys.stderr)
+        raise SystemExit(2)
+    return max(policies, key=lambda p: int(p.name.split("_")[1]))
+
+
 def final_aggregate(run: Path, scenario: Scenario, pool: list[Path]) -> Dataset:
     """The data ``run``'s last student trained on (its card names the demonstrations' seeds), plus the round
     logs of the ``pool`` runs."""
-    last = max(run.glob("policy_*"), key=lambda p: int(p.name.split("_")[1]))
+    last = final_policy(run)
     demo_seeds = set(json.loads((last / "card.json").read_text())["training"]["seeds"])
     parts = [
         aggregate(sorted(run.glob("demos_part*.mcap")), round_logs(run), scenario, LabelMode.ALL, demo_seeds)
@@ -100,8 +109,9 @@ def main() -> int:
             f"seed {seed}: best epoch {result.best_epoch}, validation agreement {result.val_agreement:.4f}",
             flush=True,
         )
-    last = max(args.run.glob("policy_*"), key=lambda p: int(p.name.split("_")[1]))
-    groups = [(str(last),)] + [(str(args.out / f"seed_{s}"),) for s in args.seeds.split(",")]
+    groups = [(str(final_policy(args.run)),)] + [
+        (str(args.out / f"seed_{s}"),) for s in args.seeds.split(",")
+    ]
     groups += [
         tuple(str(args.out / f"seed_{s}") for s in g.split(",")) for g in args.ensembles.split(";") if g
     ]

@@ -28,10 +28,10 @@ from functools import partial
 
 import numpy as np
 
-from drive_il.config import FeatureMap, Scenario, VetoFallback
+from drive_il.config import FeatureMap, Scenario
 from drive_il.evaluation.side_by_side import side_by_side
 from drive_il.learning.features import LAYOUTS
-from drive_il.learning.students import META_ACTIONS, Student, veto
+from drive_il.learning.students import META_ACTIONS, Student, VetoFallback, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
@@ -79,12 +79,16 @@ class Item:
 def _policy(folder: str, item: Item, features: FeatureMap | None, scenario: Scenario) -> Policy:
     student = Student.load(folder, scenario=scenario)
     if features is not None:
-        if LAYOUTS[features].inputs != LAYOUTS[student.feature_map].inputs:
-            raise SystemExit(
-                f"--features {features.value}: not the width of the student's {student.feature_map.value}"
-            )
         student = dataclasses.replace(student, feature_map=features)
     return PerActionVeto(student, item)
+
+
+def _width_problem(student: Student, features: FeatureMap) -> str | None:
+    """Why ``student`` cannot drive on ``features`` (its first layer reads another width), or None."""
+    own, other = LAYOUTS.get(student.feature_map), LAYOUTS.get(features)
+    if own is None or other is None or own.inputs != other.inputs:
+        return f"--features {features.value}: not the width of the student's {student.feature_map.value} features"
+    return None
 
 
 def _items(text: str) -> list[Item]:
@@ -126,6 +130,10 @@ def main() -> int:
     )
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
+    problem = args.features and _width_problem(Student.load(args.student, scenario=scenario), args.features)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
     seeds = list(range(args.start, args.start + args.episodes))
     executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
     policies = [(item.name, partial(_policy, args.student, item, args.features)) for item in args.thresholds]
