@@ -46,20 +46,26 @@ class Step:
     """``(5,)`` per meta-action, by ``MetaAction`` value."""
     expert_collides: tuple[bool, ...]
     """Per meta-action: the expert's best plan starting with it collides (the hard safety label)."""
+    offset_m: float
+    """The sensor's ego lateral offset from its lane centre [m] (positive: to the lane's right)."""
     missed_m: np.ndarray
-    """``(M, 2)`` true (dx, dy) [m] of the cars within 25 m ahead or behind and one lane to either side
-    that no row of the sensor's frame reports within 3 m of: missed detections."""
+    """``(M, 3)`` true (dx, dy) [m] of the cars within 25 m ahead or behind and one lane to either side
+    that no row of the sensor's frame reports within 3 m of (missed detections), and each one's rank
+    by true distance among all other cars (1: nearest). A rank within the sensor's K rows means the
+    car was dropped (dropout); beyond K, nearer cars took every row."""
 
 
 def missed_cars(vector: np.ndarray, world) -> np.ndarray:
     """The nearby cars of ``world`` the kinematics frame ``vector`` ``(1+K, 5)`` does not report (see ``Step``)."""
     dpos, _ = others_in_ego_frame(world)
-    near = dpos[(np.abs(dpos[:, 0]) < 25.0) & (np.abs(dpos[:, 1]) < 6.0)]
+    rank = np.argsort(np.argsort(np.hypot(dpos[:, 0], dpos[:, 1]), kind="stable"), kind="stable") + 1
+    near = (np.abs(dpos[:, 0]) < 25.0) & (np.abs(dpos[:, 1]) < 6.0)
+    ranked = np.column_stack([dpos, rank])[near]
     rows = vector[1:][vector[1:, 0] > 0.5, 1:3]
     if len(rows) == 0:
-        return near
-    distance = np.hypot(near[:, None, 0] - rows[None, :, 0], near[:, None, 1] - rows[None, :, 1])
-    return near[(distance >= 3.0).all(axis=1)]
+        return ranked
+    distance = np.hypot(ranked[:, None, 0] - rows[None, :, 0], ranked[:, None, 1] - rows[None, :, 1])
+    return ranked[(distance >= 3.0).all(axis=1)]
 
 
 class Watched(Policy):
@@ -88,6 +94,7 @@ class Watched(Policy):
                 label.action,
                 risk,
                 plan.action_collides if plan else (),
+                float(np.asarray(vector)[0, 2]),
                 missed_cars(np.asarray(vector), world),
             )
         )
@@ -103,6 +110,7 @@ def main() -> int:
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
     watched = Watched(Student.load(args.student, scenario=scenario), make_expert(scenario))
+    rows = scenario.sensor.vehicles
     with make_backend(scenario) as backend:
         for seed in (int(s) for s in args.seeds.split(",")):
             record = run_episode(backend, scenario, watched, seed)
@@ -112,9 +120,11 @@ def main() -> int:
             for k, step in enumerate(watched.steps[-args.last :]):
                 print(f"  t-{min(args.last, len(watched.steps)) - k}: student {step.student.name:<10} "
                       f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)} "
-                      f"expert's best plan collides {np.array(step.expert_collides, int)}")  # fmt: skip
-                for dx, dy in step.missed_m:
-                    print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m")
+                      f"expert's best plan collides {np.array(step.expert_collides, int)} offset {step.offset_m:+.1f} m")  # fmt: skip
+                for dx, dy, rank in step.missed_m:
+                    why = "dropped" if rank <= rows else f"beyond the {rows} nearest"
+                    print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m, "
+                          f"the {int(rank)}th nearest: {why}")  # fmt: skip
     return 0
 
 

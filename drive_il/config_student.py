@@ -23,6 +23,10 @@ class FeatureMap(enum.StrEnum):
     """Lane slots held over one missed detection (``features.hold``): the student's one-step memory."""
     HELD2_LANE_SLOTS = "held2_lane_slots"
     """Lane slots held over two missed detections in a row: a two-step memory."""
+    ALIGNED_LANE_SLOTS = "aligned_lane_slots"
+    """Lane slots held over one missed detection, the remembered frame's cars re-banded by the ego's own lane
+    change since (``features.lane_shift``): after a lane change the held slots describe the lanes the ego is
+    now beside, not the ones it left."""
     HELD_WIDE_SLOTS = "held_wide_lane_slots"
     """Held lane slots two lanes to each side, each with the car's lateral approach speed (``features.WIDE``):
     a lane change meets a car that changes into the same lane from two lanes away."""

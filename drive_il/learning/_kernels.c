@@ -24,7 +24,8 @@
  *   logits with a safety head), or 0 for a continuous student;
  * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index;
  * - members: how many networks of these dims flat holds, one after another (an ensemble, meta-actions
- *   only); their outputs are combined as drive_il.learning.students.combine_members does.
+ *   only); their outputs are combined as drive_il.learning.students.combine_members does;
+ * - aligned: remembered frames are read in the lanes of the current one (features.lane_shift).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -42,6 +43,7 @@
 #define NO_GAP_M 100.0
 #define CAR_LENGTH_M 5.0
 #define MAX_MEMORY 4
+#define MAX_ROWS 65 /* the ego and the kinematics sensor's at most 64 vehicles */
 #define MAX_MEMBERS 8
 #define MAX_LAYERS 16
 
@@ -51,24 +53,24 @@ typedef struct {
     Py_ssize_t flat_len;
     long long dims[MAX_LAYERS + 1];
     int layers;
-    int half_bands, lateral, memory_frames, slot_inputs;
+    int half_bands, lateral, memory_frames, aligned, slot_inputs;
     int actions, members;
     double risk_limit;
     float *combined; /* an ensemble's combined outputs */
     PyObject *choices;
     float *scratch; /* two buffers of the widest layer */
     long long widest;
-    /* the last frames' slot features, most recent first; [slot_inputs] 1.0 once that frame was seen */
-    double memory[MAX_MEMORY][MAX_SLOT_INPUTS + 1];
+    /* the last frames as observed, most recent first, and their rows (0: not seen yet) */
+    float memory[MAX_MEMORY][MAX_ROWS * ROW];
+    Py_ssize_t memory_rows[MAX_MEMORY];
 } Kernel;
 
-/* x[:slot_inputs] <- the lane slots of one (rows, 5) observation; memory[0] <- this frame's, the older
- * frames shifted back. Slot k is band k / 2 - half_bands, ahead when k is even; held, a slot keeps the
- * reading of whichever remembered frame saw its car closest (ties: the more recent). */
-static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x) {
+/* current[:slot_inputs] <- the ego row and lane slots of one (rows, 5) observation, every car's band less
+ * shift (whole lanes: an earlier frame read in a later frame's lanes). Slot k is band k / 2 - half_bands,
+ * ahead when k is even. */
+static void slot_features(const Kernel *self, const float *obs, Py_ssize_t rows, double shift, double *current) {
     const int half = self->half_bands, slots = 2 * (2 * half + 1), per = PER_SLOT + self->lateral;
-    const int n = self->slot_inputs;
-    double centre[MAX_SLOTS], closing[MAX_SLOTS], approach[MAX_SLOTS], current[MAX_SLOT_INPUTS];
+    double centre[MAX_SLOTS], closing[MAX_SLOTS], approach[MAX_SLOTS];
     for (int k = 0; k < slots; k++) {
         centre[k] = INFINITY;
         closing[k] = approach[k] = 0.0;
@@ -76,7 +78,7 @@ static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x
     for (Py_ssize_t r = 1; r < rows; r++) {
         const float *o = obs + ROW * r;
         if ((double)o[0] <= 0.5) continue;
-        double dx = o[1], dy = o[2], band = rint(dy / LANE_WIDTH_M), dvx = o[3], dvy = o[4];
+        double dx = o[1], dy = o[2], band = rint(dy / LANE_WIDTH_M) - shift, dvx = o[3], dvy = o[4];
         if (band < -half || band > half) continue;
         int k = 2 * ((int)band + half) + (dx > 0.0 ? 0 : 1);
         double distance = dx > 0.0 ? dx : -dx, closes = dx > 0.0 ? -dvx : dvx;
@@ -102,21 +104,35 @@ static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x
         s[4] = gap >= 0.0 ? 0.0 : (gap <= -CAR_LENGTH_M ? 1.0 : -gap / CAR_LENGTH_M);
         if (self->lateral) s[5] = approach[k];
     }
-    double best[MAX_SLOT_INPUTS];
-    memcpy(best, current, n * sizeof(double));
+}
+
+/* x[:slot_inputs] <- the lane slots of one (rows, 5) observation, held: a slot keeps the reading of
+ * whichever remembered frame saw its car closest (ties: the more recent). Remembered frames are kept raw
+ * and re-slotted each call, aligned by the ego's lane change since (the change in lanes_left, column 0 of
+ * the ego row) when self->aligned; then this frame is remembered, the older ones shifted back. */
+static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x) {
+    const int half = self->half_bands, slots = 2 * (2 * half + 1), per = PER_SLOT + self->lateral;
+    const int n = self->slot_inputs;
+    double best[MAX_SLOT_INPUTS], frame[MAX_SLOT_INPUTS];
+    slot_features(self, obs, rows, 0.0, best);
     for (int m = 0; m < self->memory_frames; m++) {
-        const double *frame = self->memory[m];
-        if (frame[n] <= 0.5) break; /* not seen yet: neither is any older frame */
+        const float *earlier = self->memory[m];
+        if (self->memory_rows[m] == 0) break; /* not seen yet: neither is any older frame */
+        double shift = self->aligned ? (double)obs[0] - (double)earlier[0] : 0.0;
+        slot_features(self, earlier, self->memory_rows[m], shift, frame);
         for (int k = 0; k < slots; k++) {
             int o = EGO_FEATURES + per * k;
             if (frame[o] < best[o]) memcpy(best + o, frame + o, per * sizeof(double));
         }
     }
     for (int i = 0; i < n; i++) x[i] = (float)best[i];
-    for (int m = self->memory_frames - 1; m > 0; m--) memcpy(self->memory[m], self->memory[m - 1], sizeof self->memory[m]);
+    for (int m = self->memory_frames - 1; m > 0; m--) {
+        memcpy(self->memory[m], self->memory[m - 1], sizeof self->memory[m]);
+        self->memory_rows[m] = self->memory_rows[m - 1];
+    }
     if (self->memory_frames > 0) {
-        memcpy(self->memory[0], current, n * sizeof(double));
-        self->memory[0][n] = 1.0;
+        memcpy(self->memory[0], obs, rows * ROW * sizeof(float));
+        self->memory_rows[0] = rows;
     }
 }
 
@@ -195,7 +211,7 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
     if (PyObject_GetBuffer(observation, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
     Py_ssize_t n = view.len / (Py_ssize_t)sizeof(float);
     int not_float32 = view.itemsize != 4 || strcmp(view.format, "f") != 0;
-    if (not_float32 || (self->half_bands == 0 ? n != self->dims[0] : (n % ROW != 0 || n < ROW))) {
+    if (not_float32 || (self->half_bands == 0 ? n != self->dims[0] : (n % ROW != 0 || n < ROW || n > MAX_ROWS * ROW))) {
         PyBuffer_Release(&view);
         if (not_float32)
             PyErr_SetString(PyExc_ValueError, "the observation must be float32");
@@ -204,7 +220,7 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
                          "the student reads %lld", n, self->dims[0]);
         else
             PyErr_Format(PyExc_ValueError, "the observation does not have this student's sensor shape: %zd values "
-                         "are not rows of 5 (presence, x, y, vx, vy)", n);
+                         "are not 1 to 65 rows of 5 (presence, x, y, vx, vy)", n);
         return NULL;
     }
     const float *in = (const float *)view.buf;
@@ -264,7 +280,7 @@ static PyObject *Kernel_outputs(Kernel *self, PyObject *const *args, Py_ssize_t 
 }
 
 static PyObject *Kernel_reset(Kernel *self, PyObject *Py_UNUSED(unused)) {
-    memset(self->memory, 0, sizeof self->memory);
+    memset(self->memory_rows, 0, sizeof self->memory_rows);
     Py_RETURN_NONE;
 }
 
@@ -277,17 +293,18 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidOi)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
-                         self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members);
+    return Py_BuildValue("O(NNiiiidOii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
+                         self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members,
+                         self->aligned);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int half_bands, lateral, memory_frames, actions, members = 1;
+    int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ipiidO|i", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
-                          &choices, &members))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ip", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
+                          &choices, &members, &aligned))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -344,11 +361,12 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         self->half_bands = half_bands;
         self->lateral = lateral != 0;
         self->memory_frames = half_bands > 0 ? memory_frames : 0;
+        self->aligned = aligned != 0;
         self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
         Py_XSETREF(self->choices, actions > 0 ? Py_NewRef(choices) : NULL);
-        memset(self->memory, 0, sizeof self->memory);
+        memset(self->memory_rows, 0, sizeof self->memory_rows);
     }
     PyBuffer_Release(&flat);
     PyBuffer_Release(&dims);
@@ -378,7 +396,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,

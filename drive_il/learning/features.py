@@ -53,6 +53,8 @@ class SlotLayout:
     """Per slot also the car's lateral speed towards the ego [m/s] (positive: closing sideways)."""
     memory: int
     """Frames held over (:func:`hold`): 0 none, 1 the last frame, 2 the last two."""
+    aligned: bool = False
+    """A remembered frame's cars are re-banded by the ego's lane change since (:func:`lane_shift`)."""
 
     @property
     def held(self) -> bool:
@@ -84,6 +86,7 @@ LAYOUTS = {
     FeatureMap.LANE_SLOTS: NARROW,
     FeatureMap.HELD_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=1),
     FeatureMap.HELD2_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=2),
+    FeatureMap.ALIGNED_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=1, aligned=True),
     FeatureMap.HELD_WIDE_SLOTS: WIDE,
 }
 """The lane-slot layout of each feature map that has one (the raw map has none)."""
@@ -116,12 +119,30 @@ def slot_values(gap_centre_m: np.ndarray, closing_mps: np.ndarray, found: np.nda
     ]
 
 
-def lane_slots(observations: np.ndarray, layout: SlotLayout = NARROW) -> np.ndarray:
+def lane_shift(current: np.ndarray, earlier: np.ndarray) -> np.ndarray:
+    """``(B,)`` lanes the ego moved towards +y between two ``(B, 1+K, 5)`` kinematics frames, float32.
+
+    Read from the ego row's ``lanes_left`` (column 0): one more lane on its left is one lane moved to
+    its right (+y). A car in band ``b`` of the earlier frame is in band ``b - shift`` of the later one,
+    if it kept its lane. Without this, the frame before a lane change describes the lanes the ego has
+    left: in 3 of the default student's 10 crashes on validation seeds 200000-200299 it changed lanes
+    twice in a row into a car its held slots had filed under the wrong lane.
+    """
+    return (np.asarray(current, np.float32)[:, 0, 0] - np.asarray(earlier, np.float32)[:, 0, 0]).astype(
+        np.float32
+    )
+
+
+def lane_slots(
+    observations: np.ndarray, layout: SlotLayout = NARROW, shift: np.ndarray | None = None
+) -> np.ndarray:
     """``(B, 1+K, 5)`` kinematics observations to ``(B, layout.inputs)`` slot features, float32.
 
     Per band, for the nearest vehicle ahead and the nearest behind (by centre distance): the
     :func:`slot_values` of its gap and closing speed (positive when the gap shrinks); with
     ``layout.lateral``, then its lateral speed towards the ego, ``-sign(dy) * dvy`` (0 in an empty slot).
+    ``shift``: ``(B,)`` whole lanes subtracted from every car's band (:func:`lane_shift`), to read an
+    earlier frame in the lanes of a later one; 0 when not given.
     """
     obs = np.asarray(observations, np.float32)
     ego = obs[:, 0, :]
@@ -129,6 +150,8 @@ def lane_slots(observations: np.ndarray, layout: SlotLayout = NARROW) -> np.ndar
     present = others[..., 0] > 0.5
     dx, dy, dvx, dvy = others[..., 1], others[..., 2], others[..., 3], others[..., 4]
     band = np.rint(dy / LANE_WIDTH_M)
+    if shift is not None:
+        band = band - np.asarray(shift, np.float32)[:, None]
     rows = np.arange(len(obs))
     out = [ego]
     for b in layout.bands:
@@ -199,7 +222,11 @@ def featurize(
                 f"the history gives {history.shape[1:]}"
             )
         frames = [history[:, m] for m in range(layout.memory)]
-    return hold(slots, *(lane_slots(f, layout) for f in frames), layout=layout)
+    return hold(
+        slots,
+        *(lane_slots(f, layout, lane_shift(obs, f) if layout.aligned else None) for f in frames),
+        layout=layout,
+    )
 
 
 def _is_object_list(spec: FeatureSpec) -> bool:

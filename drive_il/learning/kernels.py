@@ -3,7 +3,7 @@
 The arithmetic lives in ``_kernels.c`` (built by ``pip install``), which says why it is C: inside
 the roll-out loop each decision finds cold caches, and numba's dispatch of the seven arguments its
 kernels took cost as much as an empty call with them (8.6 us of a 19.6 us decision). The C kernel
-holds the weights and the one-frame memory itself, so a decision passes one argument.
+holds the weights and the remembered frames itself, so a decision passes one argument.
 
 :func:`make_kernel` builds one from a student's folded float32 layers. It computes what
 :func:`~drive_il.learning.features.lane_slots`, :func:`~drive_il.learning.features.hold` and the batch
@@ -67,5 +67,5 @@ def make_kernel(
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
         layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
-        len(packed),
+        len(packed), bool(layout and layout.aligned),
     )  # fmt: skip

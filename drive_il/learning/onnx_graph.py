@@ -86,12 +86,15 @@ def _slot_features(g: Graph, found: str, centre_m: str, closing_mps: str) -> str
     return g.op("Concat", gap, closing, inverse_ttc, proximity, g.where(found, overlap, zero), axis=2)
 
 
-def lane_slot_nodes(g: Graph, observation: str, layout: SlotLayout) -> tuple[str, str]:
+def lane_slot_nodes(
+    g: Graph, observation: str, layout: SlotLayout, shift: str | None = None
+) -> tuple[str, str]:
     """``(B, 1+K, 5)`` float32 kinematics observations to float64 ``(ego (B, 5), slots (B, S, per_slot))``.
 
     All S slots at once: each car's row is matched against every slot's band and side, ``(B, S, K)``,
     and the nearest matching car per slot is found by one ``ArgMin`` over the cars. With
     ``layout.lateral`` each slot ends with its car's ``-sign(dy) * dvy`` (0 in an empty slot).
+    ``shift``: ``(B, 1, 1)`` float64 whole lanes subtracted from each row's bands (``features.lane_shift``).
     """
     d = np.float64
     obs = g.op("Cast", observation, to=TensorProto.DOUBLE)
@@ -104,6 +107,8 @@ def lane_slot_nodes(g: Graph, observation: str, layout: SlotLayout) -> tuple[str
 
     dx, dy, dvx = column(1), column(2), column(3)
     band = g.op("Round", g.op("Div", dy, g.const(LANE_WIDTH_M, d)))
+    if shift is not None:
+        band = g.op("Sub", band, shift)
     match = g.op("And", g.op("Greater", column(0), g.const(0.5, d)),
                  g.op("Equal", band, g.const(slot_bands(layout)[None, :, None], d)))  # fmt: skip
     ahead = slot_ahead(layout)
@@ -144,13 +149,25 @@ def features_nodes(g: Graph, observation: str, earlier: Sequence[str], layout: S
     recent first) when given.
 
     All frames go through the slot nodes as one ``(F B, ...)`` batch (one set of nodes, which is what a
-    single decision costs onnxruntime); a slot keeps the closest reading, ties the more recent.
+    single decision costs onnxruntime); a slot keeps the closest reading, ties the more recent. With
+    ``layout.aligned`` each earlier frame's bands are shifted by the ego's lane change since.
     """
     if not earlier:
         ego, slots = lane_slot_nodes(g, observation, layout)
     else:
         batch = g.columns(g.op("Shape", observation), 0, 1, axis=0)
-        ego_all, slots_all = lane_slot_nodes(g, g.op("Concat", observation, *earlier, axis=0), layout)
+        shift = None
+        if layout.aligned:
+
+            def lanes_left(frame: str) -> str:
+                """Column 0 of the ego row, ``(B, 1, 1)`` float64."""
+                ego_row = g.columns(g.columns(frame, 0, 1, axis=1), 0, 1, axis=2)
+                return g.op("Cast", ego_row, to=TensorProto.DOUBLE)
+
+            now = lanes_left(observation)
+            shifts = [g.op("Sub", now, now)] + [g.op("Sub", now, lanes_left(f)) for f in earlier]
+            shift = g.op("Concat", *shifts, axis=0)
+        ego_all, slots_all = lane_slot_nodes(g, g.op("Concat", observation, *earlier, axis=0), layout, shift)
         bounds = [g.const([0], np.int64), batch]
         for _ in earlier:
             bounds.append(g.op("Add", bounds[-1], batch))

@@ -103,8 +103,30 @@ def test_two_frames_of_memory_keep_a_car_missed_twice_and_one_does_not():
         featurize(missed[None], FeatureMap.HELD2_LANE_SLOTS, seen[None])
 
 
+def test_the_aligned_hold_files_a_remembered_car_under_the_lane_the_ego_moved_beside():
+    before = observation([(-2.0, 8.0, -5.7)])  # two lanes to +y: outside the narrow slots
+    after = observation([])  # the ego moved one lane to +y; the car is missed now
+    after[0, 0], after[0, 4] = 2, 0  # one more lane on its left, none on its right
+    plain = featurize(after[None], FeatureMap.HELD_LANE_SLOTS, before[None])[0]
+    aligned = featurize(after[None], FeatureMap.ALIGNED_LANE_SLOTS, before[None])[0]
+    assert plain[30] == NO_GAP_M, "unaligned, the car two lanes over was never in a slot"
+    assert aligned[30:35].tolist() == pytest.approx([-3.0, -5.7, 0.0, 1.0, 0.6]), (
+        "aligned, it is the car alongside in the lane now beside the ego"
+    )
+    back = observation([(-2.0, 4.0, -5.7)])  # seen one lane to +y before the ego moved into that lane
+    assert featurize(after[None], FeatureMap.ALIGNED_LANE_SLOTS, back[None])[0][20:25].tolist() == (
+        pytest.approx([-3.0, -5.7, 0.0, 1.0, 0.6])
+    ), "a car beside the ego's old lane is remembered in its own lane now"
+
+
 @pytest.mark.parametrize(
-    "feature_map", [FeatureMap.HELD_LANE_SLOTS, FeatureMap.HELD_WIDE_SLOTS, FeatureMap.HELD2_LANE_SLOTS]
+    "feature_map",
+    [
+        FeatureMap.HELD_LANE_SLOTS,
+        FeatureMap.HELD_WIDE_SLOTS,
+        FeatureMap.HELD2_LANE_SLOTS,
+        FeatureMap.ALIGNED_LANE_SLOTS,
+    ],
 )
 def test_a_driving_student_holds_like_the_training_features(feature_map):
     from drive_il.recording.dataset import history_of
@@ -116,6 +138,7 @@ def test_a_driving_student_holds_like_the_training_features(feature_map):
     frames[:, 1:, 4] = rng.uniform(-2, 2, frames[:, 1:, 4].shape)  # lateral speeds
     frames[::4, 2, 0] = 0.0  # missed detections
     frames[1::4, 2, 0] = 0.0  # ... twice in a row
+    frames[:, 0, 0] = [1, 1, 2, 2, 1, 0, 0, 1, 2, 1, 1, 0]  # lane changes (lanes on the ego's left)
     batch = featurize(frames, feature_map, history_of(frames))
     kernel = slot_kernel(held=True, feature_map=feature_map)
     scalar = [driving_slots(frame, kernel, LAYOUTS[feature_map].inputs) for frame in frames]

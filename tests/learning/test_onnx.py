@@ -115,13 +115,18 @@ def test_the_veto_and_the_plain_lane_slots_are_the_student_s(trained, tmp_path, 
 
 @pytest.mark.parametrize(
     ("features", "ensemble"),
-    [(FeatureMap.HELD_WIDE_SLOTS, 1), (FeatureMap.HELD2_LANE_SLOTS, 1), (FeatureMap.HELD_LANE_SLOTS, 3)],
+    [
+        (FeatureMap.HELD_WIDE_SLOTS, 1),
+        (FeatureMap.HELD2_LANE_SLOTS, 1),
+        (FeatureMap.HELD_LANE_SLOTS, 3),
+        (FeatureMap.ALIGNED_LANE_SLOTS, 1),
+    ],
 )
 def test_wide_twice_held_and_ensemble_students_decide_the_same_in_c_and_through_onnx(
     trained, tmp_path, features, ensemble
 ):
-    """Two lanes to each side with the lateral approach speed, slots held over two frames, and an ensemble
-    of three networks: the numpy path, the C kernel and ONNX agree."""
+    """Two lanes to each side with the lateral approach speed, slots held over two frames, an ensemble
+    of three networks, and slots aligned by the ego's lane change: the numpy path, the C kernel and ONNX agree."""
     _, log = trained
     data = load_dataset([log])
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
