@@ -6,7 +6,10 @@ setting the scenario's and ``--set``'s), then drives the run's own final student
 ensemble of them (``--ensembles``: the networks of those seeds as one ``student.ensemble``, the same
 networks ``student.ensemble: K`` trains from the first seed on) on the same seeds, each paired with the
 run's own student. ``--pool`` adds other runs' round logs (the same scenario's) to the aggregate: what more
-labels would do. Validation seeds for anything tuned on.
+labels would do. ``--baseline DIR`` (an earlier ``--out`` with the same seeds, say without a ``--set``) drives its
+``seed_K`` students too and pairs each retrained network with the baseline's of the same seed, then all of them
+at once: one exact McNemar over every (network seed, episode seed) pair, which is what ranks two settings
+when one retraining moves the count by more than the settings do. Validation seeds for anything tuned on.
 
     python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
         --ensembles "0,1,2" --start 200300 --episodes 300 --out logs/retrain
@@ -28,7 +31,8 @@ from functools import partial
 from pathlib import Path
 
 from drive_il.config import LabelMode, Scenario
-from drive_il.evaluation.side_by_side import side_by_side
+from drive_il.evaluation.paired import compare_collisions
+from drive_il.evaluation.side_by_side import Driven, side_by_side
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import aggregate, round_logs
 from drive_il.learning.students import Student
@@ -71,6 +75,24 @@ def _student(folders: tuple[str, ...], scenario: Scenario) -> Policy:
     return dataclasses.replace(students[0], members=members, name="+".join(Path(f).name for f in folders))
 
 
+def pair_with_baseline(driven: dict[str, Driven], seeds: list[int], baseline: Path, out: Path) -> None:
+    """Print each ``out/seed_K`` paired with ``baseline/seed_K``, then pooled over every network seed."""
+    pooled_new, pooled_old = {}, {}
+    for seed in seeds:
+        new, old = driven[str(out / f"seed_{seed}")], driven[str(baseline / f"seed_{seed}")]
+        c = compare_collisions("new", "baseline", new.collided, old.collided)
+        print(f"seed {seed}: {sum(new.collided.values())} vs the baseline's {sum(old.collided.values())}; "
+              f"only this {c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.3f}")  # fmt: skip
+        pooled_new.update({(seed, e): v for e, v in new.collided.items()})
+        pooled_old.update({(seed, e): v for e, v in old.collided.items()})
+    c = compare_collisions("new", "baseline", pooled_new, pooled_old)
+    speed = sum(driven[str(out / f"seed_{s}")].mean_speed_mps for s in seeds) / len(seeds)
+    speed_old = sum(driven[str(baseline / f"seed_{s}")].mean_speed_mps for s in seeds) / len(seeds)
+    print(f"pooled over {len(seeds)} network seeds, n = {c.n}: {sum(pooled_new.values())} vs "
+          f"{sum(pooled_old.values())} collisions, mean speed {speed:.2f} vs {speed_old:.2f} m/s; only this "
+          f"{c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.4f}")  # fmt: skip
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="a drive-il run folder (demos_part*.mcap, round_*.mcap, policy_*)")
@@ -85,11 +107,21 @@ def main() -> int:
     ap.add_argument(
         "--set", nargs="*", default=[], metavar="FIELD=VALUE", help="student settings, e.g. features=raw"
     )
+    ap.add_argument(
+        "--baseline", type=Path, help="an earlier --out with the same seeds: pair each network with its own"
+    )
+    ap.add_argument(
+        "--records", type=Path, help="write every policy's per-seed collisions and mean speed here (JSON)"
+    )
     ap.add_argument("--start", type=int, required=True, help="first seed driven (validation: 200000+)")
     ap.add_argument("--episodes", type=int, default=300)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, required=True, help="where the retrained students go")
     args = ap.parse_args()
+    network_seeds = [int(s) for s in args.seeds.split(",")]
+    if args.baseline and not all((args.baseline / f"seed_{s}").is_dir() for s in network_seeds):
+        print(f"--baseline {args.baseline}: no seed_K folder for every one of --seeds", file=sys.stderr)
+        return 2
     scenario = load_scenario(args.scenario)
     data = final_aggregate(args.run, scenario, args.pool)
     print(
@@ -97,7 +129,7 @@ def main() -> int:
         + (f" and {len(args.pool)} more runs" if args.pool else "")
     )
     settings = dict(item.split("=", 1) for item in args.set)
-    for seed in (int(s) for s in args.seeds.split(",")):
+    for seed in network_seeds:
         student = type(scenario.student).model_validate(
             {**scenario.student.model_dump(), **settings, "seed": seed}
         )
@@ -115,13 +147,24 @@ def main() -> int:
     groups += [
         tuple(str(args.out / f"seed_{s}") for s in g.split(",")) for g in args.ensembles.split(";") if g
     ]
+    if args.baseline:
+        groups += [(str(args.baseline / f"seed_{s}"),) for s in network_seeds]
     policies = [
         ("+".join(Path(f).name for f in g) if len(g) > 1 else g[0], partial(_student, g)) for g in groups
     ]
     seeds = list(range(args.start, args.start + args.episodes))
+    driven = {}
     with ProcessPool(workers=args.workers) if args.workers > 1 else InProcess() as executor:
-        for driven in side_by_side(scenario, policies, seeds, executor=executor):
-            print(driven.line, flush=True)
+        for result in side_by_side(scenario, policies, seeds, executor=executor):
+            print(result.line, flush=True)
+            driven[result.name] = result
+    if args.baseline:
+        pair_with_baseline(driven, network_seeds, args.baseline, args.out)
+    if args.records:
+        args.records.write_text(json.dumps({
+            name: {"collided": {str(s): c for s, c in d.collided.items()}, "mean_speed_mps": d.mean_speed_mps}
+            for name, d in driven.items()
+        }, indent=1))  # fmt: skip
     return 0
 
 
