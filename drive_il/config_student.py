@@ -49,6 +49,11 @@ class StudentConfig(_Frozen):
         default=8, ge=1, le=1000, description="epochs without validation improvement before stopping"
     )
     validation_fraction: float = Field(default=0.2, ge=0, lt=1, description="share of episodes held out")
+    refit: bool = Field(
+        default=False,
+        description="after early stopping, train a fresh network on every episode (the held-out ones too) "
+        "for the epoch count the held-out episodes chose: all the labels, at twice the training time",
+    )
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = Field(default="cpu", description="torch device: cpu, cuda, cuda:N or mps")
     safety_head: bool = Field(

@@ -202,34 +202,54 @@ def _train_network(
     check_feature_map(feature_map, data.spec, name=name)
     normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.history))
     device = _device(config.device)
-    tensors = {
-        split: (
-            torch.as_tensor(
-                normalizer(featurize(part.observations, feature_map, part.history)),
-                device=device,
-            ),
-            torch.as_tensor(
-                objective.targets(part) if objective else targets_of(part, scenario), device=device
-            ),
-            torch.as_tensor(decisive_weights(part, config.decisive_weight), device=device),
+
+    def tensors_of(part: Dataset, norm: Normalizer) -> tuple[torch.Tensor, ...]:
+        """(inputs, targets, weights, collision flags) of ``part`` on ``device``."""
+        return tuple(
+            torch.as_tensor(t, device=device)
+            for t in (
+                norm(featurize(part.observations, feature_map, part.history)),
+                objective.targets(part) if objective else targets_of(part, scenario),
+                decisive_weights(part, config.decisive_weight),
+                part.label_collides.astype(np.float32),
+            )
         )
-        for split, part in (("train", train), ("val", val))
-    }
+
+    split = {"train": tensors_of(train, normalizer), "val": tensors_of(val, normalizer)}
+    tensors = {k: v[:3] for k, v in split.items()}
+    collides = {k: v[3] for k, v in split.items()}
     inputs = int(normalizer.mean.shape[0])
     safety = (
         config.safety_head and space is ActionSpace.DISCRETE_META and bool((data.label_collides >= 0).any())
     )
-    collides = {
-        split: torch.as_tensor(part.label_collides.astype(np.float32), device=device)
-        for split, part in (("train", train), ("val", val))
-    }
     width = N_META_ACTIONS if space is ActionSpace.DISCRETE_META else 4
-    net = StudentNet(inputs=inputs, hidden=config.hidden, space=space, safety_head=safety).to(device)
-    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     loss_fn = cross_entropy_loss if space is ActionSpace.DISCRETE_META else squashed_gaussian_nll
     if objective is not None:
         loss_fn = objective.loss
-    shuffle = torch.Generator(device="cpu").manual_seed(config.seed)
+
+    def fresh() -> tuple[StudentNet, torch.optim.Optimizer, torch.Generator]:
+        """A network, its optimiser and its shuffling generator, all from the network seed."""
+        torch.manual_seed(config.seed)
+        net = StudentNet(inputs=inputs, hidden=config.hidden, space=space, safety_head=safety).to(device)
+        optimiser = torch.optim.Adam(
+            net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
+        )
+        return net, optimiser, torch.Generator(device="cpu").manual_seed(config.seed)
+
+    def one_epoch(net, optimiser, shuffle, x, y, w, c) -> None:
+        net.train()
+        order = torch.randperm(len(x), generator=shuffle).to(device)
+        for start in range(0, len(x), config.batch_size):
+            idx = order[start : start + config.batch_size]
+            out = net(x[idx])
+            loss = loss_fn(out[:, :width], y[idx], w[idx])
+            if safety:
+                loss = loss + config.safety_weight * safety_loss(out[:, width:], c[idx], w[idx])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+
+    net, optimiser, shuffle = fresh()
     curves: dict[str, list[float]] = {
         "train_loss": [],
         "val_loss": [],
@@ -238,21 +258,8 @@ def _train_network(
         **({"val_safety_loss": [], "val_safety_accuracy": []} if safety else {}),
     }
     best = (math.inf, 0, None)
-    x, y, w = tensors["train"]
     for epoch in range(config.epochs):
-        net.train()
-        order = torch.randperm(len(x), generator=shuffle).to(device)
-        for start in range(0, len(x), config.batch_size):
-            idx = order[start : start + config.batch_size]
-            out = net(x[idx])
-            loss = loss_fn(out[:, :width], y[idx], w[idx])
-            if safety:
-                loss = loss + config.safety_weight * safety_loss(
-                    out[:, width:], collides["train"][idx], w[idx]
-                )
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
+        one_epoch(net, optimiser, shuffle, *split["train"])
         stats = _evaluate(net, tensors, loss_fn, space, width)
         if safety:
             stats.update(_safety_stats(net, tensors, collides, width))
@@ -267,13 +274,24 @@ def _train_network(
             best = (criterion, epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] >= config.patience:
             break
+    refitted = config.refit and best[2] is not None and val is not train and len(val) < len(data)
+    if refitted:
+        # The held-out episodes chose the epoch count; now they are labels too. A fresh network from
+        # the same seed on every episode, for that many epochs (the curves stay the first pass's).
+        normalizer = Normalizer.fit(featurize(data.observations, feature_map, data.history))
+        everything = tensors_of(data, normalizer)
+        net, optimiser, shuffle = fresh()
+        for _ in range(best[1] + 1):
+            one_epoch(net, optimiser, shuffle, *everything)
+        best = (best[0], best[1], {k: v.detach().clone() for k, v in net.state_dict().items()})
     if best[2] is None:
         raise PolicyError(f"{name}: training diverged (the validation loss was never finite)")
     net.load_state_dict(best[2])
     card = {
         "training": {
-            "samples": len(train),
+            "samples": len(data) if refitted else len(train),
             "validation_samples": len(val),
+            "refit_on_every_episode": refitted,
             "episodes": len(data.episodes),
             "sources": [{"path": p, "sha256": h} for p, h in data.sources],
             # with the sources, what rebuilds the data set: every episode's seed, and the rounds they came from

@@ -98,6 +98,28 @@ def test_bc_learns_a_known_continuous_labelling():
     assert np.corrcoef(acc, test.label_continuous[:, 0])[0, 1] > 0.9
 
 
+def test_refit_trains_on_every_episode_for_the_epochs_the_held_out_ones_chose():
+    data, s = synthetic(1000), scenario(ActionSpace.DISCRETE_META)
+    plain = train_student(data, scenario=s, name="bc")
+    refit_scenario = s.model_copy(update={"student": s.student.model_copy(update={"refit": True})})
+    refit = train_student(data, scenario=refit_scenario, name="bc")
+    again = train_student(data, scenario=refit_scenario, name="bc")
+    training = refit.student.card["training"]
+    assert training["refit_on_every_episode"] and training["samples"] == 1000 == len(data)
+    assert plain.student.card["training"]["samples"] == 800, "20% of the episodes held out"
+    assert refit.best_epoch == plain.best_epoch and refit.curves == plain.curves, (
+        "the epoch count is chosen once"
+    )
+    first, other = refit.student.members[0], plain.student.members[0]
+    assert first.normalizer.mean.tolist() != other.normalizer.mean.tolist(), "normalised over every episode"
+    assert not np.allclose(refit.student.forward(data.observations), plain.student.forward(data.observations))
+    np.testing.assert_array_equal(
+        refit.student.forward(data.observations), again.student.forward(data.observations)
+    )
+    test = synthetic(500, seed=1)
+    assert (refit.student.decisions(test.observations) == test.label_meta).mean() > 0.9
+
+
 def test_validation_split_is_by_episode():
     data = synthetic(1000)
     train, val = data.split_by_episode(0.2, np.random.default_rng(0))
