@@ -106,7 +106,11 @@ class Scan:
 
 def _check_file(path: Path) -> None:
     if not path.exists():
-        raise LogError(path, "no such file")
+        parts = sorted(path.parent.glob(f"{path.stem}_part*{path.suffix}"))
+        hint = (
+            f" (a collection with several workers writes parts: {' '.join(map(str, parts))})" if parts else ""
+        )
+        raise LogError(path, f"no such file{hint}")
     if path.is_dir():
         raise LogError(path, "is a directory, not a log file")
     if path.stat().st_size == 0:

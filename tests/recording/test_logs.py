@@ -329,3 +329,14 @@ def test_logs_check_exits_1_on_a_problem(log3: Path, tmp_path: Path, capsys):
     broken.write_bytes(log3.read_bytes()[:-100])
     assert main(["logs", "check", str(log3), str(broken)]) == 1
     assert "broken.mcap: 1 problem(s)" in capsys.readouterr().out
+
+
+def test_a_missing_log_whose_parts_exist_names_them(tmp_path: Path, log3: Path):
+    for k in range(2):
+        (tmp_path / f"demos_part{k}.mcap").write_bytes(log3.read_bytes())
+    with pytest.raises(
+        LogError, match=r"no such file \(a collection with several workers writes parts: .*demos_part0"
+    ):
+        load_dataset([tmp_path / "demos.mcap"])
+    with pytest.raises(LogError, match=r"no such file$"):
+        load_dataset([tmp_path / "other.mcap"])
