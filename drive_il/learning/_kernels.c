@@ -79,7 +79,7 @@ static void slot_features(const Kernel *self, const float *obs, Py_ssize_t rows,
         const float *o = obs + ROW * r;
         if ((double)o[0] <= 0.5) continue;
         double dx = o[1], dy = o[2], band = rint(dy / LANE_WIDTH_M) - shift, dvx = o[3], dvy = o[4];
-        if (band < -half || band > half) continue;
+        if (!(band >= -half && band <= half)) continue; /* NaN too */
         int k = 2 * ((int)band + half) + (dx > 0.0 ? 0 : 1);
         double distance = dx > 0.0 ? dx : -dx, closes = dx > 0.0 ? -dvx : dvx;
         if (distance < centre[k]) {
@@ -109,7 +109,7 @@ static void slot_features(const Kernel *self, const float *obs, Py_ssize_t rows,
 /* x[:slot_inputs] <- the lane slots of one (rows, 5) observation, held: a slot keeps the reading of
  * whichever remembered frame saw its car closest (ties: the more recent). Remembered frames are kept raw
  * and re-slotted each call, aligned by the ego's lane change since (the change in lanes_left, column 0 of
- * the ego row) when self->aligned; then this frame is remembered, the older ones shifted back. */
+ * the ego row, while lanes_left + lanes_right is unchanged) when self->aligned; then this frame is remembered, the older ones shifted back. */
 static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x) {
     const int half = self->half_bands, slots = 2 * (2 * half + 1), per = PER_SLOT + self->lateral;
     const int n = self->slot_inputs;
@@ -118,7 +118,9 @@ static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x
     for (int m = 0; m < self->memory_frames; m++) {
         const float *earlier = self->memory[m];
         if (self->memory_rows[m] == 0) break; /* not seen yet: neither is any older frame */
-        double shift = self->aligned ? (double)obs[0] - (double)earlier[0] : 0.0;
+        double shift = 0.0; /* features.lane_shift: only while the road keeps its lane count */
+        if (self->aligned && (double)obs[0] + (double)obs[4] == (double)earlier[0] + (double)earlier[4])
+            shift = (double)obs[0] - (double)earlier[0];
         slot_features(self, earlier, self->memory_rows[m], shift, frame);
         for (int k = 0; k < slots; k++) {
             int o = EGO_FEATURES + per * k;

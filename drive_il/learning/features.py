@@ -126,11 +126,13 @@ def lane_shift(current: np.ndarray, earlier: np.ndarray) -> np.ndarray:
     its right (+y). A car in band ``b`` of the earlier frame is in band ``b - shift`` of the later one,
     if it kept its lane. Without this, the frame before a lane change describes the lanes the ego has
     left: in 3 of the default student's 10 crashes on validation seeds 200000-200299 it changed lanes
-    twice in a row into a car its held slots had filed under the wrong lane.
+    twice in a row into a car its held slots had filed under the wrong lane. Where the road's lane count
+    changed between the frames (``lanes_left + lanes_right``, column 4: a merge, a lane ending, an
+    off-road fallback), a change in ``lanes_left`` need not be the ego moving, and the shift is 0.
     """
-    return (np.asarray(current, np.float32)[:, 0, 0] - np.asarray(earlier, np.float32)[:, 0, 0]).astype(
-        np.float32
-    )
+    now, then = np.asarray(current, np.float32)[:, 0], np.asarray(earlier, np.float32)[:, 0]
+    same_road = now[:, 0] + now[:, 4] == then[:, 0] + then[:, 4]
+    return np.where(same_road, now[:, 0] - then[:, 0], 0.0).astype(np.float32)
 
 
 def lane_slots(

@@ -159,13 +159,21 @@ def features_nodes(g: Graph, observation: str, earlier: Sequence[str], layout: S
         shift = None
         if layout.aligned:
 
-            def lanes_left(frame: str) -> str:
-                """Column 0 of the ego row, ``(B, 1, 1)`` float64."""
-                ego_row = g.columns(g.columns(frame, 0, 1, axis=1), 0, 1, axis=2)
+            def ego_column(frame: str, k: int) -> str:
+                """Column ``k`` of the ego row, ``(B, 1, 1)`` float64."""
+                ego_row = g.columns(g.columns(frame, 0, 1, axis=1), k, k + 1, axis=2)
                 return g.op("Cast", ego_row, to=TensorProto.DOUBLE)
 
-            now = lanes_left(observation)
-            shifts = [g.op("Sub", now, now)] + [g.op("Sub", now, lanes_left(f)) for f in earlier]
+            def lane_shift(frame: str) -> str:
+                """``features.lane_shift``: the change in lanes_left while lanes_left + lanes_right is unchanged."""
+                then = ego_column(frame, 0)
+                same_road = g.op(
+                    "Equal", g.op("Add", now, now_right), g.op("Add", then, ego_column(frame, 4))
+                )
+                return g.where(same_road, g.op("Sub", now, then), g.const(0.0, np.float64))
+
+            now, now_right = ego_column(observation, 0), ego_column(observation, 4)
+            shifts = [g.op("Sub", now, now)] + [lane_shift(f) for f in earlier]
             shift = g.op("Concat", *shifts, axis=0)
         ego_all, slots_all = lane_slot_nodes(g, g.op("Concat", observation, *earlier, axis=0), layout, shift)
         bounds = [g.const([0], np.int64), batch]

@@ -11,6 +11,7 @@ from drive_il.learning.features import (
     FeatureMap,
     featurize,
     hold,
+    lane_shift,
     lane_slots,
 )
 from drive_il.learning.kernels import SLOT_INPUTS, make_kernel
@@ -119,6 +120,16 @@ def test_the_aligned_hold_files_a_remembered_car_under_the_lane_the_ego_moved_be
     ), "a car beside the ego's old lane is remembered in its own lane now"
 
 
+def test_the_lane_shift_is_the_ego_s_move_and_zero_where_the_lane_count_changed():
+    frame = observation([])
+    moved_right, wider, ended = frame.copy(), frame.copy(), frame.copy()
+    moved_right[0, 0], moved_right[0, 4] = 2, 0
+    wider[0, 0] = 2  # a lane opened on the left: the ego did not move
+    ended[0, 0], ended[0, 4] = 0, 0  # off the road's lanes: lanes_beside falls back to (0, 0)
+    shifts = lane_shift(np.stack([moved_right, wider, ended, frame]), np.stack([frame] * 4))
+    assert shifts.tolist() == [1.0, 0.0, 0.0, 0.0]
+
+
 @pytest.mark.parametrize(
     "feature_map",
     [
@@ -139,6 +150,9 @@ def test_a_driving_student_holds_like_the_training_features(feature_map):
     frames[::4, 2, 0] = 0.0  # missed detections
     frames[1::4, 2, 0] = 0.0  # ... twice in a row
     frames[:, 0, 0] = [1, 1, 2, 2, 1, 0, 0, 1, 2, 1, 1, 0]  # lane changes (lanes on the ego's left)
+    frames[:, 0, 4] = 2 - frames[:, 0, 0]  # ... on a road of three lanes
+    frames[6:8, 0, 4] += 1  # but for two frames of four lanes (the shift is 0 across a change of count)
+    frames[3, 1, 2] = np.nan  # a garbled row: no lane band, ignored everywhere
     batch = featurize(frames, feature_map, history_of(frames))
     kernel = slot_kernel(held=True, feature_map=feature_map)
     scalar = [driving_slots(frame, kernel, LAYOUTS[feature_map].inputs) for frame in frames]

@@ -137,3 +137,15 @@ def test_the_veto_compares_risk_in_float64():
     )  # IDLE best, its risk on the edge
     kernel = make_kernel([identity(10)], features=FeatureMap.RAW, choices=CHOICES, safety_threshold=0.05)
     assert kernel.meta_action(outputs) == 2, "IDLE is vetoed: its risk is above the limit in float64"
+
+
+def test_the_kernel_takes_up_to_65_rows_and_refuses_more():
+    kernel = make_kernel([identity(SLOT_INPUTS)], features=FeatureMap.HELD_LANE_SLOTS)
+    out = np.empty(SLOT_INPUTS, np.float32)
+    frame = np.zeros((65, 5), np.float32)
+    frame[0] = [1, 22.0, 0.0, 0.0, 1]
+    frame[64] = [1, -2.0, 4.0, -5.7, 0.0]  # the 64th car: the last row the kernel remembers
+    kernel.outputs(frame, out)
+    np.testing.assert_allclose(out, featurize(frame[None], FeatureMap.HELD_LANE_SLOTS)[0], rtol=1e-6)
+    with pytest.raises(ValueError, match="not 1 to 65 rows of 5"):
+        kernel.outputs(np.zeros((66, 5), np.float32), out)
