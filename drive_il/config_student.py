@@ -52,7 +52,8 @@ class StudentConfig(_Frozen):
     refit: bool = Field(
         default=False,
         description="after early stopping, train a fresh network on every episode (the held-out ones too) "
-        "for the epoch count the held-out episodes chose: all the labels, at twice the training time",
+        "for the epoch count the held-out episodes chose: all the labels, at twice the training time "
+        "(no effect without held-out episodes)",
     )
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = Field(default="cpu", description="torch device: cpu, cuda, cuda:N or mps")

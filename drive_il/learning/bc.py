@@ -274,7 +274,8 @@ def _train_network(
             best = (criterion, epoch, {k: v.detach().clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] >= config.patience:
             break
-    refitted = config.refit and best[2] is not None and val is not train and len(val) < len(data)
+    # With one episode there is nothing held out (val is train), so there is nothing to refit on either.
+    refitted = config.refit and best[2] is not None and val is not train
     if refitted:
         # The held-out episodes chose the epoch count; now they are labels too. A fresh network from
         # the same seed on every episode, for that many epochs (the curves stay the first pass's).
@@ -283,6 +284,8 @@ def _train_network(
         net, optimiser, shuffle = fresh()
         for _ in range(best[1] + 1):
             one_epoch(net, optimiser, shuffle, *everything)
+        if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+            raise PolicyError(f"{name}: the refit on every episode diverged (non-finite weights)")
         best = (best[0], best[1], {k: v.detach().clone() for k, v in net.state_dict().items()})
     if best[2] is None:
         raise PolicyError(f"{name}: training diverged (the validation loss was never finite)")
@@ -291,7 +294,7 @@ def _train_network(
         "training": {
             "samples": len(data) if refitted else len(train),
             "validation_samples": len(val),
-            "refit_on_every_episode": refitted,
+            "refit_on_every_episode": refitted,  # then the validation figures are the first pass's
             "episodes": len(data.episodes),
             "sources": [{"path": p, "sha256": h} for p, h in data.sources],
             # with the sources, what rebuilds the data set: every episode's seed, and the rounds they came from
@@ -323,7 +326,7 @@ def _train_network(
         best_epoch=best[1],
         val_loss=curves["val_loss"][best[1]],
         val_agreement=curves["val_agreement"][best[1]],
-        train_samples=len(train),
+        train_samples=len(data) if refitted else len(train),
     )
 
 

@@ -118,6 +118,15 @@ def test_refit_trains_on_every_episode_for_the_epochs_the_held_out_ones_chose():
     )
     test = synthetic(500, seed=1)
     assert (refit.student.decisions(test.observations) == test.label_meta).mean() > 0.9
+    ensemble = refit_scenario.student.model_copy(update={"ensemble": 2})
+    members = train_student(data, scenario=refit_scenario.model_copy(update={"student": ensemble}), name="bc")
+    assert [m["refit_on_every_episode"] for m in members.student.card["members"]] == [True, True]
+    assert members.train_samples == 1000
+    one_episode = synthetic(50)
+    alone = train_student(one_episode, scenario=refit_scenario, name="bc").student.card["training"]
+    assert not alone["refit_on_every_episode"] and alone["samples"] == 50, (
+        "nothing held out: nothing to refit"
+    )
 
 
 def test_validation_split_is_by_episode():
