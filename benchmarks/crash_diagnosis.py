@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drive_il.config import SensorKind
 from drive_il.experts.factory import make_expert
 from drive_il.learning.students import META_ACTIONS, Student
 from drive_il.policies.base import Observes, Policy
@@ -109,6 +110,12 @@ def main() -> int:
     ap.add_argument("--last", type=int, default=3, help="decisions shown before each collision")
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
+    if scenario.sensor.type is not SensorKind.KINEMATICS:
+        print(
+            f"{args.scenario}: sensor {scenario.sensor.type.value}: this reads the kinematics object list",
+            file=sys.stderr,
+        )
+        return 2
     watched = Watched(Student.load(args.student, scenario=scenario), make_expert(scenario))
     rows = scenario.sensor.vehicles
     with make_backend(scenario) as backend:
@@ -122,9 +129,11 @@ def main() -> int:
                       f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)} "
                       f"expert's best plan collides {np.array(step.expert_collides, int)} offset {step.offset_m:+.1f} m")  # fmt: skip
                 for dx, dy, rank in step.missed_m:
-                    why = "dropped" if rank <= rows else f"beyond the {rows} nearest"
+                    why = (
+                        "within its rows: dropped" if rank <= rows else f"beyond its {rows} rows (or dropped)"
+                    )
                     print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m, "
-                          f"the {int(rank)}th nearest: {why}")  # fmt: skip
+                          f"rank {int(rank)} by distance, {why}")  # fmt: skip
     return 0
 
 

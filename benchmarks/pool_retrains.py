@@ -44,6 +44,15 @@ def networks(
         document = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise Refused(f"{path}: not a retrain_seeds.py --records file ({exc})") from None
+    try:
+        return _networks(document, path)
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        raise Refused(
+            f"{path}: not a retrain_seeds.py --records file ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _networks(document, path: Path):
     collided, speed, ensembles, names = {}, {}, {}, {}
     for name, record in document.items():
         flags = {int(seed): bool(c) for seed, c in record["collided"].items()}
@@ -79,11 +88,14 @@ def pool(records: list[Path]) -> int:
         shared = sorted(set(collided) & set(base))
         if not shared:
             raise Refused(f"{path}: no network seed in common with {records[0]}")
-        mine = {(k, e): c for k in shared for e, c in collided[k].items()}
-        theirs = {(k, e): c for k in shared for e, c in base[k].items()}
+        pairs = [(k, e) for k in shared for e in sorted(set(collided[k]) & set(base[k]))]
+        if not pairs:
+            raise Refused(f"{path}: no episode seed in common with {records[0]}")
+        mine = {(k, e): collided[k][e] for k, e in pairs}
+        theirs = {(k, e): base[k][e] for k, e in pairs}
         crashes, n = sum(mine.values()), len(mine)
         low, high = wilson_interval(crashes, n)
-        per_seed = ", ".join(str(sum(collided[k].values())) for k in shared)
+        per_seed = ", ".join(str(sum(mine[k, e] for kk, e in pairs if kk == k)) for k in shared)
         line = (f"{path}: networks {','.join(map(str, shared))}: {per_seed} collisions; pooled {crashes}/{n} "
                 f"[{100 * low:.1f}, {100 * high:.1f}], {sum(speed[k] for k in shared) / len(shared):.2f} m/s")  # fmt: skip
         if path != records[0]:

@@ -8,7 +8,7 @@ networks ``student.ensemble: K`` trains from the first seed on) on the same seed
 run's own student. ``--pool`` adds other runs' round logs (the same scenario's) to the aggregate: what more
 labels would do. ``--baseline DIR`` (an earlier ``--out`` with the same seeds, say without a ``--set``) drives its
 ``seed_K`` students too and pairs each retrained network with the baseline's of the same seed, then all of them
-at once: one exact McNemar over every (network seed, episode seed) pair, which is what ranks two settings
+at once (``--records`` keeps this retraining's policies only): one exact McNemar over every (network seed, episode seed) pair, which is what ranks two settings
 when one retraining moves the count by more than the settings do. Validation seeds for anything tuned on.
 
     python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
@@ -122,6 +122,15 @@ def main() -> int:
     if args.baseline and not all((args.baseline / f"seed_{s}").is_dir() for s in network_seeds):
         print(f"--baseline {args.baseline}: no seed_K folder for every one of --seeds", file=sys.stderr)
         return 2
+    if args.baseline and args.baseline.resolve() == args.out.resolve():
+        print(
+            f"--baseline {args.baseline}: the same folder as --out, whose students this retrains",
+            file=sys.stderr,
+        )
+        return 2
+    if args.records and not args.records.parent.is_dir():
+        print(f"--records {args.records}: no folder {args.records.parent}", file=sys.stderr)
+        return 2
     scenario = load_scenario(args.scenario)
     data = final_aggregate(args.run, scenario, args.pool)
     print(
@@ -158,13 +167,14 @@ def main() -> int:
         for result in side_by_side(scenario, policies, seeds, executor=executor):
             print(result.line, flush=True)
             driven[result.name] = result
-    if args.baseline:
-        pair_with_baseline(driven, network_seeds, args.baseline, args.out)
-    if args.records:
+    if args.records:  # this retraining's policies only: one retraining per file (pool_retrains.py)
+        baseline = {str(args.baseline / f"seed_{s}") for s in network_seeds} if args.baseline else set()
         args.records.write_text(json.dumps({
             name: {"collided": {str(s): c for s, c in d.collided.items()}, "mean_speed_mps": d.mean_speed_mps}
-            for name, d in driven.items()
+            for name, d in driven.items() if name not in baseline
         }, indent=1))  # fmt: skip
+    if args.baseline:
+        pair_with_baseline(driven, network_seeds, args.baseline, args.out)
     return 0
 
 

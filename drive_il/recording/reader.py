@@ -9,6 +9,7 @@ copy with every intact, complete episode.
 
 from __future__ import annotations
 
+import glob
 import io
 import json
 from collections import Counter
@@ -106,7 +107,10 @@ class Scan:
 
 def _check_file(path: Path) -> None:
     if not path.exists():
-        parts = sorted(path.parent.glob(f"{path.stem}_part*{path.suffix}"))
+        parts = sorted(
+            path.parent.glob(f"{glob.escape(path.stem)}_part*{path.suffix}"),
+            key=lambda p: (len(p.name), p.name),  # part2 before part10
+        )
         hint = (
             f" (a collection with several workers writes parts: {' '.join(map(str, parts))})" if parts else ""
         )
