@@ -25,8 +25,7 @@ import json
 import re
 from pathlib import Path
 
-from drive_il.evaluation.metrics import wilson_interval
-from drive_il.evaluation.paired import compare_collisions
+from drive_il.evaluation.paired import compare_pooled
 
 
 class Refused(Exception):
@@ -88,18 +87,17 @@ def pool(records: list[Path]) -> int:
         shared = sorted(set(collided) & set(base))
         if not shared:
             raise Refused(f"{path}: no network seed in common with {records[0]}")
-        pairs = [(k, e) for k in shared for e in sorted(set(collided[k]) & set(base[k]))]
-        if not pairs:
+        episodes = {k: sorted(set(collided[k]) & set(base[k])) for k in shared}
+        if not any(episodes.values()):
             raise Refused(f"{path}: no episode seed in common with {records[0]}")
-        mine = {(k, e): collided[k][e] for k, e in pairs}
-        theirs = {(k, e): base[k][e] for k, e in pairs}
-        crashes, n = sum(mine.values()), len(mine)
-        low, high = wilson_interval(crashes, n)
-        per_seed = ", ".join(str(sum(mine[k, e] for kk, e in pairs if kk == k)) for k in shared)
-        line = (f"{path}: networks {','.join(map(str, shared))}: {per_seed} collisions; pooled {crashes}/{n} "
+        mine = {k: {e: collided[k][e] for e in episodes[k]} for k in shared}
+        c = compare_pooled("this", "baseline", mine, base)
+        crashes = round(c.value_a * c.n)
+        low, high = c.ci95_a
+        per_seed = ", ".join(str(sum(mine[k].values())) for k in shared)
+        line = (f"{path}: networks {','.join(map(str, shared))}: {per_seed} collisions; pooled {crashes}/{c.n} "
                 f"[{100 * low:.1f}, {100 * high:.1f}], {sum(speed[k] for k in shared) / len(shared):.2f} m/s")  # fmt: skip
         if path != records[0]:
-            c = compare_collisions("this", "baseline", mine, theirs)
             line += f"; vs the first, n = {c.n}: only this {c.only_a}, only the first {c.only_b}, McNemar p = {c.p_value:.4f}"
         print(line)
         for name, (k, m, v) in ensembles.items():

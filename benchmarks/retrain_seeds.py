@@ -31,7 +31,7 @@ from functools import partial
 from pathlib import Path
 
 from drive_il.config import LabelMode, Scenario
-from drive_il.evaluation.paired import compare_collisions
+from drive_il.evaluation.paired import compare_collisions, compare_pooled
 from drive_il.evaluation.side_by_side import Driven, side_by_side
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import aggregate, round_logs
@@ -77,19 +77,18 @@ def _student(folders: tuple[str, ...], scenario: Scenario) -> Policy:
 
 def pair_with_baseline(driven: dict[str, Driven], seeds: list[int], baseline: Path, out: Path) -> None:
     """Print each ``out/seed_K`` paired with ``baseline/seed_K``, then pooled over every network seed."""
-    pooled_new, pooled_old = {}, {}
+    new = {s: driven[str(out / f"seed_{s}")] for s in seeds}
+    old = {s: driven[str(baseline / f"seed_{s}")] for s in seeds}
     for seed in seeds:
-        new, old = driven[str(out / f"seed_{seed}")], driven[str(baseline / f"seed_{seed}")]
-        c = compare_collisions("new", "baseline", new.collided, old.collided)
-        print(f"seed {seed}: {sum(new.collided.values())} vs the baseline's {sum(old.collided.values())}; "
+        c = compare_collisions("new", "baseline", new[seed].collided, old[seed].collided)
+        print(f"seed {seed}: {sum(new[seed].collided.values())} vs the baseline's {sum(old[seed].collided.values())}; "
               f"only this {c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.3f}")  # fmt: skip
-        pooled_new.update({(seed, e): v for e, v in new.collided.items()})
-        pooled_old.update({(seed, e): v for e, v in old.collided.items()})
-    c = compare_collisions("new", "baseline", pooled_new, pooled_old)
-    speed = sum(driven[str(out / f"seed_{s}")].mean_speed_mps for s in seeds) / len(seeds)
-    speed_old = sum(driven[str(baseline / f"seed_{s}")].mean_speed_mps for s in seeds) / len(seeds)
-    print(f"pooled over {len(seeds)} network seeds, n = {c.n}: {sum(pooled_new.values())} vs "
-          f"{sum(pooled_old.values())} collisions, mean speed {speed:.2f} vs {speed_old:.2f} m/s; only this "
+    c = compare_pooled(
+        "new", "baseline", {s: d.collided for s, d in new.items()}, {s: d.collided for s, d in old.items()}
+    )
+    speed, speed_old = (sum(d.mean_speed_mps for d in x.values()) / len(seeds) for x in (new, old))
+    print(f"pooled over {len(seeds)} network seeds, n = {c.n}: {round(c.value_a * c.n)} vs "
+          f"{round(c.value_b * c.n)} collisions, mean speed {speed:.2f} vs {speed_old:.2f} m/s; only this "
           f"{c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.4f}")  # fmt: skip
 
 

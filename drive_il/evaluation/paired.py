@@ -161,6 +161,23 @@ def compare_collisions(
                       ci95_a=wilson_interval(ka, n), ci95_b=wilson_interval(kb, n))  # fmt: skip
 
 
+def compare_pooled(
+    a: str, b: str, collided_a: Mapping[int, Mapping[int, bool]], collided_b: Mapping[int, Mapping[int, bool]]
+) -> Comparison:
+    """Exact McNemar over every (network seed, episode seed) pair both drove.
+
+    ``collided_a``, ``collided_b``: per network seed, per-episode collision flags. One retraining moves a
+    student's collision count by more than most settings do, so two settings are ranked over several
+    network seeds at once, each network paired with the other setting's of the same seed.
+    """
+    networks = sorted(set(collided_a) & set(collided_b))
+    return compare_collisions(
+        a, b,
+        {(k, e): c for k in networks for e, c in collided_a[k].items()},
+        {(k, e): c for k in networks for e, c in collided_b[k].items()},
+    )  # fmt: skip
+
+
 def compare_means(
     a: str, b: str, metric: str, values_a: Mapping[int, float], values_b: Mapping[int, float],
     *, rng: np.random.Generator,

@@ -13,6 +13,7 @@ from drive_il.evaluation.paired import (
     PAIRED_BOOTSTRAP,
     compare_collisions,
     compare_means,
+    compare_pooled,
     paired_bootstrap,
     poisson_interval,
 )
@@ -37,6 +38,14 @@ def test_compare_collisions_counts_discordant_seeds_and_gives_wilson_sides():
     assert c.p_value == pytest.approx(mcnemar_exact_p(7, 18))
     assert c.significant and c.value_a == 0.07 and c.value_b == 0.18
     assert c.ci95_a == wilson_interval(7, 100) and c.ci95_b == wilson_interval(18, 100)
+
+
+def test_pooled_pairs_each_network_with_the_other_setting_s_of_the_same_seed():
+    a = {0: {1: True, 2: False, 3: True}, 1: {1: False, 2: True}, 7: {1: True}}  # network 7: a only
+    b = {0: {1: False, 2: False, 3: True}, 1: {1: True, 2: True, 9: True}}  # episode 9: b only
+    c = compare_pooled("a", "b", a, b)
+    assert (c.n, c.only_a, c.only_b) == (5, 1, 1), "(0,1) only a, (1,1) only b; (0,3), (1,2) both"
+    assert c.value_a == pytest.approx(3 / 5) and c.value_b == pytest.approx(3 / 5)
 
 
 def test_paired_bootstrap_sees_a_shift_that_unpaired_intervals_hide():
