@@ -126,6 +126,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_collect(args: argparse.Namespace) -> int:
     from drive_il.evaluation.records import Outcome
     from drive_il.policies.registry import policy_factory
+    from drive_il.recording.writer import existing_parts
     from drive_il.rollout.collection import record_episodes
     from drive_il.scenarios import load_scenario
 
@@ -133,7 +134,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
     factory = policy_factory(args.policy)
     seeds = _seeds(scenario, args.episodes, args.seed, default="train", purpose="demonstrations")
     out = Path(args.out)
-    parts = sorted(out.parent.glob(f"{out.stem}_part*.mcap")) if out.parent.is_dir() else []
+    parts = existing_parts(out)
     if parts and not args.force:
         raise OutputError(f"{parts[0]}: exists (a part of an earlier --out {out}); --force replaces it")
     with claimed_file(out, force=args.force), executor_of(args) as executor, _progress() as progress:

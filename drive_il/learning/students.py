@@ -257,7 +257,7 @@ class Student(Policy):
 
     def _outputs(self, observation: np.ndarray) -> np.ndarray:
         """The head's outputs ``(out,)`` for one observation: lane slots (or the raw array), then the MLP."""
-        out = np.empty(self._layers[-1][1].shape[0], np.float32)
+        out = np.empty(self._networks[0][-1][1].shape[0], np.float32)
         self._kernel.outputs(observation, out)
         return out
 
@@ -281,7 +281,6 @@ class Student(Policy):
                 f"{self.name}: an ensemble needs meta-actions (its heads are averaged as probabilities)"
             )
         self._networks = [m.folded() for m in self.members]
-        self._layers = self._networks[0]
         self._kernel = kernels.make_kernel(
             self._networks,
             features=self.feature_map,
@@ -329,7 +328,7 @@ class Student(Policy):
 
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         if len(self._networks) == 1:
-            return _network(self._layers, x)
+            return _network(self._networks[0], x)
         return combine_members([_network(layers, x) for layers in self._networks])
 
     @classmethod

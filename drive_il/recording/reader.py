@@ -9,7 +9,6 @@ copy with every intact, complete episode.
 
 from __future__ import annotations
 
-import glob
 import io
 import json
 from collections import Counter
@@ -27,7 +26,7 @@ from drive_il.errors import DriveILError
 from drive_il.jobs import files
 from drive_il.recording.schema import PACKAGE, SCHEMA_VERSION, message_class
 from drive_il.recording.sumo_inputs import METADATA_KEY
-from drive_il.recording.writer import METADATA_NAME, PROFILE, Topic
+from drive_il.recording.writer import METADATA_NAME, PROFILE, Topic, existing_parts
 from drive_il.sensors.spec import FeatureSpec
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -107,10 +106,7 @@ class Scan:
 
 def _check_file(path: Path) -> None:
     if not path.exists():
-        parts = sorted(
-            path.parent.glob(f"{glob.escape(path.stem)}_part*{path.suffix}"),
-            key=lambda p: (len(p.name), p.name),  # part2 before part10
-        )
+        parts = existing_parts(path)
         hint = (
             f" (a collection with several workers writes parts: {' '.join(map(str, parts))})" if parts else ""
         )

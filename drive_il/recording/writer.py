@@ -14,6 +14,7 @@ one ended, so Foxglove plays the episodes one after another.
 from __future__ import annotations
 
 import enum
+import glob
 import json
 import os
 import sys
@@ -44,6 +45,21 @@ from drive_il.sim.world import World
 
 METADATA_NAME = "drive_il"
 PROFILE = "drive_il"
+
+
+def part_path(stem: Path, k: int) -> Path:
+    """Where part ``k`` of a log written by several workers goes: ``<stem>_part<k>.mcap`` beside ``stem``."""
+    return stem.with_name(f"{stem.stem}_part{k}.mcap")
+
+
+def existing_parts(stem: Path) -> list[Path]:
+    """The :func:`part_path` files of ``stem`` that exist, in part order (part2 before part10)."""
+    if not stem.parent.is_dir():
+        return []
+    found = stem.parent.glob(f"{glob.escape(stem.stem)}_part*.mcap")
+    return sorted(found, key=lambda p: (len(p.name), p.name))
+
+
 EPISODE_GAP_NS = 1_000_000_000
 
 

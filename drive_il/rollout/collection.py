@@ -16,6 +16,7 @@ from pathlib import Path
 from drive_il.config import Scenario
 from drive_il.evaluation.records import EpisodeRecord
 from drive_il.policies.registry import PolicyFactory
+from drive_il.recording.writer import part_path
 from drive_il.rollout.chunk import Chunk, ChunkJob, LogTarget, write_shipped
 from drive_il.rollout.executors import Executor, InProcess
 from drive_il.rollout.faults import guarded
@@ -50,11 +51,7 @@ def record_episodes(
     workers = max(1, min(executor.workers, len(seeds)))
     size = -(-len(seeds) // workers)
     parts = [tuple(seeds[i : i + size]) for i in range(0, len(seeds), size)]
-    paths = (
-        [stem]
-        if whole and len(parts) == 1
-        else [stem.with_name(f"{stem.stem}_part{k}.mcap") for k in range(len(parts))]
-    )
+    paths = [stem] if whole and len(parts) == 1 else [part_path(stem, k) for k in range(len(parts))]
     command = " ".join(sys.argv)
     jobs = [
         ChunkJob(
