@@ -30,6 +30,10 @@ class FeatureMap(enum.StrEnum):
     HELD_WIDE_SLOTS = "held_wide_lane_slots"
     """Held lane slots two lanes to each side, each with the car's lateral approach speed (``features.WIDE``):
     a lane change meets a car that changes into the same lane from two lanes away."""
+    TRACKED_LANE_SLOTS = "tracked_lane_slots"
+    """Lane slots of a tracker's object list over the last two frames (``features.track``): a car detected
+    again continues its track, a missed one coasts at its relative velocity for a frame. Needs
+    ``decision_hz: 1`` (the tracker predicts over one second)."""
 
 
 class StudentConfig(_Frozen):

@@ -55,6 +55,8 @@ class SlotLayout:
     """Frames held over (:func:`hold`): 0 none, 1 the last frame, 2 the last two."""
     aligned: bool = False
     """A remembered frame's cars are re-banded by the ego's lane change since (:func:`lane_shift`)."""
+    tracked: bool = False
+    """The slots read the tracks of :func:`track` over the remembered frames, not the :func:`hold` of them."""
 
     @property
     def held(self) -> bool:
@@ -88,6 +90,7 @@ LAYOUTS = {
     FeatureMap.HELD2_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=2),
     FeatureMap.ALIGNED_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=1, aligned=True),
     FeatureMap.HELD_WIDE_SLOTS: WIDE,
+    FeatureMap.TRACKED_LANE_SLOTS: SlotLayout(half_bands=1, lateral=False, memory=1, tracked=True),
 }
 """The lane-slot layout of each feature map that has one (the raw map has none)."""
 
@@ -194,6 +197,103 @@ def hold(current: np.ndarray, *earlier: np.ndarray, layout: SlotLayout = NARROW)
             out[closer, cols] = prev[closer, cols]
     return out
 
+TRACK_PERIOD_S = 1.0
+"""The time between two frames a tracker predicts over [s]: one decision at ``decision_hz: 1``."""
+GATE_DX_M = 6.0
+"""Longitudinal half-axis of the gate within which a detection continues a track [m]."""
+GATE_DY_M = 3.0
+"""Lateral half-axis of the gate [m]. On the default run's 15,560 training steps, 89.1% of detections had a
+predicted track of the frame before within a gate of (6, 3) m, 85.2% within (6, 2); two tracks were within
+it for 0.8% of detections (0.1%), and then the nearer one takes it."""
+
+
+def _ego_lateral(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per sample of ``(B, 1+K, 5)`` frames: the ego's lateral position across the road ``4 * lanes_left +
+    lateral_offset_m`` [m], its lateral speed ``speed * heading_error`` [m/s] (small angles), its road's
+    lane count."""
+    ego = frame[:, 0]
+    return LANE_WIDTH_M * ego[:, 0] + ego[:, 2], ego[:, 1] * ego[:, 3], ego[:, 0] + ego[:, 4]
+
+
+def track(frames: list[np.ndarray]) -> np.ndarray:
+    """The tracked object list at the last of ``frames``, ``(B, 1 + K * len(frames), 5)`` float32.
+
+    ``frames``: ``(B, 1+K, 5)`` kinematics frames of one episode, oldest first. Rows are the ego's row of
+    the last frame, then a track per row (``presence`` 1) and empty rows (all zeros). Why: the sensor misses
+    each car in 5% of its frames, and measured at the main job's budget (six networks each, validation
+    seeds 200300-200599) missed detections cost the default student more than noise does (59/1,800
+    collisions without dropout, 60/1,800 without noise, 68/1,800 with both). :func:`hold` keeps, per slot,
+    the closest reading of the last frames, unmoved; a tracker keeps each car and moves it.
+
+    How, frame by frame after the first (whose detections start the tracks), over ``dt`` =
+    :data:`TRACK_PERIOD_S` (0 where a frame equals the one before, as an episode's first frames repeat its
+    first observation):
+
+    * A track and a detection are compared at the track's position moved by the mean of their two
+      relative velocities over ``dt`` (exact under constant relative acceleration; the ego's own speed
+      changes make the relative one change). Where the ego changed lanes between the frames (``lanes_left``
+      changed, the road's lane count did not), its lateral motion is taken as measured, ``4 * lanes_left
+      + lateral_offset_m``, in place of what the two velocities integrate: a lane change at 1 Hz starts and
+      ends between two frames, and on the default run's data only 20% of detections after one were within
+      the gate without this, 70% with it.
+    * Detections continue tracks greedily, the pair with the smallest ``(ex / GATE_DX_M)**2 + (ey /
+      GATE_DY_M)**2`` first, within the gate (``<= 1``); ties go to the lower track, then detection,
+      index. A continued track takes its detection's measurement as it is (no smoothing: noise alone cost
+      little); a track without a detection coasts at its own velocity; a detection without a track starts
+      one in the first free row.
+    * A track lives as long as the window: it coasts over at most ``len(frames) - 1`` missed frames.
+
+    Predicting, not holding, is the difference from a naive coast: a car detected again is its detection,
+    not a second car beside it (moving the held frame before the hold did that, and was worse: 107/1,800
+    against 68/1,800, README).
+    """
+    first = np.asarray(frames[0], np.float64)
+    b, rows = first.shape[0], first.shape[1] - 1
+    capacity = rows * len(frames)
+    pos, vel = np.zeros((b, capacity, 2)), np.zeros((b, capacity, 2))
+    alive = np.zeros((b, capacity), bool)
+    alive[:, :rows] = first[:, 1:, 0] > 0.5
+    pos[:, :rows], vel[:, :rows] = first[:, 1:, 1:3], first[:, 1:, 3:5]
+    samples = np.arange(b)
+    previous = first
+    for frame in frames[1:]:
+        frame = np.asarray(frame, np.float64)
+        dt = np.where(np.any(frame != previous, axis=(1, 2)), TRACK_PERIOD_S, 0.0)
+        (y_then, vy_then, lanes_then), (y_now, vy_now, lanes_now) = _ego_lateral(previous), _ego_lateral(frame)
+        changed = (lanes_now == lanes_then) & (frame[:, 0, 0] != previous[:, 0, 0])
+        lateral = np.where(changed, dt * (0.5 * (vy_then + vy_now)) - (y_now - y_then), 0.0)
+        seen = frame[:, 1:, 0] > 0.5
+        det_pos, det_vel = frame[:, 1:, 1:3], frame[:, 1:, 3:5]
+        mean_vel = 0.5 * (vel[:, :, None, :] + det_vel[:, None, :, :])
+        ex = (pos[:, :, None, 0] + dt[:, None, None] * mean_vel[..., 0] - det_pos[:, None, :, 0]) / GATE_DX_M
+        ey = (pos[:, :, None, 1] + dt[:, None, None] * mean_vel[..., 1] + lateral[:, None, None]
+              - det_pos[:, None, :, 1]) / GATE_DY_M  # fmt: skip
+        cost = ex * ex + ey * ey
+        cost = np.where(alive[:, :, None] & seen[:, None, :] & (cost <= 1.0), cost, np.inf)
+        pos = np.where(alive[..., None], pos + dt[:, None, None] * vel, 0.0)
+        pos[..., 1] += np.where(alive, lateral[:, None], 0.0)
+        taken = np.zeros((b, rows), bool)
+        for _ in range(rows):
+            pair = cost.reshape(b, -1).argmin(axis=1)
+            t, k = pair // rows, pair % rows
+            hit = np.isfinite(cost[samples, t, k])
+            h, t, k = samples[hit], t[hit], k[hit]
+            pos[h, t], vel[h, t], taken[h, k] = det_pos[h, k], det_vel[h, k], True
+            cost[h, t, :] = np.inf
+            cost[h, :, k] = np.inf
+        for k in range(rows):
+            free = (~alive).argmax(axis=1)
+            new = seen[:, k] & ~taken[:, k] & ~alive[samples, free]
+            h, t = samples[new], free[new]
+            alive[h, t], pos[h, t], vel[h, t] = True, det_pos[h, k], det_vel[h, k]
+        previous = frame
+    out = np.zeros((b, 1 + capacity, 5))
+    out[:, 0] = previous[:, 0]
+    out[:, 1:, 0] = alive
+    out[:, 1:, 1:3] = np.where(alive[..., None], pos, 0.0)
+    out[:, 1:, 3:5] = np.where(alive[..., None], vel, 0.0)
+    return out.astype(np.float32)
+
 
 def featurize(
     observations: np.ndarray, feature_map: FeatureMap, history: np.ndarray | None = None
@@ -208,9 +308,8 @@ def featurize(
     if feature_map is FeatureMap.RAW:
         return np.asarray(observations, np.float32).reshape(len(observations), -1)
     layout = LAYOUTS[feature_map]
-    slots = lane_slots(observations, layout)
     if not layout.held:
-        return slots
+        return lane_slots(observations, layout)
     obs = np.asarray(observations)
     if history is None:
         frames = [obs] * layout.memory
@@ -224,6 +323,9 @@ def featurize(
                 f"the history gives {history.shape[1:]}"
             )
         frames = [history[:, m] for m in range(layout.memory)]
+    if layout.tracked:
+        return lane_slots(track([*frames[::-1], obs]), layout)
+    slots = lane_slots(obs, layout)
     return hold(
         slots,
         *(lane_slots(f, layout, lane_shift(obs, f) if layout.aligned else None) for f in frames),
