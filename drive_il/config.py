@@ -306,6 +306,12 @@ class AggreVaTeConfig(_Frozen):
     )
 
 
+def tracking_rate_problem(decision_hz: int) -> str:
+    """Why a tracked student cannot drive at ``decision_hz``: its tracker predicts over one second."""
+    return (f"student.features: tracked_lane_slots predicts each car over one second between decisions, "
+            f"this scenario decides at {decision_hz} Hz; use decision_hz: 1 or another feature map")  # fmt: skip
+
+
 class Scenario(_Frozen):
     """One experiment world: simulator, traffic, action space, student sensor, expert, seeds."""
 
@@ -387,6 +393,8 @@ class Scenario(_Frozen):
                 f"student.features: {features.value} reads the kinematics object list, not a "
                 f"{self.sensor.type.value} sensor; use raw"
             )
+        if features is FeatureMap.TRACKED_LANE_SLOTS and self.timing.decision_hz != 1:
+            raise ValueError(tracking_rate_problem(self.timing.decision_hz))
         return self
 
     @property

@@ -188,3 +188,13 @@ def test_lane_slot_features_need_the_kinematics_object_list():
     doc["student"] = {"features": "held_wyde_lane_slots"}
     (problem,) = _problems(doc)
     assert "student.features" in problem and "held_wide_lane_slots" in problem
+
+
+def test_a_tracked_student_needs_one_decision_a_second():
+    doc = _base()
+    doc["student"] = {"features": "tracked_lane_slots"}
+    assert parse_scenario(yaml.safe_dump(doc), source="s.yaml").student.features.value == "tracked_lane_slots"
+    doc["road"]["decision_hz"] = 5
+    (problem,) = _problems(doc)
+    assert "tracked_lane_slots predicts each car over one second between decisions" in problem
+    assert "decides at 5 Hz" in problem

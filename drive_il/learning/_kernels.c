@@ -25,7 +25,9 @@
  * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index;
  * - members: how many networks of these dims flat holds, one after another (an ensemble, meta-actions
  *   only); their outputs are combined as drive_il.learning.students.combine_members does;
- * - aligned: remembered frames are read in the lanes of the current one (features.lane_shift).
+ * - aligned: remembered frames are read in the lanes of the current one (features.lane_shift);
+ * - tracked: the slots read the object list of features.track over the remembered frames and this one,
+ *   instead of holding them (same arithmetic, in double precision, in the same order).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -46,6 +48,10 @@
 #define MAX_ROWS 65 /* the ego and the kinematics sensor's at most 64 vehicles */
 #define MAX_MEMBERS 8
 #define MAX_LAYERS 16
+#define TRACK_PERIOD_S 1.0 /* features.TRACK_PERIOD_S, GATE_DX_M, GATE_DY_M */
+#define GATE_DX_M 6.0
+#define GATE_DY_M 3.0
+#define MAX_TRACKS ((MAX_ROWS - 1) * (MAX_MEMORY + 1))
 
 typedef struct {
     PyObject_HEAD
@@ -53,7 +59,7 @@ typedef struct {
     Py_ssize_t flat_len;
     long long dims[MAX_LAYERS + 1];
     int layers;
-    int half_bands, lateral, memory_frames, aligned, slot_inputs;
+    int half_bands, lateral, memory_frames, aligned, tracked, slot_inputs;
     int actions, members;
     double risk_limit;
     float *combined; /* an ensemble's combined outputs */
@@ -63,6 +69,7 @@ typedef struct {
     /* the last frames as observed, most recent first, and their rows (0: not seen yet) */
     float memory[MAX_MEMORY][MAX_ROWS * ROW];
     Py_ssize_t memory_rows[MAX_MEMORY];
+    double *track_cost; /* tracked: a (tracks, rows - 1) cost matrix, MAX_TRACKS * (MAX_ROWS - 1) doubles */
 } Kernel;
 
 /* current[:slot_inputs] <- the ego row and lane slots of one (rows, 5) observation, every car's band less
@@ -106,6 +113,123 @@ static void slot_features(const Kernel *self, const float *obs, Py_ssize_t rows,
     }
 }
 
+/* The ego's lateral position across the road [m], its lateral speed [m/s] and its road's lane count, from
+ * a frame's ego row (features._ego_lateral). */
+static void ego_lateral(const float *ego, double *y, double *vy, double *lanes) {
+    *y = LANE_WIDTH_M * (double)ego[0] + (double)ego[2];
+    *vy = (double)ego[1] * (double)ego[3];
+    *lanes = (double)ego[0] + (double)ego[4];
+}
+
+/* out[(1 + (rows - 1) * n) * ROW] <- features.track of the n (rows, 5) frames, oldest first: the last
+ * frame's ego row, then one row per track (presence 1) or an empty row. */
+static void track_frames(const Kernel *self, const float *const *frames, int n, Py_ssize_t rows, float *out) {
+    const Py_ssize_t K = rows - 1, cap = K * n;
+    double x[MAX_TRACKS], y[MAX_TRACKS], vx[MAX_TRACKS], vy[MAX_TRACKS];
+    char alive[MAX_TRACKS], taken[MAX_ROWS];
+    double *cost = self->track_cost;
+    for (Py_ssize_t t = 0; t < cap; t++) {
+        alive[t] = 0;
+        x[t] = y[t] = vx[t] = vy[t] = 0.0;
+    }
+    for (Py_ssize_t k = 0; k < K; k++) {
+        const float *o = frames[0] + ROW * (k + 1);
+        alive[k] = (double)o[0] > 0.5;
+        x[k] = o[1], y[k] = o[2], vx[k] = o[3], vy[k] = o[4];
+    }
+    for (int f = 1; f < n; f++) {
+        const float *now = frames[f], *then = frames[f - 1];
+        double dt = 0.0; /* 0 s where the frame equals the one before (as numpy's !=: NaN differs, -0.0 does not) */
+        for (Py_ssize_t i = 0; i < rows * ROW; i++)
+            if (now[i] != then[i]) dt = TRACK_PERIOD_S;
+        double y_then, vy_then, lanes_then, y_now, vy_now, lanes_now, lateral = 0.0;
+        ego_lateral(then, &y_then, &vy_then, &lanes_then);
+        ego_lateral(now, &y_now, &vy_now, &lanes_now);
+        if (lanes_now == lanes_then && (double)now[0] != (double)then[0])
+            lateral = dt * (0.5 * (vy_then + vy_now)) - (y_now - y_then);
+        for (Py_ssize_t t = 0; t < cap; t++)
+            for (Py_ssize_t k = 0; k < K; k++) {
+                const float *d = now + ROW * (k + 1);
+                double c = INFINITY;
+                if (alive[t] && (double)d[0] > 0.5) {
+                    double ex = (x[t] + dt * (0.5 * (vx[t] + (double)d[3])) - (double)d[1]) / GATE_DX_M;
+                    double ey = (y[t] + dt * (0.5 * (vy[t] + (double)d[4])) + lateral - (double)d[2]) / GATE_DY_M;
+                    double e = ex * ex + ey * ey;
+                    if (e <= 1.0) c = e;
+                }
+                cost[t * K + k] = c;
+            }
+        for (Py_ssize_t t = 0; t < cap; t++) {
+            if (alive[t]) {
+                x[t] = x[t] + dt * vx[t];
+                y[t] = y[t] + dt * vy[t] + lateral;
+            } else {
+                x[t] = y[t] = 0.0;
+            }
+        }
+        for (Py_ssize_t k = 0; k < K; k++) taken[k] = 0;
+        for (Py_ssize_t pass = 0; pass < K; pass++) { /* greedy: the smallest cost first, ties to the first */
+            Py_ssize_t best = 0;
+            for (Py_ssize_t i = 1; i < cap * K; i++)
+                if (cost[i] < cost[best]) best = i;
+            if (!(cost[best] < INFINITY)) break;
+            const Py_ssize_t t = best / K, k = best % K;
+            const float *d = now + ROW * (k + 1);
+            x[t] = d[1], y[t] = d[2], vx[t] = d[3], vy[t] = d[4];
+            taken[k] = 1;
+            for (Py_ssize_t j = 0; j < K; j++) cost[t * K + j] = INFINITY;
+            for (Py_ssize_t i = 0; i < cap; i++) cost[i * K + k] = INFINITY;
+        }
+        for (Py_ssize_t k = 0; k < K; k++) { /* a detection without a track starts one in the first free row */
+            const float *d = now + ROW * (k + 1);
+            if (!((double)d[0] > 0.5) || taken[k]) continue;
+            Py_ssize_t free = 0;
+            while (free < cap && alive[free]) free++;
+            if (free == cap) continue;
+            alive[free] = 1;
+            x[free] = d[1], y[free] = d[2], vx[free] = d[3], vy[free] = d[4];
+        }
+    }
+    memcpy(out, frames[n - 1], ROW * sizeof(float));
+    for (Py_ssize_t t = 0; t < cap; t++) {
+        float *o = out + ROW * (t + 1);
+        o[0] = alive[t] ? 1.0f : 0.0f;
+        o[1] = alive[t] ? (float)x[t] : 0.0f;
+        o[2] = alive[t] ? (float)y[t] : 0.0f;
+        o[3] = alive[t] ? (float)vx[t] : 0.0f;
+        o[4] = alive[t] ? (float)vy[t] : 0.0f;
+    }
+}
+
+/* Remember obs as the most recent frame, the older ones shifted back. */
+static void remember(Kernel *self, const float *obs, Py_ssize_t rows) {
+    for (int m = self->memory_frames - 1; m > 0; m--) {
+        memcpy(self->memory[m], self->memory[m - 1], sizeof self->memory[m]);
+        self->memory_rows[m] = self->memory_rows[m - 1];
+    }
+    if (self->memory_frames > 0) {
+        memcpy(self->memory[0], obs, rows * ROW * sizeof(float));
+        self->memory_rows[0] = rows;
+    }
+}
+
+/* x[:slot_inputs] <- the lane slots of the tracked object list over the remembered frames of obs's rows
+ * (the oldest first; an episode's tracks start at its first frame) and obs; then obs is remembered. */
+static void tracked_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x) {
+    const float *frames[MAX_MEMORY + 1];
+    int n = 0;
+    for (int m = self->memory_frames - 1; m >= 0; m--)
+        if (self->memory_rows[m] == rows) frames[n++] = self->memory[m];
+        else n = 0; /* not seen yet (or another sensor's): no older frame is used either */
+    frames[n++] = obs;
+    float tracked[(1 + MAX_TRACKS) * ROW];
+    double slots[MAX_SLOT_INPUTS];
+    track_frames(self, frames, n, rows, tracked);
+    slot_features(self, tracked, 1 + (rows - 1) * n, 0.0, slots);
+    for (int i = 0; i < self->slot_inputs; i++) x[i] = (float)slots[i];
+    remember(self, obs, rows);
+}
+
 /* x[:slot_inputs] <- the lane slots of one (rows, 5) observation, held: a slot keeps the reading of
  * whichever remembered frame saw its car closest (ties: the more recent). Remembered frames are kept raw
  * and re-slotted each call, aligned by the ego's lane change since (the change in lanes_left, column 0 of
@@ -128,14 +252,7 @@ static void lane_slots(Kernel *self, const float *obs, Py_ssize_t rows, float *x
         }
     }
     for (int i = 0; i < n; i++) x[i] = (float)best[i];
-    for (int m = self->memory_frames - 1; m > 0; m--) {
-        memcpy(self->memory[m], self->memory[m - 1], sizeof self->memory[m]);
-        self->memory_rows[m] = self->memory_rows[m - 1];
-    }
-    if (self->memory_frames > 0) {
-        memcpy(self->memory[0], obs, rows * ROW * sizeof(float));
-        self->memory_rows[0] = rows;
-    }
+    remember(self, obs, rows);
 }
 
 /* One network's head outputs for input x (tanh between layers, none after the last), its layers at p;
@@ -226,7 +343,10 @@ static const float *outputs_of(Kernel *self, PyObject *observation, float *x) {
         return NULL;
     }
     const float *in = (const float *)view.buf;
-    if (self->half_bands > 0) {
+    if (self->tracked) {
+        tracked_slots(self, in, n / ROW, x);
+        in = x;
+    } else if (self->half_bands > 0) {
         lane_slots(self, in, n / ROW, x);
         in = x;
     }
@@ -295,18 +415,18 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidOii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
+    return Py_BuildValue("O(NNiiiidOiii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
                          self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members,
-                         self->aligned);
+                         self->aligned, self->tracked);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0;
+    int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0, tracked = 0;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ip", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
-                          &choices, &members, &aligned))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ipp", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
+                          &choices, &members, &aligned, &tracked))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -316,6 +436,8 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         problem = "half_bands must be 0 (the raw array) to 2 (lane slots two lanes to each side)";
     else if (memory_frames < 0 || memory_frames > MAX_MEMORY)
         problem = "memory must be 0 to 4 frames";
+    else if (tracked && (half_bands == 0 || aligned))
+        problem = "a tracked student reads lane slots, not aligned ones";
     else if (members < 1 || members > MAX_MEMBERS)
         problem = "members must be 1 to 8 networks";
     else if (members > 1 && (actions < 1 || actions > MAX_ACTIONS))
@@ -345,10 +467,13 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         PyMem_Free(self->flat);
         PyMem_Free(self->scratch);
         PyMem_Free(self->combined);
+        PyMem_Free(self->track_cost);
+        self->track_cost = NULL;
         self->flat = PyMem_Malloc(flat.len);
         self->scratch = PyMem_Malloc(2 * widest * sizeof(float));
         self->combined = PyMem_Malloc(d[n_dims - 1] * sizeof(float));
-        if (self->flat == NULL || self->scratch == NULL || self->combined == NULL) {
+        if (tracked) self->track_cost = PyMem_Malloc((size_t)MAX_TRACKS * (MAX_ROWS - 1) * sizeof(double));
+        if (self->flat == NULL || self->scratch == NULL || self->combined == NULL || (tracked && self->track_cost == NULL)) {
             PyBuffer_Release(&flat);
             PyBuffer_Release(&dims);
             PyErr_NoMemory();
@@ -364,6 +489,7 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         self->lateral = lateral != 0;
         self->memory_frames = half_bands > 0 ? memory_frames : 0;
         self->aligned = aligned != 0;
+        self->tracked = tracked != 0;
         self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
@@ -383,6 +509,7 @@ static void Kernel_dealloc(Kernel *self) {
     PyMem_Free(self->flat);
     PyMem_Free(self->combined);
     PyMem_Free(self->scratch);
+    PyMem_Free(self->track_cost);
     Py_XDECREF(self->choices);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
@@ -398,7 +525,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False, tracked=False): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,

@@ -226,8 +226,9 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
     the closest reading of the last frames, unmoved; a tracker keeps each car and moves it.
 
     How, frame by frame after the first (whose detections start the tracks), over ``dt`` =
-    :data:`TRACK_PERIOD_S` (0 where a frame equals the one before, as an episode's first frames repeat its
-    first observation):
+    :data:`TRACK_PERIOD_S`, or 0 where a frame equals the one before: an episode's first frames repeat its
+    first observation, and a delayed sensor repeats its first measurement (a noise-free sensor that reads
+    exactly the same twice holds its coasted tracks still for that second):
 
     * A track and a detection are compared at the track's position moved by the mean of their two
       relative velocities over ``dt`` (exact under constant relative acceleration; the ego's own speed

@@ -64,10 +64,8 @@ def make_kernel(
     if any(not np.array_equal(d, dims) for _, d in packed):
         raise ValueError("an ensemble's networks must have the same widths")
     layout = LAYOUTS.get(features)
-    if layout is not None and layout.tracked:
-        raise ValueError(f"the C kernel does not drive {features.value} yet")
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
         layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
-        len(packed), bool(layout and layout.aligned),
+        len(packed), bool(layout and layout.aligned), bool(layout and layout.tracked),
     )  # fmt: skip

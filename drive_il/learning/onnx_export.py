@@ -59,6 +59,10 @@ def history_inputs(student: Student) -> list[str]:
 
 def student_model(student: Student):
     """The student's decision as an ``onnx.ModelProto`` (checked by ``onnx.checker``)."""
+    layout = LAYOUTS.get(student.feature_map)
+    if layout is not None and layout.tracked:  # greedy association is a loop with data-dependent exits
+        raise PolicyError(f"{student.name}: ONNX export does not cover {student.feature_map.value} "
+                          "(its tracker associates detections greedily); the C kernel and numpy drive it")  # fmt: skip
     require_onnx()
     import onnx
     from onnx import TensorProto, helper

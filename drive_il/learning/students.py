@@ -32,7 +32,7 @@ from safetensors.numpy import save as save_tensors
 from torch import nn
 
 from drive_il import __version__
-from drive_il.config import ActionConfig, Scenario
+from drive_il.config import ActionConfig, Scenario, tracking_rate_problem
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
@@ -422,6 +422,8 @@ class Student(Policy):
                 f"{source}: trained for {self.action.space.value} actions, scenario {scenario.name} uses "
                 f"{scenario.action.space.value}"
             )
+        if self.feature_map is FeatureMap.TRACKED_LANE_SLOTS and scenario.timing.decision_hz != 1:
+            raise PolicyError(f"{source}: {tracking_rate_problem(scenario.timing.decision_hz)}")
 
 
 def check_tensors(

@@ -137,6 +137,7 @@ def test_the_lane_shift_is_the_ego_s_move_and_zero_where_the_lane_count_changed(
         FeatureMap.HELD_WIDE_SLOTS,
         FeatureMap.HELD2_LANE_SLOTS,
         FeatureMap.ALIGNED_LANE_SLOTS,
+        FeatureMap.TRACKED_LANE_SLOTS,
     ],
 )
 def test_a_driving_student_holds_like_the_training_features(feature_map):
@@ -185,3 +186,102 @@ def test_lane_slots_on_logs_of_another_sensor_are_one_line():
     with pytest.raises(PolicyError, match="reads the kinematics object list, not a lidar sensor"):
         check_feature_map(FeatureMap.HELD_WIDE_SLOTS, lidar, name="s")
     check_feature_map(FeatureMap.RAW, lidar, name="s")
+
+
+def moving(rows: list[tuple[float, float, float, float]], *, lanes_left: int = 1, k: int = 5) -> np.ndarray:
+    """An observation of (dx, dy, dvx, dvy) vehicles, the ego ``lanes_left`` lanes from the left of three."""
+    obs = np.zeros((1 + k, 5), np.float32)
+    obs[0] = [lanes_left, 22.0, 0.1, 0.0, 2 - lanes_left]
+    for i, row in enumerate(rows, start=1):
+        obs[i] = [1, *row]
+    return obs
+
+
+def cars(tracked: np.ndarray) -> np.ndarray:
+    """The tracks of one :func:`track` output, ``(tracks, 4)``: dx, dy, dvx, dvy each."""
+    return tracked[1:][tracked[1:, 0] > 0.5, 1:]
+
+
+def test_a_missed_car_coasts_to_where_its_relative_velocity_takes_it():
+    from drive_il.learning.features import track
+
+    before = moving([(20.0, 0.2, -5.0, 0.5), (-30.0, 4.0, 2.0, 0.0)])
+    now = moving([(-28.1, 3.9, 2.1, 0.0)])  # the car ahead is missed
+    np.testing.assert_allclose(
+        cars(track([before[None], now[None]])[0]), [[15.0, 0.7, -5.0, 0.5], [-28.1, 3.9, 2.1, 0.0]], rtol=1e-6,
+        err_msg="coasted 1 s at (-5, 0.5) m/s; the car behind continues its track with its new measurement",
+    )
+    slots = featurize(now[None], FeatureMap.TRACKED_LANE_SLOTS, before[None])[0]
+    assert slots[15:17].tolist() == pytest.approx([10.0, 5.0]), "the slot ahead: 15 m centres, closing 5 m/s"
+    held = featurize(now[None], FeatureMap.HELD_LANE_SLOTS, before[None])[0]
+    assert held[15] == pytest.approx(15.0), "the hold reads it where it was, 5 m further than it is"
+
+
+def test_a_car_seen_again_is_one_track_whatever_its_row():
+    from drive_il.learning.features import track
+
+    before = moving([(10.0, 0.0, -3.0, 0.0), (12.0, 4.0, 1.0, 0.0), (-8.0, -4.0, 0.0, 0.0)])
+    now = moving([(13.4, 3.6, 1.2, 0.0), (-7.5, -4.2, 0.1, 0.0), (6.6, 0.3, -3.1, 0.0)])  # rows reordered, noisy
+    assert sorted(cars(track([before[None], now[None]])[0]).tolist()) == sorted(now[1:4, 1:].tolist()), (
+        "three cars, three tracks, each its new measurement: no coasted copy beside a detection"
+    )
+
+
+def test_tracks_follow_the_ego_s_lane_change():
+    """At 1 Hz a lane change starts and ends between two frames: the cars' lateral speeds do not show it."""
+    from drive_il.learning.features import track
+
+    before = moving([(-3.0, 4.0, 0.5, 0.0)], lanes_left=1)
+    now = moving([(-2.5, 0.1, 0.5, 0.0)], lanes_left=2)  # the ego moved a lane to +y, beside-behind to behind
+    now[0, 2] = 0.3
+    np.testing.assert_array_equal(cars(track([before[None], now[None]])[0]), now[1:2, 1:])
+    missed = moving([], lanes_left=2)
+    missed[0, 2] = 0.3
+    np.testing.assert_allclose(
+        cars(track([before[None], missed[None]])[0]), [[-2.5, -0.2, 0.5, 0.0]], rtol=1e-6, atol=1e-6,
+        err_msg="coasted into the lane the ego is now in: 4 m less the ego's 4.2 m move across the road",
+    )
+
+
+def test_an_episode_s_repeated_first_frame_starts_the_tracks_and_tracks_live_as_long_as_the_window():
+    from drive_il.learning.features import track
+
+    first = moving([(20.0, 0.0, -5.0, 0.0)])
+    np.testing.assert_array_equal(cars(track([first[None]] * 3)[0]), first[1:2, 1:], "frames alike: 0 s apart")
+    gone, still_gone = moving([]), moving([])
+    still_gone[0, 1] = 22.1  # a new frame: the ego's speed reads differently
+    np.testing.assert_array_equal(cars(track([first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]])
+    np.testing.assert_array_equal(
+        cars(track([first[None], first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]],
+        "the repeated first frame is no time: two missed seconds",
+    )
+    np.testing.assert_array_equal(cars(track([first[None], gone[None], gone[None]])[0]), [[15.0, 0.0, -5.0, 0.0]])
+
+
+def test_a_driving_tracker_agrees_with_the_training_features_on_moving_traffic():
+    """Cars that move as the tracker predicts, roughly, with noise, dropouts, and a lane change of the ego."""
+    from drive_il.learning.features import track
+    from drive_il.recording.dataset import history_of
+
+    rng = np.random.default_rng(3)
+    start = rng.uniform([-50, -1, -5, -0.3], [50, 1, 5, 0.3], (8, 4))
+    start[:, 1] += 4.0 * rng.integers(-1, 2, 8)
+    frames = []
+    for t in range(40):
+        lanes_left = 1 if t < 20 else 2
+        truth = start + t * np.c_[start[:, 2:], np.zeros((8, 2))]
+        truth[:, 1] -= 4.0 * (lanes_left - 1)
+        seen = (rng.random(8) > 0.2) & (np.hypot(truth[:, 0], truth[:, 1]) < 60)
+        order = np.argsort(np.hypot(truth[:, 0], truth[:, 1]))
+        rows = [tuple(truth[i] + rng.normal(0, [0.5, 0.5, 0.3, 0.3])) for i in order if seen[i]][:5]
+        frames.append(moving(rows, lanes_left=lanes_left))
+    frames = np.stack(frames)
+    frames[10] = frames[9]  # a repeated frame, as a delayed sensor gives one
+    tracked = track([history_of(frames)[:, 0], frames])
+    coasted = (tracked[:, 1:, 0] > 0.5).sum(1) - (frames[:, 1:, 0] > 0.5).sum(1)
+    assert coasted.sum() >= 10, "the sequence exercises coasting"
+    batch = featurize(frames, FeatureMap.TRACKED_LANE_SLOTS, history_of(frames))
+    kernel = slot_kernel(held=True, feature_map=FeatureMap.TRACKED_LANE_SLOTS)
+    np.testing.assert_allclose(batch, np.stack([driving_slots(f, kernel) for f in frames]), rtol=1e-6, atol=1e-6)
+    kernel.reset()
+    assert driving_slots(frames[30], kernel).tolist() == featurize(frames[30:31], FeatureMap.LANE_SLOTS)[0].tolist()
