@@ -197,6 +197,7 @@ def hold(current: np.ndarray, *earlier: np.ndarray, layout: SlotLayout = NARROW)
             out[closer, cols] = prev[closer, cols]
     return out
 
+
 TRACK_PERIOD_S = 1.0
 """The time between two frames a tracker predicts over [s]: one decision at ``decision_hz: 1``."""
 GATE_DX_M = 6.0
@@ -260,7 +261,10 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
     for frame in frames[1:]:
         frame = np.asarray(frame, np.float64)
         dt = np.where(np.any(frame != previous, axis=(1, 2)), TRACK_PERIOD_S, 0.0)
-        (y_then, vy_then, lanes_then), (y_now, vy_now, lanes_now) = _ego_lateral(previous), _ego_lateral(frame)
+        (y_then, vy_then, lanes_then), (y_now, vy_now, lanes_now) = (
+            _ego_lateral(previous),
+            _ego_lateral(frame),
+        )
         changed = (lanes_now == lanes_then) & (frame[:, 0, 0] != previous[:, 0, 0])
         lateral = np.where(changed, dt * (0.5 * (vy_then + vy_now)) - (y_now - y_then), 0.0)
         seen = frame[:, 1:, 0] > 0.5

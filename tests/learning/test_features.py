@@ -208,7 +208,9 @@ def test_a_missed_car_coasts_to_where_its_relative_velocity_takes_it():
     before = moving([(20.0, 0.2, -5.0, 0.5), (-30.0, 4.0, 2.0, 0.0)])
     now = moving([(-28.1, 3.9, 2.1, 0.0)])  # the car ahead is missed
     np.testing.assert_allclose(
-        cars(track([before[None], now[None]])[0]), [[15.0, 0.7, -5.0, 0.5], [-28.1, 3.9, 2.1, 0.0]], rtol=1e-6,
+        cars(track([before[None], now[None]])[0]),
+        [[15.0, 0.7, -5.0, 0.5], [-28.1, 3.9, 2.1, 0.0]],
+        rtol=1e-6,
         err_msg="coasted 1 s at (-5, 0.5) m/s; the car behind continues its track with its new measurement",
     )
     slots = featurize(now[None], FeatureMap.TRACKED_LANE_SLOTS, before[None])[0]
@@ -221,7 +223,9 @@ def test_a_car_seen_again_is_one_track_whatever_its_row():
     from drive_il.learning.features import track
 
     before = moving([(10.0, 0.0, -3.0, 0.0), (12.0, 4.0, 1.0, 0.0), (-8.0, -4.0, 0.0, 0.0)])
-    now = moving([(13.4, 3.6, 1.2, 0.0), (-7.5, -4.2, 0.1, 0.0), (6.6, 0.3, -3.1, 0.0)])  # rows reordered, noisy
+    now = moving(
+        [(13.4, 3.6, 1.2, 0.0), (-7.5, -4.2, 0.1, 0.0), (6.6, 0.3, -3.1, 0.0)]
+    )  # rows reordered, noisy
     assert sorted(cars(track([before[None], now[None]])[0]).tolist()) == sorted(now[1:4, 1:].tolist()), (
         "three cars, three tracks, each its new measurement: no coasted copy beside a detection"
     )
@@ -238,7 +242,10 @@ def test_tracks_follow_the_ego_s_lane_change():
     missed = moving([], lanes_left=2)
     missed[0, 2] = 0.3
     np.testing.assert_allclose(
-        cars(track([before[None], missed[None]])[0]), [[-2.5, -0.2, 0.5, 0.0]], rtol=1e-6, atol=1e-6,
+        cars(track([before[None], missed[None]])[0]),
+        [[-2.5, -0.2, 0.5, 0.0]],
+        rtol=1e-6,
+        atol=1e-6,
         err_msg="coasted into the lane the ego is now in: 4 m less the ego's 4.2 m move across the road",
     )
 
@@ -247,15 +254,22 @@ def test_an_episode_s_repeated_first_frame_starts_the_tracks_and_tracks_live_as_
     from drive_il.learning.features import track
 
     first = moving([(20.0, 0.0, -5.0, 0.0)])
-    np.testing.assert_array_equal(cars(track([first[None]] * 3)[0]), first[1:2, 1:], "frames alike: 0 s apart")
+    np.testing.assert_array_equal(
+        cars(track([first[None]] * 3)[0]), first[1:2, 1:], "frames alike: 0 s apart"
+    )
     gone, still_gone = moving([]), moving([])
     still_gone[0, 1] = 22.1  # a new frame: the ego's speed reads differently
-    np.testing.assert_array_equal(cars(track([first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]])
     np.testing.assert_array_equal(
-        cars(track([first[None], first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]],
+        cars(track([first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]]
+    )
+    np.testing.assert_array_equal(
+        cars(track([first[None], first[None], gone[None], still_gone[None]])[0]),
+        [[10.0, 0.0, -5.0, 0.0]],
         "the repeated first frame is no time: two missed seconds",
     )
-    np.testing.assert_array_equal(cars(track([first[None], gone[None], gone[None]])[0]), [[15.0, 0.0, -5.0, 0.0]])
+    np.testing.assert_array_equal(
+        cars(track([first[None], gone[None], gone[None]])[0]), [[15.0, 0.0, -5.0, 0.0]]
+    )
 
 
 def test_a_driving_tracker_agrees_with_the_training_features_on_moving_traffic():
@@ -282,6 +296,11 @@ def test_a_driving_tracker_agrees_with_the_training_features_on_moving_traffic()
     assert coasted.sum() >= 10, "the sequence exercises coasting"
     batch = featurize(frames, FeatureMap.TRACKED_LANE_SLOTS, history_of(frames))
     kernel = slot_kernel(held=True, feature_map=FeatureMap.TRACKED_LANE_SLOTS)
-    np.testing.assert_allclose(batch, np.stack([driving_slots(f, kernel) for f in frames]), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        batch, np.stack([driving_slots(f, kernel) for f in frames]), rtol=1e-6, atol=1e-6
+    )
     kernel.reset()
-    assert driving_slots(frames[30], kernel).tolist() == featurize(frames[30:31], FeatureMap.LANE_SLOTS)[0].tolist()
+    assert (
+        driving_slots(frames[30], kernel).tolist()
+        == featurize(frames[30:31], FeatureMap.LANE_SLOTS)[0].tolist()
+    )

@@ -285,7 +285,9 @@ def test_a_tracked_student_drives_like_its_training_features_on_a_real_log(tmp_p
     from drive_il.recording.dataset import load_dataset
 
     data = load_dataset([collect(tmp_path, "highway", 2, 200040)])
-    result = train_student(data, scenario=small_scenario(features=FeatureMap.TRACKED_LANE_SLOTS), name="tracked")
+    result = train_student(
+        data, scenario=small_scenario(features=FeatureMap.TRACKED_LANE_SLOTS), name="tracked"
+    )
     folder = result.save(tmp_path / "tracked")
     tracked = Student.load(folder, scenario=load_scenario("highway"))
     assert tracked.feature_map is FeatureMap.TRACKED_LANE_SLOTS
