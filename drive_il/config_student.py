@@ -42,8 +42,8 @@ class StudentConfig(_Frozen):
     hidden: tuple[int, ...] = Field(default=(128, 128), description="hidden layer widths of the MLP")
     features: FeatureMap | None = Field(
         default=None,
-        description="the feature map before the network; default: held lane slots for the kinematics "
-        "object list, the raw array for the other sensors",
+        description="the feature map before the network; default: tracked lane slots for the kinematics "
+        "object list at decision_hz 1 (held lane slots at other rates), the raw array for the other sensors",
     )
     epochs: int = Field(default=60, ge=1, le=10000, description="maximum passes over the data")
     batch_size: int = Field(default=256, ge=1, le=65536)

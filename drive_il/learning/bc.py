@@ -198,7 +198,7 @@ def _train_network(
     )
     if len(val) == 0:
         val = train
-    feature_map = config.features or default_feature_map(data.spec)
+    feature_map = config.features or default_feature_map(data.spec, decision_hz=scenario.timing.decision_hz)
     check_feature_map(feature_map, data.spec, name=name)
     normalizer = Normalizer.fit(featurize(train.observations, feature_map, train.history))
     device = _device(config.device)

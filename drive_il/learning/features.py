@@ -5,7 +5,8 @@ object list gave 90% collisions, raw plus lane slots 40%, lane slots alone 30%. 
 bumper to bumper with a proximity term, so that a car *alongside* (centres 2 m apart, falling
 back, time-to-collision infinite) reads as close: most crashes were lane changes into such a
 car (on 3,600 labels this alone did not change BC's collision rate measurably: 36% -> 38%
-over 50 episodes). :func:`hold` adds a one-frame memory against missed detections.
+over 50 episodes). :func:`hold` adds a one-frame memory against missed detections; :func:`track` a
+tracker's, which moves each car it remembers and tells a car seen again from a new one.
 
 They use nothing but the sensor's array (the student still sees only its sensor); they
 re-express it in a form a small network learns from few labels. The ``kinematics``
@@ -343,9 +344,17 @@ def _is_object_list(spec: FeatureSpec) -> bool:
     return spec.sensor == "kinematics" and len(spec.shape) == 2
 
 
-def default_feature_map(spec: FeatureSpec) -> FeatureMap:
-    """Held lane slots for the object-list sensor, the raw array for the others."""
-    return FeatureMap.HELD_LANE_SLOTS if _is_object_list(spec) else FeatureMap.RAW
+def default_feature_map(spec: FeatureSpec, *, decision_hz: int) -> FeatureMap:
+    """Tracked lane slots for the object-list sensor at one decision a second (what the tracker predicts
+    over), held lane slots at other rates, the raw array for the other sensors.
+
+    Why tracked: retrained on the same 15,560 labels with network seeds 0-5 and driven on validation seeds
+    200300-200599, tracked slots crashed in 40/1,800 against the held slots' 68/1,800 (exact McNemar over
+    the pairs, p = 0.004), and faster (README, status).
+    """
+    if not _is_object_list(spec):
+        return FeatureMap.RAW
+    return FeatureMap.TRACKED_LANE_SLOTS if decision_hz == 1 else FeatureMap.HELD_LANE_SLOTS
 
 
 def check_feature_map(feature_map: FeatureMap, spec: FeatureSpec, *, name: str) -> None:

@@ -6,7 +6,8 @@ kernels took cost as much as an empty call with them (8.6 us of a 19.6 us decisi
 holds the weights and the remembered frames itself, so a decision passes one argument.
 
 :func:`make_kernel` builds one from a student's folded float32 layers. It computes what
-:func:`~drive_il.learning.features.lane_slots`, :func:`~drive_il.learning.features.hold` and the batch
+:func:`~drive_il.learning.features.lane_slots`, :func:`~drive_il.learning.features.hold` (or
+:func:`~drive_il.learning.features.track`) and the batch
 MLP compute, in the same order of float64 feature arithmetic; the float32 matrix products may round
 differently from BLAS in the last bit (tests check that the driving path and the batch path choose the
 same actions).

@@ -6,7 +6,7 @@ sensor's array to the action (features, normalisation, MLP, safety veto; see
 interface, batch size free:
 
 - input ``observation``: float32 ``(B, *spec.shape)``, the sensor's array;
-- input ``previous_observation`` (students with held lane slots only): the same sensor's array one
+- input ``previous_observation`` (students with held or tracked lane slots only): the same sensor's array one
   decision earlier; at an episode's first decision, the observation itself (what the student does
   after a reset); with slots held over two frames also ``previous_observation_2``, two decisions
   earlier (the episode's first observation while there is none);
@@ -59,10 +59,6 @@ def history_inputs(student: Student) -> list[str]:
 
 def student_model(student: Student):
     """The student's decision as an ``onnx.ModelProto`` (checked by ``onnx.checker``)."""
-    layout = LAYOUTS.get(student.feature_map)
-    if layout is not None and layout.tracked:  # greedy association is a loop with data-dependent exits
-        raise PolicyError(f"{student.name}: ONNX export does not cover {student.feature_map.value} "
-                          "(its tracker associates detections greedily); the C kernel and numpy drive it")  # fmt: skip
     require_onnx()
     import onnx
     from onnx import TensorProto, helper
@@ -77,7 +73,9 @@ def student_model(student: Student):
     else:
         earlier = history_inputs(student)
         inputs += [helper.make_tensor_value_info(name, TensorProto.FLOAT, shape) for name in earlier]
-        x = og.features_nodes(g, OBSERVATION, earlier, LAYOUTS[student.feature_map])
+        x = og.features_nodes(
+            g, OBSERVATION, earlier, LAYOUTS[student.feature_map], cars=student.spec.shape[0] - 1
+        )
     networks = student.folded_networks  # what the student drives with, so both compute the same
     if len(networks) == 1:
         og.mlp_nodes(g, x, networks[0], OUTPUTS)

@@ -6,7 +6,8 @@ sensor's array, not at a feature vector:
 - lane slots (:func:`lane_slot_nodes`): in float64, as the kernel computes them (presence test, lane
   bands by ``Round`` of ``dy / 4 m``, which rounds half to even like ``np.rint``, the nearest car
   ahead and behind per band by ``ArgMin``, whose first-minimum rule is the kernel's strict ``<``);
-- the hold: per slot, an earlier frame's reading where its car was closer;
+- the hold: per slot, an earlier frame's reading where its car was closer; or the tracker over the last
+  two frames (:func:`track_nodes`), its greedy association unrolled into one ``ArgMin`` per car;
 - the MLP in float32, the normalisation folded into the first layer exactly as
   :class:`~drive_il.learning.students.Student` folds it;
 - the safety veto (the best logit among actions whose collision logit is at most the limit, compared
@@ -27,7 +28,15 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from drive_il.learning.features import CAR_LENGTH_M, LANE_WIDTH_M, NO_GAP_M, SlotLayout
+from drive_il.learning.features import (
+    CAR_LENGTH_M,
+    GATE_DX_M,
+    GATE_DY_M,
+    LANE_WIDTH_M,
+    NO_GAP_M,
+    TRACK_PERIOD_S,
+    SlotLayout,
+)
 
 OPSET = 17
 
@@ -132,6 +141,88 @@ def lane_slot_nodes(
     return ego, g.op("Concat", slots, g.where(found, approach, g.const(0.0, d)), axis=2)
 
 
+def track_nodes(g: Graph, observation: str, previous: str, cars: int) -> str:
+    """:func:`~drive_il.learning.features.track` over two ``(B, 1+K, 5)`` float32 frames, ``K = cars``:
+    a ``(B, 1 + 2K, 5)`` float32 object list, computed in float64 as numpy computes it.
+
+    Over two frames every detection ends as a row with its own measurement (continuing a track or starting
+    one), so the rows are the ego's, this frame's K as they are, then the previous frame's cars that no
+    detection continued, coasted. numpy orders the same rows by track, which only a tie in ``|dx|`` between
+    two cars of one slot could tell apart. The greedy association is K passes of one ``ArgMin`` over the
+    ``(B, K * K)`` gated costs, each clearing its pair's track and detection.
+    """
+    d, i64 = np.float64, np.int64
+    now, then = (
+        g.op("Cast", observation, to=TensorProto.DOUBLE),
+        g.op("Cast", previous, to=TensorProto.DOUBLE),
+    )
+    moved = g.op("ReduceMax", g.op("Cast", g.op("Not", g.op("Equal", now, then)), to=TensorProto.INT64),
+                 axes=[1, 2], keepdims=1)  # fmt: skip
+    dt = g.op("Mul", g.op("Cast", moved, to=TensorProto.DOUBLE), g.const(TRACK_PERIOD_S, d))  # (B, 1, 1)
+
+    def ego(frame: str, k: int) -> str:
+        return g.columns(g.columns(frame, 0, 1, axis=1), k, k + 1, axis=2)  # (B, 1, 1)
+
+    def lateral_of(frame: str) -> tuple[str, str, str]:
+        """features._ego_lateral: position across the road, lateral speed, lane count."""
+        y = g.op("Add", g.op("Mul", g.const(LANE_WIDTH_M, d), ego(frame, 0)), ego(frame, 2))
+        return y, g.op("Mul", ego(frame, 1), ego(frame, 3)), g.op("Add", ego(frame, 0), ego(frame, 4))
+
+    (y_then, vy_then, lanes_then), (y_now, vy_now, lanes_now) = lateral_of(then), lateral_of(now)
+    changed = g.op(
+        "And", g.op("Equal", lanes_now, lanes_then), g.op("Not", g.op("Equal", ego(now, 0), ego(then, 0)))
+    )
+    integrated = g.op("Mul", dt, g.op("Mul", g.const(0.5, d), g.op("Add", vy_then, vy_now)))
+    lateral = g.where(changed, g.op("Sub", integrated, g.op("Sub", y_now, y_then)), g.const(0.0, d))
+    tracks, detections = g.columns(then, 1, 1 << 30, axis=1), g.columns(now, 1, 1 << 30, axis=1)
+
+    def track_column(k: int) -> str:
+        return g.columns(tracks, k, k + 1, axis=2)  # (B, K, 1): a track per row
+
+    def detection_column(k: int) -> str:
+        return g.op("Transpose", g.columns(detections, k, k + 1, axis=2), perm=[0, 2, 1])  # (B, 1, K)
+
+    alive = g.op("Greater", track_column(0), g.const(0.5, d))
+    x, y, vx, vy = (track_column(k) for k in range(1, 5))
+    half = g.const(0.5, d)
+    mean_vx = g.op("Mul", half, g.op("Add", vx, detection_column(3)))
+    mean_vy = g.op("Mul", half, g.op("Add", vy, detection_column(4)))
+    ex = g.op(
+        "Div",
+        g.op("Sub", g.op("Add", x, g.op("Mul", dt, mean_vx)), detection_column(1)),
+        g.const(GATE_DX_M, d),
+    )
+    predicted_y = g.op("Add", g.op("Add", y, g.op("Mul", dt, mean_vy)), lateral)
+    ey = g.op("Div", g.op("Sub", predicted_y, detection_column(2)), g.const(GATE_DY_M, d))
+    cost = g.op("Add", g.op("Mul", ex, ex), g.op("Mul", ey, ey))
+    inf = g.const(np.inf, d)
+    gated = g.op("And", g.op("And", alive, g.op("Greater", detection_column(0), half)),
+                 g.op("LessOrEqual", cost, g.const(1.0, d)))  # fmt: skip
+    flat = g.op("Reshape", g.where(gated, cost, inf), g.const([0, cars * cars], i64))
+    index = g.const(np.arange(cars)[None, :], i64)
+    matched = g.const(np.zeros((1, cars), bool), bool)
+    for _ in range(cars):
+        pair = g.op("ArgMin", flat, axis=1, keepdims=1, select_last_index=0)  # (B, 1)
+        hit = g.op("Less", g.op("GatherElements", flat, pair, axis=1), inf)
+        row = g.op(
+            "And", g.op("Equal", index, g.op("Div", pair, g.const(cars, i64))), hit
+        )  # (B, K) the track
+        col = g.op("And", g.op("Equal", index, g.op("Mod", pair, g.const(cars, i64))), hit)  # the detection
+        matched = g.op("Or", matched, row)
+        taken = g.op(
+            "Or", g.op("Unsqueeze", row, g.const([2], i64)), g.op("Unsqueeze", col, g.const([1], i64))
+        )
+        flat = g.where(g.op("Reshape", taken, g.const([0, cars * cars], i64)), inf, flat)
+    coasting = g.op("And", alive, g.op("Unsqueeze", g.op("Not", matched), g.const([2], i64)))  # (B, K, 1)
+    zero = g.const(0.0, d)
+    coasted = g.op("Concat", g.op("Cast", coasting, to=TensorProto.DOUBLE),
+                   g.where(coasting, g.op("Add", x, g.op("Mul", dt, vx)), zero),
+                   g.where(coasting, g.op("Add", g.op("Add", y, g.op("Mul", dt, vy)), lateral), zero),
+                   g.where(coasting, vx, zero), g.where(coasting, vy, zero), axis=2)  # fmt: skip
+    rows_out = g.op("Concat", g.columns(now, 0, 1, axis=1), detections, coasted, axis=1)
+    return g.op("Cast", rows_out, to=TensorProto.FLOAT)
+
+
 def hold_nodes(g: Graph, current: str, previous: str) -> str:
     """:func:`~drive_il.learning.features.hold` over one earlier frame on ``(B, S, per_slot)`` slots: a slot
     whose car was closer then keeps that reading."""
@@ -144,15 +235,23 @@ def rows(g: Graph, x: str, start: str, stop: str) -> str:
     return g.op("Slice", x, start, stop, g.const([0], np.int64))
 
 
-def features_nodes(g: Graph, observation: str, earlier: Sequence[str], layout: SlotLayout) -> str:
+def features_nodes(
+    g: Graph, observation: str, earlier: Sequence[str], layout: SlotLayout, *, cars: int
+) -> str:
     """The lane-slot feature vector ``(B, layout.inputs)`` float32; held over the ``earlier`` frames (most
     recent first) when given.
 
     All frames go through the slot nodes as one ``(F B, ...)`` batch (one set of nodes, which is what a
     single decision costs onnxruntime); a slot keeps the closest reading, ties the more recent. With
-    ``layout.aligned`` each earlier frame's bands are shifted by the ego's lane change since.
+    ``layout.aligned`` each earlier frame's bands are shifted by the ego's lane change since. With
+    ``layout.tracked`` (one earlier frame) the slots read :func:`track_nodes` instead; ``cars``: the K rows
+    of other vehicles the sensor's array holds.
     """
-    if not earlier:
+    if layout.tracked:
+        if len(earlier) != 1:
+            raise ValueError(f"the ONNX tracker follows tracks over two frames, not {len(earlier) + 1}")
+        ego, slots = lane_slot_nodes(g, track_nodes(g, observation, earlier[0], cars), layout)
+    elif not earlier:
         ego, slots = lane_slot_nodes(g, observation, layout)
     else:
         batch = g.columns(g.op("Shape", observation), 0, 1, axis=0)

@@ -25,12 +25,12 @@ from drive_il.learning.onnx_export import OnnxStudent, export_onnx
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory, collect) -> tuple[Student, Path]:
-    """A small student with held lane slots and a safety head, trained on 3 expert episodes; its log."""
+    """A small student with the default tracked lane slots and a safety head, trained on 3 expert episodes; its log."""
     folder = tmp_path_factory.mktemp("onnx")
     log = collect(folder, "highway", 3, 200020)
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
     student = train_student(load_dataset([log]), scenario=scenario, name="onnx-test").student
-    assert student.feature_map is FeatureMap.HELD_LANE_SLOTS and student.safety_threshold is not None
+    assert student.feature_map is FeatureMap.TRACKED_LANE_SLOTS and student.safety_threshold is not None
     return student, log
 
 
@@ -120,13 +120,15 @@ def test_the_veto_and_the_plain_lane_slots_are_the_student_s(trained, tmp_path, 
         (FeatureMap.HELD2_LANE_SLOTS, 1),
         (FeatureMap.HELD_LANE_SLOTS, 3),
         (FeatureMap.ALIGNED_LANE_SLOTS, 1),
+        (FeatureMap.TRACKED_LANE_SLOTS, 1),
     ],
 )
 def test_wide_twice_held_and_ensemble_students_decide_the_same_in_c_and_through_onnx(
     trained, tmp_path, features, ensemble
 ):
     """Two lanes to each side with the lateral approach speed, slots held over two frames, an ensemble
-    of three networks, and slots aligned by the ego's lane change: the numpy path, the C kernel and ONNX agree."""
+    of three networks, slots aligned by the ego's lane change, and a tracker's slots: the numpy path, the C kernel
+    and ONNX agree."""
     _, log = trained
     data = load_dataset([log])
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))

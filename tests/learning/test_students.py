@@ -277,10 +277,9 @@ def test_an_ensemble_of_continuous_students_is_refused_at_load():
         base.model_validate({**base.model_dump(), "student": {**base.student.model_dump(), "ensemble": 2}})
 
 
-def test_a_tracked_student_drives_like_its_training_features_on_a_real_log(tmp_path, collect, capsys):
+def test_a_tracked_student_drives_like_its_training_features_on_a_real_log(tmp_path, collect):
     """Recorded sensor frames (noise, dropouts, the ego's lane changes): the C kernel's tracker and numpy's
-    choose the same actions state after state; ONNX export and a 5 Hz scenario are refused in one line."""
-    from drive_il.cli.main import main
+    choose the same actions state after state; a 5 Hz scenario is refused in one line."""
     from drive_il.config import FeatureMap
     from drive_il.recording.dataset import load_dataset
 
@@ -297,8 +296,6 @@ def test_a_tracked_student_drives_like_its_training_features_on_a_real_log(tmp_p
             tracked.reset(seed=0)
         driving.append(int(tracked.act(obs)))
     assert driving == tracked.decisions(data.observations, data.history).tolist()
-    assert main(["export", "onnx", str(folder), "--out", str(tmp_path / "t.onnx")]) == 2
-    assert "ONNX export does not cover tracked_lane_slots" in capsys.readouterr().err
     fast = load_scenario("highway")
     fast = fast.model_copy(update={"road": fast.road.model_copy(update={"decision_hz": 5})})
     with pytest.raises(PolicyError, match="tracked_lane_slots predicts each car over one second"):
