@@ -139,9 +139,9 @@ static void track_frames(const Kernel *self, const float *const *frames, int n, 
     }
     for (int f = 1; f < n; f++) {
         const float *now = frames[f], *then = frames[f - 1];
-        double dt = 0.0; /* 0 s where the frame equals the one before (as numpy's !=: NaN differs, -0.0 does not) */
+        double dt = 0.0; /* 0 s where the frame equals the one before (-0.0 equals 0.0, NaN equals NaN) */
         for (Py_ssize_t i = 0; i < rows * ROW; i++)
-            if (now[i] != then[i]) dt = TRACK_PERIOD_S;
+            if (now[i] != then[i] && !(isnan(now[i]) && isnan(then[i]))) dt = TRACK_PERIOD_S;
         double y_then, vy_then, lanes_then, y_now, vy_now, lanes_now, lateral = 0.0;
         ego_lateral(then, &y_then, &vy_then, &lanes_then);
         ego_lateral(now, &y_now, &vy_now, &lanes_now);

@@ -228,9 +228,9 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
     the closest reading of the last frames, unmoved; a tracker keeps each car and moves it.
 
     How, frame by frame after the first (whose detections start the tracks), over ``dt`` =
-    :data:`TRACK_PERIOD_S`, or 0 where a frame equals the one before: an episode's first frames repeat its
-    first observation, and a delayed sensor repeats its first measurement (a noise-free sensor that reads
-    exactly the same twice holds its coasted tracks still for that second):
+    :data:`TRACK_PERIOD_S`, or 0 where a frame equals the one before (NaN where both have NaN): an episode's
+    first frames repeat its first observation, and a delayed sensor repeats its first measurement (a
+    noise-free sensor that reads exactly the same twice holds its coasted tracks still for that second):
 
     * A track and a detection are compared at the track's position moved by the mean of their two
       relative velocities over ``dt`` (exact under constant relative acceleration; the ego's own speed
@@ -261,7 +261,8 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
     previous = first
     for frame in frames[1:]:
         frame = np.asarray(frame, np.float64)
-        dt = np.where(np.any(frame != previous, axis=(1, 2)), TRACK_PERIOD_S, 0.0)
+        differs = (frame != previous) & ~(np.isnan(frame) & np.isnan(previous))  # NaN in both: the same
+        dt = np.where(np.any(differs, axis=(1, 2)), TRACK_PERIOD_S, 0.0)
         (y_then, vy_then, lanes_then), (y_now, vy_now, lanes_now) = (
             _ego_lateral(previous),
             _ego_lateral(frame),

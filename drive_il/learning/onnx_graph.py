@@ -156,8 +156,9 @@ def track_nodes(g: Graph, observation: str, previous: str, cars: int) -> str:
         g.op("Cast", observation, to=TensorProto.DOUBLE),
         g.op("Cast", previous, to=TensorProto.DOUBLE),
     )
-    moved = g.op("ReduceMax", g.op("Cast", g.op("Not", g.op("Equal", now, then)), to=TensorProto.INT64),
-                 axes=[1, 2], keepdims=1)  # fmt: skip
+    both_nan = g.op("And", g.op("IsNaN", now), g.op("IsNaN", then))
+    differs = g.op("And", g.op("Not", g.op("Equal", now, then)), g.op("Not", both_nan))
+    moved = g.op("ReduceMax", g.op("Cast", differs, to=TensorProto.INT64), axes=[1, 2], keepdims=1)
     dt = g.op("Mul", g.op("Cast", moved, to=TensorProto.DOUBLE), g.const(TRACK_PERIOD_S, d))  # (B, 1, 1)
 
     def ego(frame: str, k: int) -> str:

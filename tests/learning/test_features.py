@@ -304,3 +304,28 @@ def test_a_driving_tracker_agrees_with_the_training_features_on_moving_traffic()
         driving_slots(frames[30], kernel).tolist()
         == featurize(frames[30:31], FeatureMap.LANE_SLOTS)[0].tolist()
     )
+
+
+def test_a_first_frame_with_a_garbled_row_is_still_no_time():
+    """NaN equals NaN for the repeated-frame rule: else the first frame's fast car would be a second track."""
+    from drive_il.learning.features import track
+
+    first = moving([(30.0, 0.0, -10.0, 0.0)])
+    first[4, 2] = np.nan  # an empty row, garbled
+    np.testing.assert_array_equal(cars(track([first[None], first[None]])[0]), first[1:2, 1:])
+    kernel = slot_kernel(held=True, feature_map=FeatureMap.TRACKED_LANE_SLOTS)
+    expected = featurize(first[None], FeatureMap.TRACKED_LANE_SLOTS)[0]
+    np.testing.assert_array_equal(driving_slots(first, kernel), expected)
+    assert expected[15] == pytest.approx(25.0), "the car ahead, 30 m centre to centre, once"
+
+
+def test_the_default_is_the_tracker_at_one_decision_a_second_and_the_hold_at_other_rates():
+    from drive_il.config import LidarSensorConfig
+    from drive_il.learning.features import default_feature_map
+    from drive_il.scenarios import load_scenario
+    from drive_il.sensors import make_sensor
+
+    objects = make_sensor(load_scenario("highway").sensor).spec
+    assert default_feature_map(objects, decision_hz=1) is FeatureMap.TRACKED_LANE_SLOTS
+    assert default_feature_map(objects, decision_hz=5) is FeatureMap.HELD_LANE_SLOTS
+    assert default_feature_map(make_sensor(LidarSensorConfig(beams=16)).spec, decision_hz=1) is FeatureMap.RAW
