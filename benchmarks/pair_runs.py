@@ -22,12 +22,26 @@ from pathlib import Path
 from drive_il.evaluation.paired import compare_collisions
 
 
+class Refused(Exception):
+    """An input this cannot pair: one line, exit 2."""
+
+
 def _load(path: Path) -> tuple[dict[int, bool], float]:
     """Per-seed collision flags and the summary's mean speed [m/s] of one evaluation file."""
-    document = json.loads(path.read_text())
-    return {int(e["seed"]): bool(e["collided"]) for e in document["episodes"]}, document["summary"][
-        "mean_speed_mps"
-    ]
+    if path.is_dir():
+        hint = f" (for example {path / 'eval' / 'dagger_round_6.json'})" if (path / "eval").is_dir() else ""
+        raise Refused(f"{path}: a folder; give an evaluation file, eval/<policy>.json{hint}")
+    try:
+        document = json.loads(path.read_text())
+        return {int(e["seed"]): bool(e["collided"]) for e in document["episodes"]}, float(
+            document["summary"]["mean_speed_mps"]
+        )
+    except OSError as exc:
+        raise Refused(f"{path}: cannot read it ({exc.strerror})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise Refused(
+            f"{path}: not an evaluation file of drive-il run ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 def main() -> int:
@@ -35,7 +49,11 @@ def main() -> int:
     ap.add_argument("a", type=Path)
     ap.add_argument("b", type=Path)
     args = ap.parse_args()
-    (a, speed_a), (b, speed_b) = _load(args.a), _load(args.b)
+    try:
+        (a, speed_a), (b, speed_b) = _load(args.a), _load(args.b)
+    except Refused as exc:
+        print(exc, file=sys.stderr)
+        return 2
     c = compare_collisions(str(args.a), str(args.b), a, b)
     for name, rate, (low, high), speed in (
         (c.a, c.value_a, c.ci95_a, speed_a),
