@@ -4,7 +4,8 @@ For each seed it prints how the episode ended. For a collision it also prints th
 decisions, each with the student's action, the expert's label there, the safety head's collision
 probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER), and the expert's
 safety label for each (1: its best plan starting with that action collides), then each nearby car
-the sensor's frame missed (within 25 m ahead or behind, one lane to either side). The student decides
+the sensor's frame missed (within 25 m ahead or behind, one lane to either side), and for a tracked student
+whether its tracker coasted that car. The student decides
 exactly as it does when it drives: one ``proposal`` per state, so its memory advances once.
 Use crash seeds from a run's ``eval/<policy>.json`` (validation seeds for anything tuned on).
 
@@ -27,6 +28,7 @@ import numpy as np
 
 from drive_il.config import SensorKind
 from drive_il.experts.factory import make_expert
+from drive_il.learning.features import FeatureMap, track
 from drive_il.learning.students import META_ACTIONS, Student
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
@@ -54,6 +56,19 @@ class Step:
     that no row of the sensor's frame reports within 3 m of (missed detections), and each one's rank
     by true distance among all other cars (1: nearest). A rank within the sensor's K rows means the
     car was dropped (dropout); beyond K, nearer cars took every row."""
+    coasted: tuple[bool, ...] | None
+    """Per missed car, whether the tracker's object list (``features.track`` over the last two frames, what a
+    tracked student's slots read) has a car within 3 m of it; None for a student without a tracker."""
+
+
+def unreported(cars: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: which of the ``(N, 2+)`` (dx, dy, ...) cars no row of the object list ``vector`` reports
+    within 3 m of."""
+    rows = vector[1:][vector[1:, 0] > 0.5, 1:3]
+    if len(rows) == 0:
+        return np.ones(len(cars), bool)
+    distance = np.hypot(cars[:, None, 0] - rows[None, :, 0], cars[:, None, 1] - rows[None, :, 1])
+    return (distance >= 3.0).all(axis=1)
 
 
 def missed_cars(vector: np.ndarray, world) -> np.ndarray:
@@ -62,11 +77,7 @@ def missed_cars(vector: np.ndarray, world) -> np.ndarray:
     rank = np.argsort(np.argsort(np.hypot(dpos[:, 0], dpos[:, 1]), kind="stable"), kind="stable") + 1
     near = (np.abs(dpos[:, 0]) < 25.0) & (np.abs(dpos[:, 1]) < 6.0)
     ranked = np.column_stack([dpos, rank])[near]
-    rows = vector[1:][vector[1:, 0] > 0.5, 1:3]
-    if len(rows) == 0:
-        return ranked
-    distance = np.hypot(ranked[:, None, 0] - rows[None, :, 0], ranked[:, None, 1] - rows[None, :, 1])
-    return ranked[(distance >= 3.0).all(axis=1)]
+    return ranked[unreported(ranked, vector)]
 
 
 class Watched(Policy):
@@ -77,11 +88,21 @@ class Watched(Policy):
 
     def __init__(self, student: Student, expert: Policy) -> None:
         self.student, self.expert, self.steps = student, expert, []
+        self.tracked = student.feature_map is FeatureMap.TRACKED_LANE_SLOTS
+        self.previous: np.ndarray | None = None
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)
         self.expert.reset(seed=seed)
-        self.steps = []
+        self.steps, self.previous = [], None
+
+    def coasted(self, vector: np.ndarray, missed: np.ndarray) -> tuple[bool, ...] | None:
+        """Per missed car, whether the tracker over the last two frames kept it (None without a tracker)."""
+        earlier = vector if self.previous is None else self.previous
+        self.previous = vector
+        if not self.tracked:
+            return None
+        return tuple(bool(k) for k in ~unreported(missed, track([earlier[None], vector[None]])[0]))
 
     def choose(self, observation) -> Decision:
         vector, world = observation
@@ -89,14 +110,17 @@ class Watched(Policy):
         label = self.expert.choose(world).label
         risk = 1.0 / (1.0 + np.exp(-out[len(META_ACTIONS) :].astype(np.float64)))
         plan = label.plan
+        frame = np.asarray(vector)
+        missed = missed_cars(frame, world)
         self.steps.append(
             Step(
                 action,
                 label.action,
                 risk,
                 plan.action_collides if plan else (),
-                float(np.asarray(vector)[0, 2]),
-                missed_cars(np.asarray(vector), world),
+                float(frame[0, 2]),
+                missed,
+                self.coasted(frame, missed),
             )
         )
         return Decision(action=action, driver=Driver.STUDENT)
@@ -128,10 +152,12 @@ def main() -> int:
                 print(f"  t-{min(args.last, len(watched.steps)) - k}: student {step.student.name:<10} "
                       f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)} "
                       f"expert's best plan collides {np.array(step.expert_collides, int)} offset {step.offset_m:+.1f} m")  # fmt: skip
-                for dx, dy, rank in step.missed_m:
+                for m, (dx, dy, rank) in enumerate(step.missed_m):
                     why = (
                         "within its rows: dropped" if rank <= rows else f"beyond its {rows} rows (or dropped)"
                     )
+                    if step.coasted is not None:
+                        why += "; the tracker coasted it" if step.coasted[m] else "; the tracker lost it too"
                     print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m, "
                           f"rank {int(rank)} by distance, {why}")  # fmt: skip
     return 0
