@@ -159,10 +159,13 @@ static void track_frames(const Kernel *self, const float *const *frames, int n, 
                 }
                 cost[t * K + k] = c;
             }
-        for (Py_ssize_t t = 0; t < cap; t++) {
+        const double speed_change = dt > 0.0 ? (double)now[1] - (double)then[1] : 0.0; /* the ego's [m/s] */
+        for (Py_ssize_t t = 0; t < cap; t++) { /* coast: the other car keeps its speed, the ego's changed */
             if (alive[t]) {
-                x[t] = x[t] + dt * vx[t];
-                y[t] = y[t] + dt * vy[t] + lateral;
+                const double coast_vx = vx[t] - speed_change;
+                x[t] = x[t] + dt * (0.5 * (vx[t] + coast_vx));
+                y[t] = y[t] + dt * (0.5 * (vy[t] + vy[t])) + lateral;
+                vx[t] = coast_vx;
             } else {
                 x[t] = y[t] = 0.0;
             }

@@ -242,8 +242,13 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
     * Detections continue tracks greedily, the pair with the smallest ``(ex / GATE_DX_M)**2 + (ey /
       GATE_DY_M)**2`` first, within the gate (``<= 1``); ties go to the lower track, then detection,
       index. A continued track takes its detection's measurement as it is (no smoothing: noise alone cost
-      little); a track without a detection coasts at its own velocity; a detection without a track starts
-      one in the first free row.
+      little); a track without a detection coasts, at the mean of its last relative velocity and the one the
+      ego's own speed change since makes of it (``dvx - (speed_now - speed_then)``, the other car's speed
+      taken as kept), which it keeps; a detection without a track starts one in the first free row. Why the
+      ego's speed: in a crash on validation seed 200090 the ego sped up by 4 m/s between two frames and its
+      coasted car, 2.7 m off, fell out of the slots; retrained on the default run's aggregate (network seeds
+      0-5, validation seeds 200300-200599) the tracked slots crashed in 23/1,800 with it, 40/1,800 without
+      (15 vs 32 discordant pairs, exact McNemar p = 0.019).
     * A track lives as long as the window: it coasts over at most ``len(frames) - 1`` missed frames.
 
     Predicting, not holding, is the difference from a naive coast: a car detected again is its detection,
@@ -277,7 +282,11 @@ def track(frames: list[np.ndarray]) -> np.ndarray:
               - det_pos[:, None, :, 1]) / GATE_DY_M  # fmt: skip
         cost = ex * ex + ey * ey
         cost = np.where(alive[:, :, None] & seen[:, None, :] & (cost <= 1.0), cost, np.inf)
-        pos = np.where(alive[..., None], pos + dt[:, None, None] * vel, 0.0)
+        speed_change = np.where(dt > 0, frame[:, 0, 1] - previous[:, 0, 1], 0.0)  # the ego's [m/s]
+        coast_vel = vel.copy()
+        coast_vel[..., 0] -= speed_change[:, None]
+        pos = np.where(alive[..., None], pos + dt[:, None, None] * (0.5 * (vel + coast_vel)), 0.0)
+        vel = np.where(alive[..., None], coast_vel, vel)
         pos[..., 1] += np.where(alive, lateral[:, None], 0.0)
         taken = np.zeros((b, rows), bool)
         for _ in range(rows):

@@ -216,10 +216,13 @@ def track_nodes(g: Graph, observation: str, previous: str, cars: int) -> str:
         flat = g.where(g.op("Reshape", taken, g.const([0, cars * cars], i64)), inf, flat)
     coasting = g.op("And", alive, g.op("Unsqueeze", g.op("Not", matched), g.const([2], i64)))  # (B, K, 1)
     zero = g.const(0.0, d)
-    coasted = g.op("Concat", g.op("Cast", coasting, to=TensorProto.DOUBLE),
-                   g.where(coasting, g.op("Add", x, g.op("Mul", dt, vx)), zero),
-                   g.where(coasting, g.op("Add", g.op("Add", y, g.op("Mul", dt, vy)), lateral), zero),
-                   g.where(coasting, vx, zero), g.where(coasting, vy, zero), axis=2)  # fmt: skip
+    speed_change = g.where(g.op("Greater", dt, zero), g.op("Sub", ego(now, 1), ego(then, 1)), zero)
+    coast_vx = g.op("Sub", vx, speed_change)  # the other car keeps its speed, the ego's changed
+    coast_x = g.op("Add", x, g.op("Mul", dt, g.op("Mul", half, g.op("Add", vx, coast_vx))))
+    coast_y = g.op("Add", g.op("Add", y, g.op("Mul", dt, g.op("Mul", half, g.op("Add", vy, vy)))), lateral)
+    coasted = g.op("Concat", g.op("Cast", coasting, to=TensorProto.DOUBLE), g.where(coasting, coast_x, zero),
+                   g.where(coasting, coast_y, zero), g.where(coasting, coast_vx, zero),
+                   g.where(coasting, vy, zero), axis=2)  # fmt: skip
     rows_out = g.op("Concat", g.columns(now, 0, 1, axis=1), detections, coasted, axis=1)
     return g.op("Cast", rows_out, to=TensorProto.FLOAT)
 

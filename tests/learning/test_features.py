@@ -219,6 +219,19 @@ def test_a_missed_car_coasts_to_where_its_relative_velocity_takes_it():
     assert held[15] == pytest.approx(15.0), "the hold reads it where it was, 5 m further than it is"
 
 
+def test_a_coasted_car_keeps_its_speed_while_the_ego_changes_its_own():
+    """Validation seed 200090: the ego sped up by 4 m/s, and the car it then missed was coasted 2.7 m too far."""
+    from drive_il.learning.features import track
+
+    before = moving([(20.0, -4.0, 0.0, 0.0)])
+    now = moving([])
+    now[0, 1] = before[0, 1] + 4.0  # the ego is 4 m/s faster: the car, as fast as before, falls back
+    np.testing.assert_allclose(
+        cars(track([before[None], now[None]])[0]), [[18.0, -4.0, -4.0, 0.0]], rtol=1e-6,
+        err_msg="the mean relative speed over the second is -2 m/s, and -4 m/s at its end",
+    )  # fmt: skip
+
+
 def test_a_car_seen_again_is_one_track_whatever_its_row():
     from drive_il.learning.features import track
 
@@ -258,7 +271,7 @@ def test_an_episode_s_repeated_first_frame_starts_the_tracks_and_tracks_live_as_
         cars(track([first[None]] * 3)[0]), first[1:2, 1:], "frames alike: 0 s apart"
     )
     gone, still_gone = moving([]), moving([])
-    still_gone[0, 1] = 22.1  # a new frame: the ego's speed reads differently
+    still_gone[0, 2] = 0.2  # a new frame: the ego's lateral offset reads differently
     np.testing.assert_array_equal(
         cars(track([first[None], gone[None], still_gone[None]])[0]), [[10.0, 0.0, -5.0, 0.0]]
     )
@@ -289,6 +302,7 @@ def test_a_driving_tracker_agrees_with_the_training_features_on_moving_traffic()
         order = np.argsort(np.hypot(truth[:, 0], truth[:, 1]))
         rows = [tuple(truth[i] + rng.normal(0, [0.5, 0.5, 0.3, 0.3])) for i in order if seen[i]][:5]
         frames.append(moving(rows, lanes_left=lanes_left))
+        frames[-1][0, 1] += rng.normal(0.0, 1.5)  # the ego's speed changes, and coasting minds it
     frames = np.stack(frames)
     frames[10] = frames[9]  # a repeated frame, as a delayed sensor gives one
     tracked = track([history_of(frames)[:, 0], frames])
