@@ -1,8 +1,5 @@
 """benchmarks/crash_diagnosis.py: which missed cars a tracked student's tracker still had."""
 
-import importlib.util
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -10,19 +7,11 @@ import pytest
 
 from drive_il.config import FeatureMap
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "crash_diagnosis.py"
-
 
 @pytest.fixture(scope="module")
-def diagnosis():
-    spec = importlib.util.spec_from_file_location("crash_diagnosis", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
+def diagnosis(benchmark_script):
+    with benchmark_script("crash_diagnosis") as module:
         yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 def frame(*cars: tuple[float, float, float]) -> np.ndarray:

@@ -1,27 +1,15 @@
 """benchmarks/expert_quality.py --seed-offset: a fresh draw skips the seeds looked at before."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from drive_il.errors import ConfigError
 from drive_il.scenarios import load_scenario
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "expert_quality.py"
-
 
 @pytest.fixture(scope="module")
-def quality():
-    spec = importlib.util.spec_from_file_location("expert_quality", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up while being built
-    try:
-        spec.loader.exec_module(module)
+def quality(benchmark_script):
+    with benchmark_script("expert_quality") as module:
         yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 def test_the_offset_skips_the_first_seeds_of_the_range(quality):

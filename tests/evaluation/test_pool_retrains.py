@@ -1,25 +1,15 @@
 """benchmarks/pool_retrains.py: every (network seed, episode seed) pair in one test, and its refusals."""
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "pool_retrains.py"
-
 
 @pytest.fixture(scope="module")
-def pool():
-    spec = importlib.util.spec_from_file_location("pool_retrains", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
+def pool(benchmark_script):
+    with benchmark_script("pool_retrains") as module:
         yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 def records(path: Path, crashes: dict[int, set[int]], episodes=range(10), speed=24.0) -> Path:
