@@ -28,7 +28,7 @@ import numpy as np
 
 from drive_il.config import SensorKind
 from drive_il.experts.factory import make_expert
-from drive_il.learning.features import FeatureMap, track
+from drive_il.learning.features import track, tracks
 from drive_il.learning.students import META_ACTIONS, Student
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
@@ -88,7 +88,7 @@ class Watched(Policy):
 
     def __init__(self, student: Student, expert: Policy) -> None:
         self.student, self.expert, self.steps = student, expert, []
-        self.tracked = student.feature_map is FeatureMap.TRACKED_LANE_SLOTS
+        self.tracked = tracks(student.feature_map)
         self.previous: np.ndarray | None = None
 
     def reset(self, *, seed: int) -> None:

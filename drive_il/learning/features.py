@@ -349,6 +349,12 @@ def featurize(
     )
 
 
+def tracks(feature_map: FeatureMap) -> bool:
+    """Whether ``feature_map``'s slots read :func:`track` (and so need one decision a second)."""
+    layout = LAYOUTS.get(feature_map)
+    return layout is not None and layout.tracked
+
+
 def _is_object_list(spec: FeatureSpec) -> bool:
     """The kinematics sensor's ``(1+K, 5)`` rows: what lane slots read."""
     return spec.sensor == "kinematics" and len(spec.shape) == 2

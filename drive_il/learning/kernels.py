@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drive_il.learning._kernels import Kernel
-from drive_il.learning.features import LAYOUTS, NARROW, FeatureMap
+from drive_il.learning.features import LAYOUTS, NARROW, FeatureMap, tracks
 
 SLOT_INPUTS = NARROW.inputs
 """Width of the (narrow) lane-slot feature vector."""
@@ -68,5 +68,5 @@ def make_kernel(
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
         layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
-        len(packed), bool(layout and layout.aligned), bool(layout and layout.tracked),
+        len(packed), bool(layout and layout.aligned), tracks(features),
     )  # fmt: skip

@@ -36,7 +36,7 @@ from drive_il.config import ActionConfig, Scenario, tracking_rate_problem
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
-from drive_il.learning.features import FeatureMap, featurize
+from drive_il.learning.features import FeatureMap, featurize, tracks
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
@@ -422,7 +422,7 @@ class Student(Policy):
                 f"{source}: trained for {self.action.space.value} actions, scenario {scenario.name} uses "
                 f"{scenario.action.space.value}"
             )
-        if self.feature_map is FeatureMap.TRACKED_LANE_SLOTS and scenario.timing.decision_hz != 1:
+        if tracks(self.feature_map) and scenario.timing.decision_hz != 1:
             raise PolicyError(f"{source}: {tracking_rate_problem(scenario.timing.decision_hz)}")
 
 
