@@ -377,11 +377,20 @@ class Scenario(_Frozen):
             raise ValueError("dagger.query: risky needs student.safety_head: true (its risk estimate)")
         return self
 
+    def for_final_students(self) -> Scenario:
+        """This scenario with the student settings of a job's final students (``student.final_ensemble``)."""
+        student = self.student.for_final()
+        return self if student is self.student else self.model_copy(update={"student": student})
+
     @model_validator(mode="after")
     def _ensembles_average_probabilities(self) -> Scenario:
         """An ensemble averages its members' action and collision probabilities: categorical heads only."""
-        if self.student.ensemble > 1 and self.action.space is not ActionSpace.DISCRETE_META:
-            raise ValueError(f"student.ensemble: {self.student.ensemble} needs action.space: discrete_meta")
+        for field, networks in (
+            ("ensemble", self.student.ensemble),
+            ("final_ensemble", self.student.final_ensemble),
+        ):
+            if networks is not None and networks > 1 and self.action.space is not ActionSpace.DISCRETE_META:
+                raise ValueError(f"student.{field}: {networks} needs action.space: discrete_meta")
         return self
 
     @model_validator(mode="after")

@@ -86,6 +86,14 @@ class StudentConfig(_Frozen):
         description="networks per student, trained on the same data with network seeds seed, seed+1, ...; "
         "it drives on their mean action and collision probabilities (meta-actions only)",
     )
+    final_ensemble: int | None = Field(
+        default=None,
+        ge=1,
+        le=8,
+        description="networks in a job's final students (the last DAgger round's and BC's at the full label "
+        "budget), trained as ensemble trains them; the earlier rounds' students, which only drive the "
+        "roll-outs, keep ensemble (default: ensemble)",
+    )
     decisive_weight: float = Field(
         default=2.0,
         ge=0,
@@ -93,6 +101,17 @@ class StudentConfig(_Frozen):
         description="extra likelihood weight on decisive states, where the expert's plans say some actions "
         "collide and others do not: the decisions a crash comes from",
     )
+
+    def for_final(self) -> StudentConfig:
+        """These settings for a job's final students: ``final_ensemble`` networks when it is set.
+
+        Why only those: on one run's fixed labels, three networks drove with half the collisions of one,
+        while the data a job collects comes from its round students, which then need not cost three times
+        the training (README, status).
+        """
+        if self.final_ensemble is None or self.final_ensemble == self.ensemble:
+            return self
+        return self.model_copy(update={"ensemble": self.final_ensemble})
 
     @field_validator("device")
     @classmethod

@@ -30,7 +30,7 @@ expert:                     # the privileged planner (sees every vehicle and its
   decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
-  eval: {start: 100000, count: 1000}
+  eval: {start: 100200, count: 800}   # 100000-100199: earlier sessions' final measurements, each seen more than once
   validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
@@ -38,3 +38,5 @@ dagger:                     # the main job's budget (drive-il run); BC gets the 
   episodes_per_round: 80    # the student drives, the expert labels every state and takes over when unsafe
   eval_episodes: 50         # every policy in the report (the autopilot, each BC budget, each DAgger round)
   final_eval_episodes: 200  # the expert and the final BC and DAgger students: what the findings rest on
+student:
+  final_ensemble: 5         # the final BC and DAgger students: 5 networks each (README, status: ensembles on one run's labels)

@@ -226,7 +226,8 @@ def run_dagger(
             rounds += [c.path for c in chunks]
             last_logs = [c.path for c in chunks]
         data = demo_data if k == 0 else aggregate(demos, rounds, scenario, cfg.label, demo_seeds)
-        result = train_student(data, scenario=scenario, name=f"dagger_round_{k}", objective=objective)
+        fit = scenario.for_final_students() if k == cfg.rounds else scenario
+        result = train_student(data, scenario=fit, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         if k > 0:  # the round's own share of the aggregate: the labels it asked the expert for

@@ -183,7 +183,8 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
             if k == 0:  # BC on the round-0 demonstrations is DAgger's round 0
                 Student.load(out_dir / "policy_0").save(out_dir / name)
             else:
-                train_student(data, scenario=scenario, name=name).save(out_dir / name)
+                fit = scenario.for_final_students() if k == len(budget_episodes) - 1 else scenario
+                train_student(data, scenario=fit, name=name).save(out_dir / name)
             done = {"name": name, "labels": len(data)}
             job.complete(step, outputs=[out_dir / name], data=done)
             on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")
