@@ -26,7 +26,9 @@ def test_the_final_settings_change_only_the_network_count():
 def test_a_final_ensemble_of_continuous_students_is_refused():
     base = load_scenario("lane-keeping")
     doc = {**base.model_dump(), "student": {**base.student.model_dump(), "final_ensemble": 2}}
-    with pytest.raises(ValidationError, match=r"student\.final_ensemble: 2 needs action\.space: discrete_meta"):
+    with pytest.raises(
+        ValidationError, match=r"student\.final_ensemble: 2 needs action\.space: discrete_meta"
+    ):
         base.model_validate(doc)
 
 
