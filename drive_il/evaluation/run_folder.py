@@ -138,6 +138,9 @@ class PolicyResult:
     summary: Summary
     episodes: tuple[Episode, ...]
     ci95: Intervals
+    networks: int | None = None
+    """A student's network count (an ensemble's members); None for the expert, the autopilot and folders
+    written before it was recorded."""
 
     @property
     def driven(self) -> tuple[Episode, ...]:
@@ -313,7 +316,11 @@ def _policy(file: Path, round_labels: dict[str, int | None]) -> PolicyResult:
     collisions = sum(bool(e["collided"]) for e in driven)
     ci = Intervals(wilson_interval(collisions, len(driven)), boot["mean_speed_mps"], boot["progress_m"],
                    boot["mean_return"], boot["min_ttc_s"])  # fmt: skip
-    return PolicyResult(str(name), labels, _summary(doc["summary"], f"{file}: summary"), episodes, ci)
+    networks = doc.get("networks")
+    if networks is not None and (isinstance(networks, bool) or not isinstance(networks, int) or networks < 1):
+        raise RunFolderError(f"{file}: networks: expected a positive integer, got {networks!r}")
+    summary = _summary(doc["summary"], f"{file}: summary")
+    return PolicyResult(str(name), labels, summary, episodes, ci, networks=networks)
 
 
 def read_rounds(run_dir: Path) -> tuple[Round, ...]:

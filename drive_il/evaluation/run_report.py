@@ -104,6 +104,7 @@ def _entry(p: PolicyResult) -> dict:
     return {
         **p.summary.to_json(),
         "labels": p.labels,
+        "networks": p.networks,
         "ci95": {k: list(v) for k, v in asdict(p.ci95).items()},
     }
 

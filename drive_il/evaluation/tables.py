@@ -48,7 +48,7 @@ def rate_ci(rate: float, ci: Sequence[float] | None, digits: int = 1) -> str:
 
 
 POLICY_HEADER = (
-    "policy", "labels", "episodes", "collisions [95% Wilson]", "off-road [95% Wilson]", "errors",
+    "policy", "labels", "networks", "episodes", "collisions [95% Wilson]", "off-road [95% Wilson]", "errors",
     "speed m/s [95% CI]", "progress m [95% CI]", "return [95% CI]", "min TTC s [95% CI]", "jerk m/s³",
     "lane ch./min", "decide ms mean / p95",
 )  # fmt: skip
@@ -58,7 +58,7 @@ def policy_row(p: PolicyResult) -> list[str]:
     s, ci, driven = p.summary, p.ci95, p.driven
     offroad = sum(e.offroad for e in driven)
     return [
-        p.name, text(p.labels), str(s.episodes), rate_ci(s.collision_rate, ci.collision_rate),
+        p.name, text(p.labels), text(p.networks), str(s.episodes), rate_ci(s.collision_rate, ci.collision_rate),
         rate_ci(s.offroad_rate, wilson_interval(offroad, len(driven))), str(s.errors),
         with_ci(s.mean_speed_mps, ci.mean_speed_mps, lambda x: num(x, 1)),
         with_ci(s.progress_m, ci.progress_m, lambda x: num(x, 0)),

@@ -24,7 +24,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from drive_il import __version__
@@ -77,12 +77,19 @@ def evaluate(
     out: Path,
     executor: Executor | None = None,
     on_event: Callable[[str], None] | None = None,
+    *,
+    networks: int | None = None,
 ) -> dict:
-    """Drive ``seeds`` with the policy; write and return its ``eval/<name>.json`` document."""
+    """Drive ``seeds`` with the policy; write and return its ``eval/<name>.json`` document.
+
+    ``networks``: a student's network count (an ensemble's members; None for the expert and the autopilot),
+    so that the report tells the final students' ensembles (``student.final_ensemble``) from the others.
+    """
     heartbeat = Heartbeat(on_event, f"evaluating {name}", len(seeds)) if on_event is not None else None
     records = run_episodes(scenario, factory, seeds, executor=executor, on_episode=heartbeat)
     summary = summarize(records).to_json() | {"policy": name}
-    doc = {"policy": name, "labels": labels, "summary": summary, "episodes": episode_rows(records)}
+    doc = {"policy": name, "labels": labels, "networks": networks, "summary": summary,
+           "episodes": episode_rows(records)}  # fmt: skip
     files.write_json(out / f"{name}.json", doc)
     return doc
 
@@ -92,6 +99,16 @@ def _rows(path: Path) -> tuple[Episode, ...]:
     rows = json.loads(path.read_text())["episodes"]
     return tuple(parse(Episode, e, f"{path}: episodes[{i}]", renamed={"return": "episode_return"})
                  for i, e in enumerate(rows))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    """A policy the main job evaluates: its report name, its factory, and for a student its labels and networks."""
+
+    name: str
+    factory: Callable
+    labels: int | None = None
+    networks: int | None = None
 
 
 def run_job(
@@ -201,20 +218,25 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     seeds = scenario.seeds.eval.seeds(cfg.final_episodes)
     quick = seeds[: cfg.eval_episodes]  # intermediate budgets: fewer episodes, the same first seeds
     final_name = f"dagger_round_{dagger.rounds[-1].round}"
-    jobs = [("expert", policy_factory("expert"), None), ("autopilot", policy_factory("autopilot"), None)]
-    jobs += [(name, student_factory(out_dir / name), labels) for name, labels in bc_names]
+    students = [(name, out_dir / name, labels) for name, labels in bc_names]
+    students += [(f"dagger_round_{s.round}", out_dir / f"policy_{s.round}", s.labels) for s in dagger.rounds]
+    jobs = [
+        Evaluated("expert", policy_factory("expert")),
+        Evaluated("autopilot", policy_factory("autopilot")),
+    ]
     jobs += [
-        (f"dagger_round_{s.round}", student_factory(out_dir / f"policy_{s.round}"), s.labels)
-        for s in dagger.rounds
+        Evaluated(name, student_factory(folder), labels, len(Student.load(folder).members))
+        for name, folder, labels in students
     ]
     full = {"expert", bc_names[-1][0], final_name}  # what the findings rest on
     evaluations = {}
-    for name, factory, labels in jobs:
+    for e in jobs:
+        name = e.name
         step, path = f"eval_{name}", out_dir / "eval" / f"{name}.json"
         if job.done(step) is None:
             doc = evaluate(
-                scenario, factory, name, labels, seeds if name in full else quick, out_dir / "eval", executor,
-                on_event,
+                scenario, e.factory, name, e.labels, seeds if name in full else quick, out_dir / "eval", executor,
+                on_event, networks=e.networks,
             )  # fmt: skip
             job.complete(step, outputs=[path])
             s = doc["summary"]
@@ -233,7 +255,7 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     mark = lap("decision time", mark)
     if (done := job.done("clips")) is None:
         rows = {name: _rows(evaluations[name]) for name in full}
-        factories = dict((name, factory) for name, factory, _ in jobs)
+        factories = {e.name: e.factory for e in jobs}
         wanted = {name: Wanted(name, factories[name], rows[name]) for name in full}
         chosen = choose(wanted[final_name], wanted[bc_names[-1][0]], [wanted["expert"]])
         clips = record_clips(scenario, out_dir, chosen, list(wanted.values()), executor)

@@ -283,7 +283,7 @@ def test_summary_md_has_table(good):
     table = _section(good, "Policies")
     rows = [line for line in table.splitlines() if line.startswith("| ")]
     assert len(rows) == 2 + 2 + len(BC) + len(GOOD_DAGGER)  # header, rule, expert, autopilot, students
-    assert f"| bc_2400 | 2400 | 20 | {_rate(2)} |" in table
+    assert f"| bc_2400 | 2400 | - | 20 | {_rate(2)} |" in table  # networks: not recorded in this folder
 
 
 def test_equal_collision_rates_do_not_count_as_beating_bc(tmp_path):
@@ -390,7 +390,7 @@ def test_error_episodes_have_their_own_column_and_stay_out_of_intervals_and_pair
     assert dagger.ci95 == before, "the intervals are over the driven episodes only"
     write_report(run_dir)
     md = (run_dir / "summary.md").read_text()
-    assert f"| dagger_round_2 | 2400 | 22 | {_rate(1)} | {_rate(0)} | 2 |" in md
+    assert f"| dagger_round_2 | 2400 | - | 22 | {_rate(1)} | {_rate(0)} | 2 |" in md
 
 
 def test_a_significant_paired_test_is_not_contradicted_by_overlapping_intervals(tmp_path):
@@ -435,3 +435,14 @@ def test_the_page_fits_any_screen():
     text = page("t", "header", "", [])
     assert "name='viewport'" in text and "white-space:nowrap" in text and "overflow-x:auto" in text
     assert html_table(["a"], [["1"]]).startswith("<div class='scroll'><table>")
+
+
+@pytest.mark.parametrize("networks", [0, "5", True, 2.5])
+def test_a_bad_network_count_is_one_line_naming_the_file_and_the_field(tmp_path, networks):
+    run_dir = make_run(tmp_path, bc=BC, dagger=GOOD_DAGGER, gifs=False)
+    file = run_dir / "eval" / "dagger_round_2.json"
+    file.write_text(json.dumps(json.loads(file.read_text()) | {"networks": networks}))
+    with pytest.raises(RunFolderError, match=r"dagger_round_2\.json: networks: expected a positive integer"):
+        load_run(run_dir)
+    file.write_text(json.dumps(json.loads(file.read_text()) | {"networks": 3}))
+    assert load_run(run_dir).policies["dagger_round_2"].networks == 3

@@ -88,7 +88,7 @@ def test_every_rate_in_the_policy_table_and_findings_has_its_interval(real_run):
     rows = [
         line.split(" | ") for line in _section(real_run, "Policies").splitlines() if line.startswith("| ")
     ][2:]
-    assert rows and all(re.fullmatch(r"\d+\.\d% \[\d+\.\d, \d+\.\d%\]", r[3]) for r in rows)  # collisions
+    assert rows and all(re.fullmatch(r"\d+\.\d% \[\d+\.\d, \d+\.\d%\]", r[4]) for r in rows)  # collisions
     findings = _section(real_run, "Findings")
     rates = re.findall(
         r"(?:collides in|collision rate of|ended in a collision:) \d+\.\d%( \[\d+\.\d, \d+\.\d%\])?", findings
@@ -165,3 +165,22 @@ def test_a_dagger_folder_gets_its_rounds(real_run, tmp_path):
     assert (
         paths.html.read_text().count("data:image/png;base64,") == 2
     )  # rounds and policy_1's training curves
+
+
+def test_the_report_tells_the_final_ensembles_from_the_one_network_students(real_run):
+    """The shipped highway scenario's final students are five networks each (``student.final_ensemble``)."""
+    run = load_run(real_run)
+    assert run.dagger.networks == run.bc.networks == 5
+    assert run.policies["dagger_round_0"].networks == run.policies[f"dagger_round_{ROUNDS - 1}"].networks == 1
+    assert run.policies["expert"].networks is None
+    md = (real_run / "summary.md").read_text()
+    assert f"DAgger round {ROUNDS} (5 networks) (" in _section(real_run, "Findings")
+    assert "BC's (5 networks) " in _section(real_run, "Findings")
+    rows = {
+        line.split(" | ")[0].lstrip("| "): line.split(" | ")
+        for line in _section(real_run, "Policies").splitlines()
+        if line.startswith("| ")
+    }
+    assert rows[run.dagger.name][2] == "5" and rows["dagger_round_0"][2] == "1" and rows["expert"][2] == "-"
+    assert json.loads((real_run / "metrics.json").read_text())["policies"]["dagger"]["networks"] == 5
+    assert md.count("networks") >= 3
