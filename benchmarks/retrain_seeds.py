@@ -10,6 +10,8 @@ labels would do. ``--baseline DIR`` (an earlier ``--out`` with the same seeds, s
 ``seed_K`` students too and pairs each retrained network with the baseline's of the same seed, then all of them
 at once (``--records`` keeps this retraining's policies only): one exact McNemar over every (network seed, episode seed) pair, which is what ranks two settings
 when one retraining moves the count by more than the settings do. Validation seeds for anything tuned on.
+Each retrained student is ``student.ensemble`` networks; with ``student.final_ensemble`` K the run's own final
+student is K networks, the retrained seeds ``seed`` to ``seed + K - 1`` as one ``--ensembles`` group.
 
     python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
         --ensembles "0,1,2" --start 200300 --episodes 300 --out logs/retrain
