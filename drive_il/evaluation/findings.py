@@ -78,9 +78,9 @@ def _bootstrap_sentence(c: Comparison, what: str, unit: str, digits: int) -> str
 
 
 def _ensemble(p: PolicyResult) -> str:
-    """`` (K networks)`` for an ensemble student (``student.final_ensemble``): a comparison with the
+    """``, K networks`` for an ensemble student (``student.final_ensemble``): a comparison with the
     one-network students beside it is then not of the labels alone."""
-    return f" ({p.networks} networks)" if p.networks is not None and p.networks > 1 else ""
+    return f", {p.networks} networks" if p.networks is not None and p.networks > 1 else ""
 
 
 def _dagger_vs_bc(run: Run) -> str | None:
@@ -95,9 +95,9 @@ def _dagger_vs_bc(run: Run) -> str | None:
     cd, cb = d.summary.collision_rate, b.summary.collision_rate
     if not ok(cd, cb):
         return None
-    head = (f"DAgger round {k}{_ensemble(d)} ({labels} labels) has a collision rate of "
-            f"{rate_ci(cd, d.ci95.collision_rate)} vs BC's{_ensemble(b)} {rate_ci(cb, b.ci95.collision_rate)} "
-            f"at {n_bc} labels")  # fmt: skip
+    head = (f"DAgger round {k} ({labels} labels{_ensemble(d)}) has a collision rate of "
+            f"{rate_ci(cd, d.ci95.collision_rate)} vs BC's {rate_ci(cb, b.ci95.collision_rate)} "
+            f"at {n_bc} labels{_ensemble(b)}")  # fmt: skip
     if n_bc != labels:
         close = abs(n_bc - labels) <= NEAREST_BUDGET_SHARE * labels
         head += (

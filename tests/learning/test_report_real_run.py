@@ -174,8 +174,9 @@ def test_the_report_tells_the_final_ensembles_from_the_one_network_students(real
     assert run.policies["dagger_round_0"].networks == run.policies[f"dagger_round_{ROUNDS - 1}"].networks == 1
     assert run.policies["expert"].networks is None
     md = (real_run / "summary.md").read_text()
-    assert f"DAgger round {ROUNDS} (5 networks) (" in _section(real_run, "Findings")
-    assert "BC's (5 networks) " in _section(real_run, "Findings")
+    found = _section(real_run, "Findings")
+    assert re.search(rf"DAgger round {ROUNDS} \(\d+ labels, 5 networks\) has", found)
+    assert re.search(r"vs BC's \d+\.\d% \[[^]]+\] at \d+ labels, 5 networks", found)
     rows = {
         line.split(" | ")[0].lstrip("| "): line.split(" | ")
         for line in _section(real_run, "Policies").splitlines()
