@@ -1,0 +1,91 @@
+"""benchmarks/job_seeds.py: the main job once per network seed, pooled, on real tiny runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from drive_il.evaluation.metrics import mcnemar_exact_p
+from drive_il.evaluation.run_folder import load_run
+from drive_il.learning.pipeline import run_job
+from drive_il.scenarios import load_scenario
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "job_seeds.py"
+
+
+def tiny() -> dict:
+    """The highway scenario with 2-second episodes, a tiny student and the smallest job, as a document."""
+    doc = load_scenario("highway").model_dump(mode="json")
+    doc["road"]["duration_s"] = 2
+    doc["student"] |= {"epochs": 1, "hidden": [8]}
+    doc["dagger"] |= {"demo_episodes": 1, "rounds": 1, "episodes_per_round": 1, "eval_episodes": 2,
+                      "final_eval_episodes": 6}  # fmt: skip
+    return doc
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two main jobs that differ only in ``student.seed``: other round students, other labels."""
+    base, doc, out = load_scenario("highway"), tiny(), tmp_path_factory.mktemp("job_seeds")
+    folders = {}
+    for seed in (0, 1):
+        doc["student"]["seed"] = seed
+        folders[seed] = run_job(base.model_validate(doc), out / f"seed_{seed}", on_event=lambda message: None)
+    return {seed: load_run(folder) for seed, folder in folders.items()}
+
+
+def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump(tiny() | {"name": "tiny"}))
+    command = [sys.executable, str(SCRIPT), str(scenario), "--seeds", "3", "--out", str(tmp_path / "out"),
+               "--workers", "1"]  # fmt: skip
+    first = subprocess.run(command, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    assert load_run(tmp_path / "out" / "seed_3").dagger is not None
+    assert "network seed 3: DAgger " in first.stdout and "pooled over 1 runs" in first.stdout
+    again = subprocess.run([*command, "--resume"], capture_output=True, text=True)
+    assert again.returncode == 0 and again.stdout.splitlines()[-4:] == first.stdout.splitlines()[-4:]
+
+
+def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, benchmark_script):
+    with benchmark_script("job_seeds") as module:
+        lines = module.summary(runs)
+    assert [line.split(":")[0] for line in lines[:2]] == ["network seed 0", "network seed 1"]
+    dagger = [e.collided for r in runs.values() for e in r.dagger.driven]
+    bc = [e.collided for r in runs.values() for e in r.bc.driven]
+    assert f"pooled: DAgger {sum(dagger)}/{len(dagger)} collisions" in lines[-3]
+    assert f"pooled: BC {sum(bc)}/{len(bc)} collisions" in lines[-2]
+    pairs = [(r.dagger.collided_by_seed[s], r.bc.collided_by_seed[s]) for r in runs.values()
+             for s in r.dagger.collided_by_seed]  # fmt: skip
+    only_dagger, only_bc = sum(d and not b for d, b in pairs), sum(b and not d for d, b in pairs)
+    assert lines[-1] == (f"pooled, n = {len(pairs)}: only DAgger crashed on {only_dagger}, only BC on {only_bc}, "
+                         f"McNemar p = {mcnemar_exact_p(only_dagger, only_bc):.4f}")  # fmt: skip
+    assert len(pairs) == 12, "6 final episodes in each of two runs"
+
+
+@pytest.mark.parametrize(
+    ("seeds", "message"),
+    [
+        ("0,x", "expected comma-separated integers"),
+        ("1,1", "expected distinct seeds"),
+        ("-1", "none negative"),
+    ],
+)
+def test_bad_seeds_are_one_line(tmp_path, seeds, message):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), "highway", "--seeds", seeds, "--out", str(tmp_path)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and message in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_a_bad_scenario_is_one_line(tmp_path):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), str(tmp_path / "nope.yaml"), "--seeds", "0", "--out", str(tmp_path)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and "nope.yaml" in done.stderr and "Traceback" not in done.stderr
