@@ -3,7 +3,8 @@
 For each seed it prints how the episode ended. For a collision it also prints the last ``--last``
 decisions, each with the student's action, the expert's label there, the safety head's collision
 probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER), and the expert's
-safety label for each (1: its best plan starting with that action collides), then each nearby car
+safety label for each (1: its best plan starting with that action collides) and that plan's total cost
+(the planner's ``action_costs``, which the logs do not keep), then each nearby car
 the sensor's frame missed (within 25 m ahead or behind, one lane to either side), and for a tracked student
 whether its tracker coasted that car. The student decides
 exactly as it does when it drives: one ``proposal`` per state, so its memory advances once.
@@ -49,6 +50,9 @@ class Step:
     """``(5,)`` per meta-action, by ``MetaAction`` value."""
     expert_collides: tuple[bool, ...]
     """Per meta-action: the expert's best plan starting with it collides (the hard safety label)."""
+    expert_costs: tuple[float, ...]
+    """Per meta-action: the total cost of the expert's best plan starting with it (the planner's
+    ``action_costs``, not logged): how the expert ranks the actions where every one collides."""
     offset_m: float
     """The sensor's ego lateral offset from its lane centre [m] (positive: to the lane's right)."""
     missed_m: np.ndarray
@@ -118,12 +122,21 @@ class Watched(Policy):
                 label.action,
                 risk,
                 plan.action_collides if plan else (),
+                plan.action_costs if plan else (),
                 float(frame[0, 2]),
                 missed,
                 self.coasted(frame, missed),
             )
         )
         return Decision(action=action, driver=Driver.STUDENT)
+
+
+def step_line(step: Step, before: int) -> str:
+    """One decision ``before`` decisions ahead of the collision: actions, the head's and the expert's view."""
+    costs = " ".join(f"{c:.1f}" for c in step.expert_costs)
+    return (f"  t-{before}: student {step.student.name:<10} expert {step.expert.name:<10} collision p "
+            f"{np.round(step.collision_probability, 2)} expert's best plan collides "
+            f"{np.array(step.expert_collides, int)} costs [{costs}] offset {step.offset_m:+.1f} m")  # fmt: skip
 
 
 def main() -> int:
@@ -149,9 +162,7 @@ def main() -> int:
             if not record.collided:
                 continue
             for k, step in enumerate(watched.steps[-args.last :]):
-                print(f"  t-{min(args.last, len(watched.steps)) - k}: student {step.student.name:<10} "
-                      f"expert {step.expert.name:<10} collision p {np.round(step.collision_probability, 2)} "
-                      f"expert's best plan collides {np.array(step.expert_collides, int)} offset {step.offset_m:+.1f} m")  # fmt: skip
+                print(step_line(step, min(args.last, len(watched.steps)) - k))
                 for m, (dx, dy, rank) in enumerate(step.missed_m):
                     why = (
                         "within its rows: dropped" if rank <= rows else f"beyond its {rows} rows (or dropped)"

@@ -38,3 +38,15 @@ def test_the_tracker_coasts_a_car_missed_once_and_loses_it_the_second_time(diagn
     assert watched.coasted(frame(), truth - [5.0, 0.0]) == (False,), "missed again: one frame of coasting"
     held = diagnosis.Watched(SimpleNamespace(feature_map=FeatureMap.HELD_LANE_SLOTS), expert=None)
     assert held.coasted(frame(), truth) is None
+
+
+def test_a_decision_line_gives_the_expert_s_costs_beside_its_collision_flags(diagnosis):
+    from drive_il.sim.actions import MetaAction
+
+    step = diagnosis.Step(
+        MetaAction.SLOWER, MetaAction.IDLE, np.array([0.9, 0.2, 1.0, 1.0, 0.1]), (True, True, True, True, True),
+        (41.25, 12.5, 60.0, 55.0, 30.0), 0.3, np.zeros((0, 3)), None,
+    )  # fmt: skip
+    line = diagnosis.step_line(step, 2)
+    assert line.startswith("  t-2: student SLOWER     expert IDLE       collision p [0.9 0.2 1.  1.  0.1]")
+    assert "expert's best plan collides [1 1 1 1 1] costs [41.2 12.5 60.0 55.0 30.0] offset +0.3 m" in line
