@@ -26,7 +26,7 @@ from pathlib import Path
 
 from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import wilson_interval
-from drive_il.evaluation.paired import compare_pooled
+from drive_il.evaluation.paired import compare_collisions, compare_pooled
 from drive_il.evaluation.run_folder import PolicyResult, Run, load_run
 from drive_il.learning.pipeline import run_job
 from drive_il.rollout.executors import InProcess, ProcessPool
@@ -52,7 +52,7 @@ def summary(runs: Mapping[int, Run]) -> list[str]:
     lines = []
     for seed, run in runs.items():
         expert = run.policies["expert"].summary.mean_speed_mps
-        c = compare_pooled("dagger", "bc", {0: run.dagger.collided_by_seed}, {0: run.bc.collided_by_seed})
+        c = compare_collisions("dagger", "bc", run.dagger.collided_by_seed, run.bc.collided_by_seed)
         lines.append(
             f"network seed {seed}: DAgger {_rate(*_of([run.dagger]), expert)}; BC {_rate(*_of([run.bc]), expert)}; "
             f"only DAgger crashed on {c.only_a}, only BC on {c.only_b}, McNemar p = {c.p_value:.3f}"

@@ -164,7 +164,7 @@ static void track_frames(const Kernel *self, const float *const *frames, int n, 
             if (alive[t]) {
                 const double coast_vx = vx[t] - speed_change;
                 x[t] = x[t] + dt * (0.5 * (vx[t] + coast_vx));
-                y[t] = y[t] + dt * (0.5 * (vy[t] + vy[t])) + lateral;
+                y[t] = y[t] + dt * vy[t] + lateral; /* numpy's mean of vy and vy: vy exactly */
                 vx[t] = coast_vx;
             } else {
                 x[t] = y[t] = 0.0;

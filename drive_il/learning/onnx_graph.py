@@ -219,7 +219,9 @@ def track_nodes(g: Graph, observation: str, previous: str, cars: int) -> str:
     speed_change = g.where(g.op("Greater", dt, zero), g.op("Sub", ego(now, 1), ego(then, 1)), zero)
     coast_vx = g.op("Sub", vx, speed_change)  # the other car keeps its speed, the ego's changed
     coast_x = g.op("Add", x, g.op("Mul", dt, g.op("Mul", half, g.op("Add", vx, coast_vx))))
-    coast_y = g.op("Add", g.op("Add", y, g.op("Mul", dt, g.op("Mul", half, g.op("Add", vy, vy)))), lateral)
+    coast_y = g.op(
+        "Add", g.op("Add", y, g.op("Mul", dt, vy)), lateral
+    )  # numpy's mean of vy and vy: vy exactly
     coasted = g.op("Concat", g.op("Cast", coasting, to=TensorProto.DOUBLE), g.where(coasting, coast_x, zero),
                    g.where(coasting, coast_y, zero), g.where(coasting, coast_vx, zero),
                    g.where(coasting, vy, zero), axis=2)  # fmt: skip
