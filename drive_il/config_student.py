@@ -101,6 +101,14 @@ class StudentConfig(_Frozen):
         description="extra likelihood weight on decisive states, where the expert's plans say some actions "
         "collide and others do not: the decisions a crash comes from",
     )
+    sensor_draws: int = Field(
+        default=1,
+        ge=1,
+        le=16,
+        description="train on every labelled state seen through this many draws of the sensor: the logged "
+        "observation and sensor_draws - 1 fresh draws of the sensor's noise and dropouts on the logged world "
+        "(the expert labels the world, so no expert time); 1: the logged observations only",
+    )
 
     def for_final(self) -> StudentConfig:
         """These settings for a job's final students: ``final_ensemble`` networks when it is set.

@@ -295,6 +295,7 @@ def _train_network(
             "samples": len(data) if refitted else len(train),
             "validation_samples": len(val),
             "refit_on_every_episode": refitted,  # then the validation figures are the first pass's
+            "sensor_draws": len(np.unique(data.draw)),  # rows per labelled state (student.sensor_draws)
             "episodes": len(data.episodes),
             "sources": [{"path": p, "sha256": h} for p, h in data.sources],
             # with the sources, what rebuilds the data set: every episode's seed, and the rounds they came from

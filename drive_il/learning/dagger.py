@@ -39,8 +39,9 @@ from drive_il.learning.mixed import (  # noqa: F401  (re-exported: the driver li
     make_mixed,
 )
 from drive_il.learning.queries import round_rule
+from drive_il.learning.sensor_draws import with_sensor_draws
 from drive_il.learning.students import Student, StudentFiles
-from drive_il.recording.dataset import Dataset, load_dataset
+from drive_il.recording.dataset import Dataset, SensorDraw, load_dataset
 from drive_il.rollout.collection import record_episodes
 from drive_il.rollout.decision import Tally
 from drive_il.rollout.executors import Executor
@@ -140,17 +141,22 @@ def aggregate(
     scenario: Scenario,
     mode: LabelMode = LabelMode.ALL,
     demo_seeds: Collection[int] | None = None,
+    *,
+    sensor_draw: SensorDraw | None = None,
 ) -> Dataset:
     """DAgger's aggregate, what round K trains on: the demonstrations (those of ``demo_seeds``, all when
     None), plus every round log's labels (the takeover segments only, for HG-DAgger's ``takeover-only``).
 
     Public so that a learner from outside drive-il trains on exactly the data DAgger did: pass a run's
-    ``demos_part*.mcap`` and :func:`round_logs` of its folder.
+    ``demos_part*.mcap`` and :func:`round_logs` of its folder. ``sensor_draw``: the same rows, observed
+    through that draw of the sensor (:func:`~drive_il.learning.sensor_draws.with_sensor_draws`).
     """
     world = scenario.world_hash()
-    parts = [load_dataset(demos, world_hash=world, seeds=demo_seeds)]
+    parts = [load_dataset(demos, world_hash=world, seeds=demo_seeds, sensor_draw=sensor_draw)]
     expert_only = True if mode is LabelMode.TAKEOVER_ONLY else None
-    parts += [load_dataset([p], world_hash=world, expert_drove=expert_only) for p in rounds]
+    parts += [
+        load_dataset([p], world_hash=world, expert_drove=expert_only, sensor_draw=sensor_draw) for p in rounds
+    ]
     return Dataset.concatenate(parts)
 
 
@@ -227,7 +233,10 @@ def run_dagger(
             last_logs = [c.path for c in chunks]
         data = demo_data if k == 0 else aggregate(demos, rounds, scenario, cfg.label, demo_seeds)
         fit = scenario.for_final_students() if k == cfg.rounds else scenario
-        result = train_student(data, scenario=fit, name=f"dagger_round_{k}", objective=objective)
+        seen = with_sensor_draws(
+            data, partial(aggregate, demos, rounds, scenario, cfg.label, demo_seeds), fit
+        )
+        result = train_student(seen, scenario=fit, name=f"dagger_round_{k}", objective=objective)
         result.save(out_dir / f"policy_{k}")
         stats.append(_stats(k, beta, data, result, holdout, scenario, chunks))
         if k > 0:  # the round's own share of the aggregate: the labels it asked the expert for

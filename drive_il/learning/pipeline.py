@@ -25,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 
 from drive_il import __version__
@@ -40,6 +41,7 @@ from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
 from drive_il.learning.clips import Wanted, choose, record_clips
 from drive_il.learning.dagger import agreement_on, run_dagger
+from drive_il.learning.sensor_draws import with_sensor_draws
 from drive_il.learning.students import Student, student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.provenance import command_line, source_commit
@@ -195,13 +197,15 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
     for k, episodes in enumerate(budget_episodes):
         step = f"bc_budget_{k}"
         if (done := job.done(step)) is None:
-            data = load_dataset(demos, seeds=set(demo_seeds[:episodes]))
+            seeds = set(demo_seeds[:episodes])
+            data = load_dataset(demos, seeds=seeds)
             name = f"bc_{len(data)}"
             if k == 0:  # BC on the round-0 demonstrations is DAgger's round 0
                 Student.load(out_dir / "policy_0").save(out_dir / name)
             else:
                 fit = scenario.for_final_students() if k == len(budget_episodes) - 1 else scenario
-                train_student(data, scenario=fit, name=name).save(out_dir / name)
+                seen = with_sensor_draws(data, partial(load_dataset, demos, seeds=seeds), fit)
+                train_student(seen, scenario=fit, name=name).save(out_dir / name)
             done = {"name": name, "labels": len(data)}
             job.complete(step, outputs=[out_dir / name], data=done)
             on_event(f"BC on the first {episodes} demonstrations: {len(data)} labels")

@@ -16,14 +16,64 @@ from pathlib import Path
 
 import numpy as np
 
+from drive_il.recording import codec
 from drive_il.recording.reader import LogError, iter_messages, read_metadata
 from drive_il.recording.writer import COLLIDES_COLUMNS, Topic
+from drive_il.sensors.base import Sensor
 from drive_il.sensors.spec import FeatureSpec
+from drive_il.sim.world import World
 
 COST_COLUMNS = 5
 """Cost-to-go columns: one per meta-action."""
 HISTORY_FRAMES = 2
 """Earlier observations a data set keeps per step: the longest memory a student's feature map reads."""
+RESENSE_STREAM = 7
+"""Index of a sensor draw's RNG stream in the episode seed's SeedSequence (the rollouts' sensor uses 1)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SensorDraw:
+    """Observe every recorded world again, with the student's sensor and a fresh draw of its noise.
+
+    The expert labels the world, not the observation: its action and its collision flags depend on the
+    privileged state alone, while the student sees one noisy, lossy draw of it. Another draw of the sensor
+    on the same recorded worlds is another sample of the same state's observation, with the same labels,
+    and costs no expert time. ``draw`` (at least 1) numbers the draw: draw d of an episode seeds the sensor
+    from ``(seed, RESENSE_STREAM, d)``, so it differs from the rollout's own draw and from every other.
+
+    Attributes:
+        sensor: a fresh sensor of the recording's kind (its spec must be the logs').
+        draw: the draw's number, at least 1.
+    """
+
+    sensor: Sensor
+    draw: int
+
+    def __post_init__(self) -> None:
+        if self.draw < 1:
+            raise ValueError(
+                f"SensorDraw.draw: expected at least 1 (0 is the recorded draw), got {self.draw}"
+            )
+
+    def observe(self, worlds: Sequence[World], seed: int) -> np.ndarray:
+        """``(T, *spec.shape)`` float32: the sensor's observations of one episode's worlds, steps 0..T-1."""
+        self.sensor.reset(
+            np.random.default_rng(np.random.SeedSequence([int(seed), RESENSE_STREAM, self.draw]))
+        )
+        return np.stack([self.sensor.observe(w) for w in worlds]).astype(np.float32, copy=False)
+
+
+def recorded_worlds(path: Path) -> dict[int, dict[int, World]]:
+    """Every decision step's world in the log, by the file's episode number and the step."""
+    lanes: dict[int, tuple] = {}
+    worlds: dict[int, dict[int, World]] = {}
+    for topic, _, message in iter_messages(path, [Topic.ROAD, Topic.WORLD]):
+        if topic == Topic.ROAD:
+            lanes[message.episode] = codec.lanes_from_message(message)
+        else:
+            world = codec.world_from_message(message, lanes[message.episode])
+            worlds.setdefault(message.episode, {})[world.step] = world
+    return worlds
 
 
 def history_of(observations: np.ndarray, frames: int = HISTORY_FRAMES) -> np.ndarray:
@@ -60,6 +110,8 @@ class Dataset:
             where the episode is younger, and the step's own when not given): what a student with a
             memory also saw. Taken before any filtering, so a takeover segment's first step still has
             the student's last observations before it.
+        draw: ``(N,)`` int16, which draw of the sensor a row's observation and history are: 0 the logged
+            one, d >= 1 :class:`SensorDraw` d of the same recorded world (zeros when not given).
     """
 
     observations: np.ndarray
@@ -79,9 +131,12 @@ class Dataset:
     cost_to_go: np.ndarray | None = None
     history: np.ndarray | None = None
     label_collides: np.ndarray | None = None
+    draw: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.observations.shape[0]
+        if self.draw is None:
+            object.__setattr__(self, "draw", np.zeros(n, np.int16))
         if self.label_collides is None:
             object.__setattr__(self, "label_collides", np.full((n, COLLIDES_COLUMNS), -1, np.int8))
         if self.cost_to_go is None:
@@ -164,6 +219,23 @@ class Dataset:
         return self.select(~val), self.select(val)
 
 
+def stacked_draws(recorded: Dataset, draws: Sequence[Dataset]) -> Dataset:
+    """``recorded``'s rows, then each of ``draws``' (the same rows seen through other sensor draws,
+    :class:`SensorDraw`). Episode ids are kept, not renumbered: a split by episode then keeps every draw of
+    a state on the same side, so the held-out loss is not measured on another draw of a training state."""
+    for d in draws:
+        if not (np.array_equal(d.episode, recorded.episode) and np.array_equal(d.step, recorded.step)
+                and np.array_equal(d.label_meta, recorded.label_meta)):  # fmt: skip
+            raise ValueError("stacked_draws: a draw's rows are not the recorded data's")
+    parts = [recorded, *draws]
+    arrays = {
+        f.name: np.concatenate([getattr(p, f.name) for p in parts])
+        for f in fields(Dataset)
+        if isinstance(getattr(recorded, f.name), np.ndarray)
+    }
+    return Dataset(**arrays, spec=recorded.spec, action_space=recorded.action_space, sources=recorded.sources)
+
+
 def file_sha256(path: Path) -> str:
     digest = hashlib.sha256()
     with open(path, "rb") as f:
@@ -182,6 +254,7 @@ def load_dataset(
     labelled_only: bool = True,
     episodes: range | None = None,
     seeds: Collection[int] | None = None,
+    sensor_draw: SensorDraw | None = None,
 ) -> Dataset:
     """Load and filter training samples from logs.
 
@@ -190,7 +263,9 @@ def load_dataset(
     (per episode), ``expert_drove`` (per step; True keeps the expert's takeover segments,
     HG-DAgger style), ``labelled_only`` (drop steps without an expert label), ``episodes``
     (the file's own episode numbers to keep), ``seeds`` (the episode seeds to keep: the first N
-    demonstrations of a collection split over several files).
+    demonstrations of a collection split over several files). With ``sensor_draw``, the observations (and
+    their history) are not the logged ones but that draw of the sensor on the logged worlds; every label,
+    weight and filter is the same, row for row.
     """
     if not paths:
         raise LogError("<logs>", "no log files given")
@@ -221,6 +296,11 @@ def load_dataset(
                 path,
                 f"recorded in another world (world hash {meta.world_hash[:12]}, expected {world_hash[:12]})",
             )
+        if sensor_draw is not None and sensor_draw.sensor.spec != spec:
+            raise LogError(
+                path, f"recorded with another sensor than the draw's ({sensor_draw.sensor.spec.sensor})"
+            )
+        worlds = recorded_worlds(path) if sensor_draw is not None else {}
         for _, _, message in iter_messages(path, [Topic.EPISODE_SAMPLES]):
             if message.steps == 0 or (episodes is not None and message.episode not in episodes):
                 continue
@@ -231,6 +311,17 @@ def load_dataset(
             ):
                 continue
             columns = _decode_samples(message, spec)
+            if sensor_draw is not None:
+                episode_worlds = worlds.get(message.episode, {})
+                if any(k not in episode_worlds for k in range(message.steps)):
+                    raise LogError(path, f"episode {message.episode}: a step's world is missing")
+                observations = sensor_draw.observe(
+                    [episode_worlds[k] for k in range(message.steps)], message.seed
+                )
+                columns |= {"observations": observations, "history": history_of(observations)}
+            columns["draw"] = np.full(
+                message.steps, sensor_draw.draw if sensor_draw is not None else 0, np.int16
+            )
             keep = np.ones(message.steps, bool)
             if expert_drove is not None:
                 keep &= columns["expert_drove"] == expert_drove
@@ -256,6 +347,7 @@ def load_dataset(
         "cost_to_go": np.zeros((0, COST_COLUMNS), np.float32),
         "history": np.zeros((0, HISTORY_FRAMES, *spec.shape), np.float32),
         "label_collides": np.zeros((0, COLLIDES_COLUMNS), np.int8),
+        "draw": np.zeros(0, np.int16),
         "episode": np.zeros(0, np.int64),
         "step": np.zeros(0, np.int32),
         "round": np.zeros(0, np.int32),
@@ -276,6 +368,7 @@ _COLUMNS = (
     "cost_to_go",
     "history",
     "label_collides",
+    "draw",
 )
 
 
