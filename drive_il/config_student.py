@@ -36,6 +36,15 @@ class FeatureMap(enum.StrEnum):
     ``decision_hz: 1`` (the tracker predicts over one second)."""
 
 
+class EnsembleVeto(enum.StrEnum):
+    """How an ensemble's members' collision probabilities veto an action (``student.ensemble_veto``)."""
+
+    MEAN = "mean"
+    """The members' mean probability above the threshold vetoes."""
+    MAX = "max"
+    """Any member's probability above the threshold vetoes: the most cautious member speaks for all."""
+
+
 class StudentConfig(_Frozen):
     """The student network and how it is fitted (maximum likelihood on the expert's labels)."""
 
@@ -101,6 +110,18 @@ class StudentConfig(_Frozen):
         description="extra likelihood weight on decisive states, where the expert's plans say some actions "
         "collide and others do not: the decisions a crash comes from",
     )
+    ensemble_veto: EnsembleVeto = Field(
+        default=EnsembleVeto.MEAN,
+        description="how an ensemble's members veto an action: mean (their mean collision probability above "
+        "safety_threshold) or max (any member's above it)",
+    )
+    final_safety_threshold: float | None = Field(
+        default=None,
+        gt=0,
+        lt=1,
+        description="the final students' veto threshold (with final_ensemble: the ensembles'); the round "
+        "students, which drive the roll-outs, keep safety_threshold (default: safety_threshold)",
+    )
     sensor_draws: int = Field(
         default=1,
         ge=1,
@@ -111,15 +132,19 @@ class StudentConfig(_Frozen):
     )
 
     def for_final(self) -> StudentConfig:
-        """These settings for a job's final students: ``final_ensemble`` networks when it is set.
+        """These settings for a job's final students: ``final_ensemble`` networks and the
+        ``final_safety_threshold`` veto, where they are set.
 
         Why only those: on one run's fixed labels, three networks drove with half the collisions of one,
         while the data a job collects comes from its round students, which then need not cost three times
         the training (README, status).
         """
-        if self.final_ensemble is None or self.final_ensemble == self.ensemble:
-            return self
-        return self.model_copy(update={"ensemble": self.final_ensemble})
+        update = {}
+        if self.final_ensemble is not None and self.final_ensemble != self.ensemble:
+            update["ensemble"] = self.final_ensemble
+        if self.final_safety_threshold is not None and self.final_safety_threshold != self.safety_threshold:
+            update["safety_threshold"] = self.final_safety_threshold
+        return self.model_copy(update=update) if update else self
 
     @field_validator("device")
     @classmethod

@@ -27,7 +27,9 @@
  *   only); their outputs are combined as drive_il.learning.students.combine_members does;
  * - aligned: remembered frames are read in the lanes of the current one (features.lane_shift);
  * - tracked: the slots read the object list of features.track over the remembered frames and this one,
- *   instead of holding them (same arithmetic, in double precision, in the same order).
+ *   instead of holding them (same arithmetic, in double precision, in the same order);
+ * - risk_max: an ensemble's collision logits are its members' highest, not the logit of their mean
+ *   probability (EnsembleVeto.MAX: any member vetoes).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -59,7 +61,7 @@ typedef struct {
     Py_ssize_t flat_len;
     long long dims[MAX_LAYERS + 1];
     int layers;
-    int half_bands, lateral, memory_frames, aligned, tracked, slot_inputs;
+    int half_bands, lateral, memory_frames, aligned, tracked, slot_inputs, risk_max;
     int actions, members;
     double risk_limit;
     float *combined; /* an ensemble's combined outputs */
@@ -283,13 +285,14 @@ static const float *mlp_at(const Kernel *self, const float *p, const float *x) {
 
 /* The head outputs for input x: the one network's, or the ensemble's combined in double precision
  * (logits: the log of the members' mean softmax; collision logits: the logit of their mean sigmoid,
- * log(sum p) - log(sum (1 - p)) with 1 - p computed as the sigmoid of -s). */
+ * log(sum p) - log(sum (1 - p)) with 1 - p computed as the sigmoid of -s; with risk_max, the highest). */
 static const float *mlp(const Kernel *self, const float *x) {
     if (self->members == 1) return mlp_at(self, self->flat, x);
     const int a_n = self->actions;
     const long long n_out = self->dims[self->layers];
     const Py_ssize_t per_member = self->flat_len / self->members;
     double prob[2 * MAX_ACTIONS] = {0}, away[MAX_ACTIONS] = {0};
+    float highest[MAX_ACTIONS] = {0};
     for (int m = 0; m < self->members; m++) {
         const float *out = mlp_at(self, self->flat + m * per_member, x);
         double top = out[0], total = 0.0;
@@ -301,10 +304,13 @@ static const float *mlp(const Kernel *self, const float *x) {
         for (long long k = a_n; k < n_out; k++) {
             prob[k] += 1.0 / (1.0 + exp(-(double)out[k]));
             away[k - a_n] += 1.0 / (1.0 + exp((double)out[k]));
+            if (m == 0 || out[k] > highest[k - a_n]) highest[k - a_n] = out[k];
         }
     }
     for (int k = 0; k < a_n; k++) self->combined[k] = (float)(log(prob[k]) - log((double)self->members));
     for (long long k = a_n; k < n_out; k++) self->combined[k] = (float)(log(prob[k]) - log(away[k - a_n]));
+    if (self->risk_max) /* the most cautious member's collision logit */
+        for (long long k = a_n; k < n_out; k++) self->combined[k] = highest[k - a_n];
     return self->combined;
 }
 
@@ -418,18 +424,18 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidOiii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
+    return Py_BuildValue("O(NNiiiidOiiii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
                          self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members,
-                         self->aligned, self->tracked);
+                         self->aligned, self->tracked, self->risk_max);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
     Py_buffer flat, dims;
-    int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0, tracked = 0;
+    int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0, tracked = 0, risk_max = 0;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ipp", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
-                          &choices, &members, &aligned, &tracked))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ippp", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
+                          &choices, &members, &aligned, &tracked, &risk_max))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -493,6 +499,7 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         self->memory_frames = half_bands > 0 ? memory_frames : 0;
         self->aligned = aligned != 0;
         self->tracked = tracked != 0;
+        self->risk_max = risk_max != 0;
         self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
@@ -528,7 +535,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False, tracked=False): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False, tracked=False, risk_max=False): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,

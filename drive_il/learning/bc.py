@@ -170,7 +170,8 @@ def train_student(
                                    name=f"{name} member {m}", on_epoch=on_epoch, objective=objective))  # fmt: skip
     first = fits[0]
     card = {**first.student.card, "members": [r.student.card["training"] for r in fits]}
-    student = replace(first.student, members=tuple(r.student.members[0] for r in fits), name=name, card=card)
+    student = replace(first.student, members=tuple(r.student.members[0] for r in fits), name=name, card=card,
+                      ensemble_veto=config.ensemble_veto)  # fmt: skip
     return replace(first, student=student)
 
 

@@ -51,6 +51,7 @@ def make_kernel(
     features: FeatureMap,
     choices: Sequence[object] = (),
     safety_threshold: float | None = None,
+    risk_max: bool = False,
 ) -> Kernel:
     """A C kernel that drives these networks: one, or an ensemble of networks with the same widths.
 
@@ -58,7 +59,8 @@ def make_kernel(
     (the logits come first, then as many collision logits with a safety head); empty for a continuous
     student, which reads ``Kernel.outputs(observation, out)``. ``Kernel.reset()`` starts an episode
     (the held lane slots forget the frames they remember); a copy of a kernel starts one too. An
-    ensemble's outputs are :func:`~drive_il.learning.students.combine_members` of its networks'.
+    ensemble's outputs are :func:`~drive_il.learning.students.combine_members` of its networks' (with
+    ``risk_max``, as with ``EnsembleVeto.MAX``: the members' highest collision logits).
     """
     packed = [pack_layers(layers) for layers in networks]
     flat, dims = np.concatenate([f for f, _ in packed]), packed[0][1]
@@ -68,5 +70,5 @@ def make_kernel(
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
         layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
-        len(packed), bool(layout and layout.aligned), tracks(features),
+        len(packed), bool(layout and layout.aligned), tracks(features), risk_max,
     )  # fmt: skip

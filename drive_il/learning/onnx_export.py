@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drive_il.config_student import EnsembleVeto
 from drive_il.errors import PolicyError
 from drive_il.learning import kernels
 from drive_il.learning.features import LAYOUTS, FeatureMap
@@ -80,7 +81,8 @@ def student_model(student: Student):
     if len(networks) == 1:
         og.mlp_nodes(g, x, networks[0], OUTPUTS)
     else:
-        og.ensemble_nodes(g, x, networks, N_META_ACTIONS, OUTPUTS)
+        og.ensemble_nodes(g, x, networks, N_META_ACTIONS, OUTPUTS,
+                          risk_max=student.ensemble_veto is EnsembleVeto.MAX)  # fmt: skip
     head = networks[0][-1][1].shape[0]
     if student.action.space is ActionSpace.DISCRETE_META:
         og.veto_nodes(g, OUTPUTS, N_META_ACTIONS, None if student.safety_threshold is None else kernels.risk_limit(student.safety_threshold),
@@ -100,6 +102,7 @@ def student_model(student: Student):
         "name": student.name,
         "features": student.feature_map.value,
         "safety_threshold": json.dumps(student.safety_threshold),
+        "ensemble_veto": student.ensemble_veto.value,
         "sensor_spec": student.spec.canonical_json(),
         "sensor_spec_fingerprint": student.spec.fingerprint(),
         "action": json.dumps(student.action.model_dump(mode="json"), sort_keys=True),

@@ -307,10 +307,17 @@ def mlp_nodes(g: Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], out
 
 
 def ensemble_nodes(
-    g: Graph, x: str, networks: list[list[tuple[np.ndarray, np.ndarray]]], actions: int, out: str
+    g: Graph,
+    x: str,
+    networks: list[list[tuple[np.ndarray, np.ndarray]]],
+    actions: int,
+    out: str,
+    *,
+    risk_max: bool = False,
 ) -> str:
     """``combine_members`` of the networks' heads over ``x``, in float64, then float32 ``out``: the log of
-    the mean softmax, and the logit of the mean collision probability (``log sum p - log sum (1 - p)``)."""
+    the mean softmax, and the logit of the mean collision probability (``log sum p - log sum (1 - p)``), or
+    with ``risk_max`` the members' highest collision logit."""
     heads = [g.op("Cast", mlp_nodes(g, x, layers, None), to=TensorProto.DOUBLE) for layers in networks]
     probabilities = g.op(
         "Sum", *(g.op("Exp", g.op("LogSoftmax", g.columns(h, 0, actions, axis=1), axis=1)) for h in heads)
@@ -318,9 +325,12 @@ def ensemble_nodes(
     parts = [g.op("Sub", g.op("Log", probabilities), g.const(np.log(len(networks)), np.float64))]
     if networks[0][-1][1].shape[0] == 2 * actions:
         risks = [g.columns(h, actions, 2 * actions, axis=1) for h in heads]
-        collide = g.op("Sum", *(g.op("Sigmoid", r) for r in risks))
-        clear = g.op("Sum", *(g.op("Sigmoid", g.op("Neg", r)) for r in risks))
-        parts.append(g.op("Sub", g.op("Log", collide), g.op("Log", clear)))
+        if risk_max:
+            parts.append(g.op("Max", *risks))
+        else:
+            collide = g.op("Sum", *(g.op("Sigmoid", r) for r in risks))
+            clear = g.op("Sum", *(g.op("Sigmoid", g.op("Neg", r)) for r in risks))
+            parts.append(g.op("Sub", g.op("Log", collide), g.op("Log", clear)))
     combined = parts[0] if len(parts) == 1 else g.op("Concat", *parts, axis=1)
     return g.op("Cast", combined, to=TensorProto.FLOAT, out=out)
 

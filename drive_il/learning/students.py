@@ -33,6 +33,7 @@ from torch import nn
 
 from drive_il import __version__
 from drive_il.config import ActionConfig, Scenario, tracking_rate_problem
+from drive_il.config_student import EnsembleVeto
 from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
@@ -168,7 +169,7 @@ def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
     return ContinuousAction(float(a[0]), float(a[1]))
 
 
-def combine_members(outputs: Sequence[np.ndarray]) -> np.ndarray:
+def combine_members(outputs: Sequence[np.ndarray], *, veto: EnsembleVeto = EnsembleVeto.MEAN) -> np.ndarray:
     """An ensemble's meta-action head from its members' ``(B, 5|10)`` outputs, float32 ``(B, 5|10)``.
 
     Logits: the log of the members' mean action probabilities (softmax). Collision logits: the logit of
@@ -176,6 +177,10 @@ def combine_members(outputs: Sequence[np.ndarray]) -> np.ndarray:
     the negated logit so that a confident member keeps its precision. In float64, members in order, as
     the C kernel computes it. Why average: on the same data, students that differ only in their network
     seed crashed in 6 to 21 of 300 validation episodes; the mean of three crashed in 7 to 9.
+
+    With ``EnsembleVeto.MAX`` the collision logits are the members' highest instead (any member vetoes).
+    Why: the fe5 run's five-network student, on 600 validation episodes, crashed in 10 at 24.23 m/s with the
+    mean at 0.05, in 16 at 24.68 with the mean at 0.1, and in 12 at 24.87 with the highest at 0.2 (README).
     """
     n = N_META_ACTIONS
     prob = np.zeros(np.shape(outputs[0]), np.float64)
@@ -191,6 +196,8 @@ def combine_members(outputs: Sequence[np.ndarray]) -> np.ndarray:
     combined = np.empty_like(prob)
     combined[:, :n] = np.log(prob[:, :n]) - np.log(float(len(outputs)))
     combined[:, n:] = np.log(prob[:, n:]) - np.log(away)
+    if veto is EnsembleVeto.MAX:
+        combined[:, n:] = np.max([np.asarray(out, np.float64)[:, n:] for out in outputs], axis=0)
     return combined.astype(np.float32)
 
 
@@ -241,6 +248,8 @@ class Student(Policy):
     feature_map: FeatureMap = FeatureMap.RAW
     safety_threshold: float | None = None
     """Set when the net has a safety head: vetoed actions (see :func:`veto`)."""
+    ensemble_veto: EnsembleVeto = EnsembleVeto.MEAN
+    """How an ensemble's members' collision probabilities are combined before the veto (:func:`combine_members`)."""
 
     observes = Observes.SENSOR
 
@@ -286,6 +295,7 @@ class Student(Policy):
             features=self.feature_map,
             choices=[_META_DECISIONS[a] for a in META_ACTIONS] if self._meta else (),
             safety_threshold=self.safety_threshold,
+            risk_max=self.ensemble_veto is EnsembleVeto.MAX,
         )
 
     def reset(self, *, seed: int) -> None:
@@ -329,7 +339,7 @@ class Student(Policy):
     def _mlp(self, x: np.ndarray) -> np.ndarray:
         if len(self._networks) == 1:
             return _network(self._networks[0], x)
-        return combine_members([_network(layers, x) for layers in self._networks])
+        return combine_members([_network(layers, x) for layers in self._networks], veto=self.ensemble_veto)
 
     @classmethod
     def from_net(
@@ -387,6 +397,7 @@ class Student(Policy):
             "architecture": self._architecture(),
             "features": self.feature_map.value,
             "safety_threshold": self.safety_threshold,
+            **({"ensemble_veto": self.ensemble_veto.value} if len(self.members) > 1 else {}),
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
@@ -526,6 +537,7 @@ class StudentFiles:
                 raise ValueError(f"architecture.members {n_members} is not 1 to {MAX_MEMBERS}")
             feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
             threshold = card.get("safety_threshold")
+            ensemble_veto = EnsembleVeto(card.get("ensemble_veto", EnsembleVeto.MEAN.value))
             if threshold is not None and not 0.0 < float(threshold) < 1.0:
                 raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
         except ValidationError as exc:  # the card's action section: its first problem, on one line
@@ -556,7 +568,8 @@ class StudentFiles:
             members.append(Member(normalizer=normalizer, weights=weights))
         student = Student(spec=spec, action=action, members=tuple(members), hidden=hidden,
                           name=str(card.get("name", folder.name)), card=card, feature_map=feature_map,
-                          safety_threshold=None if threshold is None else float(threshold))  # fmt: skip
+                          safety_threshold=None if threshold is None else float(threshold),
+                          ensemble_veto=ensemble_veto)  # fmt: skip
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
         return student

@@ -23,6 +23,17 @@ def test_the_final_settings_change_only_the_network_count():
     assert StudentConfig(ensemble=2, final_ensemble=2).for_final().ensemble == 2
 
 
+def test_the_final_safety_threshold_is_the_final_students_alone():
+    config = StudentConfig(final_ensemble=3, final_safety_threshold=0.2)
+    final = config.for_final()
+    assert (config.safety_threshold, final.safety_threshold, final.ensemble) == (0.05, 0.2, 3)
+    assert final.model_dump(exclude={"ensemble", "safety_threshold"}) == config.model_dump(
+        exclude={"ensemble", "safety_threshold"}
+    )
+    with pytest.raises(ValidationError, match="final_safety_threshold"):
+        StudentConfig(final_safety_threshold=1.0)
+
+
 def test_a_final_ensemble_of_continuous_students_is_refused():
     base = load_scenario("lane-keeping")
     doc = {**base.model_dump(), "student": {**base.student.model_dump(), "final_ensemble": 2}}

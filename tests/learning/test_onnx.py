@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from drive_il.cli.main import main
+from drive_il.config_student import EnsembleVeto
 from drive_il.learning.bc import train_student
 from drive_il.learning.features import FeatureMap, featurize
 from drive_il.learning.students import Student
@@ -137,6 +138,24 @@ def test_wide_twice_held_and_ensemble_students_decide_the_same_in_c_and_through_
     student = train_student(data, scenario=scenario, name="variant").student
     assert student.feature_map is features and len(student.members) == ensemble
     _agrees_everywhere(student, data, tmp_path, np.random.default_rng(2), 3000)
+
+
+def test_an_ensemble_whose_most_cautious_member_vetoes_decides_the_same_in_c_and_through_onnx(
+    trained, tmp_path
+):
+    """``student.ensemble_veto: max`` (the members' highest collision logit) in numpy, C and ONNX; and it is
+    not the mean's rule: on the same networks some decisions differ."""
+    _, log = trained
+    data = load_dataset([log])
+    scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
+    update = {"ensemble": 3, "ensemble_veto": EnsembleVeto.MAX, "safety_threshold": 0.2}
+    scenario = scenario.model_copy(update={"student": scenario.student.model_copy(update=update)})
+    student = train_student(data, scenario=scenario, name="cautious").student
+    assert student.ensemble_veto is EnsembleVeto.MAX and len(student.members) == 3
+    _agrees_everywhere(student, data, tmp_path, np.random.default_rng(4), 3000)
+    synthetic = _synthetic(np.random.default_rng(5), 3000)
+    mean = dataclasses.replace(student, ensemble_veto=EnsembleVeto.MEAN)
+    assert (mean.decisions(synthetic) != student.decisions(synthetic)).any()
 
 
 def test_a_continuous_raw_student_drives_the_same_through_onnx(tmp_path):

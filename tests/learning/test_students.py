@@ -225,6 +225,41 @@ def test_members_combine_as_mean_probabilities():
     )
 
 
+def test_the_max_veto_takes_the_members_highest_collision_logit_and_keeps_the_mean_action_logits():
+    from drive_il.config_student import EnsembleVeto
+    from drive_il.learning.students import combine_members
+
+    rng = np.random.default_rng(3)
+    a, b, c = (rng.normal(size=(6, 10)).astype(np.float32) for _ in range(3))
+    cautious = combine_members([a, b, c], veto=EnsembleVeto.MAX)
+    np.testing.assert_array_equal(cautious[:, 5:], np.maximum(np.maximum(a, b), c)[:, 5:])
+    np.testing.assert_array_equal(cautious[:, :5], combine_members([a, b, c])[:, :5])
+
+
+def test_a_max_veto_ensemble_drives_as_its_batch_and_its_card_keeps_the_rule(tmp_path):
+    from drive_il.config_student import EnsembleVeto
+
+    spec = make_sensor(load_scenario("highway").sensor).spec
+    data = random_labels(spec, np.random.default_rng(0), collides=True)
+    scenario = small_scenario(ensemble=3, ensemble_veto=EnsembleVeto.MAX, safety_threshold=0.3)
+    ensemble = train_student(data, scenario=scenario, name="e").student
+    x = np.random.default_rng(1).normal(size=(300, *spec.shape)).astype(np.float32)
+    assert np.array_equal(_driven(ensemble, x), ensemble.decisions(x))
+    mean = dataclasses.replace(ensemble, ensemble_veto=EnsembleVeto.MEAN)
+    assert not np.array_equal(_driven(mean, x), _driven(ensemble, x)), "the C kernel applies the rule"
+    folder = ensemble.save(tmp_path / "e")
+    assert json.loads((folder / "card.json").read_text())["ensemble_veto"] == "max"
+    loaded = Student.load(folder, scenario=load_scenario("highway"))
+    assert loaded.ensemble_veto is EnsembleVeto.MAX
+    np.testing.assert_array_equal(loaded.decisions(x), ensemble.decisions(x))
+    card = json.loads((folder / "card.json").read_text()) | {"ensemble_veto": "most"}
+    (folder / "card.json").write_text(json.dumps(card))
+    with pytest.raises(
+        PolicyError, match=r"card.json: malformed card \(ValueError: 'most' is not a valid EnsembleVeto\)"
+    ):
+        Student.load(folder)
+
+
 def test_an_ensemble_is_its_members_averaged_drives_as_its_batch_and_round_trips(tmp_path):
     """Three networks trained as the students of seeds 0, 1, 2 would be; its driving kernel, its batch path
     and its saved folder make the same decisions, and a single network's file keeps the old tensor names."""
