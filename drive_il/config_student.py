@@ -122,6 +122,19 @@ class StudentConfig(_Frozen):
         description="the final students' veto threshold (with final_ensemble: the ensembles'); the round "
         "students, which drive the roll-outs, keep safety_threshold (default: safety_threshold)",
     )
+    lane_change_threshold: float | None = Field(
+        default=None,
+        gt=0,
+        lt=1,
+        description="the veto threshold of LANE_LEFT and LANE_RIGHT, where it is not safety_threshold (which "
+        "then vetoes IDLE, FASTER and SLOWER)",
+    )
+    final_lane_change_threshold: float | None = Field(
+        default=None,
+        gt=0,
+        lt=1,
+        description="the final students' lane_change_threshold (default: lane_change_threshold)",
+    )
     sensor_draws: int = Field(
         default=1,
         ge=1,
@@ -133,7 +146,7 @@ class StudentConfig(_Frozen):
 
     def for_final(self) -> StudentConfig:
         """These settings for a job's final students: ``final_ensemble`` networks and the
-        ``final_safety_threshold`` veto, where they are set.
+        ``final_safety_threshold`` and ``final_lane_change_threshold`` veto, where they are set.
 
         Why only those: on one run's fixed labels, three networks drove with half the collisions of one,
         while the data a job collects comes from its round students, which then need not cost three times
@@ -144,6 +157,11 @@ class StudentConfig(_Frozen):
             update["ensemble"] = self.final_ensemble
         if self.final_safety_threshold is not None and self.final_safety_threshold != self.safety_threshold:
             update["safety_threshold"] = self.final_safety_threshold
+        if (
+            self.final_lane_change_threshold is not None
+            and self.final_lane_change_threshold != self.lane_change_threshold
+        ):
+            update["lane_change_threshold"] = self.final_lane_change_threshold
         return self.model_copy(update=update) if update else self
 
     @field_validator("device")

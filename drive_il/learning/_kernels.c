@@ -29,7 +29,9 @@
  * - tracked: the slots read the object list of features.track over the remembered frames and this one,
  *   instead of holding them (same arithmetic, in double precision, in the same order);
  * - risk_max: an ensemble's collision logits are its members' highest, not the logit of their mean
- *   probability (EnsembleVeto.MAX: any member vetoes).
+ *   probability (EnsembleVeto.MAX: any member vetoes);
+ * - limits: float64 bytes, one collision-logit limit per meta-action (students.veto's per-action
+ *   thresholds); without them every action's limit is risk_limit.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -64,6 +66,7 @@ typedef struct {
     int half_bands, lateral, memory_frames, aligned, tracked, slot_inputs, risk_max;
     int actions, members;
     double risk_limit;
+    double limits[MAX_ACTIONS]; /* each action's collision-logit limit: risk_limit, or the limits argument's */
     float *combined; /* an ensemble's combined outputs */
     PyObject *choices;
     float *scratch; /* two buffers of the widest layer */
@@ -314,9 +317,9 @@ static const float *mlp(const Kernel *self, const float *x) {
     return self->combined;
 }
 
-/* The best logit among actions whose collision logit is <= risk_limit; when all are vetoed, the least
+/* The best logit among actions whose collision logit is <= their limit; when all are vetoed, the least
  * risky; the first of equal values wins, as in argmax. */
-static int meta_choice(const float *out, long long n_out, int actions, double risk_limit) {
+static int meta_choice(const float *out, long long n_out, int actions, const double *limits) {
     int best = 0;
     if (n_out == actions) {
         for (int k = 1; k < actions; k++)
@@ -325,7 +328,7 @@ static int meta_choice(const float *out, long long n_out, int actions, double ri
     }
     best = -1;
     for (int k = 0; k < actions; k++)
-        if (out[actions + k] <= risk_limit && (best < 0 || out[k] > out[best])) best = k;
+        if (out[actions + k] <= limits[k] && (best < 0 || out[k] > out[best])) best = k;
     if (best >= 0) return best;
     best = 0;
     for (int k = 1; k < actions; k++)
@@ -373,7 +376,7 @@ static int chosen(Kernel *self, PyObject *observation, const char *method) {
     float x[MAX_SLOT_INPUTS];
     const float *out = outputs_of(self, observation, x);
     if (out == NULL) return -1;
-    return meta_choice(out, self->dims[self->layers], self->actions, self->risk_limit);
+    return meta_choice(out, self->dims[self->layers], self->actions, self->limits);
 }
 
 static PyObject *Kernel_choose(Kernel *self, PyObject *observation) {
@@ -424,18 +427,24 @@ static PyObject *Kernel_reduce(Kernel *self, PyObject *Py_UNUSED(unused)) {
         Py_XDECREF(dims);
         return NULL;
     }
-    return Py_BuildValue("O(NNiiiidOiiii)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
+    PyObject *limits = PyBytes_FromStringAndSize((const char *)self->limits, self->actions * (Py_ssize_t)sizeof(double));
+    if (limits == NULL) {
+        Py_DECREF(flat);
+        Py_DECREF(dims);
+        return NULL;
+    }
+    return Py_BuildValue("O(NNiiiidOiiiiN)", Py_TYPE(self), flat, dims, self->half_bands, self->lateral, self->memory_frames,
                          self->actions, self->risk_limit, self->choices ? self->choices : Py_None, self->members,
-                         self->aligned, self->tracked, self->risk_max);
+                         self->aligned, self->tracked, self->risk_max, limits);
 }
 
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
-    Py_buffer flat, dims;
+    Py_buffer flat, dims, limits = {0};
     int half_bands, lateral, memory_frames, actions, members = 1, aligned = 0, tracked = 0, risk_max = 0;
     double risk_limit;
     PyObject *choices;
-    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ippp", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
-                          &choices, &members, &aligned, &tracked, &risk_max))
+    if (!PyArg_ParseTuple(args, "y*y*ipiidO|ipppy*", &flat, &dims, &half_bands, &lateral, &memory_frames, &actions, &risk_limit,
+                          &choices, &members, &aligned, &tracked, &risk_max, &limits))
         return -1;
     const char *problem = NULL;
     Py_ssize_t n_dims = dims.len / (Py_ssize_t)sizeof(long long);
@@ -453,6 +462,10 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         problem = "an ensemble needs a meta-action student (1 to 16 actions)";
     else if (actions < 0 || (actions > 0 && (!PyTuple_Check(choices) || PyTuple_GET_SIZE(choices) != actions)))
         problem = "choices must be a tuple of one value per meta-action";
+    else if (actions > MAX_ACTIONS)
+        problem = "at most 16 meta-actions";
+    else if (limits.obj != NULL && limits.len != actions * (Py_ssize_t)sizeof(double))
+        problem = "limits must hold one float64 per meta-action";
     Py_ssize_t expected = 0;
     long long widest = 0, d[MAX_LAYERS + 1];
     const int slot_inputs = EGO_FEATURES + (PER_SLOT + (lateral != 0)) * 2 * (2 * half_bands + 1);
@@ -485,6 +498,7 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         if (self->flat == NULL || self->scratch == NULL || self->combined == NULL || (tracked && self->track_cost == NULL)) {
             PyBuffer_Release(&flat);
             PyBuffer_Release(&dims);
+            if (limits.obj != NULL) PyBuffer_Release(&limits);
             PyErr_NoMemory();
             return -1;
         }
@@ -503,11 +517,14 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwargs) {
         self->slot_inputs = slot_inputs;
         self->actions = actions;
         self->risk_limit = risk_limit;
+        for (int k = 0; k < MAX_ACTIONS; k++) self->limits[k] = risk_limit;
+        if (limits.obj != NULL) memcpy(self->limits, limits.buf, limits.len);
         Py_XSETREF(self->choices, actions > 0 ? Py_NewRef(choices) : NULL);
         memset(self->memory_rows, 0, sizeof self->memory_rows);
     }
     PyBuffer_Release(&flat);
     PyBuffer_Release(&dims);
+    if (limits.obj != NULL) PyBuffer_Release(&limits);
     if (problem != NULL) {
         PyErr_SetString(PyExc_ValueError, problem);
         return -1;
@@ -535,7 +552,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "drive_il.learning._kernels.Kernel",
-    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False, tracked=False, risk_max=False): a student's decision",
+    .tp_doc = "Kernel(flat, dims, half_bands, lateral, memory, actions, risk_limit, choices, members=1, aligned=False, tracked=False, risk_max=False, limits=b''): a student's decision",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,

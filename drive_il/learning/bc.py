@@ -321,6 +321,7 @@ def _train_network(
         card=card,
         feature_map=feature_map,
         safety_threshold=config.safety_threshold if safety else None,
+        lane_change_threshold=config.lane_change_threshold if safety else None,
     )
     return TrainResult(
         student=student,

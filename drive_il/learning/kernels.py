@@ -50,7 +50,7 @@ def make_kernel(
     *,
     features: FeatureMap,
     choices: Sequence[object] = (),
-    safety_threshold: float | None = None,
+    safety_threshold: float | Sequence[float] | None = None,
     risk_max: bool = False,
 ) -> Kernel:
     """A C kernel that drives these networks: one, or an ensemble of networks with the same widths.
@@ -61,14 +61,20 @@ def make_kernel(
     (the held lane slots forget the frames they remember); a copy of a kernel starts one too. An
     ensemble's outputs are :func:`~drive_il.learning.students.combine_members` of its networks' (with
     ``risk_max``, as with ``EnsembleVeto.MAX``: the members' highest collision logits).
+    ``safety_threshold``: one for every meta-action, or one per meta-action (in ``choices``' order).
     """
     packed = [pack_layers(layers) for layers in networks]
     flat, dims = np.concatenate([f for f, _ in packed]), packed[0][1]
     if any(not np.array_equal(d, dims) for _, d in packed):
         raise ValueError("an ensemble's networks must have the same widths")
     layout = LAYOUTS.get(features)
+    per_action = safety_threshold is not None and not isinstance(safety_threshold, (int, float))
+    limits = [risk_limit(float(t)) for t in safety_threshold] if per_action else []
+    if per_action and len(limits) != len(choices):
+        raise ValueError(f"{len(limits)} thresholds for {len(choices)} meta-actions")
     return Kernel(
         flat.tobytes(), dims.tobytes(), layout.half_bands if layout else 0, bool(layout and layout.lateral),
-        layout.memory if layout else 0, len(choices), risk_limit(safety_threshold), tuple(choices) if choices else None,
-        len(packed), bool(layout and layout.aligned), tracks(features), risk_max,
+        layout.memory if layout else 0, len(choices), max(limits) if per_action else risk_limit(safety_threshold),
+        tuple(choices) if choices else None, len(packed), bool(layout and layout.aligned), tracks(features), risk_max,
+        *((np.asarray(limits, np.float64).tobytes(),) if per_action else ()),
     )  # fmt: skip

@@ -85,8 +85,9 @@ def student_model(student: Student):
                           risk_max=student.ensemble_veto is EnsembleVeto.MAX)  # fmt: skip
     head = networks[0][-1][1].shape[0]
     if student.action.space is ActionSpace.DISCRETE_META:
-        og.veto_nodes(g, OUTPUTS, N_META_ACTIONS, None if student.safety_threshold is None else kernels.risk_limit(student.safety_threshold),
-                      ACTION)  # fmt: skip
+        thresholds = student.veto_thresholds
+        limits = None if thresholds is None else np.array([kernels.risk_limit(t) for t in thresholds])
+        og.veto_nodes(g, OUTPUTS, N_META_ACTIONS, limits, ACTION)
         action_info = helper.make_tensor_value_info(ACTION, TensorProto.INT64, ["batch"])
     else:
         lows, highs = (np.asarray(b) for b in student.action.bounds)
@@ -103,6 +104,7 @@ def student_model(student: Student):
         "features": student.feature_map.value,
         "safety_threshold": json.dumps(student.safety_threshold),
         "ensemble_veto": student.ensemble_veto.value,
+        "lane_change_threshold": json.dumps(student.lane_change_threshold),
         "sensor_spec": student.spec.canonical_json(),
         "sensor_spec_fingerprint": student.spec.fingerprint(),
         "action": json.dumps(student.action.model_dump(mode="json"), sort_keys=True),

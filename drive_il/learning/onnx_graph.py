@@ -335,8 +335,9 @@ def ensemble_nodes(
     return g.op("Cast", combined, to=TensorProto.FLOAT, out=out)
 
 
-def veto_nodes(g: Graph, outputs: str, actions: int, limit: float | None, out: str) -> str:
-    """``(B,)`` int64 meta-action indices from ``(B, actions[*2])`` head outputs (``kernels.meta_choice``)."""
+def veto_nodes(g: Graph, outputs: str, actions: int, limit: float | np.ndarray | None, out: str) -> str:
+    """``(B,)`` int64 meta-action indices from ``(B, actions[*2])`` head outputs (``kernels.meta_choice``);
+    ``limit``: one collision-logit limit, or ``(actions,)`` of them, one per meta-action."""
     logits = g.columns(outputs, 0, actions, axis=1)
     if limit is None:
         return g.op("ArgMax", logits, axis=1, keepdims=0, select_last_index=0, out=out)

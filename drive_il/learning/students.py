@@ -48,6 +48,8 @@ N_META_ACTIONS = len(MetaAction)
 META_ACTIONS = tuple(MetaAction)
 """By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 _META_DECISIONS = {a: Decision(action=a, driver=Driver.STUDENT) for a in META_ACTIONS}
+LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
+"""The meta-actions ``lane_change_threshold`` vetoes (``safety_threshold`` vetoes the others)."""
 """A student's meta-action decisions, built once: a :class:`Decision` is immutable, and building one
 on caches the simulator has just cold costs more than the network (2 us warm, about 9 us cold)."""
 LOG_STD_RANGE = (-5.0, 2.0)
@@ -250,6 +252,8 @@ class Student(Policy):
     """Set when the net has a safety head: vetoed actions (see :func:`veto`)."""
     ensemble_veto: EnsembleVeto = EnsembleVeto.MEAN
     """How an ensemble's members' collision probabilities are combined before the veto (:func:`combine_members`)."""
+    lane_change_threshold: float | None = None
+    """With a safety head: the veto threshold of the :data:`LANE_CHANGES` instead of ``safety_threshold`` (None: the same)."""
 
     observes = Observes.SENSOR
 
@@ -294,12 +298,20 @@ class Student(Policy):
             self._networks,
             features=self.feature_map,
             choices=[_META_DECISIONS[a] for a in META_ACTIONS] if self._meta else (),
-            safety_threshold=self.safety_threshold,
+            safety_threshold=self.veto_thresholds,
             risk_max=self.ensemble_veto is EnsembleVeto.MAX,
         )
 
     def reset(self, *, seed: int) -> None:
         self._kernel.reset()
+
+    @property
+    def veto_thresholds(self) -> tuple[float, ...] | None:
+        """Each meta-action's veto threshold, in ``META_ACTIONS`` order; None without a safety head."""
+        if self.safety_threshold is None:
+            return None
+        lane = self.safety_threshold if self.lane_change_threshold is None else self.lane_change_threshold
+        return tuple(lane if a in LANE_CHANGES else self.safety_threshold for a in META_ACTIONS)
 
     @property
     def folded_networks(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
@@ -328,7 +340,7 @@ class Student(Policy):
         logits = out[:, :N_META_ACTIONS]
         if self.safety_threshold is None:
             return logits.argmax(axis=1)
-        return veto(logits, out[:, N_META_ACTIONS:], threshold=self.safety_threshold)
+        return veto(logits, out[:, N_META_ACTIONS:], threshold=self.veto_thresholds)
 
     def collision_logits(self, observations: np.ndarray, history: np.ndarray | None = None) -> np.ndarray:
         """The safety head's ``(B, 5)`` logits that each meta-action's best plan collides."""
@@ -353,6 +365,7 @@ class Student(Policy):
         card: dict,
         feature_map: FeatureMap = FeatureMap.RAW,
         safety_threshold: float | None = None,
+        lane_change_threshold: float | None = None,
     ) -> Student:
         linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
         weights = [
@@ -368,6 +381,7 @@ class Student(Policy):
             card=card,
             feature_map=feature_map,
             safety_threshold=safety_threshold,
+            lane_change_threshold=lane_change_threshold,
         )
 
     # ------------------------------------------------------------------ saving and loading
@@ -398,6 +412,11 @@ class Student(Policy):
             "features": self.feature_map.value,
             "safety_threshold": self.safety_threshold,
             **({"ensemble_veto": self.ensemble_veto.value} if len(self.members) > 1 else {}),
+            **(
+                {"lane_change_threshold": self.lane_change_threshold}
+                if self.lane_change_threshold is not None
+                else {}
+            ),
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }
@@ -538,6 +557,9 @@ class StudentFiles:
             feature_map = FeatureMap(card.get("features", FeatureMap.RAW.value))
             threshold = card.get("safety_threshold")
             ensemble_veto = EnsembleVeto(card.get("ensemble_veto", EnsembleVeto.MEAN.value))
+            lane = card.get("lane_change_threshold")
+            if lane is not None and (threshold is None or not 0.0 < float(lane) < 1.0):
+                raise ValueError(f"lane_change_threshold {lane} is not in (0, 1) beside a safety_threshold")
             if threshold is not None and not 0.0 < float(threshold) < 1.0:
                 raise ValueError(f"safety_threshold {threshold} is not in (0, 1)")
         except ValidationError as exc:  # the card's action section: its first problem, on one line
@@ -569,7 +591,7 @@ class StudentFiles:
         student = Student(spec=spec, action=action, members=tuple(members), hidden=hidden,
                           name=str(card.get("name", folder.name)), card=card, feature_map=feature_map,
                           safety_threshold=None if threshold is None else float(threshold),
-                          ensemble_veto=ensemble_veto)  # fmt: skip
+                          ensemble_veto=ensemble_veto, lane_change_threshold=None if lane is None else float(lane))  # fmt: skip
         if scenario is not None:
             student.check_fits(scenario, source=str(folder))
         return student

@@ -24,14 +24,16 @@ def test_the_final_settings_change_only_the_network_count():
 
 
 def test_the_final_safety_threshold_is_the_final_students_alone():
-    config = StudentConfig(final_ensemble=3, final_safety_threshold=0.2)
+    config = StudentConfig(final_ensemble=3, final_safety_threshold=0.2, final_lane_change_threshold=0.03)
     final = config.for_final()
     assert (config.safety_threshold, final.safety_threshold, final.ensemble) == (0.05, 0.2, 3)
-    assert final.model_dump(exclude={"ensemble", "safety_threshold"}) == config.model_dump(
-        exclude={"ensemble", "safety_threshold"}
-    )
+    assert (config.lane_change_threshold, final.lane_change_threshold) == (None, 0.03)
+    changed = {"ensemble", "safety_threshold", "lane_change_threshold"}
+    assert final.model_dump(exclude=changed) == config.model_dump(exclude=changed)
     with pytest.raises(ValidationError, match="final_safety_threshold"):
         StudentConfig(final_safety_threshold=1.0)
+    with pytest.raises(ValidationError, match="lane_change_threshold"):
+        StudentConfig(lane_change_threshold=0.0)
 
 
 def test_a_final_ensemble_of_continuous_students_is_refused():

@@ -140,18 +140,21 @@ def test_wide_twice_held_and_ensemble_students_decide_the_same_in_c_and_through_
     _agrees_everywhere(student, data, tmp_path, np.random.default_rng(2), 3000)
 
 
+@pytest.mark.parametrize("lane_change_threshold", [None, 0.05])
 def test_an_ensemble_whose_most_cautious_member_vetoes_decides_the_same_in_c_and_through_onnx(
-    trained, tmp_path
+    trained, tmp_path, lane_change_threshold
 ):
-    """``student.ensemble_veto: max`` (the members' highest collision logit) in numpy, C and ONNX; and it is
-    not the mean's rule: on the same networks some decisions differ."""
+    """``student.ensemble_veto: max`` (the members' highest collision logit), alone and with a stricter
+    ``lane_change_threshold``, in numpy, C and ONNX; and it is not the mean's rule: some decisions differ."""
     _, log = trained
     data = load_dataset([log])
     scenario = tiny_highway(duration_s=30, epochs=3, hidden=(32, 32))
-    update = {"ensemble": 3, "ensemble_veto": EnsembleVeto.MAX, "safety_threshold": 0.2}
+    update = {"ensemble": 3, "ensemble_veto": EnsembleVeto.MAX, "safety_threshold": 0.2,
+              "lane_change_threshold": lane_change_threshold}  # fmt: skip
     scenario = scenario.model_copy(update={"student": scenario.student.model_copy(update=update)})
     student = train_student(data, scenario=scenario, name="cautious").student
     assert student.ensemble_veto is EnsembleVeto.MAX and len(student.members) == 3
+    assert student.lane_change_threshold == lane_change_threshold
     _agrees_everywhere(student, data, tmp_path, np.random.default_rng(4), 3000)
     synthetic = _synthetic(np.random.default_rng(5), 3000)
     mean = dataclasses.replace(student, ensemble_veto=EnsembleVeto.MEAN)

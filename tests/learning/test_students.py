@@ -260,6 +260,37 @@ def test_a_max_veto_ensemble_drives_as_its_batch_and_its_card_keeps_the_rule(tmp
         Student.load(folder)
 
 
+def test_a_lane_change_threshold_vetoes_lane_changes_alone_in_c_as_in_numpy_and_survives_a_copy(tmp_path):
+    import pickle
+
+    from drive_il.learning.students import LANE_CHANGES
+
+    spec = make_sensor(load_scenario("highway").sensor).spec
+    data = random_labels(spec, np.random.default_rng(0), collides=True)
+    student = train_student(
+        data, scenario=small_scenario(safety_threshold=0.4, lane_change_threshold=0.05), name="m"
+    ).student
+    assert student.veto_thresholds == tuple(0.05 if a in LANE_CHANGES else 0.4 for a in MetaAction)
+    x = np.random.default_rng(1).normal(size=(300, *spec.shape)).astype(np.float32)
+    driven = _driven(student, x)
+    assert np.array_equal(driven, student.decisions(x))
+    assert np.array_equal(_driven(pickle.loads(pickle.dumps(student)), x), driven), "a copy keeps the limits"
+    for same in (0.4, 0.05):  # one threshold for all: not the per-action rule
+        assert not np.array_equal(
+            _driven(dataclasses.replace(student, lane_change_threshold=None, safety_threshold=same), x),
+            driven,
+        )
+    folder = student.save(tmp_path / "m")
+    assert json.loads((folder / "card.json").read_text())["lane_change_threshold"] == 0.05
+    np.testing.assert_array_equal(_driven(Student.load(folder), x), driven)
+    card = json.loads((folder / "card.json").read_text()) | {"lane_change_threshold": 1.5}
+    (folder / "card.json").write_text(json.dumps(card))
+    with pytest.raises(
+        PolicyError, match=r"malformed card \(ValueError: lane_change_threshold 1.5 is not in \(0, 1\)"
+    ):
+        Student.load(folder)
+
+
 def test_an_ensemble_is_its_members_averaged_drives_as_its_batch_and_round_trips(tmp_path):
     """Three networks trained as the students of seeds 0, 1, 2 would be; its driving kernel, its batch path
     and its saved folder make the same decisions, and a single network's file keeps the old tensor names."""
