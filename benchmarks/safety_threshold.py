@@ -6,10 +6,15 @@ when it vetoes every action (``least_risky``, the default, or ``policy``: see ``
 ships one threshold for all (``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
 first is paired with the first (exact McNemar on the seeds only one of them crashed on). The veto here runs
 in numpy on the student's head outputs (``Student.proposal``, then :func:`~drive_il.learning.students.veto`,
-the rule the C kernel applies) with per-action limits, for tuning only. Validation seeds, unless a final measurement is meant.
+the rule the C kernel applies) with per-action limits, for tuning only. ``--ensemble-veto max`` first combines an
+ensemble's members by their highest collision probability instead of the mean (``student.ensemble_veto``); a
+shipped student's ``lane_change_threshold`` and ``safety_threshold`` are its LANE and OTHER. Validation seeds,
+unless a final measurement is meant.
 
     nice -n 10 python benchmarks/safety_threshold.py logs/demo/policy_6 --start 200300 --episodes 300 \\
         --thresholds "0.05,0.05;0.02,0.05;0.05,0.05,policy" --workers 2
+    python benchmarks/safety_threshold.py logs/demo/policy_6 --start 200300 --episodes 600 \
+        --ensemble-veto max --thresholds "0.05,0.3;0.05,0.2"
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from functools import partial
 import numpy as np
 
 from drive_il.config import FeatureMap, Scenario
+from drive_il.config_student import EnsembleVeto
 from drive_il.evaluation.side_by_side import side_by_side
 from drive_il.learning.features import LAYOUTS
 from drive_il.learning.students import META_ACTIONS, Student, VetoFallback, veto
@@ -76,10 +82,18 @@ class Item:
         return f"lane {self.lane:g}, other {self.other:g}{extra}"
 
 
-def _policy(folder: str, item: Item, features: FeatureMap | None, scenario: Scenario) -> Policy:
+def _policy(
+    folder: str,
+    item: Item,
+    features: FeatureMap | None,
+    ensemble_veto: EnsembleVeto | None,
+    scenario: Scenario,
+) -> Policy:
     student = Student.load(folder, scenario=scenario)
     if features is not None:
         student = dataclasses.replace(student, feature_map=features)
+    if ensemble_veto is not None:
+        student = dataclasses.replace(student, ensemble_veto=ensemble_veto)
     return PerActionVeto(student, item)
 
 
@@ -128,6 +142,11 @@ def main() -> int:
         help="drive with this feature map instead of the student's own (same width, e.g. held2_lane_slots "
         "for a held_lane_slots student: a longer memory without retraining)",
     )
+    ap.add_argument(
+        "--ensemble-veto",
+        type=EnsembleVeto,
+        help="combine an ensemble's collision probabilities this way instead of the student's own (mean, max)",
+    )
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
     problem = args.features and _width_problem(Student.load(args.student, scenario=scenario), args.features)
@@ -136,7 +155,10 @@ def main() -> int:
         return 2
     seeds = list(range(args.start, args.start + args.episodes))
     executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
-    policies = [(item.name, partial(_policy, args.student, item, args.features)) for item in args.thresholds]
+    policies = [
+        (item.name, partial(_policy, args.student, item, args.features, args.ensemble_veto))
+        for item in args.thresholds
+    ]
     with executor:
         for driven in side_by_side(scenario, policies, seeds, executor=executor):
             print(driven.line, flush=True)
