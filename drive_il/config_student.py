@@ -36,6 +36,11 @@ class FeatureMap(enum.StrEnum):
     ``decision_hz: 1`` (the tracker predicts over one second)."""
 
 
+def _optional_probability(description: str):
+    """A setting in (0, 1) that may be left out (None: the setting it stands in for applies)."""
+    return Field(default=None, gt=0, lt=1, description=description)
+
+
 class EnsembleVeto(enum.StrEnum):
     """How an ensemble's members' collision probabilities veto an action (``student.ensemble_veto``)."""
 
@@ -115,25 +120,16 @@ class StudentConfig(_Frozen):
         description="how an ensemble's members veto an action: mean (their mean collision probability above "
         "safety_threshold) or max (any member's above it)",
     )
-    final_safety_threshold: float | None = Field(
-        default=None,
-        gt=0,
-        lt=1,
-        description="the final students' veto threshold (with final_ensemble: the ensembles'); the round "
-        "students, which drive the roll-outs, keep safety_threshold (default: safety_threshold)",
+    final_safety_threshold: float | None = _optional_probability(
+        "the final students' veto threshold (with final_ensemble: the ensembles'); the round students, which "
+        "drive the roll-outs, keep safety_threshold (default: safety_threshold)"
     )
-    lane_change_threshold: float | None = Field(
-        default=None,
-        gt=0,
-        lt=1,
-        description="the veto threshold of LANE_LEFT and LANE_RIGHT, where it is not safety_threshold (which "
-        "then vetoes IDLE, FASTER and SLOWER)",
+    lane_change_threshold: float | None = _optional_probability(
+        "the veto threshold of LANE_LEFT and LANE_RIGHT, where it is not safety_threshold (which then vetoes "
+        "IDLE, FASTER and SLOWER)"
     )
-    final_lane_change_threshold: float | None = Field(
-        default=None,
-        gt=0,
-        lt=1,
-        description="the final students' lane_change_threshold (default: lane_change_threshold)",
+    final_lane_change_threshold: float | None = _optional_probability(
+        "the final students' lane_change_threshold (default: lane_change_threshold)"
     )
     sensor_draws: int = Field(
         default=1,
