@@ -48,10 +48,10 @@ N_META_ACTIONS = len(MetaAction)
 META_ACTIONS = tuple(MetaAction)
 """By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 _META_DECISIONS = {a: Decision(action=a, driver=Driver.STUDENT) for a in META_ACTIONS}
-LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
-"""The meta-actions ``lane_change_threshold`` vetoes (``safety_threshold`` vetoes the others)."""
 """A student's meta-action decisions, built once: a :class:`Decision` is immutable, and building one
 on caches the simulator has just cold costs more than the network (2 us warm, about 9 us cold)."""
+LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
+"""The meta-actions ``lane_change_threshold`` vetoes (``safety_threshold`` vetoes the others)."""
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
