@@ -122,7 +122,8 @@ class StudentConfig(_Frozen):
     )
     final_safety_threshold: float | None = _optional_probability(
         "the final students' veto threshold (with final_ensemble: the ensembles'); the round students, which "
-        "drive the roll-outs, keep safety_threshold (default: safety_threshold)"
+        "drive the roll-outs, keep safety_threshold (default: safety_threshold); without a lane_change_threshold "
+        "or final_lane_change_threshold it is the final students' lane changes' threshold too"
     )
     lane_change_threshold: float | None = _optional_probability(
         "the veto threshold of LANE_LEFT and LANE_RIGHT, where it is not safety_threshold (which then vetoes "
@@ -137,7 +138,8 @@ class StudentConfig(_Frozen):
         le=16,
         description="train on every labelled state seen through this many draws of the sensor: the logged "
         "observation and sensor_draws - 1 fresh draws of the sensor's noise and dropouts on the logged world "
-        "(the expert labels the world, so no expert time); 1: the logged observations only",
+        "(the expert labels the world, so no expert time); 1: the logged observations only. For the students of "
+        "drive-il run, dagger and train; the theory experiments train on the logged observations",
     )
 
     def for_final(self) -> StudentConfig:

@@ -244,7 +244,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_train_bc(args: argparse.Namespace) -> int:
+    from functools import partial
+
     from drive_il.learning.bc import train_student
+    from drive_il.learning.sensor_draws import with_sensor_draws
     from drive_il.recording.dataset import load_dataset
     from drive_il.recording.replay import scenario_of
     from drive_il.scenarios import load_scenario
@@ -252,6 +255,9 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
     out = out_folder(args.out)
     scenario = load_scenario(args.scenario) if args.scenario else scenario_of(Path(args.logs[0]))
     data = load_dataset(args.logs, world_hash=scenario.world_hash())
+    seen = with_sensor_draws(
+        data, partial(load_dataset, args.logs, world_hash=scenario.world_hash()), scenario
+    )
     with _progress() as progress:
         task = progress.add_task("BC", total=scenario.student.epochs)
 
@@ -269,7 +275,7 @@ def _cmd_train_bc(args: argparse.Namespace) -> int:
             )
 
         with claimed_folder(out, force=args.force):
-            result = train_student(data, scenario=scenario, name=out.name, on_epoch=on_epoch)
+            result = train_student(seen, scenario=scenario, name=out.name, on_epoch=on_epoch)
             result.save(out)
     print(
         f"wrote {args.out}: {len(data)} labels from {len(data.episodes)} episodes, best epoch {result.best_epoch}, "

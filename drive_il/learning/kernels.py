@@ -68,7 +68,7 @@ def make_kernel(
     if any(not np.array_equal(d, dims) for _, d in packed):
         raise ValueError("an ensemble's networks must have the same widths")
     layout = LAYOUTS.get(features)
-    per_action = safety_threshold is not None and not isinstance(safety_threshold, (int, float))
+    per_action = safety_threshold is not None and np.ndim(safety_threshold) > 0
     limits = [risk_limit(float(t)) for t in safety_threshold] if per_action else []
     if per_action and len(limits) != len(choices):
         raise ValueError(f"{len(limits)} thresholds for {len(choices)} meta-actions")

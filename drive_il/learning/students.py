@@ -43,7 +43,10 @@ from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
 from drive_il.sim.actions import Action, ActionSpace, ContinuousAction, MetaAction
 
-CARD_VERSION = 1
+CARD_VERSION = 2
+"""2: the card may carry ``ensemble_veto`` and ``lane_change_threshold``, which an older reader would drop and so
+drive another veto; a card without them is still written as version 1."""
+_VETO_KEYS = ("ensemble_veto", "lane_change_threshold")
 N_META_ACTIONS = len(MetaAction)
 META_ACTIONS = tuple(MetaAction)
 """By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
@@ -403,20 +406,25 @@ class Student(Policy):
                 tensors[f"{prefix}layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
                 tensors[f"{prefix}layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
         files.write_bytes(folder / "weights.safetensors", save_tensors(tensors))
-        card = {
-            **self.card,
-            "card_version": CARD_VERSION,
-            "drive_il_version": __version__,
-            "name": self.name,
-            "architecture": self._architecture(),
-            "features": self.feature_map.value,
-            "safety_threshold": self.safety_threshold,
+        veto = {
             **({"ensemble_veto": self.ensemble_veto.value} if len(self.members) > 1 else {}),
             **(
                 {"lane_change_threshold": self.lane_change_threshold}
                 if self.lane_change_threshold is not None
                 else {}
             ),
+        }
+        card = {
+            **{
+                k: v for k, v in self.card.items() if k not in _VETO_KEYS
+            },  # the student's own, not a loaded card's
+            "card_version": CARD_VERSION if veto else 1,
+            "drive_il_version": __version__,
+            "name": self.name,
+            "architecture": self._architecture(),
+            "features": self.feature_map.value,
+            "safety_threshold": self.safety_threshold,
+            **veto,
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }

@@ -141,7 +141,7 @@ def test_collect_train_dagger_eval_chain(tmp_path: Path):
     doc = yaml.safe_load((SCENARIOS / "highway.yaml").read_text())
     doc["name"] = "tiny"
     doc["road"]["duration_s"] = 6
-    doc["student"] = {"epochs": 3, "hidden": [16]}
+    doc["student"] = {"epochs": 3, "hidden": [16], "sensor_draws": 2}
     scenario = tmp_path / "tiny.yaml"
     scenario.write_text(yaml.safe_dump(doc))
     demos, bc, run = tmp_path / "demos.mcap", tmp_path / "bc", tmp_path / "dagger"
@@ -167,6 +167,8 @@ def test_collect_train_dagger_eval_chain(tmp_path: Path):
         result = drive_il(*args)
         assert result.returncode == 0, (args, result.stderr)
     assert json.loads((run / "rounds.json").read_text())[1]["labels"] > 0
+    training = json.loads((bc / "card.json").read_text())["training"]  # train bc read the log's scenario
+    assert training["sensor_draws"] == 2 and (training["samples"] + training["validation_samples"]) % 2 == 0
 
 
 def test_bad_arguments_are_refused_before_any_file_is_touched(tmp_path: Path):

@@ -283,6 +283,19 @@ def test_a_lane_change_threshold_vetoes_lane_changes_alone_in_c_as_in_numpy_and_
     folder = student.save(tmp_path / "m")
     assert json.loads((folder / "card.json").read_text())["lane_change_threshold"] == 0.05
     np.testing.assert_array_equal(_driven(Student.load(folder), x), driven)
+    assert json.loads((folder / "card.json").read_text())["card_version"] == 2
+    plain = dataclasses.replace(Student.load(folder), lane_change_threshold=None).save(tmp_path / "plain")
+    card = json.loads((plain / "card.json").read_text())
+    assert "lane_change_threshold" not in card and card["card_version"] == 1, (
+        "not the loaded card's stale value"
+    )
+    assert Student.load(plain).lane_change_threshold is None
+    np.testing.assert_array_equal(  # a numpy float threshold is one threshold, not a sequence
+        _driven(
+            dataclasses.replace(student, lane_change_threshold=None, safety_threshold=np.float32(0.4)), x
+        ),
+        _driven(dataclasses.replace(student, lane_change_threshold=None, safety_threshold=0.4), x),
+    )
     card = json.loads((folder / "card.json").read_text()) | {"lane_change_threshold": 1.5}
     (folder / "card.json").write_text(json.dumps(card))
     with pytest.raises(
