@@ -5,7 +5,7 @@ above which the safety head vetoes a lane change (LANE) or any other meta-action
 when it vetoes every action (``least_risky``, the default, or ``policy``: see ``VetoFallback``); a student
 ships one threshold for all (``student.safety_threshold``), which is ``X,X``. Every item drives the same seeds, and each one after the
 first is paired with the first (exact McNemar on the seeds only one of them crashed on). The veto here runs
-in numpy on the student's head outputs (``Student.proposal``, then :func:`~drive_il.learning.students.veto`,
+in numpy on the student's head outputs (``Student.proposal``, then :func:`~drive_il.learning.veto.veto`,
 the rule the C kernel applies) with per-action limits, for tuning only. ``--ensemble-veto max`` first combines an
 ensemble's members by their highest collision probability instead of the mean (``student.ensemble_veto``); a
 shipped student's ``lane_change_threshold`` and ``safety_threshold`` are its LANE and OTHER. Validation seeds,
@@ -37,14 +37,12 @@ from drive_il.config import FeatureMap, Scenario
 from drive_il.config_student import EnsembleVeto
 from drive_il.evaluation.side_by_side import side_by_side
 from drive_il.learning.features import LAYOUTS
-from drive_il.learning.students import META_ACTIONS, Student, VetoFallback, veto
+from drive_il.learning.students import Student
+from drive_il.learning.veto import LANE_CHANGES, META_ACTIONS, VetoFallback, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
-from drive_il.sim.actions import MetaAction
-
-LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
 
 
 class PerActionVeto(Policy):

@@ -24,13 +24,13 @@
  *   logits with a safety head), or 0 for a continuous student;
  * - choices: with actions > 0, a tuple of what choose() returns for each meta-action index;
  * - members: how many networks of these dims flat holds, one after another (an ensemble, meta-actions
- *   only); their outputs are combined as drive_il.learning.students.combine_members does;
+ *   only); their outputs are combined as drive_il.learning.veto.combine_members does;
  * - aligned: remembered frames are read in the lanes of the current one (features.lane_shift);
  * - tracked: the slots read the object list of features.track over the remembered frames and this one,
  *   instead of holding them (same arithmetic, in double precision, in the same order);
  * - risk_max: an ensemble's collision logits are its members' highest, not the logit of their mean
  *   probability (EnsembleVeto.MAX: any member vetoes);
- * - limits: float64 bytes, one collision-logit limit per meta-action (students.veto's per-action
+ * - limits: float64 bytes, one collision-logit limit per meta-action (veto.veto's per-action
  *   thresholds); without them every action's limit is risk_limit.
  */
 #define PY_SSIZE_T_CLEAN

@@ -59,7 +59,7 @@ def make_kernel(
     (the logits come first, then as many collision logits with a safety head); empty for a continuous
     student, which reads ``Kernel.outputs(observation, out)``. ``Kernel.reset()`` starts an episode
     (the held lane slots forget the frames they remember); a copy of a kernel starts one too. An
-    ensemble's outputs are :func:`~drive_il.learning.students.combine_members` of its networks' (with
+    ensemble's outputs are :func:`~drive_il.learning.veto.combine_members` of its networks' (with
     ``risk_max``, as with ``EnsembleVeto.MAX``: the members' highest collision logits).
     ``safety_threshold``: one for every meta-action, or one per meta-action (in ``choices``' order).
     """

@@ -17,7 +17,6 @@ differs is refused with a message naming both.
 
 from __future__ import annotations
 
-import enum
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
 from drive_il.learning.features import FeatureMap, featurize, tracks
+from drive_il.learning.veto import LANE_CHANGES, META_ACTIONS, N_META_ACTIONS, combine_members, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
@@ -47,14 +47,9 @@ CARD_VERSION = 2
 """2: the card may carry ``ensemble_veto`` and ``lane_change_threshold``, which an older reader would drop and so
 drive another veto; a card without them is still written as version 1."""
 _VETO_KEYS = ("ensemble_veto", "lane_change_threshold")
-N_META_ACTIONS = len(MetaAction)
-META_ACTIONS = tuple(MetaAction)
-"""By index: a tuple look-up where ``MetaAction(k)`` runs the enum's call machinery, 10 µs of a cold decision."""
 _META_DECISIONS = {a: Decision(action=a, driver=Driver.STUDENT) for a in META_ACTIONS}
 """A student's meta-action decisions, built once: a :class:`Decision` is immutable, and building one
 on caches the simulator has just cold costs more than the network (2 us warm, about 9 us cold)."""
-LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
-"""The meta-actions ``lane_change_threshold`` vetoes (``safety_threshold`` vetoes the others)."""
 LOG_STD_RANGE = (-5.0, 2.0)
 
 
@@ -73,45 +68,6 @@ def head_width(space: ActionSpace, *, safety_head: bool) -> int:
     if space is ActionSpace.DISCRETE_META:
         return N_META_ACTIONS * (2 if safety_head else 1)
     return 4
-
-
-class VetoFallback(enum.StrEnum):
-    """What the safety veto does when it rates every meta-action above its threshold."""
-
-    LEAST_RISKY = "least_risky"
-    """Take the action the safety head rates least likely to collide."""
-    POLICY = "policy"
-    """Take the imitation head's best action, as without a veto: the head's ranking among actions it
-    rates all unsafe is not what it was trained for."""
-
-
-def veto(
-    logits: np.ndarray,
-    risk_logits: np.ndarray,
-    *,
-    threshold: float | Sequence[float],
-    when_all_vetoed: VetoFallback = VetoFallback.LEAST_RISKY,
-) -> np.ndarray:
-    """Per row of ``(B, 5)`` logits and collision logits, the best action whose predicted collision
-    probability is at most ``threshold`` (one for every action, or one per action); when every action is
-    vetoed, the least risky (or, with ``VetoFallback.POLICY``, the best logit: the veto only restricts
-    where it sees a safe way out). ``(B,)`` indices; the first of equal values wins.
-
-    Imitation learns the expert's choice but not how bad each other choice is; a lane change
-    into a car alongside is as likely a mistake as a late FASTER, and only one of them is fatal.
-    The safety head learns, from the expert's own plans, which actions collide, and the student
-    never takes one it rates above ``threshold``. The C kernel applies the same rule while driving, with
-    the limit in float64 as here (numpy would compare float32 logits with a float32-rounded limit).
-    """
-    thresholds = np.broadcast_to(np.asarray(threshold, np.float64), (np.shape(risk_logits)[-1],))
-    limits = np.array([kernels.risk_limit(float(t)) for t in thresholds])
-    risk = np.asarray(risk_logits, np.float64)
-    allowed = risk <= limits
-    choice = np.where(allowed, logits, -np.inf).argmax(axis=1)
-    vetoed_all = ~allowed.any(axis=1)
-    fallback = risk if when_all_vetoed is VetoFallback.LEAST_RISKY else -np.asarray(logits, np.float64)
-    choice[vetoed_all] = fallback[vetoed_all].argmin(axis=1)
-    return choice
 
 
 class StudentNet(nn.Module):
@@ -172,38 +128,6 @@ def unit_to_action(unit: np.ndarray, config: ActionConfig) -> ContinuousAction:
     lows, highs = (np.asarray(b) for b in config.bounds)
     a = lows + (np.clip(unit, -1, 1) + 1) * 0.5 * (highs - lows)
     return ContinuousAction(float(a[0]), float(a[1]))
-
-
-def combine_members(outputs: Sequence[np.ndarray], *, veto: EnsembleVeto = EnsembleVeto.MEAN) -> np.ndarray:
-    """An ensemble's meta-action head from its members' ``(B, 5|10)`` outputs, float32 ``(B, 5|10)``.
-
-    Logits: the log of the members' mean action probabilities (softmax). Collision logits: the logit of
-    their mean collision probability, ``log(sum p) - log(sum (1 - p))``, with ``1 - p`` as the sigmoid of
-    the negated logit so that a confident member keeps its precision. In float64, members in order, as
-    the C kernel computes it. Why average: on the same data, students that differ only in their network
-    seed crashed in 6 to 21 of 300 validation episodes; the mean of three crashed in 7 to 9.
-
-    With ``EnsembleVeto.MAX`` the collision logits are the members' highest instead (any member vetoes).
-    Why: the fe5 run's five-network student, on 600 validation episodes, crashed in 10 at 24.23 m/s with the
-    mean at 0.05, in 16 at 24.68 with the mean at 0.1, and in 12 at 24.87 with the highest at 0.2 (README).
-    """
-    n = N_META_ACTIONS
-    prob = np.zeros(np.shape(outputs[0]), np.float64)
-    away = np.zeros((len(prob), prob.shape[1] - n), np.float64)
-    for out in outputs:
-        out = np.asarray(out, np.float64)
-        logits = out[:, :n]
-        top = logits.max(axis=1, keepdims=True)
-        lse = top + np.log(np.exp(logits - top).sum(axis=1, keepdims=True))
-        prob[:, :n] += np.exp(logits - lse)
-        prob[:, n:] += 1.0 / (1.0 + np.exp(-out[:, n:]))
-        away += 1.0 / (1.0 + np.exp(out[:, n:]))
-    combined = np.empty_like(prob)
-    combined[:, :n] = np.log(prob[:, :n]) - np.log(float(len(outputs)))
-    combined[:, n:] = np.log(prob[:, n:]) - np.log(away)
-    if veto is EnsembleVeto.MAX:
-        combined[:, n:] = np.max([np.asarray(out, np.float64)[:, n:] for out in outputs], axis=0)
-    return combined.astype(np.float32)
 
 
 def _network(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:

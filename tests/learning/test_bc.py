@@ -18,7 +18,7 @@ from drive_il.learning.bc import (
     squashed_gaussian_nll,
     train_student,
 )
-from drive_il.learning.students import VetoFallback, veto
+from drive_il.learning.veto import VetoFallback, veto
 from drive_il.recording.dataset import Dataset
 from drive_il.scenarios import load_scenario
 from drive_il.sensors.spec import FeatureSpec
