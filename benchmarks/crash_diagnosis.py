@@ -6,7 +6,11 @@ probability for each meta-action (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER), 
 safety label for each (1: its best plan starting with that action collides) and that plan's total cost
 (the planner's ``action_costs``, which the logs do not keep), then each nearby car
 the sensor's frame missed (within 25 m ahead or behind, one lane to either side), and for a tracked student
-whether its tracker coasted that car. The student decides
+whether its tracker coasted that car, and the ego's true speed with the car ahead of it in its lane (gap and
+speed). Each collision ends with its kind (:func:`crash_kind`), and the last line counts the kinds. Why
+the speeds: on validation seeds 202000-202599, 5 of a final DAgger student's 9 crashes were the ego at its
+lowest target speed (20 m/s: SLOWER can go no lower) closing for 9 decisions or more on a leader at 18-19
+m/s, with a car alongside in the one lane it could leave by. The student decides
 exactly as it does when it drives: one ``proposal`` per state, so its memory advances once.
 Use crash seeds from a run's ``eval/<policy>.json`` (validation seeds for anything tuned on).
 
@@ -23,6 +27,7 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +68,11 @@ class Step:
     coasted: tuple[bool, ...] | None
     """Per missed car, whether the tracker's object list (``features.track`` over the last two frames, what a
     tracked student's slots read) has a car within 3 m of it; None for a student without a tracker."""
+    ego_speed_mps: float = float("nan")
+    """The ego's true speed [m/s]."""
+    leader: tuple[float, float] | None = None
+    """The nearest car ahead in the ego's lane: its true gap (centre to centre) [m] and speed [m/s]; None
+    when the lane ahead is empty."""
 
 
 def unreported(cars: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -73,6 +83,45 @@ def unreported(cars: np.ndarray, vector: np.ndarray) -> np.ndarray:
         return np.ones(len(cars), bool)
     distance = np.hypot(cars[:, None, 0] - rows[None, :, 0], cars[:, None, 1] - rows[None, :, 1])
     return (distance >= 3.0).all(axis=1)
+
+
+def leader_in_lane(dx_m: np.ndarray, lane_ids: np.ndarray, speeds_mps: np.ndarray, ego_lane: int):
+    """``(gap [m], speed [m/s])`` of the nearest of the other cars (``(N,)`` each: longitudinal offset from the
+    ego, lane id, speed) that is ahead of the ego in its lane ``ego_lane``; None when there is none."""
+    ahead = (lane_ids == ego_lane) & (dx_m > 0)
+    if not ahead.any():
+        return None
+    k = np.flatnonzero(ahead)[np.argmin(dx_m[ahead])]
+    return float(dx_m[k]), float(speeds_mps[k])
+
+
+BOXED_DECISIONS = 5
+"""Decisions in a row at the lowest target speed behind a slower leader that make a crash "boxed"."""
+
+
+def boxed_run(steps: list[Step], lowest_mps: float, *, tolerance_mps: float = 0.5) -> int:
+    """How many of the last ``steps`` in a row had the ego at its lowest target speed (within
+    ``tolerance_mps``) behind a slower car in its lane: it closes on that car and cannot slow further."""
+    run = 0
+    for step in reversed(steps):
+        at_lowest = abs(step.ego_speed_mps - lowest_mps) <= tolerance_mps
+        if not (at_lowest and step.leader is not None and step.leader[1] < step.ego_speed_mps):
+            break
+        run += 1
+    return run
+
+
+def crash_kind(steps: list[Step], lowest_mps: float | None) -> str:
+    """A collision's kind from its decisions, first match: ``boxed`` (:data:`BOXED_DECISIONS` or more in
+    a row at the lowest target speed behind a slower leader), ``hemmed`` (the expert's plans say every
+    first action collides at the last decision), ``missed car`` (a car the sensor missed at the last
+    decision), else ``other``."""
+    if lowest_mps is not None and boxed_run(steps, lowest_mps) >= BOXED_DECISIONS:
+        return "boxed"
+    last = steps[-1]
+    if last.expert_collides and all(last.expert_collides):
+        return "hemmed"
+    return "missed car" if len(last.missed_m) else "other"
 
 
 def missed_cars(vector: np.ndarray, world) -> np.ndarray:
@@ -116,6 +165,10 @@ class Watched(Policy):
         plan = label.plan
         frame = np.asarray(vector)
         missed = missed_cars(frame, world)
+        v, ego = world.vehicles, world.ego
+        others = np.arange(len(v)) != ego
+        dpos, _ = others_in_ego_frame(world)
+        leader = leader_in_lane(dpos[:, 0], v.lane_id[others], v.speed_mps[others], int(v.lane_id[ego]))
         self.steps.append(
             Step(
                 action,
@@ -126,6 +179,8 @@ class Watched(Policy):
                 float(frame[0, 2]),
                 missed,
                 self.coasted(frame, missed),
+                float(v.speed_mps[ego]),
+                leader,
             )
         )
         return Decision(action=action, driver=Driver.STUDENT)
@@ -134,9 +189,11 @@ class Watched(Policy):
 def step_line(step: Step, before: int) -> str:
     """One decision ``before`` decisions ahead of the collision: actions, the head's and the expert's view."""
     costs = " ".join(f"{c:.1f}" for c in step.expert_costs)
+    ahead = "none ahead" if step.leader is None else f"leader {step.leader[0]:+.1f} m at {step.leader[1]:.1f} m/s"
     return (f"  t-{before}: student {step.student.name:<10} expert {step.expert.name:<10} collision p "
             f"{np.round(step.collision_probability, 2)} expert's best plan collides "
-            f"{np.array(step.expert_collides, int)} costs [{costs}] offset {step.offset_m:+.1f} m")  # fmt: skip
+            f"{np.array(step.expert_collides, int)} costs [{costs}] offset {step.offset_m:+.1f} m; "
+            f"ego {step.ego_speed_mps:.1f} m/s, {ahead}")  # fmt: skip
 
 
 def main() -> int:
@@ -155,6 +212,9 @@ def main() -> int:
         return 2
     watched = Watched(Student.load(args.student, scenario=scenario), make_expert(scenario))
     rows = scenario.sensor.vehicles
+    speeds = scenario.action.target_speeds_mps
+    lowest = min(speeds) if speeds else None
+    kinds: Counter[str] = Counter()
     with make_backend(scenario) as backend:
         for seed in (int(s) for s in args.seeds.split(",")):
             record = run_episode(backend, scenario, watched, seed)
@@ -171,6 +231,11 @@ def main() -> int:
                         why += "; the tracker coasted it" if step.coasted[m] else "; the tracker lost it too"
                     print(f"        the sensor missed a car at dx {dx:+.1f} m, dy {dy:+.1f} m, "
                           f"rank {int(rank)} by distance, {why}")  # fmt: skip
+            kind = crash_kind(watched.steps, lowest)
+            kinds[kind] += 1
+            boxed = boxed_run(watched.steps, lowest) if lowest is not None else 0
+            print(f"  kind: {kind} ({boxed} decisions in a row at the lowest target speed behind a slower leader)")
+    print("collisions by kind: " + (", ".join(f"{k} {n}" for k, n in kinds.most_common()) or "none"))
     return 0
 
 

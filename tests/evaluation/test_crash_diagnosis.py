@@ -49,4 +49,42 @@ def test_a_decision_line_gives_the_expert_s_costs_beside_its_collision_flags(dia
     )  # fmt: skip
     line = diagnosis.step_line(step, 2)
     assert line.startswith("  t-2: student SLOWER     expert IDLE       collision p [0.9 0.2 1.  1.  0.1]")
-    assert "expert's best plan collides [1 1 1 1 1] costs [41.2 12.5 60.0 55.0 30.0] offset +0.3 m" in line
+    assert "expert's best plan collides [1 1 1 1 1] costs [41.2 12.5 60.0 55.0 30.0] offset +0.3 m; ego nan m/s, none ahead" in line
+
+
+def _step(diagnosis, *, speed: float, leader, collides=(False,) * 5, missed=0):
+    from drive_il.sim.actions import MetaAction
+
+    return diagnosis.Step(
+        MetaAction.IDLE, MetaAction.IDLE, np.zeros(5), tuple(collides), (0.0,) * 5, 0.0,
+        np.zeros((missed, 3)), None, speed, leader,
+    )  # fmt: skip
+
+
+def test_the_leader_is_the_nearest_car_ahead_in_the_ego_s_lane(diagnosis):
+    dx = np.array([12.0, 5.0, -3.0, 30.0])
+    lanes = np.array([2, 1, 2, 2])
+    speeds = np.array([18.5, 25.0, 21.0, 19.0])
+    assert diagnosis.leader_in_lane(dx, lanes, speeds, ego_lane=2) == (12.0, 18.5)
+    assert diagnosis.leader_in_lane(dx, lanes, speeds, ego_lane=0) is None
+    assert diagnosis.leader_in_lane(dx[2:3], lanes[2:3], speeds[2:3], ego_lane=2) is None, "behind only"
+
+
+def test_a_crash_after_five_decisions_at_the_lowest_speed_behind_a_slower_leader_is_boxed(diagnosis):
+    boxed = [_step(diagnosis, speed=20.0, leader=(9.0 - k, 18.5)) for k in range(5)]
+    assert diagnosis.boxed_run(boxed, 20.0) == 5
+    assert diagnosis.crash_kind(boxed, 20.0) == "boxed"
+    assert diagnosis.crash_kind(boxed, None) == "other", "no lowest target speed: not boxed"
+    faster_leader = boxed[:4] + [_step(diagnosis, speed=20.0, leader=(5.0, 20.5))]
+    assert diagnosis.boxed_run(faster_leader, 20.0) == 0, "the run counts back from the last decision"
+    above = [_step(diagnosis, speed=21.0, leader=(9.0, 18.5))] + boxed[1:]
+    assert diagnosis.boxed_run(above, 20.0) == 4
+    assert diagnosis.crash_kind(above, 20.0) == "other"
+
+
+def test_a_crash_that_is_not_boxed_is_hemmed_then_a_missed_car_then_other(diagnosis):
+    hemmed = [_step(diagnosis, speed=25.0, leader=None, collides=(True,) * 5, missed=1)]
+    missed = [_step(diagnosis, speed=25.0, leader=None, collides=(True, False, True, True, True), missed=1)]
+    assert diagnosis.crash_kind(hemmed, 20.0) == "hemmed"
+    assert diagnosis.crash_kind(missed, 20.0) == "missed car"
+    assert diagnosis.crash_kind([_step(diagnosis, speed=25.0, leader=(4.0, 20.0))], 20.0) == "other"
