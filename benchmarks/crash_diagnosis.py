@@ -189,7 +189,9 @@ class Watched(Policy):
 def step_line(step: Step, before: int) -> str:
     """One decision ``before`` decisions ahead of the collision: actions, the head's and the expert's view."""
     costs = " ".join(f"{c:.1f}" for c in step.expert_costs)
-    ahead = "none ahead" if step.leader is None else f"leader {step.leader[0]:+.1f} m at {step.leader[1]:.1f} m/s"
+    ahead = (
+        "none ahead" if step.leader is None else f"leader {step.leader[0]:+.1f} m at {step.leader[1]:.1f} m/s"
+    )
     return (f"  t-{before}: student {step.student.name:<10} expert {step.expert.name:<10} collision p "
             f"{np.round(step.collision_probability, 2)} expert's best plan collides "
             f"{np.array(step.expert_collides, int)} costs [{costs}] offset {step.offset_m:+.1f} m; "
@@ -234,7 +236,9 @@ def main() -> int:
             kind = crash_kind(watched.steps, lowest)
             kinds[kind] += 1
             boxed = boxed_run(watched.steps, lowest) if lowest is not None else 0
-            print(f"  kind: {kind} ({boxed} decisions in a row at the lowest target speed behind a slower leader)")
+            print(
+                f"  kind: {kind} ({boxed} decisions in a row at the lowest target speed behind a slower leader)"
+            )
     print("collisions by kind: " + (", ".join(f"{k} {n}" for k, n in kinds.most_common()) or "none"))
     return 0
 

@@ -49,7 +49,10 @@ def test_a_decision_line_gives_the_expert_s_costs_beside_its_collision_flags(dia
     )  # fmt: skip
     line = diagnosis.step_line(step, 2)
     assert line.startswith("  t-2: student SLOWER     expert IDLE       collision p [0.9 0.2 1.  1.  0.1]")
-    assert "expert's best plan collides [1 1 1 1 1] costs [41.2 12.5 60.0 55.0 30.0] offset +0.3 m; ego nan m/s, none ahead" in line
+    assert (
+        "expert's best plan collides [1 1 1 1 1] costs [41.2 12.5 60.0 55.0 30.0] offset +0.3 m; ego nan m/s, none ahead"
+        in line
+    )
 
 
 def _step(diagnosis, *, speed: float, leader, collides=(False,) * 5, missed=0):
@@ -75,9 +78,9 @@ def test_a_crash_after_five_decisions_at_the_lowest_speed_behind_a_slower_leader
     assert diagnosis.boxed_run(boxed, 20.0) == 5
     assert diagnosis.crash_kind(boxed, 20.0) == "boxed"
     assert diagnosis.crash_kind(boxed, None) == "other", "no lowest target speed: not boxed"
-    faster_leader = boxed[:4] + [_step(diagnosis, speed=20.0, leader=(5.0, 20.5))]
+    faster_leader = [*boxed[:4], _step(diagnosis, speed=20.0, leader=(5.0, 20.5))]
     assert diagnosis.boxed_run(faster_leader, 20.0) == 0, "the run counts back from the last decision"
-    above = [_step(diagnosis, speed=21.0, leader=(9.0, 18.5))] + boxed[1:]
+    above = [_step(diagnosis, speed=21.0, leader=(9.0, 18.5)), *boxed[1:]]
     assert diagnosis.boxed_run(above, 20.0) == 4
     assert diagnosis.crash_kind(above, 20.0) == "other"
 
