@@ -9,7 +9,7 @@ the sensor's frame missed (within 25 m ahead or behind, one lane to either side)
 whether its tracker coasted that car, and the ego's true speed with the car ahead of it in its lane (gap and
 speed). Each collision ends with its kind (:func:`crash_kind`), and the last line counts the kinds. Why
 the speeds: on validation seeds 202000-202599, 5 of a final DAgger student's 9 crashes were the ego at its
-lowest target speed (20 m/s: SLOWER can go no lower) closing for 9 decisions or more on a leader at 18-19
+lowest target speed (20 m/s: SLOWER can go no lower) closing for 5 to 14 decisions on a leader at 18-19
 m/s, with a car alongside in the one lane it could leave by. The student decides
 exactly as it does when it drives: one ``proposal`` per state, so its memory advances once.
 Use crash seeds from a run's ``eval/<policy>.json`` (validation seeds for anything tuned on).
@@ -27,6 +27,7 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
+import enum
 from collections import Counter
 from dataclasses import dataclass
 
@@ -111,17 +112,27 @@ def boxed_run(steps: list[Step], lowest_mps: float, *, tolerance_mps: float = 0.
     return run
 
 
-def crash_kind(steps: list[Step], lowest_mps: float | None) -> str:
-    """A collision's kind from its decisions, first match: ``boxed`` (:data:`BOXED_DECISIONS` or more in
-    a row at the lowest target speed behind a slower leader), ``hemmed`` (the expert's plans say every
-    first action collides at the last decision), ``missed car`` (a car the sensor missed at the last
-    decision), else ``other``."""
+class CrashKind(enum.StrEnum):
+    """What a collision came from, as :func:`crash_kind` reads its decisions."""
+
+    BOXED = "boxed"
+    """:data:`BOXED_DECISIONS` or more in a row at the lowest target speed behind a slower leader."""
+    HEMMED = "hemmed"
+    """The expert's plans say every first action collides at the last decision."""
+    MISSED_CAR = "missed car"
+    """A nearby car the sensor missed at the last decision."""
+    OTHER = "other"
+
+
+def crash_kind(steps: list[Step], lowest_mps: float | None) -> CrashKind:
+    """A collision's kind from its decisions: the first of :class:`CrashKind`'s that matches (boxed needs a
+    lowest target speed, ``lowest_mps``)."""
     if lowest_mps is not None and boxed_run(steps, lowest_mps) >= BOXED_DECISIONS:
-        return "boxed"
+        return CrashKind.BOXED
     last = steps[-1]
     if last.expert_collides and all(last.expert_collides):
-        return "hemmed"
-    return "missed car" if len(last.missed_m) else "other"
+        return CrashKind.HEMMED
+    return CrashKind.MISSED_CAR if len(last.missed_m) else CrashKind.OTHER
 
 
 def missed_cars(vector: np.ndarray, world) -> np.ndarray:
@@ -216,7 +227,7 @@ def main() -> int:
     rows = scenario.sensor.vehicles
     speeds = scenario.action.target_speeds_mps
     lowest = min(speeds) if speeds else None
-    kinds: Counter[str] = Counter()
+    kinds: Counter[CrashKind] = Counter()
     with make_backend(scenario) as backend:
         for seed in (int(s) for s in args.seeds.split(",")):
             record = run_episode(backend, scenario, watched, seed)
@@ -237,9 +248,9 @@ def main() -> int:
             kinds[kind] += 1
             boxed = boxed_run(watched.steps, lowest) if lowest is not None else 0
             print(
-                f"  kind: {kind} ({boxed} decisions in a row at the lowest target speed behind a slower leader)"
+                f"  kind: {kind.value} ({boxed} decisions in a row at the lowest target speed behind a slower leader)"
             )
-    print("collisions by kind: " + (", ".join(f"{k} {n}" for k, n in kinds.most_common()) or "none"))
+    print("collisions by kind: " + (", ".join(f"{k.value} {n}" for k, n in kinds.most_common()) or "none"))
     return 0
 
 

@@ -76,18 +76,21 @@ def test_the_leader_is_the_nearest_car_ahead_in_the_ego_s_lane(diagnosis):
 def test_a_crash_after_five_decisions_at_the_lowest_speed_behind_a_slower_leader_is_boxed(diagnosis):
     boxed = [_step(diagnosis, speed=20.0, leader=(9.0 - k, 18.5)) for k in range(5)]
     assert diagnosis.boxed_run(boxed, 20.0) == 5
-    assert diagnosis.crash_kind(boxed, 20.0) == "boxed"
-    assert diagnosis.crash_kind(boxed, None) == "other", "no lowest target speed: not boxed"
+    assert diagnosis.crash_kind(boxed, 20.0) is diagnosis.CrashKind.BOXED
+    assert diagnosis.crash_kind(boxed, None) is diagnosis.CrashKind.OTHER, "no lowest target speed: not boxed"
     faster_leader = [*boxed[:4], _step(diagnosis, speed=20.0, leader=(5.0, 20.5))]
     assert diagnosis.boxed_run(faster_leader, 20.0) == 0, "the run counts back from the last decision"
     above = [_step(diagnosis, speed=21.0, leader=(9.0, 18.5)), *boxed[1:]]
     assert diagnosis.boxed_run(above, 20.0) == 4
-    assert diagnosis.crash_kind(above, 20.0) == "other"
+    assert diagnosis.crash_kind(above, 20.0) is diagnosis.CrashKind.OTHER
 
 
 def test_a_crash_that_is_not_boxed_is_hemmed_then_a_missed_car_then_other(diagnosis):
     hemmed = [_step(diagnosis, speed=25.0, leader=None, collides=(True,) * 5, missed=1)]
     missed = [_step(diagnosis, speed=25.0, leader=None, collides=(True, False, True, True, True), missed=1)]
-    assert diagnosis.crash_kind(hemmed, 20.0) == "hemmed"
-    assert diagnosis.crash_kind(missed, 20.0) == "missed car"
-    assert diagnosis.crash_kind([_step(diagnosis, speed=25.0, leader=(4.0, 20.0))], 20.0) == "other"
+    assert diagnosis.crash_kind(hemmed, 20.0) is diagnosis.CrashKind.HEMMED
+    assert diagnosis.crash_kind(missed, 20.0) is diagnosis.CrashKind.MISSED_CAR
+    assert (
+        diagnosis.crash_kind([_step(diagnosis, speed=25.0, leader=(4.0, 20.0))], 20.0)
+        is diagnosis.CrashKind.OTHER
+    )
