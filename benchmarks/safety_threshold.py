@@ -38,7 +38,7 @@ from drive_il.config_student import EnsembleVeto
 from drive_il.evaluation.side_by_side import side_by_side
 from drive_il.learning.features import LAYOUTS
 from drive_il.learning.students import Student
-from drive_il.learning.veto import LANE_CHANGES, META_ACTIONS, VetoFallback, veto
+from drive_il.learning.veto import META_ACTIONS, VetoFallback, per_action_thresholds, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
@@ -52,7 +52,7 @@ class PerActionVeto(Policy):
 
     def __init__(self, student: Student, item: Item) -> None:
         self.student, self.name, self.fallback = student, item.name, item.fallback
-        self.thresholds = [item.lane if a in LANE_CHANGES else item.other for a in META_ACTIONS]
+        self.thresholds = per_action_thresholds(item.other, lane=item.lane)
 
     def reset(self, *, seed: int) -> None:
         self.student.reset(seed=seed)

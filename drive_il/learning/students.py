@@ -37,7 +37,7 @@ from drive_il.errors import PolicyError
 from drive_il.jobs import files
 from drive_il.learning import kernels
 from drive_il.learning.features import FeatureMap, featurize, tracks
-from drive_il.learning.veto import LANE_CHANGES, META_ACTIONS, N_META_ACTIONS, combine_members, veto
+from drive_il.learning.veto import META_ACTIONS, N_META_ACTIONS, combine_members, per_action_thresholds, veto
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.spec import FeatureSpec
@@ -237,8 +237,7 @@ class Student(Policy):
         """Each meta-action's veto threshold, in ``META_ACTIONS`` order; None without a safety head."""
         if self.safety_threshold is None:
             return None
-        lane = self.safety_threshold if self.lane_change_threshold is None else self.lane_change_threshold
-        return tuple(lane if a in LANE_CHANGES else self.safety_threshold for a in META_ACTIONS)
+        return per_action_thresholds(self.safety_threshold, lane=self.lane_change_threshold)
 
     @property
     def folded_networks(self) -> list[list[tuple[np.ndarray, np.ndarray]]]:
@@ -330,25 +329,20 @@ class Student(Policy):
                 tensors[f"{prefix}layer{k}.weight"] = np.ascontiguousarray(w, np.float32)
                 tensors[f"{prefix}layer{k}.bias"] = np.ascontiguousarray(b, np.float32)
         files.write_bytes(folder / "weights.safetensors", save_tensors(tensors))
-        veto = {
-            **({"ensemble_veto": self.ensemble_veto.value} if len(self.members) > 1 else {}),
-            **(
-                {"lane_change_threshold": self.lane_change_threshold}
-                if self.lane_change_threshold is not None
-                else {}
-            ),
-        }
+        veto_keys = {}  # this student's veto, never a loaded card's (the keys are dropped from it below)
+        if len(self.members) > 1:
+            veto_keys["ensemble_veto"] = self.ensemble_veto.value
+        if self.lane_change_threshold is not None:
+            veto_keys["lane_change_threshold"] = self.lane_change_threshold
         card = {
-            **{
-                k: v for k, v in self.card.items() if k not in _VETO_KEYS
-            },  # the student's own, not a loaded card's
-            "card_version": CARD_VERSION if veto else 1,
+            **{k: v for k, v in self.card.items() if k not in _VETO_KEYS},
+            "card_version": CARD_VERSION if veto_keys else 1,
             "drive_il_version": __version__,
             "name": self.name,
             "architecture": self._architecture(),
             "features": self.feature_map.value,
             "safety_threshold": self.safety_threshold,
-            **veto,
+            **veto_keys,
             "sensor_spec": self.spec.to_json(),
             "action": self.action.model_dump(mode="json"),
         }

@@ -23,6 +23,13 @@ LANE_CHANGES = (MetaAction.LANE_LEFT, MetaAction.LANE_RIGHT)
 """The meta-actions ``lane_change_threshold`` vetoes (``safety_threshold`` vetoes the others)."""
 
 
+def per_action_thresholds(threshold: float, *, lane: float | None = None) -> tuple[float, ...]:
+    """Each meta-action's veto threshold, in ``META_ACTIONS`` order: ``lane`` for the :data:`LANE_CHANGES`
+    (``threshold`` when None), ``threshold`` for the rest."""
+    lane = threshold if lane is None else lane
+    return tuple(lane if a in LANE_CHANGES else threshold for a in META_ACTIONS)
+
+
 class VetoFallback(enum.StrEnum):
     """What the safety veto does when it rates every meta-action above its threshold."""
 

@@ -46,3 +46,12 @@ def test_the_max_veto_takes_the_members_highest_collision_logit_and_keeps_the_me
     cautious = combine_members([a, b, c], veto=EnsembleVeto.MAX)
     np.testing.assert_array_equal(cautious[:, 5:], np.maximum(np.maximum(a, b), c)[:, 5:])
     np.testing.assert_array_equal(cautious[:, :5], combine_members([a, b, c])[:, :5])
+
+
+def test_lane_changes_get_their_own_threshold_and_the_rest_share_one():
+    from drive_il.learning.veto import per_action_thresholds
+
+    assert per_action_thresholds(0.3, lane=0.05) == (0.05, 0.3, 0.05, 0.3, 0.3), (
+        "LEFT, IDLE, RIGHT, FASTER, SLOWER"
+    )
+    assert per_action_thresholds(0.2) == (0.2,) * 5
