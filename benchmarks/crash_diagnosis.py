@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drive_il.config import SensorKind
+from drive_il.errors import DriveILError
 from drive_il.experts.factory import make_expert
 from drive_il.learning.features import track, tracks
 from drive_il.learning.students import META_ACTIONS, Student
@@ -209,27 +210,45 @@ def step_line(step: Step, before: int) -> str:
             f"ego {step.ego_speed_mps:.1f} m/s, {ahead}")  # fmt: skip
 
 
+def seed_list(text: str) -> list[int]:
+    """``--seeds``: comma-separated non-negative integers."""
+    try:
+        seeds = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected comma-separated integers, e.g. 200003,200012"
+        ) from None
+    if min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: seeds are not negative")
+    return seeds
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("student", help="a student folder with a safety head")
-    ap.add_argument("--seeds", required=True, help="comma-separated seeds")
+    ap.add_argument("--seeds", type=seed_list, required=True, help="comma-separated seeds")
     ap.add_argument("--scenario", default="highway")
     ap.add_argument("--last", type=int, default=3, help="decisions shown before each collision")
     args = ap.parse_args()
-    scenario = load_scenario(args.scenario)
+    try:
+        scenario = load_scenario(args.scenario)
+        student = Student.load(args.student, scenario=scenario)
+    except DriveILError as e:
+        print(e, file=sys.stderr)
+        return 2
     if scenario.sensor.type is not SensorKind.KINEMATICS:
         print(
             f"{args.scenario}: sensor {scenario.sensor.type.value}: this reads the kinematics object list",
             file=sys.stderr,
         )
         return 2
-    watched = Watched(Student.load(args.student, scenario=scenario), make_expert(scenario))
+    watched = Watched(student, make_expert(scenario))
     rows = scenario.sensor.vehicles
     speeds = scenario.action.target_speeds_mps
     lowest = min(speeds) if speeds else None
     kinds: Counter[CrashKind] = Counter()
     with make_backend(scenario) as backend:
-        for seed in (int(s) for s in args.seeds.split(",")):
+        for seed in args.seeds:
             record = run_episode(backend, scenario, watched, seed)
             print(f"seed {seed}: {record.outcome.value} after {len(watched.steps)} decisions")
             if not record.collided:

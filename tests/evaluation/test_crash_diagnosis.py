@@ -94,3 +94,12 @@ def test_a_crash_that_is_not_boxed_is_hemmed_then_a_missed_car_then_other(diagno
         diagnosis.crash_kind([_step(diagnosis, speed=25.0, leader=(4.0, 20.0))], 20.0)
         is diagnosis.CrashKind.OTHER
     )
+
+
+def test_seeds_are_comma_separated_non_negative_integers(diagnosis):
+    import argparse
+
+    assert diagnosis.seed_list("200003,200012") == [200003, 200012]
+    for bad in ("200003,x", "-1", ""):
+        with pytest.raises(argparse.ArgumentTypeError):
+            diagnosis.seed_list(bad)
