@@ -13,8 +13,17 @@ when one retraining moves the count by more than the settings do. Validation see
 Each retrained student is ``student.ensemble`` networks; with ``student.final_ensemble`` K the run's own final
 student is K networks, the retrained seeds ``seed`` to ``seed + K - 1`` as one ``--ensembles`` group.
 
+With ``--final`` each retrained student is the job's final student instead: ``student.for_final()``, the
+``final_ensemble`` networks from that network seed on, vetoing as the final students do; the run's own
+``student.seed`` then retrains its final student bit for bit (a check that the data and settings are the job's), and
+``--set`` or ``--pool`` show what a change does to the student the target is measured on. ``--all-demos``
+trains on every demonstration the run collected (BC's, up to its largest budget), not only DAgger's round 0:
+more labels from the expert's own state distribution, at no expert time the job has not already spent.
+
     python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
         --ensembles "0,1,2" --start 200300 --episodes 300 --out logs/retrain
+    python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0 --final \\
+        --pool logs/demo-seed1 --start 202600 --episodes 600 --out logs/retrain-pooled
 """
 
 from __future__ import annotations
@@ -53,11 +62,11 @@ def final_policy(run: Path) -> Path:
     return max(policies, key=lambda p: int(p.name.split("_")[1]))
 
 
-def final_aggregate(run: Path, scenario: Scenario, pool: list[Path]) -> Dataset:
+def final_aggregate(run: Path, scenario: Scenario, pool: list[Path], *, all_demos: bool = False) -> Dataset:
     """The data ``run``'s last student trained on (its card names the demonstrations' seeds), plus the round
-    logs of the ``pool`` runs."""
+    logs of the ``pool`` runs; with ``all_demos``, every demonstration in ``run`` (BC's too)."""
     last = final_policy(run)
-    demo_seeds = set(json.loads((last / "card.json").read_text())["training"]["seeds"])
+    demo_seeds = None if all_demos else set(json.loads((last / "card.json").read_text())["training"]["seeds"])
     parts = [
         aggregate(sorted(run.glob("demos_part*.mcap")), round_logs(run), scenario, LabelMode.ALL, demo_seeds)
     ]
@@ -109,6 +118,16 @@ def main() -> int:
         "--set", nargs="*", default=[], metavar="FIELD=VALUE", help="student settings, e.g. features=raw"
     )
     ap.add_argument(
+        "--final",
+        action="store_true",
+        help="retrain the job's final student (final_ensemble networks from each seed, the final veto)",
+    )
+    ap.add_argument(
+        "--all-demos",
+        action="store_true",
+        help="train on every demonstration of the run (BC's), not round 0's",
+    )
+    ap.add_argument(
         "--baseline", type=Path, help="an earlier --out with the same seeds: pair each network with its own"
     )
     ap.add_argument(
@@ -129,11 +148,16 @@ def main() -> int:
             file=sys.stderr,
         )
         return 2
+    if args.final and args.ensembles:
+        print(
+            "--ensembles with --final: each retrained final student is already its ensemble", file=sys.stderr
+        )
+        return 2
     if args.records and not args.records.parent.is_dir():
         print(f"--records {args.records}: no folder {args.records.parent}", file=sys.stderr)
         return 2
     scenario = load_scenario(args.scenario)
-    data = final_aggregate(args.run, scenario, args.pool)
+    data = final_aggregate(args.run, scenario, args.pool, all_demos=args.all_demos)
     print(
         f"{len(data)} labelled states from {args.run}"
         + (f" and {len(args.pool)} more runs" if args.pool else "")
@@ -143,6 +167,8 @@ def main() -> int:
         student = type(scenario.student).model_validate(
             {**scenario.student.model_dump(), **settings, "seed": seed}
         )
+        if args.final:
+            student = student.for_final()
         result = train_student(
             data, scenario=scenario.model_copy(update={"student": student}), name=f"seed_{seed}"
         )
