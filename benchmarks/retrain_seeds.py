@@ -17,8 +17,8 @@ With ``--final`` each retrained student is the job's final student instead: ``st
 ``final_ensemble`` networks from that network seed on, vetoing as the final students do; the run's own
 ``student.seed`` then retrains its final student bit for bit (a check that the data and settings are the job's), and
 ``--set`` or ``--pool`` show what a change does to the student the target is measured on. ``--all-demos``
-trains on every demonstration the run collected (BC's, up to its largest budget), not only DAgger's round 0:
-more labels from the expert's own state distribution, at no expert time the job has not already spent.
+trains on BC's demonstrations at its largest budget as well as DAgger's (round 0's are among them): more labels
+from the expert's own state distribution, at no expert time the job has not already spent.
 
     python benchmarks/retrain_seeds.py logs/demo --scenario scenarios/highway.yaml --seeds 0,1,2 \\
         --ensembles "0,1,2" --start 200300 --episodes 300 --out logs/retrain
@@ -41,14 +41,17 @@ import json
 from functools import partial
 from pathlib import Path
 
-from drive_il.config import LabelMode, Scenario
+from pydantic import ValidationError
+
+from drive_il.config import Scenario
 from drive_il.evaluation.paired import compare_collisions, compare_pooled
 from drive_il.evaluation.side_by_side import Driven, side_by_side
 from drive_il.learning.bc import train_student
 from drive_il.learning.dagger import aggregate, round_logs
+from drive_il.learning.sensor_draws import with_sensor_draws
 from drive_il.learning.students import Student
 from drive_il.policies.base import Policy
-from drive_il.recording.dataset import Dataset
+from drive_il.recording.dataset import Dataset, SensorDraw
 from drive_il.rollout.executors import InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
 
@@ -62,19 +65,41 @@ def final_policy(run: Path) -> Path:
     return max(policies, key=lambda p: int(p.name.split("_")[1]))
 
 
-def final_aggregate(run: Path, scenario: Scenario, pool: list[Path], *, all_demos: bool = False) -> Dataset:
+def largest_bc(run: Path) -> Path:
+    """``run``'s BC student at its largest label budget (``bc_N`` with the largest N); a one-line exit when none."""
+    folders = [p for p in run.glob("bc_*") if p.name.split("_")[1].isdigit()]
+    if not folders:
+        print(f"{run}: no bc_N folder: --all-demos needs a main job's run folder", file=sys.stderr)
+        raise SystemExit(2)
+    return max(folders, key=lambda p: int(p.name.split("_")[1]))
+
+
+def _card_seeds(folder: Path) -> set[int]:
+    return set(json.loads((folder / "card.json").read_text())["training"]["seeds"])
+
+
+def final_aggregate(
+    run: Path,
+    scenario: Scenario,
+    pool: list[Path],
+    *,
+    all_demos: bool = False,
+    sensor_draw: SensorDraw | None = None,
+) -> Dataset:
     """The data ``run``'s last student trained on (its card names the demonstrations' seeds), plus the round
-    logs of the ``pool`` runs; with ``all_demos``, every demonstration in ``run`` (BC's too)."""
-    last = final_policy(run)
-    demo_seeds = None if all_demos else set(json.loads((last / "card.json").read_text())["training"]["seeds"])
-    parts = [
-        aggregate(sorted(run.glob("demos_part*.mcap")), round_logs(run), scenario, LabelMode.ALL, demo_seeds)
-    ]
-    parts += [
-        aggregate(sorted(other.glob("demos_part*.mcap")), round_logs(other), scenario, LabelMode.ALL, set())
-        for other in pool
-    ]  # the demonstrations once: set() keeps none of theirs
-    return Dataset.concatenate(parts)
+    logs of the ``pool`` runs; with ``all_demos``, BC's demonstrations at its largest budget as well (not the
+    held-out episodes the job keeps for the realizability gap). ``sensor_draw``: the same rows through that
+    draw of the sensor, as the job trains with ``student.sensor_draws``."""
+    demo_seeds = _card_seeds(final_policy(run)) | (_card_seeds(largest_bc(run)) if all_demos else set())
+
+    def part(folder: Path, seeds: set[int]) -> Dataset:
+        demos = sorted(folder.glob("demos_part*.mcap"))
+        return aggregate(
+            demos, round_logs(folder), scenario, scenario.dagger.label, seeds, sensor_draw=sensor_draw
+        )
+
+    # the pooled runs' demonstrations once, the run's own: set() keeps none of theirs
+    return Dataset.concatenate([part(run, demo_seeds), *(part(other, set()) for other in pool)])
 
 
 def _student(folders: tuple[str, ...], scenario: Scenario) -> Policy:
@@ -103,11 +128,56 @@ def pair_with_baseline(driven: dict[str, Driven], seeds: list[int], baseline: Pa
           f"{c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.4f}")  # fmt: skip
 
 
+FINAL_OVERRIDES = {
+    "ensemble": "final_ensemble",
+    "safety_threshold": "final_safety_threshold",
+    "lane_change_threshold": "final_lane_change_threshold",
+}
+"""Student settings that ``for_final()`` replaces by their ``final_*`` field where that is set."""
+
+
+def seed_list(text: str) -> list[int]:
+    """``--seeds``: comma-separated non-negative integers."""
+    try:
+        seeds = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated integers, e.g. 0,1,2") from None
+    if any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"{text!r}: network seeds are non-negative")
+    return seeds
+
+
+def parse_settings(items: list[str], scenario: Scenario, *, final: bool) -> dict[str, str]:
+    """``--set FIELD=VALUE ...`` as a dict, checked against the scenario's student settings.
+
+    With ``final``, a field that ``for_final()`` would replace by a ``final_*`` value the scenario sets is
+    refused: the retrained student would silently not have it.
+    """
+    settings = {}
+    for item in items:
+        field, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"{item!r}: expected FIELD=VALUE, e.g. decisive_weight=5")
+        settings[field] = value
+    try:
+        type(scenario.student).model_validate({**scenario.student.model_dump(), **settings})
+    except ValidationError as e:
+        error = e.errors()[0]
+        raise ValueError(f"{'.'.join(map(str, error['loc']))}: {error['msg']}") from None
+    for field in settings:
+        replaced = FINAL_OVERRIDES.get(field)
+        if final and replaced and getattr(scenario.student, replaced) is not None:
+            raise ValueError(f"{field}: --final uses {replaced} instead (the scenario sets it); set that")
+    return settings
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="a drive-il run folder (demos_part*.mcap, round_*.mcap, policy_*)")
     ap.add_argument("--scenario", required=True, help="the scenario the run drove")
-    ap.add_argument("--seeds", required=True, help="network seeds to retrain with, comma-separated")
+    ap.add_argument(
+        "--seeds", type=seed_list, required=True, help="network seeds to retrain with, comma-separated"
+    )
     ap.add_argument(
         "--ensembles", default="", help='"0,1,2;3,4,5": ensembles of retrained seeds to drive too'
     )
@@ -125,7 +195,7 @@ def main() -> int:
     ap.add_argument(
         "--all-demos",
         action="store_true",
-        help="train on every demonstration of the run (BC's), not round 0's",
+        help="train on BC's demonstrations at its largest budget as well (the same files, more episodes)",
     )
     ap.add_argument(
         "--baseline", type=Path, help="an earlier --out with the same seeds: pair each network with its own"
@@ -138,7 +208,7 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, required=True, help="where the retrained students go")
     args = ap.parse_args()
-    network_seeds = [int(s) for s in args.seeds.split(",")]
+    network_seeds = args.seeds
     if args.baseline and not all((args.baseline / f"seed_{s}").is_dir() for s in network_seeds):
         print(f"--baseline {args.baseline}: no seed_K folder for every one of --seeds", file=sys.stderr)
         return 2
@@ -157,29 +227,33 @@ def main() -> int:
         print(f"--records {args.records}: no folder {args.records.parent}", file=sys.stderr)
         return 2
     scenario = load_scenario(args.scenario)
+    try:
+        settings = parse_settings(args.set, scenario, final=args.final)
+    except ValueError as e:
+        print(f"--set: {e}", file=sys.stderr)
+        return 2
     data = final_aggregate(args.run, scenario, args.pool, all_demos=args.all_demos)
     print(
         f"{len(data)} labelled states from {args.run}"
         + (f" and {len(args.pool)} more runs" if args.pool else "")
     )
-    settings = dict(item.split("=", 1) for item in args.set)
     for seed in network_seeds:
         student = type(scenario.student).model_validate(
             {**scenario.student.model_dump(), **settings, "seed": seed}
         )
         if args.final:
             student = student.for_final()
-        result = train_student(
-            data, scenario=scenario.model_copy(update={"student": student}), name=f"seed_{seed}"
+        fit = scenario.model_copy(update={"student": student})
+        seen = with_sensor_draws(
+            data, partial(final_aggregate, args.run, scenario, args.pool, all_demos=args.all_demos), fit
         )
+        result = train_student(seen, scenario=fit, name=f"seed_{seed}")
         result.save(args.out / f"seed_{seed}")
         print(
             f"seed {seed}: best epoch {result.best_epoch}, validation agreement {result.val_agreement:.4f}",
             flush=True,
         )
-    groups = [(str(final_policy(args.run)),)] + [
-        (str(args.out / f"seed_{s}"),) for s in args.seeds.split(",")
-    ]
+    groups = [(str(final_policy(args.run)),)] + [(str(args.out / f"seed_{s}"),) for s in network_seeds]
     groups += [
         tuple(str(args.out / f"seed_{s}") for s in g.split(",")) for g in args.ensembles.split(";") if g
     ]
