@@ -56,22 +56,23 @@ from drive_il.rollout.executors import InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
 
 
-def final_policy(run: Path) -> Path:
-    """``run``'s last DAgger student (``policy_K`` with the largest K); a one-line exit when it has none."""
-    policies = [p for p in run.glob("policy_*") if p.name.split("_")[1].isdigit()]
-    if not policies:
-        print(f"{run}: no policy_K folder: not a drive-il run or dagger folder", file=sys.stderr)
+def _last_numbered(run: Path, prefix: str, missing: str) -> Path:
+    """``run``'s ``{prefix}_N`` folder with the largest N; a one-line exit (``missing``) when it has none."""
+    folders = [p for p in run.glob(f"{prefix}_*") if p.name.split("_")[1].isdigit()]
+    if not folders:
+        print(f"{run}: no {prefix}_N folder: {missing}", file=sys.stderr)
         raise SystemExit(2)
-    return max(policies, key=lambda p: int(p.name.split("_")[1]))
+    return max(folders, key=lambda p: int(p.name.split("_")[1]))
+
+
+def final_policy(run: Path) -> Path:
+    """``run``'s last DAgger student (``policy_K`` with the largest K)."""
+    return _last_numbered(run, "policy", "not a drive-il run or dagger folder")
 
 
 def largest_bc(run: Path) -> Path:
-    """``run``'s BC student at its largest label budget (``bc_N`` with the largest N); a one-line exit when none."""
-    folders = [p for p in run.glob("bc_*") if p.name.split("_")[1].isdigit()]
-    if not folders:
-        print(f"{run}: no bc_N folder: --all-demos needs a main job's run folder", file=sys.stderr)
-        raise SystemExit(2)
-    return max(folders, key=lambda p: int(p.name.split("_")[1]))
+    """``run``'s BC student at its largest label budget (``bc_N`` with the largest N)."""
+    return _last_numbered(run, "bc", "--all-demos needs a main job's run folder")
 
 
 def _card_seeds(folder: Path) -> set[int]:
