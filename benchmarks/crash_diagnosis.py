@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drive_il.cli.options import seed_list
 from drive_il.config import SensorKind
 from drive_il.errors import DriveILError
 from drive_il.experts.factory import make_expert
@@ -208,19 +209,6 @@ def step_line(step: Step, before: int) -> str:
             f"{np.round(step.collision_probability, 2)} expert's best plan collides "
             f"{np.array(step.expert_collides, int)} costs [{costs}] offset {step.offset_m:+.1f} m; "
             f"ego {step.ego_speed_mps:.1f} m/s, {ahead}")  # fmt: skip
-
-
-def seed_list(text: str) -> list[int]:
-    """``--seeds``: comma-separated non-negative integers."""
-    try:
-        seeds = [int(s) for s in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: expected comma-separated integers, e.g. 200003,200012"
-        ) from None
-    if min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: seeds are not negative")
-    return seeds
 
 
 def main() -> int:

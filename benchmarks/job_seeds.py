@@ -24,6 +24,7 @@ import argparse
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from drive_il.cli.options import parse_seed_list
 from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import compare_collisions, compare_pooled
@@ -81,12 +82,9 @@ def main() -> int:
     ap.add_argument("--resume", action="store_true", help="continue the runs already in --out")
     args = ap.parse_args()
     try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        print(f"--seeds {args.seeds}: expected comma-separated integers, e.g. 0,1,2", file=sys.stderr)
-        return 2
-    if len(set(seeds)) != len(seeds) or min(seeds) < 0:
-        print(f"--seeds {args.seeds}: expected distinct seeds, none negative", file=sys.stderr)
+        seeds = parse_seed_list(args.seeds)
+    except ValueError as e:
+        print(f"--seeds {e}", file=sys.stderr)
         return 2
     try:
         scenario = load_scenario(args.scenario)

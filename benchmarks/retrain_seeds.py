@@ -43,7 +43,8 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from drive_il.config import Scenario
+from drive_il.cli.options import seed_list
+from drive_il.config import Scenario, did_you_mean
 from drive_il.evaluation.paired import compare_collisions, compare_pooled
 from drive_il.evaluation.side_by_side import Driven, side_by_side
 from drive_il.learning.bc import train_student
@@ -137,17 +138,6 @@ FINAL_OVERRIDES = {
 """Student settings that ``for_final()`` replaces by their ``final_*`` field where that is set."""
 
 
-def seed_list(text: str) -> list[int]:
-    """``--seeds``: comma-separated non-negative integers."""
-    try:
-        seeds = [int(s) for s in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated integers, e.g. 0,1,2") from None
-    if any(s < 0 for s in seeds):
-        raise argparse.ArgumentTypeError(f"{text!r}: network seeds are non-negative")
-    return seeds
-
-
 def parse_settings(items: list[str], scenario: Scenario, *, final: bool) -> dict[str, str]:
     """``--set FIELD=VALUE ...`` as a dict, checked against the scenario's student settings.
 
@@ -164,7 +154,12 @@ def parse_settings(items: list[str], scenario: Scenario, *, final: bool) -> dict
         type(scenario.student).model_validate({**scenario.student.model_dump(), **settings})
     except ValidationError as e:
         error = e.errors()[0]
-        raise ValueError(f"{'.'.join(map(str, error['loc']))}: {error['msg']}") from None
+        field = ".".join(map(str, error["loc"]))
+        if error["type"] == "extra_forbidden":  # the scenario file's wording, "did you mean" included
+            raise ValueError(
+                f"{field}: unknown key{did_you_mean(field, list(type(scenario.student).model_fields))}"
+            ) from None
+        raise ValueError(f"{field}: {error['msg']}") from None
     for field in settings:
         replaced = FINAL_OVERRIDES.get(field)
         if final and replaced and getattr(scenario.student, replaced) is not None:
@@ -238,17 +233,22 @@ def main() -> int:
         f"{len(data)} labelled states from {args.run}"
         + (f" and {len(args.pool)} more runs" if args.pool else "")
     )
+    students = {}
     for seed in network_seeds:
         student = type(scenario.student).model_validate(
             {**scenario.student.model_dump(), **settings, "seed": seed}
         )
-        if args.final:
-            student = student.for_final()
-        fit = scenario.model_copy(update={"student": student})
-        seen = with_sensor_draws(
-            data, partial(final_aggregate, args.run, scenario, args.pool, all_demos=args.all_demos), fit
+        students[seed] = student.for_final() if args.final else student
+    # the sensor's draws of the same rows: one set for every network seed (the seed does not change them)
+    seen = with_sensor_draws(
+        data,
+        partial(final_aggregate, args.run, scenario, args.pool, all_demos=args.all_demos),
+        scenario.model_copy(update={"student": students[network_seeds[0]]}),
+    )
+    for seed, student in students.items():
+        result = train_student(
+            seen, scenario=scenario.model_copy(update={"student": student}), name=f"seed_{seed}"
         )
-        result = train_student(seen, scenario=fit, name=f"seed_{seed}")
         result.save(args.out / f"seed_{seed}")
         print(
             f"seed {seed}: best epoch {result.best_epoch}, validation agreement {result.val_agreement:.4f}",

@@ -1,4 +1,4 @@
-"""The options every command that drives episodes shares: how many workers, and where they run."""
+"""The options every command that drives episodes shares: how many workers, where they run, and lists of seeds."""
 
 from __future__ import annotations
 
@@ -13,6 +13,25 @@ if TYPE_CHECKING:
 
 EXECUTORS = ("pool", "ray")
 """The values of :class:`~drive_il.rollout.executors.ExecutorKind` (spelled out: the parser is built before anything heavy is imported)."""
+
+
+def parse_seed_list(text: str) -> list[int]:
+    """Comma-separated distinct non-negative integers (``"0,1,2"``); a ValueError that quotes ``text`` if not."""
+    try:
+        seeds = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{text!r}: expected comma-separated integers, e.g. 0,1,2") from None
+    if len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise ValueError(f"{text!r}: expected distinct seeds, none negative")
+    return seeds
+
+
+def seed_list(text: str) -> list[int]:
+    """:func:`parse_seed_list` as an argparse ``type``: a bad list is argparse's one-line usage error."""
+    try:
+        return parse_seed_list(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def add_executor_options(parser: argparse.ArgumentParser, *, workers: int) -> None:

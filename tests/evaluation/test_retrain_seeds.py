@@ -95,7 +95,11 @@ def test_a_bad_seed_list_is_one_line_and_exit_2(tmp_path):
     ("items", "final", "message"),
     [
         (["decisive_weight"], False, "'decisive_weight': expected FIELD=VALUE"),
-        (["decisive_wieght=3"], False, "decisive_wieght: Extra inputs are not permitted"),
+        (
+            ["decisive_wieght=3"],
+            False,
+            "decisive_wieght: unknown key \\(did you mean 'decisive_weight'\\?\\)",
+        ),
         (["decisive_weight=much"], False, "decisive_weight: Input should be a valid number"),
         (["safety_threshold=0.1"], True, "safety_threshold: --final uses final_safety_threshold instead"),
         (["ensemble=3"], True, "ensemble: --final uses final_ensemble instead"),
