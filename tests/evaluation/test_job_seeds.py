@@ -49,6 +49,56 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
     assert "network seed 3: DAgger " in first.stdout and "pooled over 1 runs" in first.stdout
     again = subprocess.run([*command, "--resume"], capture_output=True, text=True)
     assert again.returncode == 0 and again.stdout.splitlines()[-4:] == first.stdout.splitlines()[-4:]
+    itself = subprocess.run(
+        [*command, "--resume", "--against", str(tmp_path / "out")], capture_output=True, text=True
+    )
+    assert itself.returncode == 0, itself.stderr
+    assert itself.stdout.splitlines()[-6:-2] == first.stdout.splitlines()[-4:]
+    k = sum(load_run(tmp_path / "out" / "seed_3").dagger.collided_by_seed.values())
+    assert itself.stdout.splitlines()[-1] == (f"against {tmp_path / 'out'}, pooled over 1 runs, n = 6: DAgger {k} vs "
+                                              f"{k} collisions, only this crashed on 0, only that on 0, McNemar p = 1.0000")  # fmt: skip
+    assert (
+        "speed" in itself.stdout.splitlines()[-2] and "+0.00 [+0.00, +0.00]" in itself.stdout.splitlines()[-2]
+    )
+
+
+def test_against_a_folder_without_the_seeds_run_is_one_line_before_any_job(tmp_path):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), "highway", "--seeds", "0", "--out", str(tmp_path / "out"),
+         "--against", str(tmp_path)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert f"--against {tmp_path}: no run seed_0" in done.stderr
+    assert not (tmp_path / "out").exists(), "refused before running a job"
+
+
+def test_each_run_is_paired_with_the_other_settings_run_of_its_own_seed(runs, benchmark_script):
+    swapped = {0: runs[1], 1: runs[0]}
+    with benchmark_script("job_seeds") as module:
+        lines = module.against(runs, swapped, "other")
+    assert [line.split(",")[0] for line in lines] == ["against other/seed_0", "against other/seed_1",
+                                                      "against other"]  # fmt: skip
+    discordant = []
+    for seed, line in zip((0, 1), lines, strict=False):
+        a, b = runs[seed].dagger.collided_by_seed, swapped[seed].dagger.collided_by_seed
+        only_a, only_b = sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a)
+        discordant.append((only_a, only_b))
+        assert (
+            f"DAgger {sum(a.values())} vs {sum(b.values())} collisions, only this crashed on {only_a}, "
+            in line
+        )
+        speed_a, speed_b = (sum(r.dagger.speed_by_seed().values()) / 6 for r in (runs[seed], swapped[seed]))
+        assert f"{speed_a:.2f}" != f"{speed_b:.2f}", (
+            "the two runs' students drive apart, so a pairing can be wrong"
+        )
+        assert f"speed {speed_a:.2f} vs {speed_b:.2f} m/s, {speed_a - speed_b:+.2f} [" in line
+    only_a, only_b = (sum(d[0] for d in discordant), sum(d[1] for d in discordant))
+    assert (
+        "n = 12: DAgger" in lines[-1]
+        and f"only this crashed on {only_a}, only that on {only_b}," in lines[-1]
+    )
+    assert lines[-1].endswith(f"McNemar p = {mcnemar_exact_p(only_a, only_b):.4f}")
 
 
 def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, benchmark_script):
