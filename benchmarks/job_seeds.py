@@ -122,10 +122,17 @@ def against(runs: Mapping[int, Run], others: Mapping[int, Run], where: str) -> l
         )
     c = compare_pooled("this", "that", {k: r.dagger.collided_by_seed for k, r in runs.items()},
                        {k: others[k].dagger.collided_by_seed for k in runs})  # fmt: skip
+    s = compare_means(
+        "this", "that", "mean_speed_mps",
+        {(k, e): v for k, r in runs.items() for e, v in r.dagger.speed_by_seed().items()},
+        {(k, e): v for k in runs for e, v in others[k].dagger.speed_by_seed().items()},
+        rng=np.random.default_rng(0),
+    )  # fmt: skip
     lines.append(
         f"against {where}, pooled over {len(runs)} runs, n = {c.n}: DAgger {round(c.value_a * c.n)} vs "
         f"{round(c.value_b * c.n)} collisions, only this crashed on {c.only_a}, only that on {c.only_b}, "
-        f"McNemar p = {c.p_value:.4f}"
+        f"McNemar p = {c.p_value:.4f}; speed {s.value_a:.2f} vs {s.value_b:.2f} m/s, {s.difference:+.2f} "
+        f"[{s.ci95[0]:+.2f}, {s.ci95[1]:+.2f}]"
     )
     return lines
 

@@ -45,6 +45,7 @@ from pydantic import ValidationError
 
 from drive_il.cli.options import seed_list
 from drive_il.config import Scenario, did_you_mean
+from drive_il.config_student import FINAL_OVERRIDES
 from drive_il.evaluation.paired import compare_collisions, compare_pooled
 from drive_il.evaluation.side_by_side import Driven, side_by_side
 from drive_il.learning.bc import train_student
@@ -128,14 +129,6 @@ def pair_with_baseline(driven: dict[str, Driven], seeds: list[int], baseline: Pa
     print(f"pooled over {len(seeds)} network seeds, n = {c.n}: {round(c.value_a * c.n)} vs "
           f"{round(c.value_b * c.n)} collisions, mean speed {speed:.2f} vs {speed_old:.2f} m/s; only this "
           f"{c.only_a}, only the baseline {c.only_b}, McNemar p = {c.p_value:.4f}")  # fmt: skip
-
-
-FINAL_OVERRIDES = {
-    "ensemble": "final_ensemble",
-    "safety_threshold": "final_safety_threshold",
-    "lane_change_threshold": "final_lane_change_threshold",
-}
-"""Student settings that ``for_final()`` replaces by their ``final_*`` field where that is set."""
 
 
 def parse_settings(items: list[str], scenario: Scenario, *, final: bool) -> dict[str, str]:

@@ -50,6 +50,14 @@ class EnsembleVeto(enum.StrEnum):
     """Any member's probability above the threshold vetoes: the most cautious member speaks for all."""
 
 
+FINAL_OVERRIDES = {
+    "ensemble": "final_ensemble",
+    "safety_threshold": "final_safety_threshold",
+    "lane_change_threshold": "final_lane_change_threshold",
+}
+"""The settings :meth:`StudentConfig.for_final` replaces, each by its ``final_*`` field where that is set."""
+
+
 class StudentConfig(_Frozen):
     """The student network and how it is fitted (maximum likelihood on the expert's labels)."""
 
@@ -151,15 +159,10 @@ class StudentConfig(_Frozen):
         the training (README, status).
         """
         update = {}
-        if self.final_ensemble is not None and self.final_ensemble != self.ensemble:
-            update["ensemble"] = self.final_ensemble
-        if self.final_safety_threshold is not None and self.final_safety_threshold != self.safety_threshold:
-            update["safety_threshold"] = self.final_safety_threshold
-        if (
-            self.final_lane_change_threshold is not None
-            and self.final_lane_change_threshold != self.lane_change_threshold
-        ):
-            update["lane_change_threshold"] = self.final_lane_change_threshold
+        for field, final in FINAL_OVERRIDES.items():
+            value = getattr(self, final)
+            if value is not None and value != getattr(self, field):
+                update[field] = value
         return self.model_copy(update=update) if update else self
 
     @field_validator("device")

@@ -55,11 +55,9 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
     assert itself.returncode == 0, itself.stderr
     assert itself.stdout.splitlines()[-6:-2] == first.stdout.splitlines()[-4:]
     k = sum(load_run(tmp_path / "out" / "seed_3").dagger.collided_by_seed.values())
-    assert itself.stdout.splitlines()[-1] == (f"against {tmp_path / 'out'}, pooled over 1 runs, n = 6: DAgger {k} vs "
-                                              f"{k} collisions, only this crashed on 0, only that on 0, McNemar p = 1.0000")  # fmt: skip
-    assert (
-        "speed" in itself.stdout.splitlines()[-2] and "+0.00 [+0.00, +0.00]" in itself.stdout.splitlines()[-2]
-    )
+    assert itself.stdout.splitlines()[-1].startswith(f"against {tmp_path / 'out'}, pooled over 1 runs, n = 6: DAgger {k} vs "
+                                              f"{k} collisions, only this crashed on 0, only that on 0, McNemar p = 1.0000; speed ")  # fmt: skip
+    assert all("+0.00 [+0.00, +0.00]" in line for line in itself.stdout.splitlines()[-2:])
 
 
 def test_against_a_folder_without_the_seeds_run_is_one_line_before_any_job(tmp_path):
@@ -98,7 +96,10 @@ def test_each_run_is_paired_with_the_other_settings_run_of_its_own_seed(runs, be
         "n = 12: DAgger" in lines[-1]
         and f"only this crashed on {only_a}, only that on {only_b}," in lines[-1]
     )
-    assert lines[-1].endswith(f"McNemar p = {mcnemar_exact_p(only_a, only_b):.4f}")
+    assert f"McNemar p = {mcnemar_exact_p(only_a, only_b):.4f}; speed " in lines[-1]
+    pooled_a, pooled_b = (sum(sum(r.dagger.speed_by_seed().values()) for r in side.values()) / 12
+                          for side in (runs, swapped))  # fmt: skip
+    assert f"speed {pooled_a:.2f} vs {pooled_b:.2f} m/s, {pooled_a - pooled_b:+.2f} [" in lines[-1]
 
 
 def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, benchmark_script):
