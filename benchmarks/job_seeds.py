@@ -16,6 +16,15 @@ another by 9 against 17 crashes of 600 (README, status).
 
     python benchmarks/job_seeds.py logs/highway-val.yaml --seeds 0,1,2 --out logs/job-seeds --workers 2
     python benchmarks/job_seeds.py logs/variant.yaml --seeds 0,1,2 --out logs/variant --against logs/job-seeds
+
+``--more START:COUNT`` drives each run's final DAgger student on COUNT more seeds from START as well (and,
+with ``--against``, the other setting's, in this scenario's world), kept in ``seed_K/more/START_COUNT/`` so
+that a second call reads them back, and pairs over them too. Why: a report's 200 episodes per run cannot tell two settings a few
+crashes in 600 apart, and the job's evaluation seeds cannot grow without the runs being made again.
+They must be validation seeds beyond the report's: neither the training seeds nor the ones it drove.
+
+    python benchmarks/job_seeds.py logs/variant.yaml --seeds 0,1,2 --out logs/variant --against logs/job-seeds \
+        --more 203400:600 --resume
 """
 
 from __future__ import annotations
@@ -29,17 +38,21 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 
 import argparse
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from drive_il.cli.options import parse_seed_list
+from drive_il.config import Scenario
+from drive_il.config_seeds import SeedRange
 from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import compare_collisions, compare_means, compare_pooled
-from drive_il.evaluation.run_folder import PolicyResult, Run, load_run
-from drive_il.learning.pipeline import run_job
-from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.evaluation.run_folder import PolicyResult, Run, load_evaluation, load_run
+from drive_il.learning.pipeline import evaluate, run_job
+from drive_il.learning.students import Student, student_factory
+from drive_il.rollout.executors import Executor, InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
 
 
@@ -82,6 +95,20 @@ def summary(runs: Mapping[int, Run]) -> list[str]:
     return lines
 
 
+def more_summary(runs: Mapping[int, Run], more: Mapping[int, PolicyResult], block: SeedRange) -> list[str]:
+    """Each run's final DAgger student on ``--more``'s seeds, then pooled (the expert's speed: the report's)."""
+    span = f"{block.start}-{block.stop - 1}"
+    lines = []
+    for seed, result in more.items():
+        expert = runs[seed].policies["expert"].summary.mean_speed_mps
+        lines.append(f"network seed {seed}, seeds {span}: DAgger {_rate(*_of([result]), expert)}")
+    experts = _of([r.policies["expert"] for r in runs.values()])
+    lines.append(
+        f"pooled, seeds {span}: DAgger {_rate(*_of(list(more.values())), sum(experts[1]) / len(experts[1]))}"
+    )
+    return lines
+
+
 def load_against(other: Path, seeds: Sequence[int]) -> dict[int, Run]:
     """``other/seed_K`` for every K in ``seeds``, each a finished run with a final DAgger student."""
     runs = {}
@@ -100,36 +127,92 @@ def load_against(other: Path, seeds: Sequence[int]) -> dict[int, Run]:
     return runs
 
 
-def against(runs: Mapping[int, Run], others: Mapping[int, Run], where: str) -> list[str]:
+@dataclass(frozen=True)
+class Driven:
+    """A final DAgger student's episodes driven to an end, by episode seed: the report's, and ``--more``'s."""
+
+    collided: dict[int, bool]
+    speed_mps: dict[int, float]
+    """Each episode's mean speed [m/s]."""
+
+    @classmethod
+    def of(cls, *results: PolicyResult) -> Driven:
+        """The episodes of every evaluation given, which must not share a seed (one episode per seed)."""
+        collided, speed = {}, {}
+        for result in results:
+            if collided.keys() & result.collided_by_seed.keys():
+                raise DriveILError(
+                    f"{result.name}: an episode seed driven twice (--more overlaps the report's)"
+                )
+            collided |= result.collided_by_seed
+            speed |= result.speed_by_seed()
+        return cls(collided, speed)
+
+
+def more_block(text: str) -> SeedRange:
+    """``START:COUNT`` as a seed range; a ValueError that quotes ``text`` if not."""
+    start, colon, count = text.partition(":")
+    try:
+        if not colon:
+            raise ValueError
+        return SeedRange(start=int(start), count=int(count))
+    except ValueError:
+        raise ValueError(
+            f"--more {text!r}: expected START:COUNT, two non-negative integers, COUNT at least 1"
+        ) from None
+
+
+def check_more(block: SeedRange, scenario: Scenario) -> None:
+    """Refuse ``--more`` seeds that training drew from, or that the report drove already (counted twice)."""
+    report = SeedRange(start=scenario.seeds.eval.start, count=scenario.dagger.final_eval_episodes)
+    for name, taken in (("the training seeds", scenario.seeds.train), ("the report's seeds", report)):
+        if block.overlaps(taken):
+            raise DriveILError(f"--more {block.start}:{block.count}: overlaps {name} {taken}")
+
+
+def drive_more(
+    run_dir: Path, run: Run, block: SeedRange, scenario: Scenario, executor: Executor
+) -> PolicyResult:
+    """The run's final DAgger student on ``block``: read back from ``run_dir/more/`` if driven already."""
+    name = run.dagger.name
+    out = run_dir / "more" / f"{block.start}_{block.count}"
+    if not (out / f"{name}.json").is_file():
+        folder = run_dir / name.replace("dagger_round_", "policy_")
+        evaluate(scenario, student_factory(folder), name, run.dagger.labels, block.seeds(), out, executor,
+                 networks=len(Student.load(folder).members))  # fmt: skip
+    return load_evaluation(out / f"{name}.json")
+
+
+def against(this: Mapping[int, Driven], others: Mapping[int, Driven], where: str) -> list[str]:
     """Each run's final DAgger student against the other setting's of the same network seed, then pooled.
 
     Collisions by exact McNemar on the episode seeds both drove, mean speed by a paired bootstrap
     (``this - that``, seeded: the same runs print the same lines).
     """
     lines = []
-    for seed, run in runs.items():
-        this, that = run.dagger, others[seed].dagger
-        c = compare_collisions("this", "that", this.collided_by_seed, that.collided_by_seed)
+    for seed, mine in this.items():
+        theirs = others[seed]
+        c = compare_collisions("this", "that", mine.collided, theirs.collided)
         if c.n == 0:
             raise DriveILError(f"--against {where}: seed_{seed}'s final students drove no episode seed in common "
                                "(give both scenarios the same seeds.eval)")  # fmt: skip
-        s = compare_means("this", "that", "mean_speed_mps", this.speed_by_seed(), that.speed_by_seed(),
+        s = compare_means("this", "that", "mean_speed_mps", mine.speed_mps, theirs.speed_mps,
                           rng=np.random.default_rng(seed))  # fmt: skip
         lines.append(
             f"against {where}/seed_{seed}, n = {c.n}: DAgger {round(c.value_a * c.n)} vs {round(c.value_b * c.n)} "
             f"collisions, only this crashed on {c.only_a}, only that on {c.only_b}, McNemar p = {c.p_value:.3f}; "
             f"speed {s.value_a:.2f} vs {s.value_b:.2f} m/s, {s.difference:+.2f} [{s.ci95[0]:+.2f}, {s.ci95[1]:+.2f}]"
         )
-    c = compare_pooled("this", "that", {k: r.dagger.collided_by_seed for k, r in runs.items()},
-                       {k: others[k].dagger.collided_by_seed for k in runs})  # fmt: skip
+    c = compare_pooled("this", "that", {k: d.collided for k, d in this.items()},
+                       {k: others[k].collided for k in this})  # fmt: skip
     s = compare_means(
         "this", "that", "mean_speed_mps",
-        {(k, e): v for k, r in runs.items() for e, v in r.dagger.speed_by_seed().items()},
-        {(k, e): v for k in runs for e, v in others[k].dagger.speed_by_seed().items()},
+        {(k, e): v for k, d in this.items() for e, v in d.speed_mps.items()},
+        {(k, e): v for k in this for e, v in others[k].speed_mps.items()},
         rng=np.random.default_rng(0),
     )  # fmt: skip
     lines.append(
-        f"against {where}, pooled over {len(runs)} runs, n = {c.n}: DAgger {round(c.value_a * c.n)} vs "
+        f"against {where}, pooled over {len(this)} runs, n = {c.n}: DAgger {round(c.value_a * c.n)} vs "
         f"{round(c.value_b * c.n)} collisions, only this crashed on {c.only_a}, only that on {c.only_b}, "
         f"McNemar p = {c.p_value:.4f}; speed {s.value_a:.2f} vs {s.value_b:.2f} m/s, {s.difference:+.2f} "
         f"[{s.ci95[0]:+.2f}, {s.ci95[1]:+.2f}]"
@@ -145,6 +228,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--resume", action="store_true", help="continue the runs already in --out")
     ap.add_argument("--against", type=Path, help="pair each run's final DAgger student with OTHER/seed_K's")
+    ap.add_argument("--more", metavar="START:COUNT",
+                    help="also drive each final DAgger student (and --against's) on these validation seeds")  # fmt: skip
     args = ap.parse_args()
     try:
         seeds = parse_seed_list(args.seeds)
@@ -152,9 +237,16 @@ def main() -> int:
         print(f"--seeds {e}", file=sys.stderr)
         return 2
     try:
+        block = more_block(args.more) if args.more else None
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        return 2
+    try:
         scenario = load_scenario(args.scenario)
+        if block is not None:
+            check_more(block, scenario)
         others = load_against(args.against, seeds) if args.against else None
-        runs = {}
+        runs, more, more_others = {}, {}, {}
         with ProcessPool(workers=args.workers) if args.workers > 1 else InProcess() as executor:
             for seed in seeds:
                 student = scenario.student.model_copy(update={"seed": seed})
@@ -162,7 +254,17 @@ def main() -> int:
                 run_job(scenario.model_copy(update={"student": student}), out, executor=executor,
                         resume=args.resume and out.exists())  # fmt: skip
                 runs[seed] = load_run(out)
-        lines = summary(runs) + (against(runs, others, str(args.against)) if others else [])
+            if block is not None:
+                for seed, run in runs.items():
+                    more[seed] = drive_more(args.out / f"seed_{seed}", run, block, scenario, executor)
+                    if others is not None:
+                        more_others[seed] = drive_more(args.against / f"seed_{seed}", others[seed], block,
+                                                       scenario, executor)  # fmt: skip
+        lines = summary(runs) + (more_summary(runs, more, block) if block else [])
+        if others:
+            this = {k: Driven.of(r.dagger, *([more[k]] if block else [])) for k, r in runs.items()}
+            that = {k: Driven.of(others[k].dagger, *([more_others[k]] if block else [])) for k in runs}
+            lines += against(this, that, str(args.against))
     except DriveILError as e:
         print(e, file=sys.stderr)
         return 2

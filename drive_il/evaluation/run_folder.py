@@ -323,6 +323,11 @@ def _policy(file: Path, round_labels: dict[str, int | None]) -> PolicyResult:
     return PolicyResult(str(name), labels, summary, episodes, ci, networks=networks)
 
 
+def load_evaluation(file: Path) -> PolicyResult:
+    """One ``eval/<policy>.json`` as the main job writes it (``labels`` as recorded in it)."""
+    return _policy(Path(file), {})
+
+
 def read_rounds(run_dir: Path) -> tuple[Round, ...]:
     """``rounds.json`` with each round's ``policy_K/curves.json``; () when the folder has no rounds."""
     file = run_dir / "rounds.json"

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from drive_il.evaluation.metrics import mcnemar_exact_p
-from drive_il.evaluation.run_folder import load_run
+from drive_il.evaluation.run_folder import load_evaluation, load_run
 from drive_il.learning.pipeline import run_job
 from drive_il.scenarios import load_scenario
 
@@ -59,6 +59,46 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
                                               f"{k} collisions, only this crashed on 0, only that on 0, McNemar p = 1.0000; speed ")  # fmt: skip
     assert all("+0.00 [+0.00, +0.00]" in line for line in itself.stdout.splitlines()[-2:])
 
+    more = subprocess.run([*command, "--resume", "--against", str(tmp_path / "out"), "--more", "300000:4"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert more.returncode == 0, more.stderr
+    driven = load_evaluation(tmp_path / "out" / "seed_3" / "more" / "300000_4" / "dagger_round_1.json")
+    assert sorted(driven.collided_by_seed) == [300000, 300001, 300002, 300003]
+    m = sum(driven.collided_by_seed.values())
+    assert f"network seed 3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
+    assert more.stdout.splitlines()[-1].startswith(f"against {tmp_path / 'out'}, pooled over 1 runs, n = 10: DAgger "
+                                                   f"{k + m} vs {k + m} collisions, only this crashed on 0")  # fmt: skip
+    again = subprocess.run([*command, "--resume", "--more", "300000:4"], capture_output=True, text=True)
+    assert again.returncode == 0 and f"seeds 300000-300003: DAgger {m}/4 collisions" in again.stdout
+
+
+@pytest.mark.parametrize(
+    ("block", "message"),
+    [
+        ("300000", "--more '300000': expected START:COUNT"),
+        ("300000:0", "--more '300000:0': expected START:COUNT"),
+        ("9990:20", "--more 9990:20: overlaps the training seeds [0, 10000)"),
+        ("100500:4", "--more 100500:4: overlaps the report's seeds [100400, 100600)"),
+    ],
+)
+def test_more_seeds_that_training_or_the_report_used_are_one_line_before_any_job(tmp_path, block, message):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), "highway", "--seeds", "0", "--out", str(tmp_path / "out"), "--more", block],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert message in done.stderr
+    assert not (tmp_path / "out").exists(), "refused before running a job"
+
+
+def test_driven_merges_the_reports_episodes_with_mores_and_refuses_a_seed_twice(runs, benchmark_script):
+    report = runs[0].dagger
+    with benchmark_script("job_seeds") as module:
+        merged = module.Driven.of(report)
+        assert merged.collided == report.collided_by_seed and merged.speed_mps == report.speed_by_seed()
+        with pytest.raises(module.DriveILError, match="an episode seed driven twice"):
+            module.Driven.of(report, runs[1].dagger)
+
 
 def test_against_a_folder_without_the_seeds_run_is_one_line_before_any_job(tmp_path):
     done = subprocess.run(
@@ -74,7 +114,8 @@ def test_against_a_folder_without_the_seeds_run_is_one_line_before_any_job(tmp_p
 def test_each_run_is_paired_with_the_other_settings_run_of_its_own_seed(runs, benchmark_script):
     swapped = {0: runs[1], 1: runs[0]}
     with benchmark_script("job_seeds") as module:
-        lines = module.against(runs, swapped, "other")
+        lines = module.against({k: module.Driven.of(r.dagger) for k, r in runs.items()},
+                               {k: module.Driven.of(r.dagger) for k, r in swapped.items()}, "other")  # fmt: skip
     assert [line.split(",")[0] for line in lines] == ["against other/seed_0", "against other/seed_1",
                                                       "against other"]  # fmt: skip
     discordant = []
