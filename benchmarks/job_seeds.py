@@ -95,16 +95,23 @@ def summary(runs: Mapping[int, Run]) -> list[str]:
     return lines
 
 
-def more_summary(runs: Mapping[int, Run], more: Mapping[int, PolicyResult], block: SeedRange) -> list[str]:
-    """Each run's final DAgger student on ``--more``'s seeds, then pooled (the expert's speed: the report's)."""
+def more_summary(
+    runs: Mapping[int, Run], more: Mapping[int, PolicyResult], block: SeedRange, where: str = ""
+) -> list[str]:
+    """Each run's final DAgger student on ``--more``'s seeds, then pooled (the expert's speed: the report's).
+
+    ``where``: the other setting's folder, whose lines then name it (``against DIR/seed_K, seeds ...``).
+    """
     span = f"{block.start}-{block.stop - 1}"
     lines = []
     for seed, result in more.items():
         expert = runs[seed].policies["expert"].summary.mean_speed_mps
-        lines.append(f"network seed {seed}, seeds {span}: DAgger {_rate(*_of([result]), expert)}")
+        name = f"against {where}/seed_{seed}" if where else f"network seed {seed}"
+        lines.append(f"{name}, seeds {span}: DAgger {_rate(*_of([result]), expert)}")
     experts = _of([r.policies["expert"] for r in runs.values()])
+    pooled = f"against {where}, pooled" if where else "pooled"
     lines.append(
-        f"pooled, seeds {span}: DAgger {_rate(*_of(list(more.values())), sum(experts[1]) / len(experts[1]))}"
+        f"{pooled}, seeds {span}: DAgger {_rate(*_of(list(more.values())), sum(experts[1]) / len(experts[1]))}"
     )
     return lines
 
@@ -264,6 +271,8 @@ def main() -> int:
         if others:
             this = {k: Driven.of(r.dagger, *([more[k]] if block else [])) for k, r in runs.items()}
             that = {k: Driven.of(others[k].dagger, *([more_others[k]] if block else [])) for k in runs}
+            if block is not None:
+                lines += more_summary(others, more_others, block, str(args.against))
             lines += against(this, that, str(args.against))
     except DriveILError as e:
         print(e, file=sys.stderr)

@@ -66,6 +66,7 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
     assert sorted(driven.collided_by_seed) == [300000, 300001, 300002, 300003]
     m = sum(driven.collided_by_seed.values())
     assert f"network seed 3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
+    assert f"against {tmp_path / 'out'}/seed_3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
     assert more.stdout.splitlines()[-1].startswith(f"against {tmp_path / 'out'}, pooled over 1 runs, n = 10: DAgger "
                                                    f"{k + m} vs {k + m} collisions, only this crashed on 0")  # fmt: skip
     again = subprocess.run([*command, "--resume", "--more", "300000:4"], capture_output=True, text=True)
