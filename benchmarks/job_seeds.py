@@ -19,7 +19,8 @@ another by 9 against 17 crashes of 600 (README, status).
 
 ``--more START:COUNT`` drives each run's final DAgger student on COUNT more seeds from START as well (and,
 with ``--against``, the other setting's, in this scenario's world), kept in ``seed_K/more/START_COUNT/`` so
-that a second call reads them back, and pairs over them too. Why: a report's 200 episodes per run cannot tell two settings a few
+that a second call reads them back, and pairs over them too; the expert drives them once, into
+``OUT/more/START_COUNT/``, for the speed the students' is a share of. Why: a report's 200 episodes per run cannot tell two settings a few
 crashes in 600 apart, and the job's evaluation seeds cannot grow without the runs being made again.
 They must be validation seeds beyond the report's: neither the training seeds nor the ones it drove.
 
@@ -37,7 +38,7 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,6 +53,7 @@ from drive_il.evaluation.paired import compare_collisions, compare_means, compar
 from drive_il.evaluation.run_folder import PolicyResult, Run, load_evaluation, load_run
 from drive_il.learning.pipeline import evaluate, run_job
 from drive_il.learning.students import Student, student_factory
+from drive_il.policies.registry import policy_factory
 from drive_il.rollout.executors import Executor, InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
 
@@ -96,23 +98,20 @@ def summary(runs: Mapping[int, Run]) -> list[str]:
 
 
 def more_summary(
-    runs: Mapping[int, Run], more: Mapping[int, PolicyResult], block: SeedRange, where: str = ""
+    more: Mapping[int, PolicyResult], expert: PolicyResult, block: SeedRange, where: str = ""
 ) -> list[str]:
-    """Each run's final DAgger student on ``--more``'s seeds, then pooled (the expert's speed: the report's).
+    """Each run's final DAgger student on ``--more``'s seeds, then pooled, beside the expert on them.
 
     ``where``: the other setting's folder, whose lines then name it (``against DIR/seed_K, seeds ...``).
     """
     span = f"{block.start}-{block.stop - 1}"
-    lines = []
+    speed = expert.summary.mean_speed_mps
+    lines = [] if where else [f"seeds {span}: expert {_rate(*_of([expert]), None)}"]
     for seed, result in more.items():
-        expert = runs[seed].policies["expert"].summary.mean_speed_mps
         name = f"against {where}/seed_{seed}" if where else f"network seed {seed}"
-        lines.append(f"{name}, seeds {span}: DAgger {_rate(*_of([result]), expert)}")
-    experts = _of([r.policies["expert"] for r in runs.values()])
+        lines.append(f"{name}, seeds {span}: DAgger {_rate(*_of([result]), speed)}")
     pooled = f"against {where}, pooled" if where else "pooled"
-    lines.append(
-        f"{pooled}, seeds {span}: DAgger {_rate(*_of(list(more.values())), sum(experts[1]) / len(experts[1]))}"
-    )
+    lines.append(f"{pooled}, seeds {span}: DAgger {_rate(*_of(list(more.values())), speed)}")
     return lines
 
 
@@ -178,16 +177,30 @@ def check_more(block: SeedRange, scenario: Scenario) -> None:
 
 
 def drive_more(
+    out: Path,
+    name: str,
+    factory: Callable,
+    block: SeedRange,
+    scenario: Scenario,
+    executor: Executor,
+    *,
+    labels: int | None = None,
+    networks: int | None = None,
+) -> PolicyResult:
+    """A policy on ``block``, kept in ``out/more/START_COUNT/NAME.json``: read back if driven already."""
+    folder = out / "more" / f"{block.start}_{block.count}"
+    if not (folder / f"{name}.json").is_file():
+        evaluate(scenario, factory, name, labels, block.seeds(), folder, executor, networks=networks)
+    return load_evaluation(folder / f"{name}.json")
+
+
+def more_of(
     run_dir: Path, run: Run, block: SeedRange, scenario: Scenario, executor: Executor
 ) -> PolicyResult:
-    """The run's final DAgger student on ``block``: read back from ``run_dir/more/`` if driven already."""
-    name = run.dagger.name
-    out = run_dir / "more" / f"{block.start}_{block.count}"
-    if not (out / f"{name}.json").is_file():
-        folder = run_dir / name.replace("dagger_round_", "policy_")
-        evaluate(scenario, student_factory(folder), name, run.dagger.labels, block.seeds(), out, executor,
-                 networks=len(Student.load(folder).members))  # fmt: skip
-    return load_evaluation(out / f"{name}.json")
+    """The run's final DAgger student on ``block`` (``run_dir/more/``)."""
+    folder = run_dir / run.dagger.name.replace("dagger_round_", "policy_")
+    return drive_more(run_dir, run.dagger.name, student_factory(folder), block, scenario, executor,
+                      labels=run.dagger.labels, networks=len(Student.load(folder).members))  # fmt: skip
 
 
 def against(this: Mapping[int, Driven], others: Mapping[int, Driven], where: str) -> list[str]:
@@ -262,17 +275,18 @@ def main() -> int:
                         resume=args.resume and out.exists())  # fmt: skip
                 runs[seed] = load_run(out)
             if block is not None:
+                expert = drive_more(args.out, "expert", policy_factory("expert"), block, scenario, executor)
                 for seed, run in runs.items():
-                    more[seed] = drive_more(args.out / f"seed_{seed}", run, block, scenario, executor)
+                    more[seed] = more_of(args.out / f"seed_{seed}", run, block, scenario, executor)
                     if others is not None:
-                        more_others[seed] = drive_more(args.against / f"seed_{seed}", others[seed], block,
-                                                       scenario, executor)  # fmt: skip
-        lines = summary(runs) + (more_summary(runs, more, block) if block else [])
+                        more_others[seed] = more_of(args.against / f"seed_{seed}", others[seed], block,
+                                                    scenario, executor)  # fmt: skip
+        lines = summary(runs) + (more_summary(more, expert, block) if block else [])
         if others:
             this = {k: Driven.of(r.dagger, *([more[k]] if block else [])) for k, r in runs.items()}
             that = {k: Driven.of(others[k].dagger, *([more_others[k]] if block else [])) for k in runs}
             if block is not None:
-                lines += more_summary(others, more_others, block, str(args.against))
+                lines += more_summary(more_others, expert, block, str(args.against))
             lines += against(this, that, str(args.against))
     except DriveILError as e:
         print(e, file=sys.stderr)

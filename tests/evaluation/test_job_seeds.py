@@ -66,6 +66,14 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
     assert sorted(driven.collided_by_seed) == [300000, 300001, 300002, 300003]
     m = sum(driven.collided_by_seed.values())
     assert f"network seed 3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
+    expert = load_evaluation(tmp_path / "out" / "more" / "300000_4" / "expert.json")
+    assert sorted(expert.collided_by_seed) == sorted(driven.collided_by_seed)
+    speed = sum(driven.speed_by_seed().values()) / 4
+    share = speed / (sum(expert.speed_by_seed().values()) / 4)
+    assert (
+        f"DAgger {m}/4 collisions [" in more.stdout
+        and f"{speed:.2f} m/s ({share:.1%} of the expert's)" in more.stdout
+    )
     assert f"against {tmp_path / 'out'}/seed_3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
     assert more.stdout.splitlines()[-1].startswith(f"against {tmp_path / 'out'}, pooled over 1 runs, n = 10: DAgger "
                                                    f"{k + m} vs {k + m} collisions, only this crashed on 0")  # fmt: skip
