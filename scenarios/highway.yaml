@@ -30,7 +30,7 @@ expert:                     # the privileged planner (sees every vehicle and its
   decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
-  eval: {start: 100400, count: 600}   # 100000-100599 spent by final measurements (100400-100599 once): the next starts at 100600
+  eval: {start: 100600, count: 600}   # 100000-100599 spent by final measurements (100600-100799 once): the next starts at 100800
   validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
@@ -41,5 +41,5 @@ dagger:                     # the main job's budget (drive-il run); BC gets the 
 student:
   final_ensemble: 5         # the final BC and DAgger students: 5 networks each (README, status: ensembles on one run's labels)
   ensemble_veto: max        # an ensemble vetoes an action when any member's collision probability is above the threshold
-  final_safety_threshold: 0.3        # the final students' veto of IDLE, FASTER and SLOWER (round students: 0.05)
+  final_safety_threshold: 0.4        # the final students' veto of IDLE, FASTER and SLOWER (round students: 0.05)
   final_lane_change_threshold: 0.05  # and of lane changes (README, status: the veto chosen on validation seeds)

@@ -144,7 +144,7 @@ def test_yaml_is_loaded_safely():
 
 def test_seed_ranges():
     s: Scenario = load_scenario("highway")
-    assert s.seeds.eval.seeds(3) == [100400, 100401, 100402]
+    assert s.seeds.eval.seeds(3) == [100600, 100601, 100602]
     assert not set(s.seeds.train.seeds()) & set(s.seeds.eval.seeds())
 
 

@@ -201,7 +201,7 @@ def test_a_student_whose_weights_cannot_drive(capsys, made, tmp_path, change, ex
         (("highway", "--rounds", "0"), "--rounds: must be at least 1, got 0"),
         (("highway", "--horizons", "40000,10", "--labels", "100000"),
          "--horizons: H=40000: road.duration_s: Input should be less than or equal to 3600"),
-        (("highway", "--eval-episodes", "2000"), "seeds.eval: [100400, 101000) holds 600 seeds, the job needs 2000"),
+        (("highway", "--eval-episodes", "2000"), "seeds.eval: [100600, 101200) holds 600 seeds, the job needs 2000"),
     ],
 )  # fmt: skip
 def test_horizon_options_the_experiment_cannot_run_with(capsys, tmp_path, args, expected):

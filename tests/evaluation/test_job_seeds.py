@@ -87,7 +87,7 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
         ("300000", "--more '300000': expected START:COUNT"),
         ("300000:0", "--more '300000:0': expected START:COUNT"),
         ("9990:20", "--more 9990:20: overlaps the training seeds [0, 10000)"),
-        ("100500:4", "--more 100500:4: overlaps the report's seeds [100400, 100600)"),
+        ("100700:4", "--more 100700:4: overlaps the report's seeds [100600, 100800)"),
     ],
 )
 def test_more_seeds_that_training_or_the_report_used_are_one_line_before_any_job(tmp_path, block, message):

@@ -73,7 +73,7 @@ def test_the_budget_and_seed_plan_at_one_horizon():
     demos, rollouts, evaluations = horizon_plan(load_scenario("highway"), 10, labels=400, rounds=2,
                                                 eval_episodes=20, advantage_episodes=30)  # fmt: skip
     assert list(demos.seeds) == list(range(40)) and list(rollouts.seeds) == list(range(9980, 10000))
-    assert list(evaluations.seeds) == list(range(100400, 100430)), (
+    assert list(evaluations.seeds) == list(range(100600, 100630)), (
         "the sup|A*| probes drive evaluation seeds too"
     )
 
