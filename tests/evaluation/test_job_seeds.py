@@ -81,25 +81,6 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
     assert again.returncode == 0 and f"seeds 300000-300003: DAgger {m}/4 collisions" in again.stdout
 
 
-@pytest.mark.parametrize(
-    ("block", "message"),
-    [
-        ("300000", "--more '300000': expected START:COUNT"),
-        ("300000:0", "--more '300000:0': expected START:COUNT"),
-        ("9990:20", "--more 9990:20: overlaps the training seeds [0, 10000)"),
-        ("100700:4", "--more 100700:4: overlaps the report's seeds [100600, 100800)"),
-    ],
-)
-def test_more_seeds_that_training_or_the_report_used_are_one_line_before_any_job(tmp_path, block, message):
-    done = subprocess.run(
-        [sys.executable, str(SCRIPT), "highway", "--seeds", "0", "--out", str(tmp_path / "out"), "--more", block],
-        capture_output=True, text=True,
-    )  # fmt: skip
-    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
-    assert message in done.stderr
-    assert not (tmp_path / "out").exists(), "refused before running a job"
-
-
 def test_driven_merges_the_reports_episodes_with_mores_and_refuses_a_seed_twice(runs, benchmark_script):
     report = runs[0].dagger
     with benchmark_script("job_seeds") as module:
@@ -169,19 +150,27 @@ def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, b
 
 
 @pytest.mark.parametrize(
-    ("seeds", "message"),
+    ("arguments", "message"),
     [
-        ("0,x", "expected comma-separated integers"),
-        ("1,1", "expected distinct seeds"),
-        ("-1", "none negative"),
+        (["--seeds", "0,x"], "expected comma-separated integers"),
+        (["--seeds", "1,1"], "expected distinct seeds"),
+        (["--seeds", "-1"], "none negative"),
+        (["--seeds", "0", "--more", "300000"], "--more '300000': expected START:COUNT"),
+        (["--seeds", "0", "--more", "300000:0"], "--more '300000:0': expected START:COUNT"),
+        (["--seeds", "0", "--more", "9990:20"], "--more 9990:20: overlaps the training seeds [0, 10000)"),
+        (
+            ["--seeds", "0", "--more", "100700:4"],
+            "--more 100700:4: overlaps the report's seeds [100600, 100800)",
+        ),
     ],
 )
-def test_bad_seeds_are_one_line(tmp_path, seeds, message):
+def test_bad_arguments_are_one_line_before_any_job(tmp_path, arguments, message):
     done = subprocess.run(
-        [sys.executable, str(SCRIPT), "highway", "--seeds", seeds, "--out", str(tmp_path)],
+        [sys.executable, str(SCRIPT), "highway", *arguments, "--out", str(tmp_path / "out")],
         capture_output=True, text=True,
     )  # fmt: skip
-    assert done.returncode == 2 and message in done.stderr and done.stderr.count("\n") == 1
+    assert done.returncode == 2 and message in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    assert not (tmp_path / "out").exists(), "refused before running a job"
 
 
 def test_a_bad_scenario_is_one_line(tmp_path):
