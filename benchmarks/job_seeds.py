@@ -18,9 +18,10 @@ another by 9 against 17 crashes of 600 (README, status).
     python benchmarks/job_seeds.py logs/variant.yaml --seeds 0,1,2 --out logs/variant --against logs/job-seeds
 
 ``--more START:COUNT`` drives each run's final DAgger student on COUNT more seeds from START as well (and,
-with ``--against``, the other setting's, in this scenario's world), kept in ``seed_K/more/START_COUNT/`` so
-that a second call reads them back, and pairs over them too; the expert drives them once, into
-``OUT/more/START_COUNT/``, for the speed the students' is a share of. Why: a report's 200 episodes per run cannot tell two settings a few
+with ``--against``, the other setting's, in this scenario's world), and pairs over them too; the expert
+drives them once, for the speed the students' is a share of. Everything it drives is kept in
+``OUT/more/START_COUNT/``, named by a hash of the world and of the student's files, so that a second call
+reads back what the same student drove in the same world, and nothing else. Why: a report's 200 episodes per run cannot tell two settings a few
 crashes in 600 apart, and the job's evaluation seeds cannot grow without the runs being made again.
 They must be validation seeds beyond the report's: neither the training seeds nor the ones it drove.
 
@@ -38,11 +39,14 @@ sys.path[:] = [  # benchmarks/logging.py would shadow the standard library's log
 ]
 
 import argparse
-from collections.abc import Callable, Mapping, Sequence
+import hashlib
+import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
 from drive_il.cli.options import parse_seed_list
 from drive_il.config import Scenario
@@ -51,8 +55,8 @@ from drive_il.errors import DriveILError
 from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import compare_collisions, compare_means, compare_pooled
 from drive_il.evaluation.run_folder import PolicyResult, Run, load_evaluation, load_run
-from drive_il.learning.pipeline import evaluate, run_job
-from drive_il.learning.students import Student, student_factory
+from drive_il.learning.pipeline import Evaluated, evaluate, run_job
+from drive_il.learning.students import student_factory
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.executors import Executor, InProcess, ProcessPool
 from drive_il.scenarios import load_scenario
@@ -161,46 +165,104 @@ def more_block(text: str) -> SeedRange:
     try:
         if not colon:
             raise ValueError
-        return SeedRange(start=int(start), count=int(count))
+        values = int(start), int(count)
     except ValueError:
+        raise ValueError(f"--more {text!r}: expected START:COUNT, two integers") from None
+    try:
+        return SeedRange(start=values[0], count=values[1])
+    except ValidationError as e:
+        reason = e.errors()[0]
         raise ValueError(
-            f"--more {text!r}: expected START:COUNT, two non-negative integers, COUNT at least 1"
+            f"--more {text!r}: {reason['loc'][0] if reason['loc'] else 'range'}: {reason['msg']}"
         ) from None
 
 
 def check_more(block: SeedRange, scenario: Scenario) -> None:
-    """Refuse ``--more`` seeds that training drew from, or that the report drove already (counted twice)."""
-    report = SeedRange(start=scenario.seeds.eval.start, count=scenario.dagger.final_eval_episodes)
+    """Refuse ``--more`` seeds that training drew from, or that the report drove already (counted twice).
+
+    Evaluation seeds beyond the report's are not refused: a copy of a scenario for tuning moves its
+    ``seeds.eval`` to validation seeds, and this script cannot tell such a copy from a final measurement.
+    """
+    report = SeedRange(start=scenario.seeds.eval.start, count=scenario.dagger.final_episodes)
     for name, taken in (("the training seeds", scenario.seeds.train), ("the report's seeds", report)):
         if block.overlaps(taken):
             raise DriveILError(f"--more {block.start}:{block.count}: overlaps {name} {taken}")
 
 
+def check_same_report(runs: Mapping[int, Run], others: Mapping[int, Run], where: str) -> None:
+    """Refuse pairing runs whose reports drove other seeds: ``--more`` would hide it, pairing only its own."""
+    for seed, run in runs.items():
+        if set(run.dagger.collided_by_seed) != set(others[seed].dagger.collided_by_seed):
+            raise DriveILError(f"--against {where}: seed_{seed}'s report drove other episode seeds than this "
+                               "one's (give both scenarios the same seeds.eval)")  # fmt: skip
+
+
+def folder_digest(folder: Path) -> str:
+    """sha256 of every file in a student folder (its card and weights): which student drove."""
+    digest = hashlib.sha256()
+    for file in sorted(f for f in folder.iterdir() if f.is_file()):
+        digest.update(file.name.encode() + b"\0" + file.read_bytes())
+    return digest.hexdigest()
+
+
+def final_student(run_dir: Path, run: Run) -> tuple[Evaluated, str]:
+    """The run's final DAgger student as the job evaluates it, and the digest of its folder."""
+    number, labels, result = run.dagger_rounds()[-1]
+    folder = run_dir / f"policy_{number}"
+    return Evaluated(result.name, student_factory(folder), labels, result.networks), folder_digest(folder)
+
+
+def the_expert(scenario: Scenario) -> tuple[Evaluated, str]:
+    """The expert, and what it plans with (the world hash keys the rest)."""
+    return Evaluated("expert", policy_factory("expert")), json.dumps(
+        scenario.model_dump(mode="json", include={"expert", "cost"}), sort_keys=True
+    )
+
+
+def more_path(out: Path, block: SeedRange, scenario: Scenario, name: str, identity: str) -> Path:
+    """Where ``--more`` keeps a policy's episodes on ``block``: under ``out``, by the world and the policy.
+
+    Keyed by content, not by name: a file another student or another world drove is never read back.
+    """
+    key = hashlib.sha256(f"{scenario.world_hash()}\n{identity}".encode()).hexdigest()[:16]
+    return out / "more" / f"{block.start}_{block.count}" / f"{name}-{key}.json"
+
+
 def drive_more(
+    out: Path, block: SeedRange, scenario: Scenario, executor: Executor, policy: Evaluated, identity: str
+) -> PolicyResult:
+    """``policy`` on ``block`` in this scenario's world, read back from :func:`more_path` if driven already."""
+    path = more_path(out, block, scenario, policy.name, identity)
+    if not path.is_file():
+        evaluate(scenario, policy.factory, path.stem, policy.labels, block.seeds(), path.parent, executor,
+                 networks=policy.networks)  # fmt: skip
+    return load_evaluation(path)
+
+
+def drive_blocks(
     out: Path,
-    name: str,
-    factory: Callable,
     block: SeedRange,
     scenario: Scenario,
     executor: Executor,
-    *,
-    labels: int | None = None,
-    networks: int | None = None,
-) -> PolicyResult:
-    """A policy on ``block``, kept in ``out/more/START_COUNT/NAME.json``: read back if driven already."""
-    folder = out / "more" / f"{block.start}_{block.count}"
-    if not (folder / f"{name}.json").is_file():
-        evaluate(scenario, factory, name, labels, block.seeds(), folder, executor, networks=networks)
-    return load_evaluation(folder / f"{name}.json")
+    runs: Mapping[int, Run],
+    other_dir: Path | None,
+    others: Mapping[int, Run] | None,
+) -> tuple[PolicyResult, dict[int, PolicyResult], dict[int, PolicyResult]]:
+    """The expert, each run's final DAgger student and each other run's on ``block``, in this world."""
+    expert = drive_more(out, block, scenario, executor, *the_expert(scenario))
+    mine = {
+        k: drive_more(out, block, scenario, executor, *final_student(out / f"seed_{k}", r))
+        for k, r in runs.items()
+    }
+    theirs = {}
+    for k, run in (others or {}).items():
+        theirs[k] = drive_more(out, block, scenario, executor, *final_student(other_dir / f"seed_{k}", run))
+    return expert, mine, theirs
 
 
-def more_of(
-    run_dir: Path, run: Run, block: SeedRange, scenario: Scenario, executor: Executor
-) -> PolicyResult:
-    """The run's final DAgger student on ``block`` (``run_dir/more/``)."""
-    folder = run_dir / run.dagger.name.replace("dagger_round_", "policy_")
-    return drive_more(run_dir, run.dagger.name, student_factory(folder), block, scenario, executor,
-                      labels=run.dagger.labels, networks=len(Student.load(folder).members))  # fmt: skip
+def with_more(runs: Mapping[int, Run], more: Mapping[int, PolicyResult]) -> dict[int, Driven]:
+    """Each run's final DAgger student's report episodes, and its ``--more`` episodes where driven."""
+    return {k: Driven.of(r.dagger, *([more[k]] if k in more else [])) for k, r in runs.items()}
 
 
 def against(this: Mapping[int, Driven], others: Mapping[int, Driven], where: str) -> list[str]:
@@ -266,7 +328,7 @@ def main() -> int:
         if block is not None:
             check_more(block, scenario)
         others = load_against(args.against, seeds) if args.against else None
-        runs, more, more_others = {}, {}, {}
+        runs = {}
         with ProcessPool(workers=args.workers) if args.workers > 1 else InProcess() as executor:
             for seed in seeds:
                 student = scenario.student.model_copy(update={"seed": seed})
@@ -274,20 +336,18 @@ def main() -> int:
                 run_job(scenario.model_copy(update={"student": student}), out, executor=executor,
                         resume=args.resume and out.exists())  # fmt: skip
                 runs[seed] = load_run(out)
+            if others is not None:
+                check_same_report(runs, others, str(args.against))
             if block is not None:
-                expert = drive_more(args.out, "expert", policy_factory("expert"), block, scenario, executor)
-                for seed, run in runs.items():
-                    more[seed] = more_of(args.out / f"seed_{seed}", run, block, scenario, executor)
-                    if others is not None:
-                        more_others[seed] = more_of(args.against / f"seed_{seed}", others[seed], block,
-                                                    scenario, executor)  # fmt: skip
+                expert, more, more_others = drive_blocks(args.out, block, scenario, executor, runs, args.against,
+                                                         others)  # fmt: skip
+            else:
+                more, more_others = {}, {}
         lines = summary(runs) + (more_summary(more, expert, block) if block else [])
         if others:
-            this = {k: Driven.of(r.dagger, *([more[k]] if block else [])) for k, r in runs.items()}
-            that = {k: Driven.of(others[k].dagger, *([more_others[k]] if block else [])) for k in runs}
             if block is not None:
                 lines += more_summary(more_others, expert, block, str(args.against))
-            lines += against(this, that, str(args.against))
+            lines += against(with_more(runs, more), with_more(others, more_others), str(args.against))
     except DriveILError as e:
         print(e, file=sys.stderr)
         return 2

@@ -30,7 +30,7 @@ expert:                     # the privileged planner (sees every vehicle and its
   decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
-  eval: {start: 100600, count: 600}   # 100000-100599 spent by final measurements (100600-100799 once): the next starts at 100800
+  eval: {start: 100600, count: 600}   # 100000-100799 spent by final measurements (100600-100799 once, s21): the next starts at 100800
   validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations

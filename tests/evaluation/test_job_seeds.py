@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -59,35 +60,62 @@ def test_the_script_runs_the_job_per_seed_and_resumes(tmp_path):
                                               f"{k} collisions, only this crashed on 0, only that on 0, McNemar p = 1.0000; speed ")  # fmt: skip
     assert all("+0.00 [+0.00, +0.00]" in line for line in itself.stdout.splitlines()[-2:])
 
-    more = subprocess.run([*command, "--resume", "--against", str(tmp_path / "out"), "--more", "300000:4"],
-                          capture_output=True, text=True)  # fmt: skip
+
+def test_more_drives_both_settings_students_into_out_each_under_its_own_key(tmp_path, benchmark_script):
+    """Two settings (another network width, the same world): --more keeps every drive in this OUT."""
+    files = {}
+    for name, hidden in (("a", [8]), ("b", [16])):
+        doc = tiny() | {"name": f"tiny-{name}"}
+        doc["student"]["hidden"] = hidden
+        files[name] = tmp_path / f"{name}.yaml"
+        files[name].write_text(yaml.safe_dump(doc))
+        done = subprocess.run([sys.executable, str(SCRIPT), str(files[name]), "--seeds", "3", "--out",
+                               str(tmp_path / name), "--workers", "1"], capture_output=True, text=True)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    command = [sys.executable, str(SCRIPT), str(files["a"]), "--seeds", "3", "--out", str(tmp_path / "a"),
+               "--workers", "1", "--resume", "--against", str(tmp_path / "b"), "--more", "300000:4"]  # fmt: skip
+    more = subprocess.run(command, capture_output=True, text=True)
     assert more.returncode == 0, more.stderr
-    driven = load_evaluation(tmp_path / "out" / "seed_3" / "more" / "300000_4" / "dagger_round_1.json")
-    assert sorted(driven.collided_by_seed) == [300000, 300001, 300002, 300003]
-    m = sum(driven.collided_by_seed.values())
-    assert f"network seed 3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
-    expert = load_evaluation(tmp_path / "out" / "more" / "300000_4" / "expert.json")
-    assert sorted(expert.collided_by_seed) == sorted(driven.collided_by_seed)
-    speed = sum(driven.speed_by_seed().values()) / 4
-    share = speed / (sum(expert.speed_by_seed().values()) / 4)
-    assert (
-        f"DAgger {m}/4 collisions [" in more.stdout
-        and f"{speed:.2f} m/s ({share:.1%} of the expert's)" in more.stdout
-    )
-    assert f"against {tmp_path / 'out'}/seed_3, seeds 300000-300003: DAgger {m}/4 collisions" in more.stdout
-    assert more.stdout.splitlines()[-1].startswith(f"against {tmp_path / 'out'}, pooled over 1 runs, n = 10: DAgger "
-                                                   f"{k + m} vs {k + m} collisions, only this crashed on 0")  # fmt: skip
-    again = subprocess.run([*command, "--resume", "--more", "300000:4"], capture_output=True, text=True)
-    assert again.returncode == 0 and f"seeds 300000-300003: DAgger {m}/4 collisions" in again.stdout
-
-
-def test_driven_merges_the_reports_episodes_with_mores_and_refuses_a_seed_twice(runs, benchmark_script):
-    report = runs[0].dagger
+    assert not list((tmp_path / "b").rglob("more")), "nothing is written into the other setting's folder"
+    scenario = load_scenario(str(files["a"]))
     with benchmark_script("job_seeds") as module:
-        merged = module.Driven.of(report)
-        assert merged.collided == report.collided_by_seed and merged.speed_mps == report.speed_by_seed()
-        with pytest.raises(module.DriveILError, match="an episode seed driven twice"):
-            module.Driven.of(report, runs[1].dagger)
+        block = module.more_block("300000:4")
+        path = {name: module.more_path(tmp_path / "a", block, scenario, "dagger_round_1",
+                                       module.folder_digest(tmp_path / name / "seed_3" / "policy_1"))
+                for name in ("a", "b")}  # fmt: skip
+        expert_path = module.more_path(
+            tmp_path / "a", block, scenario, "expert", module.the_expert(scenario)[1]
+        )
+    assert path["a"] != path["b"]
+    assert sorted(p.name for p in path["a"].parent.iterdir()) == sorted([path["a"].name, path["b"].name,
+                                                                         expert_path.name])  # fmt: skip
+    driven = {name: load_evaluation(path[name]) for name in path}
+    expert = load_evaluation(expert_path)
+    assert all(
+        sorted(d.collided_by_seed) == [300000, 300001, 300002, 300003] for d in (*driven.values(), expert)
+    )
+    m = {name: sum(d.collided_by_seed.values()) for name, d in driven.items()}
+    speed = sum(driven["a"].speed_by_seed().values()) / 4
+    share = speed / (sum(expert.speed_by_seed().values()) / 4)
+    assert f"network seed 3, seeds 300000-300003: DAgger {m['a']}/4 collisions [" in more.stdout
+    assert f"{speed:.2f} m/s ({share:.1%} of the expert's)" in more.stdout
+    assert (
+        f"against {tmp_path / 'b'}/seed_3, seeds 300000-300003: DAgger {m['b']}/4 collisions" in more.stdout
+    )
+    k = {
+        name: sum(load_run(tmp_path / name / "seed_3").dagger.collided_by_seed.values())
+        for name in ("a", "b")
+    }
+    assert (
+        f"pooled over 1 runs, n = 10: DAgger {k['a'] + m['a']} vs {k['b'] + m['b']} collisions" in more.stdout
+    )
+
+    doc = json.loads(path["a"].read_text())  # read back, not driven again: a changed record shows
+    doc["episodes"][0]["collided"] = not doc["episodes"][0]["collided"]
+    path["a"].write_text(json.dumps(doc))
+    changed = m["a"] + (1 if doc["episodes"][0]["collided"] else -1)
+    again = subprocess.run(command, capture_output=True, text=True)
+    assert again.returncode == 0 and f"seeds 300000-300003: DAgger {changed}/4 collisions" in again.stdout
 
 
 def test_against_a_folder_without_the_seeds_run_is_one_line_before_any_job(tmp_path):
@@ -150,23 +178,28 @@ def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, b
 
 
 @pytest.mark.parametrize(
-    ("arguments", "message"),
+    ("scenario", "arguments", "message"),
     [
-        (["--seeds", "0,x"], "expected comma-separated integers"),
-        (["--seeds", "1,1"], "expected distinct seeds"),
-        (["--seeds", "-1"], "none negative"),
-        (["--seeds", "0", "--more", "300000"], "--more '300000': expected START:COUNT"),
-        (["--seeds", "0", "--more", "300000:0"], "--more '300000:0': expected START:COUNT"),
-        (["--seeds", "0", "--more", "9990:20"], "--more 9990:20: overlaps the training seeds [0, 10000)"),
+        ("highway", ["--seeds", "0,x"], "expected comma-separated integers"),
+        ("highway", ["--seeds", "1,1"], "expected distinct seeds"),
+        ("highway", ["--seeds", "-1"], "none negative"),
+        ("highway", ["--more", "300000"], "--more '300000': expected START:COUNT, two integers"),
         (
-            ["--seeds", "0", "--more", "100700:4"],
-            "--more 100700:4: overlaps the report's seeds [100600, 100800)",
+            "highway",
+            ["--more", "300000:0"],
+            "--more '300000:0': count: Input should be greater than or equal to 1",
         ),
+        ("highway", ["--more", "4294967290:10"], "--more '4294967290:10': range: Value error, [4294967290, "),
+        ("highway", ["--more", "9990:20"], "--more 9990:20: overlaps the training seeds [0, 10000)"),
+        ("highway", ["--more", "100700:4"], "--more 100700:4: overlaps the report's seeds [100600, 100800)"),
+        # merge sets no final_eval_episodes: its report drives eval_episodes seeds
+        ("merge", ["--more", "100010:4"], "--more 100010:4: overlaps the report's seeds [100000, 100050)"),
     ],
 )
-def test_bad_arguments_are_one_line_before_any_job(tmp_path, arguments, message):
+def test_bad_arguments_are_one_line_before_any_job(tmp_path, scenario, arguments, message):
+    seeds = [] if arguments[0] == "--seeds" else ["--seeds", "0"]
     done = subprocess.run(
-        [sys.executable, str(SCRIPT), "highway", *arguments, "--out", str(tmp_path / "out")],
+        [sys.executable, str(SCRIPT), scenario, *seeds, *arguments, "--out", str(tmp_path / "out")],
         capture_output=True, text=True,
     )  # fmt: skip
     assert done.returncode == 2 and message in done.stderr and done.stderr.count("\n") == 1, done.stderr
