@@ -1,9 +1,14 @@
 """Two runs' policies on the seeds both drove: collisions with Wilson intervals, speed, exact McNemar.
 
 Reads two ``eval/<policy>.json`` files that ``drive-il run`` wrote (for example the final DAgger students of
-two runs that differ in one setting and evaluated the same seeds), and pairs them seed by seed.
+two runs that differ in one setting and evaluated the same seeds), or two files of ``drive-il eval --json``
+(any two policies, a student folder among them, on the same ``--seed`` and ``--episodes``), and pairs them
+seed by seed.
 
     python benchmarks/pair_runs.py logs/a/eval/dagger_round_6.json logs/b/eval/dagger_round_6.json
+    drive-il eval highway --policy logs/a/policy_6 --seed 200000 --episodes 600 --json logs/a.json
+    drive-il eval highway --policy logs/b/policy_6 --seed 200000 --episodes 600 --json logs/b.json
+    python benchmarks/pair_runs.py logs/a.json logs/b.json
 """
 
 from __future__ import annotations
@@ -33,14 +38,15 @@ def _load(path: Path) -> tuple[dict[int, bool], float]:
         raise Refused(f"{path}: a folder; give an evaluation file, eval/<policy>.json{hint}")
     try:
         document = json.loads(path.read_text())
-        return {int(e["seed"]): bool(e["collided"]) for e in document["episodes"]}, float(
-            document["summary"]["mean_speed_mps"]
-        )
+        # drive-il run's files nest the summary; drive-il eval --json has its fields at the top, and the rows
+        summary, rows = (document["summary"], document["episodes"]) if "summary" in document else (
+            document, document["per_episode"])  # fmt: skip
+        return {int(e["seed"]): bool(e["collided"]) for e in rows}, float(summary["mean_speed_mps"])
     except OSError as exc:
         raise Refused(f"{path}: cannot read it ({exc.strerror})") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise Refused(
-            f"{path}: not an evaluation file of drive-il run ({type(exc).__name__}: {exc})"
+            f"{path}: not an evaluation file of drive-il run or drive-il eval --json ({type(exc).__name__}: {exc})"
         ) from None
 
 

@@ -99,7 +99,7 @@ def _seeds(scenario, episodes: int, seed: int | None, *, default: str, purpose: 
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from drive_il.evaluation.metrics import summarize
+    from drive_il.evaluation.metrics import episode_rows, summarize
     from drive_il.evaluation.report import summary_table
     from drive_il.policies.registry import policy_factory
     from drive_il.rollout.runner import run_episodes
@@ -117,7 +117,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     _out.print(summary_table([summary]))
     if args.json:
         out = Path(args.json)
-        payload = summary.to_json() | {"seeds": seeds, "drive_il_version": __version__}
+        payload = summary.to_json() | {"seeds": seeds, "drive_il_version": __version__,
+                                       "per_episode": episode_rows(records)}  # fmt: skip
         files.write_json(out, payload, indent=2)
         _out.print(f"wrote {out}")
     return 0
@@ -382,7 +383,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=int, default=None, help="first seed; default: the scenario's evaluation seeds"
     )
     add_executor_options(evaluate, workers=1)
-    evaluate.add_argument("--json", metavar="OUT", help="also write the metrics as JSON")
+    evaluate.add_argument(
+        "--json", metavar="OUT", help="also write the metrics, and every episode's row, as JSON"
+    )
     evaluate.set_defaults(run=_cmd_eval)
 
     collect = commands.add_parser("collect", help="drive episodes and record them, expert-labelled, to MCAP")

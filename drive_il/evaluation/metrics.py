@@ -46,6 +46,27 @@ def episode_progress_m(record: EpisodeRecord) -> float:
     return route_progress_m(record.position_m, record.time_s, first_event_s(record, EventKind.OFF_ROUTE))
 
 
+def episode_rows(records: Sequence[EpisodeRecord]) -> list[dict]:
+    """One JSON row per episode (the ``episodes`` of an evaluation file): what pairing by seed reads.
+
+    ``return`` is the backend's reward summed; measures of an error episode are NaN, with its ``error``.
+    """
+    return [
+        {
+            "seed": r.seed,
+            "collided": r.collided,
+            "offroad": bool(r.offroad.any()),
+            "mean_speed_mps": float(r.speed_mps.mean()),
+            "progress_m": episode_progress_m(r),
+            "return": float(r.reward.sum()),
+            "min_ttc_s": float(r.ttc_s.min()),
+            "steps": r.steps,
+            "error": r.error,
+        }
+        for r in records
+    ]
+
+
 def destination_reached(records: Sequence[EpisodeRecord]) -> tuple[int, int]:
     """``(reached, trials)``: episodes with a DESTINATION event among those driven towards a destination."""
     towards = [r for r in records if r.destination]

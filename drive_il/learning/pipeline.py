@@ -32,8 +32,7 @@ from drive_il import __version__
 from drive_il.config import DAggerConfig, Scenario
 from drive_il.config_query import QueryMode
 from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_time_document, time_decisions
-from drive_il.evaluation.metrics import episode_progress_m, summarize
-from drive_il.evaluation.records import EpisodeRecord
+from drive_il.evaluation.metrics import episode_rows, summarize
 from drive_il.evaluation.run_folder import Episode
 from drive_il.evaluation.typed_json import parse
 from drive_il.jobs import files
@@ -51,23 +50,6 @@ from drive_il.rollout.executors import Executor, InProcess
 from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 from drive_il.seed_plan import HOLDOUT_EPISODES, check_plan, main_job_plan
-
-
-def episode_rows(records: list[EpisodeRecord]) -> list[dict]:
-    return [
-        {
-            "seed": r.seed,
-            "collided": r.collided,
-            "offroad": bool(r.offroad.any()),
-            "mean_speed_mps": float(r.speed_mps.mean()),
-            "progress_m": episode_progress_m(r),
-            "return": float(r.reward.sum()),
-            "min_ttc_s": float(r.ttc_s.min()),
-            "steps": r.steps,
-            "error": r.error,
-        }
-        for r in records
-    ]
 
 
 def evaluate(

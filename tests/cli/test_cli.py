@@ -111,6 +111,10 @@ def test_eval_autopilot_writes_json(tmp_path: Path):
     assert report["seeds"] == [7, 8]
     assert 5.0 < report["mean_speed_mps"] < 40.0
     assert report["progress_m"] > 50.0
+    rows = report["per_episode"]
+    assert [row["seed"] for row in rows] == [7, 8] and all(row["error"] == "" for row in rows)
+    assert sum(row["mean_speed_mps"] for row in rows) / 2 == pytest.approx(report["mean_speed_mps"])
+    assert sum(row["collided"] for row in rows) / 2 == report["collision_rate"]
 
 
 @pytest.mark.parametrize("episodes", ["0", "-3"])

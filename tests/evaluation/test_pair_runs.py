@@ -37,3 +37,22 @@ def test_a_run_folder_or_another_file_is_one_line(tmp_path):
     other = run(good, tmp_path / "job.json")
     assert other.returncode == 2 and "job.json: not an evaluation file of drive-il run" in other.stderr
     assert "Traceback" not in other.stderr
+
+
+def test_two_files_of_drive_il_eval_are_paired_too(tmp_path):
+    """Any two policies on the same seeds: the files of ``drive-il eval --json``, real episodes."""
+    files = []
+    for policy in ("autopilot", "expert"):
+        files.append(tmp_path / f"{policy}.json")
+        done = subprocess.run([sys.executable, "-m", "drive_il.cli.main", "eval", "highway", "--policy", policy,
+                               "--seed", "200000", "--episodes", "2", "--json", str(files[-1])],
+                              capture_output=True, text=True)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    speeds = [json.loads(f.read_text())["mean_speed_mps"] for f in files]
+    done = run(*files)
+    assert done.returncode == 0, done.stderr
+    assert f"0/2 collisions [0.0, 65.8], {speeds[0]:.2f} m/s" in done.stdout, (
+        "the autopilot does not crash here"
+    )
+    assert f"{speeds[1]:.2f} m/s" in done.stdout and speeds[0] != speeds[1]
+    assert "n = 2: only the first crashed on 0" in done.stdout
