@@ -21,8 +21,9 @@ another by 9 against 17 crashes of 600 (README, status).
 with ``--against``, the other setting's, in this scenario's world), and pairs over them too; the expert
 drives them once, for the speed the students' is a share of. Everything it drives is kept in
 ``OUT/more/START_COUNT/``, named by a hash of the world and of the student's files, so that a second call
-reads back what the same student drove in the same world, and nothing else. Why: a report's 200 episodes per run cannot tell two settings a few
-crashes in 600 apart, and the job's evaluation seeds cannot grow without the runs being made again.
+reads back what the same student drove in the same world, and nothing else. Why: a report's 200 episodes
+per run cannot tell two settings a few crashes in 600 apart, and the job's evaluation seeds cannot grow
+without the runs being made again.
 They must be validation seeds beyond the report's: neither the training seeds nor the ones it drove.
 
     python benchmarks/job_seeds.py logs/variant.yaml --seeds 0,1,2 --out logs/variant --against logs/job-seeds \
@@ -205,18 +206,29 @@ def folder_digest(folder: Path) -> str:
     return digest.hexdigest()
 
 
-def final_student(run_dir: Path, run: Run) -> tuple[Evaluated, str]:
-    """The run's final DAgger student as the job evaluates it, and the digest of its folder."""
+@dataclass(frozen=True)
+class Driver:
+    """A policy ``--more`` drives: as the job evaluates it, what identifies it, and where it came from."""
+
+    policy: Evaluated
+    identity: str
+    """Its files' digest (a student) or its settings (the expert): with the world, the cache key."""
+    source: str
+    """Its folder, or ``expert``: what the progress lines name."""
+
+
+def final_student(run_dir: Path, run: Run) -> Driver:
+    """The run's final DAgger student as the job evaluates it, identified by its folder's digest."""
     number, labels, result = run.dagger_rounds()[-1]
     folder = run_dir / f"policy_{number}"
-    return Evaluated(result.name, student_factory(folder), labels, result.networks), folder_digest(folder)
+    return Driver(Evaluated(result.name, student_factory(folder), labels, result.networks), folder_digest(folder),
+                  str(folder))  # fmt: skip
 
 
-def the_expert(scenario: Scenario) -> tuple[Evaluated, str]:
-    """The expert, and what it plans with (the world hash keys the rest)."""
-    return Evaluated("expert", policy_factory("expert")), json.dumps(
-        scenario.model_dump(mode="json", include={"expert", "cost"}), sort_keys=True
-    )
+def the_expert(scenario: Scenario) -> Driver:
+    """The expert, identified by what it plans with (the world hash keys the rest)."""
+    settings = json.dumps(scenario.model_dump(mode="json", include={"expert", "cost"}), sort_keys=True)
+    return Driver(Evaluated("expert", policy_factory("expert")), settings, "expert")
 
 
 def more_path(out: Path, block: SeedRange, scenario: Scenario, name: str, identity: str) -> Path:
@@ -229,13 +241,18 @@ def more_path(out: Path, block: SeedRange, scenario: Scenario, name: str, identi
 
 
 def drive_more(
-    out: Path, block: SeedRange, scenario: Scenario, executor: Executor, policy: Evaluated, identity: str
+    out: Path, block: SeedRange, scenario: Scenario, executor: Executor, driver: Driver
 ) -> PolicyResult:
-    """``policy`` on ``block`` in this scenario's world, read back from :func:`more_path` if driven already."""
-    path = more_path(out, block, scenario, policy.name, identity)
+    """``driver``'s policy on ``block`` in this scenario's world, read back from :func:`more_path` if driven already.
+
+    Driving says so, with a heartbeat every 30 s: a block of 600 seeds takes a minute or more per policy.
+    """
+    policy = driver.policy
+    path = more_path(out, block, scenario, policy.name, driver.identity)
     if not path.is_file():
+        print(f"--more: {driver.source} on {block.count} seeds from {block.start}, into {path}", flush=True)
         evaluate(scenario, policy.factory, path.stem, policy.labels, block.seeds(), path.parent, executor,
-                 networks=policy.networks)  # fmt: skip
+                 on_event=print, networks=policy.networks)  # fmt: skip
     return load_evaluation(path)
 
 
@@ -249,14 +266,14 @@ def drive_blocks(
     others: Mapping[int, Run] | None,
 ) -> tuple[PolicyResult, dict[int, PolicyResult], dict[int, PolicyResult]]:
     """The expert, each run's final DAgger student and each other run's on ``block``, in this world."""
-    expert = drive_more(out, block, scenario, executor, *the_expert(scenario))
+    expert = drive_more(out, block, scenario, executor, the_expert(scenario))
     mine = {
-        k: drive_more(out, block, scenario, executor, *final_student(out / f"seed_{k}", r))
+        k: drive_more(out, block, scenario, executor, final_student(out / f"seed_{k}", r))
         for k, r in runs.items()
     }
     theirs = {}
     for k, run in (others or {}).items():
-        theirs[k] = drive_more(out, block, scenario, executor, *final_student(other_dir / f"seed_{k}", run))
+        theirs[k] = drive_more(out, block, scenario, executor, final_student(other_dir / f"seed_{k}", run))
     return expert, mine, theirs
 
 
@@ -338,11 +355,11 @@ def main() -> int:
                 runs[seed] = load_run(out)
             if others is not None:
                 check_same_report(runs, others, str(args.against))
-            if block is not None:
-                expert, more, more_others = drive_blocks(args.out, block, scenario, executor, runs, args.against,
-                                                         others)  # fmt: skip
-            else:
-                more, more_others = {}, {}
+            expert, more, more_others = (
+                drive_blocks(args.out, block, scenario, executor, runs, args.against, others)
+                if block is not None
+                else (None, {}, {})
+            )
         lines = summary(runs) + (more_summary(more, expert, block) if block else [])
         if others:
             if block is not None:

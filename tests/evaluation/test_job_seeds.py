@@ -84,7 +84,7 @@ def test_more_drives_both_settings_students_into_out_each_under_its_own_key(tmp_
                                        module.folder_digest(tmp_path / name / "seed_3" / "policy_1"))
                 for name in ("a", "b")}  # fmt: skip
         expert_path = module.more_path(
-            tmp_path / "a", block, scenario, "expert", module.the_expert(scenario)[1]
+            tmp_path / "a", block, scenario, "expert", module.the_expert(scenario).identity
         )
     assert path["a"] != path["b"]
     assert sorted(p.name for p in path["a"].parent.iterdir()) == sorted([path["a"].name, path["b"].name,
