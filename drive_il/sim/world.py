@@ -114,6 +114,32 @@ class VehicleStates:
     def __len__(self) -> int:
         return int(self.id.shape[0])
 
+    def take(self, rows: np.ndarray) -> VehicleStates:
+        """The vehicles at ``rows`` (an index array), in that order; the ego only if ``rows`` starts with 0."""
+        return VehicleStates(
+            **{
+                f.name: getattr(self, f.name).take(rows) if f.name == "idm" else getattr(self, f.name)[rows]
+                for f in fields(self)
+            }
+        )
+
+    def extended(self, more: VehicleStates) -> VehicleStates:
+        """These vehicles, then ``more``'s, in that order."""
+        idm = IDMParameters(
+            **{
+                f.name: np.concatenate([getattr(self.idm, f.name), getattr(more.idm, f.name)])
+                for f in fields(self.idm)
+            }
+        )
+        return VehicleStates(
+            **{
+                f.name: idm
+                if f.name == "idm"
+                else np.concatenate([getattr(self, f.name), getattr(more, f.name)])
+                for f in fields(self)
+            }
+        )
+
     @property
     def velocity_mps(self) -> np.ndarray:
         """``(N, 2)`` world-frame velocity [m/s]."""

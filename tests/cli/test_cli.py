@@ -92,8 +92,8 @@ def test_unknown_policy_is_a_user_error():
     result = drive_il("eval", "highway", "--policy", "autopilt", "--episodes", "1")
     assert result.returncode == 2
     assert result.stderr.strip() == (
-        "--policy: unknown policy 'autopilt' (did you mean 'autopilot'?); available: autopilot, expert, lookahead, "
-        "or a student folder, or module:function"
+        "--policy: unknown policy 'autopilt' (did you mean 'autopilot'?); available: autopilot, expert, "
+        "expert-on-sensor, lookahead, or a student folder, or module:function"
     )
 
 
