@@ -19,6 +19,7 @@ from drive_il.evaluation.metrics import wilson_interval
 from drive_il.evaluation.paired import Comparison, compare_collisions, compare_means
 from drive_il.evaluation.run_folder import PolicyResult, Run
 from drive_il.evaluation.tables import num, ok, pct, rate_ci, takeover_rate, timings
+from drive_il.experts.on_sensor import NAME as EXPERT_ON_SENSOR
 
 # The bar a final DAgger student must clear, relative to the expert it imitates.
 BAR_COLLISION_FACTOR, BAR_COLLISION_FLOOR, BAR_SPEED_FRACTION = 2.0, 0.03, 0.90
@@ -43,9 +44,10 @@ def pair_tests(a: PolicyResult, b: PolicyResult) -> list[Comparison]:
 
 
 def comparisons(run: Run) -> list[Comparison]:
-    """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert."""
-    expert = run.policies.get("expert")
-    pairs = [(run.dagger, run.bc), (run.dagger, expert), (run.bc, expert)]
+    """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert, then DAgger vs
+    the expert's planner on the student's information."""
+    expert, on_sensor = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR)
+    pairs = [(run.dagger, run.bc), (run.dagger, expert), (run.bc, expert), (run.dagger, on_sensor)]
     return [c for a, b in pairs if a is not None and b is not None and a is not b for c in pair_tests(a, b)]
 
 
@@ -225,6 +227,31 @@ def _realizability(run: Run) -> str | None:
     return text
 
 
+def _expert_on_sensor(run: Run) -> str | None:
+    """The realizability gap from the expert's side: its planner on the student's information, and the
+    final DAgger student against it on their shared seeds."""
+    e, o, d = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR), run.dagger
+    if (
+        e is None
+        or o is None
+        or not ok(o.summary.collision_rate, o.summary.mean_speed_mps, e.summary.mean_speed_mps)
+    ):
+        return None
+    text = (
+        f"The expert's planner on the student's information ({EXPERT_ON_SENSOR}: only what the student's sensor "
+        f"reports, noisy and with missed detections, the other cars' intentions unknown) collides in "
+        f"{rate_ci(o.summary.collision_rate, o.ci95.collision_rate)} of {len(o.driven)} episodes at "
+        f"{pct(safe_ratio(o.summary.mean_speed_mps, e.summary.mean_speed_mps), 0)} of the expert's speed: what "
+        "the expert's privilege is worth to the planner itself."
+    )
+    c = None if d is None else compare_collisions(d.name, o.name, d.collided_by_seed, o.collided_by_seed)
+    if c is not None and c.n > 0:
+        text += " " + _mcnemar_sentence(c, "DAgger", "the planner on the student's information").replace(
+            "Paired on", "The final DAgger student against it, paired on", 1
+        )
+    return text
+
+
 def text_labels(labels: int | None) -> str:
     return "labels not recorded" if labels is None else f"{labels} labels"
 
@@ -283,7 +310,7 @@ def _decision_time(run: Run) -> str | None:
 
 
 FINDINGS: tuple[Callable[[Run], str | None], ...] = (
-    _dagger_vs_bc, _bar, _students_vs_expert, _realizability, _takeovers, _decision_time,
+    _dagger_vs_bc, _bar, _students_vs_expert, _realizability, _expert_on_sensor, _takeovers, _decision_time,
 )  # fmt: skip
 
 

@@ -267,7 +267,7 @@ def _order(name: str) -> tuple:
     for rank, pattern in ((2, _BC), (3, _DAGGER)):
         if m := pattern.fullmatch(name):
             return (rank, int(m[1]), name)
-    return ({"expert": 0, "autopilot": 1}.get(name, 4), 0, name)
+    return ({"expert": 0, "expert-on-sensor": 1, "autopilot": 1}.get(name, 4), 0, name)
 
 
 def _listed(run_dir: Path, meta: RunMeta) -> tuple[list[Path], list[Path]]:

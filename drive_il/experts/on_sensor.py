@@ -27,6 +27,8 @@ from drive_il.rollout.decision import Decision, Driver
 from drive_il.sensors.revealed import STUDENTS_VIEW, OneFrameTracker, Reveal, reveal
 from drive_il.sim.world import World
 
+NAME = "expert-on-sensor"
+"""The policy's name: in the registry, in a job's evaluations and in its report."""
 REVEAL_STREAM = 5
 """Index of the revealed view's RNG stream in the episode seed's SeedSequence (the sensor's is 1)."""
 
@@ -43,7 +45,7 @@ class ExpertOnSensor(Policy):
         sensor: KinematicsSensorConfig,
         decision_dt_s: float,
         what: Reveal = STUDENTS_VIEW,
-        name: str = "expert-on-sensor",
+        name: str = NAME,
     ) -> None:
         self.expert, self.sensor, self.what, self.name = expert, sensor, what, name
         self._tracker = OneFrameTracker(decision_dt_s=decision_dt_s)
@@ -67,12 +69,17 @@ class ExpertOnSensor(Policy):
         return Decision(action=decision.action, driver=Driver.EXPERT, label=decision.label)
 
 
+def plans_on_sensor(scenario: Scenario) -> bool:
+    """Whether :func:`make_expert_on_sensor` can drive ``scenario``: its student sensor is an object list."""
+    return isinstance(scenario.sensor, KinematicsSensorConfig)
+
+
 def make_expert_on_sensor(scenario: Scenario, *, what: Reveal = STUDENTS_VIEW) -> ExpertOnSensor:
     """The scenario's expert on its student sensor; refused unless that sensor is a kinematics object list."""
     sensor = scenario.sensor
     if not isinstance(sensor, KinematicsSensorConfig):
         raise PolicyError(
-            f"expert-on-sensor: needs a kinematics sensor (an object list to plan on); "
+            f"{NAME}: needs a kinematics sensor (an object list to plan on); "
             f"scenario {scenario.name} uses {sensor.type.value}"
         )
     return ExpertOnSensor(

@@ -35,6 +35,8 @@ from drive_il.evaluation.decision_time import DECISION_TIME_EPISODES, decision_t
 from drive_il.evaluation.metrics import episode_rows, summarize
 from drive_il.evaluation.run_folder import Episode
 from drive_il.evaluation.typed_json import parse
+from drive_il.experts.on_sensor import NAME as EXPERT_ON_SENSOR
+from drive_il.experts.on_sensor import plans_on_sensor
 from drive_il.jobs import files
 from drive_il.jobs.folder import JobFolder
 from drive_il.learning.bc import train_student
@@ -210,6 +212,8 @@ def _run(scenario: Scenario, out_dir: Path, job: JobFolder, executor: Executor, 
         Evaluated("expert", policy_factory("expert")),
         Evaluated("autopilot", policy_factory("autopilot")),
     ]
+    if plans_on_sensor(scenario):  # the realizability gap from the expert's side, on the quick seeds (cheap)
+        jobs.append(Evaluated(EXPERT_ON_SENSOR, policy_factory(EXPERT_ON_SENSOR)))
     jobs += [
         Evaluated(name, student_factory(folder), labels, len(Student.load(folder).members))
         for name, folder, labels in students

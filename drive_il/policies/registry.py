@@ -10,6 +10,7 @@ from pathlib import Path
 from drive_il.config import Scenario
 from drive_il.errors import PolicyError
 from drive_il.experts.factory import make_expert
+from drive_il.experts.on_sensor import NAME as EXPERT_ON_SENSOR
 from drive_il.experts.on_sensor import make_expert_on_sensor
 from drive_il.policies.autopilot import Autopilot
 from drive_il.policies.base import Policy
@@ -21,7 +22,7 @@ _BUILTIN: dict[str, Callable[[Scenario], Policy]] = {
     "autopilot": lambda scenario: Autopilot(),
     "lookahead": lambda scenario: LookaheadPolicy.for_scenario(scenario),
     "expert": lambda scenario: make_expert(scenario),
-    "expert-on-sensor": lambda scenario: make_expert_on_sensor(scenario),
+    EXPERT_ON_SENSOR: lambda scenario: make_expert_on_sensor(scenario),
 }
 
 

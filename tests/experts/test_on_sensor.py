@@ -7,7 +7,7 @@ import pytest
 from drive_il.config import LidarSensorConfig, Scenario
 from drive_il.errors import PolicyError
 from drive_il.experts.factory import make_expert
-from drive_il.experts.on_sensor import ExpertOnSensor, make_expert_on_sensor
+from drive_il.experts.on_sensor import ExpertOnSensor, make_expert_on_sensor, plans_on_sensor
 from drive_il.policies.registry import policy_factory
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
@@ -50,5 +50,6 @@ def test_on_the_students_view_it_drives_reproducibly_and_otherwise(scenario):
 
 def test_refuses_a_sensor_that_is_not_an_object_list(scenario):
     lidar = scenario.model_copy(update={"sensor": LidarSensorConfig()})
+    assert plans_on_sensor(scenario) and not plans_on_sensor(lidar)  # the main job evaluates it only then
     with pytest.raises(PolicyError, match=r"expert-on-sensor: needs a kinematics sensor .* uses lidar"):
         make_expert_on_sensor(lidar)

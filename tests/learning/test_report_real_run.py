@@ -84,6 +84,22 @@ def test_metrics_json_keeps_its_keys_and_adds_paired_comparisons(real_run):
     assert (d.name, "expert", "collision_rate") in tests
 
 
+def test_the_expert_on_the_students_information_is_evaluated_paired_and_found(real_run):
+    run = load_run(real_run)
+    on_sensor = run.policies["expert-on-sensor"]
+    assert len(on_sensor.driven) == EVAL and on_sensor.networks is None
+    tests = {
+        (c["a"], c["b"], c["metric"])
+        for c in json.loads((real_run / "metrics.json").read_text())["comparisons"]
+    }
+    assert (run.dagger.name, "expert-on-sensor", "collision_rate") in tests
+    (finding,) = [f for f in _section(real_run, "Findings").splitlines() if "expert-on-sensor" in f]
+    assert re.search(
+        r"collides in \d+\.\d% \[\d+\.\d, \d+\.\d%\] of 2 episodes at \d+% of the expert's speed", finding
+    )
+    assert f"The final DAgger student against it, paired on the {EVAL} seeds both drove" in finding
+
+
 def test_every_rate_in_the_policy_table_and_findings_has_its_interval(real_run):
     rows = [
         line.split(" | ") for line in _section(real_run, "Policies").splitlines() if line.startswith("| ")
