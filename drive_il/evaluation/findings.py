@@ -47,7 +47,13 @@ def comparisons(run: Run) -> list[Comparison]:
     """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert, then DAgger vs
     the expert's planner on the student's information."""
     expert, on_sensor = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR)
-    pairs = [(run.dagger, run.bc), (run.dagger, expert), (run.bc, expert), (run.dagger, on_sensor)]
+    pairs = [
+        (run.dagger, run.bc),
+        (run.dagger, expert),
+        (run.bc, expert),
+        (on_sensor, expert),
+        (run.dagger, on_sensor),
+    ]
     return [c for a, b in pairs if a is not None and b is not None and a is not b for c in pair_tests(a, b)]
 
 
@@ -55,7 +61,7 @@ def _find(found: list[Comparison], a: str, b: str, metric: str) -> Comparison | 
     return next((c for c in found if (c.a, c.b, c.metric) == (a, b, metric)), None)
 
 
-def _mcnemar_sentence(c: Comparison, label_a: str, label_b: str) -> str:
+def _mcnemar_sentence(c: Comparison, label_a: str, label_b: str, *, lead: str = "Paired") -> str:
     if c.only_a == c.only_b == 0:
         verdict = "no seed where only one collided, so no difference to test"
     elif c.significant:
@@ -64,7 +70,7 @@ def _mcnemar_sentence(c: Comparison, label_a: str, label_b: str) -> str:
     else:
         verdict = f"not significant at 5%: these {c.n} seeds do not show a difference in collisions"
     return (
-        f"Paired on the {c.n} seeds both drove: only {label_a} collided on {c.only_a}, only {label_b} on "
+        f"{lead} on the {c.n} seeds both drove: only {label_a} collided on {c.only_a}, only {label_b} on "
         f"{c.only_b}; exact McNemar p = {c.p_value:.3g}: {verdict}."
     )
 
@@ -228,26 +234,35 @@ def _realizability(run: Run) -> str | None:
 
 
 def _expert_on_sensor(run: Run) -> str | None:
-    """The realizability gap from the expert's side: its planner on the student's information, and the
-    final DAgger student against it on their shared seeds."""
+    """The realizability gap from the expert's side: its planner on the student's information against the
+    expert, then the final DAgger student against it, each on the seeds both drove (the planner drives only
+    the quick seeds, the expert and the final students the final ones)."""
     e, o, d = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR), run.dagger
-    if (
-        e is None
-        or o is None
-        or not ok(o.summary.collision_rate, o.summary.mean_speed_mps, e.summary.mean_speed_mps)
-    ):
+    if e is None or o is None:
         return None
+    vs_expert = compare_collisions(o.name, e.name, o.collided_by_seed, e.collided_by_seed)
+    shared = sorted(set(o.speed_by_seed()) & set(e.speed_by_seed()))
+    if vs_expert.n == 0 or not shared:
+        return None
+    speed = safe_ratio(
+        float(np.mean([o.speed_by_seed()[s] for s in shared])),
+        float(np.mean([e.speed_by_seed()[s] for s in shared])),
+    )
     text = (
         f"The expert's planner on the student's information ({EXPERT_ON_SENSOR}: only what the student's sensor "
         f"reports, noisy and with missed detections, the other cars' intentions unknown) collides in "
-        f"{rate_ci(o.summary.collision_rate, o.ci95.collision_rate)} of {len(o.driven)} episodes at "
-        f"{pct(safe_ratio(o.summary.mean_speed_mps, e.summary.mean_speed_mps), 0)} of the expert's speed: what "
-        "the expert's privilege is worth to the planner itself."
+        f"{rate_ci(vs_expert.value_a, vs_expert.ci95_a)} of {vs_expert.n} episodes, the expert in "
+        f"{rate_ci(vs_expert.value_b, vs_expert.ci95_b)} of the same, at {pct(speed, 0)} of the expert's speed on "
+        "them: what the expert's privilege is worth to the planner itself. "
+        + _mcnemar_sentence(vs_expert, "the planner on the student's information", "the expert")
     )
     c = None if d is None else compare_collisions(d.name, o.name, d.collided_by_seed, o.collided_by_seed)
     if c is not None and c.n > 0:
-        text += " " + _mcnemar_sentence(c, "DAgger", "the planner on the student's information").replace(
-            "Paired on", "The final DAgger student against it, paired on", 1
+        text += " " + _mcnemar_sentence(
+            c,
+            "DAgger",
+            "the planner on the student's information",
+            lead="The final DAgger student against it, paired",
         )
     return text
 

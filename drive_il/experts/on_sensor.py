@@ -6,7 +6,7 @@ their intentions unknown, a one-frame tracker to bridge a missed detection. It i
 collisions against the expert's on the same seeds say how much of the expert's quality rests on what the
 student cannot see, and :class:`~drive_il.sensors.revealed.Reveal` tells the limits apart
 (``benchmarks/expert_on_sensor.py``). A student that crashes less than it has learned more than a
-memoryless planner on its own inputs would know; one that crashes more is short of what its inputs allow.
+planner on its own inputs (with a one-frame tracker) makes of them; one that crashes more is short of what its inputs allow.
 
 Its random draws come from their own stream of the episode seed, so the student's sensor draws, and every
 other policy's, stay as they are. Latency is the sensor's: with ``latency_steps`` L it plans on the view

@@ -12,13 +12,18 @@ What is kept follows the sensor (:class:`Reveal` switches each limit off, to tel
 
 - each other vehicle is missed with probability ``dropout``, then the ``vehicles`` nearest within
   ``range_m`` (true centre distance) are reported, as the sensor selects its rows;
-- their positions get the sensor's Gaussian ``position_noise_m`` on each axis (and their lane
-  coordinates with it), their speeds ``velocity_noise_mps``; headings and lanes stay exact (the
+- their positions get the sensor's Gaussian ``position_noise_m`` along and across their lane (their
+  lane coordinates with it), their speeds ``velocity_noise_mps``; headings and lanes stay exact (the
   sensor's lateral velocity tells a lane change, and 0.5 m of noise rarely moves a car across a 4 m lane);
-- their intentions are unknown: target lane their own, target speed and IDM desired speed NaN (the
-  planner's prediction then holds their speed), the other IDM/MOBIL parameters the mean of the
-  world's other vehicles (a population prior: the same for every car), routes unknown;
-- the ego keeps its own state and route: its odometry and its plan are its own.
+- their intentions are unknown: target lane their own, target speed unknown, IDM desired speed their
+  measured speed, the other IDM/MOBIL parameters the mean of the world's other vehicles (a population
+  prior: the same for every car), routes unknown, and never a crashed flag;
+- the ego keeps its own state and route, exactly: its plan is its own.
+
+What it still knows that the student does not, so that its figures are a bound of its kind and not the
+student's exact information: the ego's own speed and lateral offset without noise, other cars' headings,
+lengths and widths, the whole lane map (the student gets the lanes to either side), and, in the tracker,
+which car is which (true ids, where the student's tracker must associate detections).
 
 A one-frame tracker (:class:`OneFrameTracker`) keeps a vehicle reported at the last decision and
 missed now, moved on at its reported velocity, as the student's ``tracked_lane_slots`` do.
@@ -53,7 +58,7 @@ class Reveal:
 
 
 STUDENTS_VIEW = Reveal()
-"""Every limit of the student's sensor, and its tracker: what the student knows."""
+"""Every limit of the student's sensor, and its tracker: what the student knows of the other cars."""
 
 
 def reveal(
@@ -62,26 +67,31 @@ def reveal(
     """``world`` cut down to what ``sensor`` reports of it (module docstring): the ego, then the reported
     vehicles nearest first.
 
-    Random draws, always made in this order whatever ``what`` says (so that switching one limit off
-    leaves the others' draws as they were): one uniform per other vehicle (dropout), then
-    ``(1 + K', 2)`` normals for positions and ``1 + K'`` for speeds, K' the vehicles reported.
+    Random draws, the same whatever ``what`` says (so that lifting one limit leaves the others' draws, this
+    decision's and the next ones', as they were): one uniform per other vehicle (dropout), then three normals
+    per vehicle (along its lane, across it, speed), used by the vehicles reported.
     """
     v = world.vehicles
     offsets_m, _ = others_in_ego_frame(world)
     visible = rng.random(len(offsets_m)) >= (sensor.dropout if what.dropout else 0.0)
+    normals = rng.standard_normal((len(v), 3))
     count, range_m = (sensor.vehicles, sensor.range_m) if what.nearest else (len(offsets_m), np.inf)
     chosen = nearest_visible(np.hypot(offsets_m[:, 0], offsets_m[:, 1]), visible, range_m, count)
     rows = np.concatenate([[EGO_INDEX], 1 + chosen]).astype(np.int64)
-    position_noise = rng.standard_normal((len(rows), 2)) * (sensor.position_noise_m if what.noise else 0.0)
-    speed_noise = rng.standard_normal(len(rows)) * (sensor.velocity_noise_mps if what.noise else 0.0)
-    position_noise[EGO_INDEX], speed_noise[EGO_INDEX] = 0.0, 0.0  # the ego's own state is its odometry
+    scale = np.array([sensor.position_noise_m, sensor.position_noise_m, sensor.velocity_noise_mps])
+    noise = normals[rows] * (scale if what.noise else 0.0)
+    noise[EGO_INDEX] = 0.0  # the ego's own state is its odometry (the student's is noisy: module docstring)
     seen = v.take(rows)
+    along, across = noise[:, 0], noise[:, 1]
+    heading = seen.lane_heading_rad  # noise along and across each car's own lane, in the world frame too
+    shift = np.stack([along * np.cos(heading) - across * np.sin(heading),
+                      along * np.sin(heading) + across * np.cos(heading)], axis=1)  # fmt: skip
     seen = replace(
         seen,
-        position_m=seen.position_m + position_noise,
-        lane_longitudinal_m=seen.lane_longitudinal_m + position_noise[:, 0],
-        lateral_offset_m=seen.lateral_offset_m + position_noise[:, 1],
-        speed_mps=seen.speed_mps + speed_noise,
+        position_m=seen.position_m + shift,
+        lane_longitudinal_m=seen.lane_longitudinal_m + along,
+        lateral_offset_m=seen.lateral_offset_m + across,
+        speed_mps=seen.speed_mps + noise[:, 2],
     )
     routes = tuple(world.routes[r] for r in rows) if world.routes else ()
     if what.hide_intentions:
@@ -91,17 +101,28 @@ def reveal(
 
 
 def _without_intentions(seen: VehicleStates, *, population: IDMParameters) -> VehicleStates:
-    """``seen`` with every other vehicle's intentions unknown (module docstring); the ego's kept."""
+    """``seen`` with every other vehicle's intentions unknown (module docstring); the ego's kept.
+
+    The desired speed becomes the measured speed (a car is taken to want the speed it drives), not NaN: the
+    prediction's IDM is then whole, braking for a leader included, where NaN would predict no acceleration
+    at all. The crashed flag is cleared: the sensor reports none.
+    """
     others = np.arange(len(seen)) != EGO_INDEX
-    target_lane = np.where(others, seen.lane_id, seen.target_lane_id).astype(seen.target_lane_id.dtype)
-    target_speed = np.where(others, np.nan, seen.target_speed_mps)
-    idm = {}
-    for f in fields(seen.idm):
-        known = getattr(population, f.name)
-        prior = float(np.nanmean(known)) if np.isfinite(known).any() else np.nan
-        unknown = np.nan if f.name == "desired_speed_mps" else prior
-        idm[f.name] = np.where(others, unknown, getattr(seen.idm, f.name))
-    return replace(seen, target_lane_id=target_lane, target_speed_mps=target_speed, idm=IDMParameters(**idm))
+
+    def unknown(name: str, column: np.ndarray) -> np.ndarray:
+        if name == "desired_speed_mps":
+            return np.where(others, seen.speed_mps, column)
+        known = getattr(population, name)
+        return np.where(others, float(np.nanmean(known)) if np.isfinite(known).any() else np.nan, column)
+
+    idm = replace(seen.idm, **{f.name: unknown(f.name, getattr(seen.idm, f.name)) for f in fields(seen.idm)})
+    return replace(
+        seen,
+        target_lane_id=np.where(others, seen.lane_id, seen.target_lane_id).astype(seen.target_lane_id.dtype),
+        target_speed_mps=np.where(others, np.nan, seen.target_speed_mps),
+        crashed=np.where(others, False, seen.crashed),
+        idm=idm,
+    )
 
 
 class OneFrameTracker:

@@ -92,10 +92,20 @@ def test_the_expert_on_the_students_information_is_evaluated_paired_and_found(re
         (c["a"], c["b"], c["metric"])
         for c in json.loads((real_run / "metrics.json").read_text())["comparisons"]
     }
-    assert (run.dagger.name, "expert-on-sensor", "collision_rate") in tests
+    assert {
+        ("expert-on-sensor", "expert", "collision_rate"),
+        (run.dagger.name, "expert-on-sensor", "collision_rate"),
+    } <= tests
     (finding,) = [f for f in _section(real_run, "Findings").splitlines() if "expert-on-sensor" in f]
+    rate = r"\d+\.\d% \[\d+\.\d, \d+\.\d%\]"
+    # both rates on the EVAL seeds both drove (the expert drove FINAL), the speed on them too
     assert re.search(
-        r"collides in \d+\.\d% \[\d+\.\d, \d+\.\d%\] of 2 episodes at \d+% of the expert's speed", finding
+        rf"collides in {rate} of {EVAL} episodes, the expert in {rate} of the same, at \d+% of the expert's speed on them",
+        finding,
+    )
+    assert (
+        f"Paired on the {EVAL} seeds both drove: only the planner on the student's information collided on"
+        in finding
     )
     assert f"The final DAgger student against it, paired on the {EVAL} seeds both drove" in finding
 

@@ -59,8 +59,26 @@ def test_the_students_view_keeps_its_k_nearest_in_range_noisy_and_without_intent
     assert np.allclose(v.lane_longitudinal_m - v.position_m[:, 0], 0.0)  # lane coordinates moved with it
     assert 0 < np.abs(v.speed_mps[1:] - 25.0).max() < 5 * sensor.velocity_noise_mps
     assert (v.target_lane_id[1:] == v.lane_id[1:]).all() and np.isnan(v.target_speed_mps[1:]).all()
-    assert np.isnan(v.idm.desired_speed_mps).all()  # the prediction holds their speed
+    assert np.array_equal(v.idm.desired_speed_mps[1:], v.speed_mps[1:])  # taken to want what they drive
     assert np.allclose(v.idm.time_headway_s[1:], 1.5)  # the mean of the world's six others: a prior
+
+
+def test_a_crashed_car_is_not_reported_as_crashed(make_world):
+    world = _world(make_world)
+    world = replace(world, vehicles=replace(world.vehicles, crashed=np.array([False, True, *[False] * 5])))
+    seen = reveal(world, KinematicsSensorConfig(dropout=0.0), np.random.default_rng(0))
+    assert 1 in seen.vehicles.id and not seen.vehicles.crashed.any()
+
+
+def test_noise_is_along_and_across_each_cars_lane(make_world):
+    world = _world(make_world)  # every lane heading north: along the lane is world y
+    north = replace(world, vehicles=replace(world.vehicles, lane_heading_rad=np.full(7, np.pi / 2)))
+    sensor = KinematicsSensorConfig(dropout=0.0, velocity_noise_mps=0.0)
+    seen = reveal(north, sensor, np.random.default_rng(2))
+    moved = seen.vehicles.position_m - north.vehicles.position_m[seen.vehicles.id]
+    along = seen.vehicles.lane_longitudinal_m - north.vehicles.lane_longitudinal_m[seen.vehicles.id]
+    across = seen.vehicles.lateral_offset_m - north.vehicles.lateral_offset_m[seen.vehicles.id]
+    assert np.allclose(moved[:, 1], along) and np.allclose(moved[:, 0], -across)
 
 
 def test_dropout_misses_cars_and_frees_their_rows(make_world):
@@ -82,6 +100,16 @@ def test_lifting_one_limit_keeps_the_others_draws(make_world):
     exact = reveal(world, sensor, np.random.default_rng(7), what=Reveal(noise=False))
     assert with_noise.vehicles.id.tolist() == exact.vehicles.id.tolist()  # the same cars missed
     assert np.array_equal(exact.vehicles.position_m, world.vehicles.position_m[exact.vehicles.id])
+
+
+def test_lifting_the_nearest_limit_keeps_each_cars_noise_and_the_next_decisions_draws(make_world):
+    world = _world(make_world)
+    sensor = KinematicsSensorConfig(vehicles=3, dropout=0.3)
+    near, every = np.random.default_rng(3), np.random.default_rng(3)
+    for _ in range(3):  # a stream that drifted would miss other cars at the next decision
+        a, b = reveal(world, sensor, near), reveal(world, sensor, every, what=Reveal(nearest=False))
+        assert b.vehicles.id[: len(a.vehicles)].tolist() == a.vehicles.id.tolist()
+        assert np.array_equal(b.vehicles.position_m[: len(a.vehicles)], a.vehicles.position_m)
 
 
 def test_the_tracker_coasts_a_car_missed_once_and_drops_it_when_missed_twice(make_world):
