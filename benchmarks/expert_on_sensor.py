@@ -30,6 +30,7 @@ from drive_il.experts.factory import make_expert
 from drive_il.experts.on_sensor import ExpertOnSensor, make_expert_on_sensor
 from drive_il.learning.students import student_factory
 from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.rollout.heartbeat import to_stderr
 from drive_il.scenarios import load_scenario
 from drive_il.sensors.revealed import STUDENTS_VIEW, Reveal
 
@@ -79,7 +80,7 @@ def main() -> int:
     executor = ProcessPool(workers=args.workers) if args.workers > 1 else InProcess()
     driven = {}
     with executor:
-        for d in side_by_side(scenario, policies, seeds, executor=executor):
+        for d in side_by_side(scenario, policies, seeds, executor=executor, on_event=to_stderr):
             driven[d.name] = d
             print(d.line, flush=True)
     if student is not None:

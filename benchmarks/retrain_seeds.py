@@ -55,6 +55,7 @@ from drive_il.learning.students import Student
 from drive_il.policies.base import Policy
 from drive_il.recording.dataset import Dataset, SensorDraw
 from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.rollout.heartbeat import to_stderr
 from drive_il.scenarios import load_scenario
 
 
@@ -259,7 +260,7 @@ def main() -> int:
     seeds = list(range(args.start, args.start + args.episodes))
     driven = {}
     with ProcessPool(workers=args.workers) if args.workers > 1 else InProcess() as executor:
-        for result in side_by_side(scenario, policies, seeds, executor=executor):
+        for result in side_by_side(scenario, policies, seeds, executor=executor, on_event=to_stderr):
             print(result.line, flush=True)
             driven[result.name] = result
     if args.records:  # this retraining's policies only: one retraining per file (pool_retrains.py)

@@ -42,6 +42,7 @@ from drive_il.learning.veto import META_ACTIONS, VetoFallback, per_action_thresh
 from drive_il.policies.base import Observes, Policy
 from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.executors import InProcess, ProcessPool
+from drive_il.rollout.heartbeat import to_stderr
 from drive_il.scenarios import load_scenario
 
 
@@ -158,7 +159,7 @@ def main() -> int:
         for item in args.thresholds
     ]
     with executor:
-        for driven in side_by_side(scenario, policies, seeds, executor=executor):
+        for driven in side_by_side(scenario, policies, seeds, executor=executor, on_event=to_stderr):
             print(driven.line, flush=True)
     return 0
 

@@ -16,6 +16,7 @@ from drive_il.evaluation.metrics import summarize, wilson_interval
 from drive_il.evaluation.paired import Comparison, compare_collisions
 from drive_il.evaluation.records import completed
 from drive_il.rollout.executors import Executor
+from drive_il.rollout.heartbeat import Heartbeat
 from drive_il.rollout.runner import run_episodes
 
 
@@ -46,11 +47,21 @@ def side_by_side(
     seeds: Sequence[int],
     *,
     executor: Executor,
+    on_event: Callable[[str], None] | None = None,
+    every_s: float = 30.0,
 ) -> Iterator[Driven]:
-    """Drive each ``(name, picklable policy factory)`` on ``seeds`` in turn; yield each as it finishes."""
+    """Drive each ``(name, picklable policy factory)`` on ``seeds`` in turn; yield each as it finishes.
+
+    ``on_event``: hears a progress line (a :class:`~drive_il.rollout.heartbeat.Heartbeat`) at most every
+    ``every_s`` while a policy drives: a tuning benchmark runs for minutes per policy, and its result lines
+    come only when each policy is done.
+    """
     first: dict[int, bool] | None = None
     for name, factory in policies:
-        records = completed(run_episodes(scenario, factory, seeds, executor=executor))
+        beat = (
+            Heartbeat(on_event, name.strip(), len(seeds), every_s=every_s) if on_event is not None else None
+        )
+        records = completed(run_episodes(scenario, factory, seeds, executor=executor, on_episode=beat))
         collided = {r.seed: bool(r.collided) for r in records}
         against = None if first is None else compare_collisions(name, "first", collided, first)
         first = collided if first is None else first

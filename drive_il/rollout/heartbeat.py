@@ -11,6 +11,7 @@ on a pool (one part file a worker), so those phases stay quiet until then.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 
@@ -46,3 +47,8 @@ class Heartbeat:
             if self.done >= MIN_FOR_RATE:  # one episode's arrival says nothing about the rate
                 line += f", {rate:.2f} episodes/s, about {(self._total - self.done) / rate:.0f} s to go"
             self._say(line)
+
+
+def to_stderr(line: str) -> None:
+    """An ``on_event`` for a script whose stdout is its results: progress lines go to stderr."""
+    print(line, file=sys.stderr, flush=True)
