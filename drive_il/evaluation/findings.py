@@ -44,8 +44,8 @@ def pair_tests(a: PolicyResult, b: PolicyResult) -> list[Comparison]:
 
 
 def comparisons(run: Run) -> list[Comparison]:
-    """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert, then DAgger vs
-    the expert's planner on the student's information."""
+    """The paired tests of the final policies: DAgger vs BC, then each of them vs the expert, then the expert's
+    planner on the student's information vs the expert, and DAgger vs that planner."""
     expert, on_sensor = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR)
     pairs = [
         (run.dagger, run.bc),
@@ -240,14 +240,11 @@ def _expert_on_sensor(run: Run) -> str | None:
     e, o, d = run.policies.get("expert"), run.policies.get(EXPERT_ON_SENSOR), run.dagger
     if e is None or o is None:
         return None
-    vs_expert = compare_collisions(o.name, e.name, o.collided_by_seed, e.collided_by_seed)
-    shared = sorted(set(o.speed_by_seed()) & set(e.speed_by_seed()))
-    if vs_expert.n == 0 or not shared:
+    found = pair_tests(o, e)
+    vs_expert, speeds = (_find(found, o.name, e.name, m) for m in ("collision_rate", "mean_speed_mps"))
+    if vs_expert is None or speeds is None:
         return None
-    speed = safe_ratio(
-        float(np.mean([o.speed_by_seed()[s] for s in shared])),
-        float(np.mean([e.speed_by_seed()[s] for s in shared])),
-    )
+    speed = safe_ratio(speeds.value_a, speeds.value_b)
     text = (
         f"The expert's planner on the student's information ({EXPERT_ON_SENSOR}: only what the student's sensor "
         f"reports, noisy and with missed detections, the other cars' intentions unknown) collides in "

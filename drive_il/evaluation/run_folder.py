@@ -21,6 +21,7 @@ import numpy as np
 from drive_il.evaluation.bootstrap import episode_ci95
 from drive_il.evaluation.metrics import Summary, wilson_interval
 from drive_il.evaluation.typed_json import RunFolderError, parse, read_json
+from drive_il.experts.on_sensor import NAME as EXPERT_ON_SENSOR
 
 _BC = re.compile(r"bc_(\d+)")
 _DAGGER = re.compile(r"dagger_round_(\d+)")
@@ -267,7 +268,7 @@ def _order(name: str) -> tuple:
     for rank, pattern in ((2, _BC), (3, _DAGGER)):
         if m := pattern.fullmatch(name):
             return (rank, int(m[1]), name)
-    return ({"expert": 0, "expert-on-sensor": 1, "autopilot": 1}.get(name, 4), 0, name)
+    return ({"expert": 0, EXPERT_ON_SENSOR: 1, "autopilot": 1}.get(name, 4), 0, name)
 
 
 def _listed(run_dir: Path, meta: RunMeta) -> tuple[list[Path], list[Path]]:

@@ -63,9 +63,7 @@ class ExpertOnSensor(Policy):
         if self.what.track:
             view = self._tracker.update(view)
         self._views.append(view)
-        decision = self.expert.choose(
-            self._views[0]
-        )  # the oldest kept: L decisions ago once the queue is full
+        decision = self.expert.choose(self._views[0])  # the oldest kept: L decisions ago, once L are kept
         return Decision(action=decision.action, driver=Driver.EXPERT, label=decision.label)
 
 
@@ -76,15 +74,14 @@ def plans_on_sensor(scenario: Scenario) -> bool:
 
 def make_expert_on_sensor(scenario: Scenario, *, what: Reveal = STUDENTS_VIEW) -> ExpertOnSensor:
     """The scenario's expert on its student sensor; refused unless that sensor is a kinematics object list."""
-    sensor = scenario.sensor
-    if not isinstance(sensor, KinematicsSensorConfig):
+    if not plans_on_sensor(scenario):
         raise PolicyError(
             f"{NAME}: needs a kinematics sensor (an object list to plan on); "
-            f"scenario {scenario.name} uses {sensor.type.value}"
+            f"scenario {scenario.name} uses {scenario.sensor.type.value}"
         )
     return ExpertOnSensor(
         expert=make_expert(scenario),
-        sensor=sensor,
+        sensor=scenario.sensor,
         decision_dt_s=1.0 / scenario.timing.decision_hz,
         what=what,
     )

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import pytest
 
-from drive_il.config import LidarSensorConfig, Scenario
+from drive_il.config import KinematicsSensorConfig, LidarSensorConfig, Scenario
 from drive_il.errors import PolicyError
 from drive_il.experts.factory import make_expert
 from drive_il.experts.on_sensor import ExpertOnSensor, make_expert_on_sensor, plans_on_sensor
+from drive_il.policies.base import Observes, Policy
 from drive_il.policies.registry import policy_factory
+from drive_il.rollout.decision import Decision, Driver
 from drive_il.rollout.runner import run_episodes
 from drive_il.scenarios import load_scenario
 from drive_il.sensors.revealed import Reveal
+from drive_il.sim.actions import MetaAction
 
 SEED = 200007
 NOTHING_HIDDEN = Reveal(noise=False, dropout=False, nearest=False, hide_intentions=False, track=False)
@@ -53,3 +56,28 @@ def test_refuses_a_sensor_that_is_not_an_object_list(scenario):
     assert plans_on_sensor(scenario) and not plans_on_sensor(lidar)  # the main job evaluates it only then
     with pytest.raises(PolicyError, match=r"expert-on-sensor: needs a kinematics sensor .* uses lidar"):
         make_expert_on_sensor(lidar)
+
+
+class _Seen(Policy):
+    """Records the step of every world it is asked about (a stand-in planner for the latency logic)."""
+
+    name, observes = "seen", Observes.WORLD
+
+    def __init__(self) -> None:
+        self.steps: list[int] = []
+
+    def choose(self, observation):
+        self.steps.append(observation.step)
+        return Decision(action=MetaAction.IDLE, driver=Driver.EXPERT)
+
+
+@pytest.mark.parametrize(("latency", "planned_on"), [(0, [0, 1, 2, 3]), (1, [0, 0, 1, 2]), (2, [0, 0, 0, 1])])
+def test_it_plans_on_the_view_the_sensors_latency_delivers(make_world, latency, planned_on):
+    seen = _Seen()
+    policy = ExpertOnSensor(
+        expert=seen, sensor=KinematicsSensorConfig(latency_steps=latency), decision_dt_s=1.0
+    )
+    policy.reset(seed=0)
+    for step in range(4):
+        policy.choose(make_world([[0, 0], [20, 0]], speeds=[25, 25], step=step))
+    assert seen.steps == planned_on  # as DelayedSensor: its first measurement until L decisions have passed
