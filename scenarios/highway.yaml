@@ -13,7 +13,7 @@ road:
   decision_hz: 1            # policy decisions per second [Hz]
 action:
   space: discrete_meta      # discrete_meta | continuous
-  target_speeds_mps: [20, 25, 30]
+  target_speeds_mps: [15, 20, 25, 30]   # 15: the ego can follow a leader slower than 20 m/s instead of being boxed in behind it (README, status)
 sensor:                     # what the student sees; the expert always sees the privileged world
   type: kinematics          # kinematics | lidar | occupancy_grid
   vehicles: 5               # K nearest vehicles reported
@@ -30,7 +30,7 @@ expert:                     # the privileged planner (sees every vehicle and its
   decision_margin: 0.1      # keep IDLE unless another action is this much cheaper: decisive, imitable labels
 seeds:                      # disjoint: training never sees an evaluation world
   train: {start: 0, count: 10000}
-  eval: {start: 100600, count: 600}   # 100000-100799 spent by final measurements (100600-100799 once, s21): the next starts at 100800
+  eval: {start: 100800, count: 600}   # 100000-100799 spent by earlier final measurements; 100800-100999: the s23 draw, the next starts at 101000
   validation: {start: 200000, count: 1000}   # tuning (select, thresholds): never train or eval
 dagger:                     # the main job's budget (drive-il run); BC gets the same label counts
   demo_episodes: 40         # round 0: expert demonstrations
