@@ -144,7 +144,8 @@ def test_yaml_is_loaded_safely():
 
 def test_seed_ranges():
     s: Scenario = load_scenario("highway")
-    assert s.seeds.eval.seeds(3) == [100600, 100601, 100602]
+    start = s.seeds.eval.start
+    assert s.seeds.eval.seeds(3) == [start, start + 1, start + 2] and start >= 100000
     assert not set(s.seeds.train.seeds()) & set(s.seeds.eval.seeds())
 
 

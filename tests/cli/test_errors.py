@@ -16,11 +16,14 @@ import yaml
 from safetensors.numpy import load_file, save_file
 
 from drive_il.cli.main import main
+from drive_il.scenarios import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
 """A child process in another folder still imports this checkout's drive_il."""
+EVAL = load_scenario("highway").seeds.eval.start
+"""The shipped highway scenario's first evaluation seed (it moves with every final measurement)."""
 
 
 def tiny_doc(**changes) -> dict:
@@ -201,7 +204,7 @@ def test_a_student_whose_weights_cannot_drive(capsys, made, tmp_path, change, ex
         (("highway", "--rounds", "0"), "--rounds: must be at least 1, got 0"),
         (("highway", "--horizons", "40000,10", "--labels", "100000"),
          "--horizons: H=40000: road.duration_s: Input should be less than or equal to 3600"),
-        (("highway", "--eval-episodes", "2000"), "seeds.eval: [100600, 101200) holds 600 seeds, the job needs 2000"),
+        (("highway", "--eval-episodes", "2000"), f"seeds.eval: [{EVAL}, {EVAL + 600}) holds 600 seeds, the job needs 2000"),
     ],
 )  # fmt: skip
 def test_horizon_options_the_experiment_cannot_run_with(capsys, tmp_path, args, expected):

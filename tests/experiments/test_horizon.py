@@ -19,6 +19,9 @@ from drive_il.experiments.horizon import (
 from drive_il.experiments.horizon_fit import bootstrap_exponent, fit_exponent
 from drive_il.scenarios import load_scenario
 
+EVAL = load_scenario("highway").seeds.eval.start
+"""The shipped highway scenario's first evaluation seed (it moves with every final measurement)."""
+
 
 def test_fit_recovers_a_power_law():
     h = np.array([10, 20, 40, 80])
@@ -73,7 +76,7 @@ def test_the_budget_and_seed_plan_at_one_horizon():
     demos, rollouts, evaluations = horizon_plan(load_scenario("highway"), 10, labels=400, rounds=2,
                                                 eval_episodes=20, advantage_episodes=30)  # fmt: skip
     assert list(demos.seeds) == list(range(40)) and list(rollouts.seeds) == list(range(9980, 10000))
-    assert list(evaluations.seeds) == list(range(100600, 100630)), (
+    assert list(evaluations.seeds) == list(range(EVAL, EVAL + 30)), (
         "the sup|A*| probes drive evaluation seeds too"
     )
 
