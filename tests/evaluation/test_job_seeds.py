@@ -193,7 +193,11 @@ def test_each_run_and_the_pool_are_counted_from_the_runs_own_evaluations(runs, b
         ),
         ("highway", ["--more", "4294967290:10"], "--more '4294967290:10': range: Value error, [4294967290, "),
         ("highway", ["--more", "9990:20"], "--more 9990:20: overlaps the training seeds [0, 10000)"),
-        ("highway", ["--more", f"{EVAL + 100}:4"], f"--more {EVAL + 100}:4: overlaps the report's seeds [{EVAL}, {EVAL + 200})"),
+        (
+            "highway",
+            ["--more", f"{EVAL + 100}:4"],
+            f"--more {EVAL + 100}:4: overlaps the report's seeds [{EVAL}, {EVAL + 200})",
+        ),
         # merge sets no final_eval_episodes: its report drives eval_episodes seeds
         ("merge", ["--more", "100010:4"], "--more 100010:4: overlaps the report's seeds [100000, 100050)"),
     ],
