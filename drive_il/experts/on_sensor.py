@@ -45,9 +45,8 @@ class ExpertOnSensor(Policy):
         sensor: KinematicsSensorConfig,
         decision_dt_s: float,
         what: Reveal = STUDENTS_VIEW,
-        name: str = NAME,
     ) -> None:
-        self.expert, self.sensor, self.what, self.name = expert, sensor, what, name
+        self.expert, self.sensor, self.what, self.name = expert, sensor, what, NAME
         self._tracker = OneFrameTracker(decision_dt_s=decision_dt_s)
         self._views: deque[World] = deque(maxlen=sensor.latency_steps + 1)
         self._rng = np.random.default_rng(0)

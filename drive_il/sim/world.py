@@ -61,6 +61,12 @@ class IDMParameters:
         """The parameters of the vehicles at ``rows`` (an index array), in that order."""
         return IDMParameters(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
 
+    def extended(self, more: IDMParameters) -> IDMParameters:
+        """These vehicles' parameters, then ``more``'s."""
+        return IDMParameters(
+            **{f.name: np.concatenate([getattr(self, f.name), getattr(more, f.name)]) for f in fields(self)}
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class VehicleStates:
@@ -125,15 +131,9 @@ class VehicleStates:
 
     def extended(self, more: VehicleStates) -> VehicleStates:
         """These vehicles, then ``more``'s, in that order."""
-        idm = IDMParameters(
-            **{
-                f.name: np.concatenate([getattr(self.idm, f.name), getattr(more.idm, f.name)])
-                for f in fields(self.idm)
-            }
-        )
         return VehicleStates(
             **{
-                f.name: idm
+                f.name: self.idm.extended(more.idm)
                 if f.name == "idm"
                 else np.concatenate([getattr(self, f.name), getattr(more, f.name)])
                 for f in fields(self)
